@@ -1,6 +1,6 @@
 """Radau IIA (3 stages, order 5, stiffly accurate, L-stable) in local rotation coordinates.
 
-Same local coordinates, Jacobian reuse, velocity-block reduction and projection as
+Same local coordinates (global rotation vectors and angular velocities), Jacobian reuse, velocity-block reduction and projection as
 :mod:`mbsim.stepper`. Collocation at ``c = ((4 − √6)/10, (4 + √6)/10, 1)``: stage increments
 ``W_i = Z_i − Z_0`` with ``W = h (A ⊗ I) F(Z_0 + W)``. Simplified Newton after the
 transformation ``A⁻¹ = T Λ T⁻¹``, ``Λ = diag(γ, [[α, β], [−β, α]])`` (Hairer & Wanner, Solving
@@ -18,8 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.dynamics import Equations
-from mbsim import rotations
-from mbsim.stepper import LocalStepper, dexp_inv
+from mbsim.stepper import LocalStepper, compose, dexp_inv, to_body
 
 _S6 = np.sqrt(6.0)
 C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
@@ -64,11 +63,11 @@ class RadauStepper(LocalStepper):
 
     def _stage_f(self, w, h):
         """``F(Z_0 + W_i)`` for the three stages: (3, n, 12)."""
-        x, u = w[..., :6], self.u + w[..., 6:]
+        x, v = w[..., :6], self.v + w[..., 6:]
         out = np.empty_like(w)
-        out[..., :3] = u[..., :3]
-        out[..., 3:6] = dexp_inv(x[..., 3:], u[..., 3:])
-        out[..., 6:] = self._acc(self._positions(x), u, self.t + C * h)   # one batched call
+        out[..., :3] = v[..., :3]
+        out[..., 3:6] = dexp_inv(x[..., 3:], v[..., 3:])
+        out[..., 6:] = self._acc(self._positions(x), v, self.t + C * h)   # one batched call
         return out
 
     def _norm(self, w, scale):
@@ -82,21 +81,20 @@ class RadauStepper(LocalStepper):
         """Initial stage increments from the previous collocation polynomial (else zero)."""
         if self._poly is None:
             return np.zeros((3, self.n, 12))
-        t_prev, h_prev, q_prev, u_prev, coeff = self._poly
+        t_prev, h_prev, q_prev, v_prev, coeff = self._poly
         w = np.empty((3, self.n, 12))
         for i in range(3):
-            x, u = self._local(self._poly_state(t_prev, h_prev, q_prev, u_prev, coeff, self.t + C[i] * h))
-            w[i, :, :6], w[i, :, 6:] = x, u - self.u
+            x, v = self._local(self._poly_state(t_prev, h_prev, q_prev, v_prev, coeff, self.t + C[i] * h))
+            w[i, :, :6], w[i, :, 6:] = x, v - self.v
         return w
 
     @staticmethod
-    def _poly_state(t0, h, q0, u0, coeff, t):
+    def _poly_state(t0, h, q0, v0, coeff, t):
+        """Flat state ``y`` (body-frame velocities) on the collocation polynomial at ``t``."""
         s = (t - t0) / h
         w = s * coeff[0] + s * s * coeff[1] + s**3 * coeff[2]
-        q = q0.copy()
-        q[:, :3] += w[:, :3]
-        q[:, 3:] = rotations.normalize(rotations.multiply(q0[:, 3:], rotations.from_rotation_vector(w[:, 3:6])))
-        return np.concatenate([q.ravel(), (u0 + w[:, 6:]).ravel()])
+        q = compose(q0, w[:, :6])
+        return np.concatenate([q.ravel(), to_body(q, v0 + w[:, 6:]).ravel()])
 
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations."""
@@ -150,7 +148,7 @@ class RadauStepper(LocalStepper):
                 self.rejected += 1
                 rejected_before = True
                 continue
-            f0 = np.concatenate([self.u, self.a0], axis=1)
+            f0 = np.concatenate([self.v, self.a0], axis=1)
             ze = np.tensordot(E, w, axes=1) / h
             mu_r = GAMMA / h
             rhs = f0 + ze
@@ -158,9 +156,9 @@ class RadauStepper(LocalStepper):
             err = self._norm(np.concatenate([ex, eu], axis=1), scale)
             if err > 1.0 and (rejected_before or self._poly is None):
                 e = np.concatenate([ex, eu], axis=1)
-                x, u = e[:, :6], self.u + e[:, 6:]
-                fe = np.concatenate([u, self._acc(self._positions(x), u, self.t)], axis=1)
-                fe[:, 3:6] = dexp_inv(x[:, 3:], u[:, 3:])
+                x, v = e[:, :6], self.v + e[:, 6:]
+                fe = np.concatenate([v, self._acc(self._positions(x), v, self.t)], axis=1)
+                fe[:, 3:6] = dexp_inv(x[:, 3:], v[:, 3:])
                 rhs = fe + ze
                 ex, eu = self._reduced_solve(mu_r, self._lu, rhs[:, :6], rhs[:, 6:])
                 err = self._norm(np.concatenate([ex, eu], axis=1), scale)
@@ -173,15 +171,12 @@ class RadauStepper(LocalStepper):
                 continue
             break
         coeff = np.tensordot(_VANDER_INV, w, axes=1)
-        t0, q0, u0 = self.t, self.q, self.u
-        x1, u1 = w[2, :, :6], self.u + w[2, :, 6:]
+        t0, q0, v0 = self.t, self.q, self.v
         self.t = t0 + h
-        self.q, self.u = self._project(self._positions(x1), u1, self.t)
-        self.a0, self.violation = self._acc_checked()
-        self._jac_current = False
+        self._accept(w[2, :, :6], self.v + w[2, :, 6:])
         if iters >= self.refresh_after:     # slow contraction: a fresh Jacobian for the next step
             self._jacobian()
-        self._poly = (t0, h, q0, u0, coeff)
+        self._poly = (t0, h, q0, v0, coeff)
         ratio = min(10.0, factor)
         if rejected_before:
             ratio = min(1.0, ratio)
@@ -193,5 +188,5 @@ class RadauStepper(LocalStepper):
 
     def dense_output(self):
         """The collocation polynomial of the last step, ``t → y``."""
-        t0, h, q0, u0, coeff = self._poly
-        return lambda t: self._poly_state(t0, h, q0, u0, coeff, t)
+        t0, h, q0, v0, coeff = self._poly
+        return lambda t: self._poly_state(t0, h, q0, v0, coeff, t)

@@ -1,32 +1,30 @@
 """Implicit one-step integrator for the stabilised multibody equations, on the rotation group.
 
-Each step works in *local* coordinates about the step's start ``(q_n, u_n)``: body
-displacements ``X = (Δr, Θ)`` (``Θ`` a body-frame rotation vector, ``p = p_n ⊗ exp(Θ)``) and
-velocities ``U = (ṙ, ω')``, with
+Each step works in *local* coordinates about the step's start ``(q_n, v_n)``: body
+displacements ``X = (Δr, Θ)`` (``Θ`` a *global* rotation vector, ``p = exp(Θ) ⊗ p_n``) and
+*global* velocities ``V = (ṙ, ω)`` (``ω = A ω'``), with
 
-    Ẋ = (ṙ, dexp⁻¹(Θ) ω'),   dexp⁻¹(Θ) ω' = ω' + ½ Θ × ω' + c(θ) Θ × (Θ × ω'),
-    c(θ) = (1 − (θ/2) cot(θ/2)) / θ²  (→ 1/12),      U̇ = a(q_n ⊕ X, U, t)
+    Ẋ = (ṙ, dexp⁻¹(Θ) ω),   dexp⁻¹(Θ) ω = ω − ½ Θ × ω + c(θ) Θ × (Θ × ω),
+    c(θ) = (1 − (θ/2) cot(θ/2)) / θ²  (→ 1/12),      V̇ = (r̈, A ω̇'),  (r̈, ω̇') = a(q_n ⊕ X, u, t)
 
-(``a`` from :meth:`mbsim.dynamics.Equations.accelerations`). Euler parameters stay unit by
-construction and the iteration matrix does not depend on the absolute orientation (a spinning
-wheel does not make it stale). Runge–Kutta scheme: a stiffly accurate, L-stable (E)SDIRK with
-an embedded error estimate, resolved through :data:`TABLEAUX` — ``sdirk3`` (Alexander's
-3-stage order 3, embedded order 2; default) or ``trbdf2`` (order 2, embedded order 3,
-Hosea & Shampine).
-
-The Jacobian is stored in global axes (``G = Q K Qᵀ``, ``Q = diag(I, A_b)`` per body, at the
-time it is evaluated) and turned back into the body axes of the current step start when the
-iteration matrix is factored, so a body that rotates a lot between Jacobian evaluations (a
-spinning wheel) does not make it stale; the kinematic block ``D = ∂Ẋ/∂X = diag(0, −½ ω̃')`` is
-taken at the current velocities.
+(``a`` from :meth:`mbsim.dynamics.Equations.accelerations`, with the body-frame ``u = (ṙ, Aᵀ ω)``;
+``d(A ω')/dt = A ω̇'`` because ``ω' × ω' = 0``). Euler parameters stay unit by construction.
+Global angular velocities keep a spinning body smooth: a wheel's ``ω`` is nearly constant while
+its body-axis components turn at the spin rate, which would force steps that resolve every
+revolution and make a Jacobian taken at the step start wrong a fraction of a turn later. The
+Jacobian is taken in these global coordinates and reused across steps. Runge–Kutta scheme: a
+stiffly accurate, L-stable (E)SDIRK with an embedded error estimate, resolved through
+:data:`TABLEAUX` — ``sdirk3`` (Alexander's 3-stage order 3, embedded order 2; default) or
+``trbdf2`` (order 2, embedded order 3, Hosea & Shampine); Radau IIA in :mod:`mbsim.radau`.
 
 Stage equations ``Z_i = B_i + hγ F(Z_i)`` are solved by modified Newton (stopping when
 ``η |δ| < κ`` with the contraction estimate ``η = θ/(1 − θ)``, carried over between stages as in
 Hairer & Wanner's RADAU5) with
-``J_F ≈ [[D, I], [K_x, K_u]]`` (``K_x = ∂a/∂(δr, δπ')``, ``K_u = ∂a/∂u`` by forward
-differences, reused across steps), reduced to the velocity block (μ = 1/(hγ))
+``J_F ≈ [[D, I], [K_x, K_u]]`` (``K_x = ∂V̇/∂X``, ``K_u = ∂V̇/∂V`` by forward differences, reused
+across steps; ``D = ∂Ẋ/∂X = diag(0, ½ ω̃)`` at the current velocities), reduced to the velocity
+block (μ = 1/(hγ))
 
-    (μ I − K_u − K_x B) δU = μ r_U + K_x B μ r_X,   δX = B (μ r_X + δU),   B = (μ I − D)⁻¹
+    (μ I − K_u − K_x B) δV = μ r_V + K_x B μ r_X,   δX = B (μ r_X + δV),   B = (μ I − D)⁻¹
 
 (one LU of size 6n, refactored when h changes; the Jacobian is re-evaluated only when Newton
 stalls). The error estimate ``E = h Σ (b_i − b̂_i) F_i`` is filtered by ``(I − hγ J_F)⁻¹``
@@ -83,21 +81,23 @@ TABLEAUX = {"sdirk3": _sdirk3(), "trbdf2": _trbdf2()}
 
 
 def dexp_inv(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``dexp⁻¹(Θ) ω`` (..., 3) (module docstring); series for small ``|Θ|``."""
+    """``Θ̇ = dexp⁻¹(Θ) ω`` (..., 3) for ``p = exp(Θ) ⊗ p_n`` and the global angular velocity
+    ``ω`` (module docstring); series for small ``|Θ|``."""
     ang = np.sqrt(np.sum(theta * theta, axis=-1))
     small = ang < 1e-4
     safe = np.where(small, 1.0, ang)
     c = np.where(small, 1.0 / 12.0 + ang**2 / 720.0,
                  (1.0 - 0.5 * safe / np.tan(0.5 * safe)) / safe**2)
     tw = rotations.cross(theta, w)
-    return w + 0.5 * tw + c[..., None] * rotations.cross(theta, tw)
+    return w - 0.5 * tw + c[..., None] * rotations.cross(theta, tw)
 
 
 class LocalStepper:
     """Shared machinery of the one-step methods in local coordinates, with the interface of
     ``scipy.integrate.OdeSolver`` (``step``, ``t``, ``y``, ``status``, ``dense_output``,
     ``nfev``, ``njev``, ``nlu``) plus ``rejected``. ``y`` is the flat state
-    ``[q.ravel(), u.ravel()]`` of :mod:`mbsim.state`."""
+    ``[q.ravel(), u.ravel()]`` of :mod:`mbsim.state` (body-frame ``ω'``); internally the
+    velocities are global, ``v = (ṙ, ω)`` (n, 6), and so are the accelerations ``a0``."""
 
     newton_max = 6
     kappa = 0.05
@@ -113,7 +113,7 @@ class LocalStepper:
         n = self.n
         self.q = y0[: 7 * n].reshape(n, 7).copy()
         self.q[:, 3:] = rotations.normalize(self.q[:, 3:])
-        self.u = y0[7 * n:].reshape(n, 6).copy()
+        self.v = to_global(self.q, y0[7 * n:].reshape(n, 6))
         self.status = "running"
         self.nfev = self.njev = self.nlu = self.rejected = 0
         self._jac = None
@@ -126,16 +126,16 @@ class LocalStepper:
         self._dense = None
 
     def _local(self, y):
-        """A flat state ``y`` in this step's local coordinates: ``X`` (n, 6) and ``U`` (n, 6)."""
+        """A flat state ``y`` in this step's local coordinates: ``X`` (n, 6) and ``V`` (n, 6)."""
         q = y[: 7 * self.n].reshape(self.n, 7)
         x = np.concatenate([q[:, :3] - self.q[:, :3],
                             rotations.to_rotation_vector(rotations.multiply(
-                                rotations.conjugate(self.q[:, 3:]), q[:, 3:]))], axis=1)
-        return x, y[7 * self.n:].reshape(self.n, 6)
+                                q[:, 3:], rotations.conjugate(self.q[:, 3:])))], axis=1)
+        return x, to_global(q, y[7 * self.n:].reshape(self.n, 6))
 
     def _reduced_solve(self, mu, fac, rx, ru):
-        """Solve ``(μ I − J_F) [δX; δU] = [r_X; r_U]`` with ``J_F = [[D, I], [K_x, K_u]]``:
-        ``(μ I − K_u − K_x B) δU = r_U + K_x B r_X``, ``δX = B (r_X + δU)``, ``B = (μ I − D)⁻¹``
+        """Solve ``(μ I − J_F) [δX; δV] = [r_X; r_V]`` with ``J_F = [[D, I], [K_x, K_u]]``:
+        ``(μ I − K_u − K_x B) δV = r_V + K_x B r_X``, ``δX = B (r_X + δV)``, ``B = (μ I − D)⁻¹``
         (block diagonal per body; ``fac`` from :meth:`_velocity_matrix`)."""
         lu, kx, b = fac
         shape = ru.shape
@@ -147,87 +147,72 @@ class LocalStepper:
         return (b @ (rx + du).reshape(self.n, 6, 1))[..., 0].reshape(shape), du
 
     def _velocity_matrix(self, mu):
-        """Factor ``μ I − K_u − K_x B`` at the current orientations (module docstring)."""
+        """Factor ``μ I − K_u − K_x B`` at the current angular velocities (module docstring)."""
         n = self.n
-        gx, gu = self._jac
-        q = np.zeros((n, 6, 6))
-        q[:, :3, :3] = np.eye(3)
-        q[:, 3:, 3:] = rotations.rotation_matrix(self.q[:, 3:])
-        kx, ku = (self._to_body(g, q) for g in (gx, gu))
+        kx, ku = self._jac
         b = np.zeros((n, 6, 6), dtype=np.result_type(mu, float))
         b[:, :3, :3] = np.eye(3) / mu
-        b[:, 3:, 3:] = np.linalg.inv(mu * np.eye(3) + 0.5 * rotations.skew(self.u[:, 3:]))
+        b[:, 3:, 3:] = np.linalg.inv(mu * np.eye(3) - 0.5 * rotations.skew(self.v[:, 3:]))
         kxb = (kx.reshape(6 * n, n, 6).transpose(1, 0, 2) @ b).transpose(1, 0, 2).reshape(6 * n, 6 * n)
         self.nlu += 1
         return scipy.linalg.lu_factor(mu * np.eye(6 * n) - ku - kxb, check_finite=False), kx, b
 
-    def _to_body(self, g, q):
-        """``Qᵀ G Q`` for the block-diagonal ``Q = diag(I, A_b)`` (global → body axes)."""
-        n = self.n
-        left = (np.swapaxes(q, 1, 2) @ g.reshape(n, 6, 6 * n)).reshape(6 * n, n, 6)
-        return (left.transpose(1, 0, 2) @ q).transpose(1, 0, 2).reshape(6 * n, 6 * n)
-
     # -- model evaluations ---------------------------------------------------------------------
     @property
     def y(self) -> np.ndarray:
-        return np.concatenate([self.q.ravel(), self.u.ravel()])
+        return np.concatenate([self.q.ravel(), to_body(self.q, self.v).ravel()])
 
-    def _acc(self, q, u, t):
-        """Accelerations at one state or a batch (leading axis); counts one evaluation per state."""
+    def _acc(self, q, v, t):
+        """Global accelerations ``V̇`` at one state or a batch (leading axis) given by positions
+        and global velocities; counts one evaluation per state."""
         self.nfev += 1 if q.ndim == 2 else q.shape[0]
-        return self.eq.accelerations(q, u, t)[0]
+        return to_global(q, self.eq.accelerations(q, to_body(q, v), t)[0])
 
     def _acc_checked(self):
-        """Accelerations at the (projected) step end and its constraint violations."""
+        """Global accelerations at the (projected) step end and its constraint violations."""
         self.nfev += 1
-        udot, _, violation = self.eq.accelerations(self.q, self.u, self.t, violations=True)
-        return udot, violation
+        udot, _, violation = self.eq.accelerations(self.q, to_body(self.q, self.v), self.t,
+                                                   violations=True)
+        return to_global(self.q, udot), violation
 
     def _positions(self, x):
         """``q_n ⊕ X`` for X of shape (..., n, 6)."""
-        q = np.empty(x.shape[:-1] + (7,))
-        q[..., :3] = self.q[:, :3] + x[..., :3]
-        q[..., 3:] = rotations.normalize(rotations.multiply(self.q[:, 3:], rotations.from_rotation_vector(x[..., 3:])))
-        return q
+        return compose(self.q, x)
 
-    def _f(self, x, u, t):
-        """``F(Z)`` for ``Z = (X, U)``, each (n, 6)."""
-        xdot = np.concatenate([u[:, :3], dexp_inv(x[:, 3:], u[:, 3:])], axis=1)
-        return xdot, self._acc(self._positions(x), u, t)
+    def _f(self, x, v, t):
+        """``F(Z)`` for ``Z = (X, V)``, each (n, 6)."""
+        xdot = np.concatenate([v[:, :3], dexp_inv(x[:, 3:], v[:, 3:])], axis=1)
+        return xdot, self._acc(self._positions(x), v, t)
 
     def _initial_step(self):
-        sc = self.atol + self.rtol * np.abs(self.u)
+        sc = self.atol + self.rtol * np.abs(self.v)
         d1 = np.sqrt(np.mean((self.a0 / sc) ** 2))
-        d0 = np.sqrt(np.mean((self.u / sc) ** 2))
+        d0 = np.sqrt(np.mean((self.v / sc) ** 2))
         h = 0.01 * d0 / d1 if d1 > 1e-10 and d0 > 1e-10 else 1e-4
         return float(min(max(h, 1e-6), 1e-2, self.max_step))
 
     def _jacobian(self):
-        """Forward differences of ``a`` in ``(δr, δπ')`` and ``u`` at the step start: (6n, 12n),
+        """Forward differences of ``V̇`` in ``X`` and ``V`` at the step start: (6n, 12n),
         12 evaluations per colour of :attr:`mbsim.dynamics.Equations.colors`, as one batch."""
         n, t = self.n, self.t
-        jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|u, columns (body, dof)
+        jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
-        step_u = 1e-7 * (1.0 + np.abs(self.u))
+        step_v = 1e-7 * (1.0 + np.abs(self.v))
         for members, rows in self.eq.colors:
             dx = np.zeros((6, n, 6))                     # batch: one perturbed dof k per state
-            du = np.repeat(self.u[None], 6, axis=0)
+            dv = np.repeat(self.v[None], 6, axis=0)
             for k in range(6):
                 dx[k, members, k] = step_x[members, k]
-                du[k, members, k] += step_u[members, k]
+                dv[k, members, k] += step_v[members, k]
             q = np.concatenate([self._positions(dx), np.repeat(self.q[None], 6, axis=0)])
-            diff = self._acc(q, np.concatenate([np.repeat(self.u[None], 6, axis=0), du]), t) - self.a0
+            diff = self._acc(q, np.concatenate([np.repeat(self.v[None], 6, axis=0), dv]), t) - self.a0
             for c in members:
                 r = rows[c]
                 jac[r, :, 0, c, :] = np.moveaxis(diff[:6, r], 0, -1) / step_x[c]
-                jac[r, :, 1, c, :] = np.moveaxis(diff[6:, r], 0, -1) / step_u[c]
+                jac[r, :, 1, c, :] = np.moveaxis(diff[6:, r], 0, -1) / step_v[c]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
-        q = np.zeros((n, 6, 6))
-        q[:, :3, :3] = np.eye(3)
-        q[:, 3:, 3:] = rotations.rotation_matrix(self.q[:, 3:])
-        qt = np.swapaxes(q, 1, 2)
-        self._jac = tuple(self._to_body(block, qt) for block in (jac[:, : 6 * n], jac[:, 6 * n:]))
+        self._jac = (jac[:, : 6 * n], jac[:, 6 * n:])
         self._jac_current = True
         self._lu = None
 
@@ -235,10 +220,20 @@ class LocalStepper:
         sx = np.empty((self.n, 6))
         sx[:, :3] = self.atol + self.rtol * np.abs(self.q[:, :3])
         sx[:, 3:] = self.atol + self.rtol
-        return sx, self.atol + self.rtol * np.abs(self.u)
+        return sx, self.atol + self.rtol * np.abs(self.v)
+
+    def _accept(self, x1, v1):
+        """Move to the step end ``q_n ⊕ X_1`` with velocities ``V_1``, projected onto the
+        constraints; refresh the accelerations there."""
+        q1 = self._positions(x1)
+        q, u = self._project(q1, to_body(q1, v1), self.t)
+        self.q, self.v = q, to_global(q, u)
+        self.a0, self.violation = self._acc_checked()
+        self._jac_current = False
 
     def _project(self, q, u, t):
-        """One least-norm Newton step on Φ, then the least-kinetic-energy velocity correction."""
+        """One least-norm Newton step on Φ, then the least-kinetic-energy velocity correction
+        (body-frame ``u``)."""
         eq = self.eq
         if eq.nc == 0:
             return q, u
@@ -263,6 +258,28 @@ class LocalStepper:
         if self._lu is None or self._lu_h != h:
             self._factor(h)
         return h, None
+
+
+def to_global(q, u):
+    """Body-frame ``(ṙ, ω')`` (or ``(r̈, ω̇')``) → global ``(ṙ, A ω')``; q (..., n, 7), u (..., n, 6)."""
+    out = u.copy()
+    out[..., 3:] = (rotations.rotation_matrix(q[..., 3:]) @ u[..., 3:, None])[..., 0]
+    return out
+
+
+def to_body(q, v):
+    """Global ``(ṙ, ω)`` → body-frame ``(ṙ, Aᵀ ω)``."""
+    out = v.copy()
+    out[..., 3:] = (np.swapaxes(rotations.rotation_matrix(q[..., 3:]), -1, -2) @ v[..., 3:, None])[..., 0]
+    return out
+
+
+def compose(q0, x):
+    """Positions ``q_0 ⊕ X``: ``r_0 + Δr`` and ``exp(Θ) ⊗ p_0`` (global Θ), for X (..., n, 6)."""
+    q = np.empty(x.shape[:-1] + (7,))
+    q[..., :3] = q0[:, :3] + x[..., :3]
+    q[..., 3:] = rotations.normalize(rotations.multiply(rotations.from_rotation_vector(x[..., 3:]), q0[:, 3:]))
+    return q
 
 
 class ImplicitStepper(LocalStepper):
@@ -290,13 +307,13 @@ class ImplicitStepper(LocalStepper):
         hg = h * tab.gamma
         sx, su = self._scales()
         x0 = np.zeros((n, 6))
-        fx0 = np.concatenate([self.u[:, :3], self.u[:, 3:]], axis=1)
+        fx0 = self.v
         stages = []
         for i in range(len(tab.c)):
             if i == 0 and tab.explicit_first:
-                stages.append((x0, self.u, fx0, self.a0))
+                stages.append((x0, self.v, fx0, self.a0))
                 continue
-            bx, bu = x0.copy(), self.u.copy()
+            bx, bu = x0.copy(), self.v.copy()
             for j, (_, _, fxj, fuj) in enumerate(stages):
                 bx = bx + h * tab.a[i, j] * fxj
                 bu = bu + h * tab.a[i, j] * fuj
@@ -332,10 +349,10 @@ class ImplicitStepper(LocalStepper):
         if stages and self.tab.c[i - 1] > 0:
             c1 = self.tab.c[i - 1] * h
             x1, u1, fx1, fu1 = stages[-1]
-            return (_hermite(c / c1, c1, 0.0, fx0, x1, fx1), _hermite(c / c1, c1, self.u, self.a0, u1, fu1))
+            return (_hermite(c / c1, c1, 0.0, fx0, x1, fx1), _hermite(c / c1, c1, self.v, self.a0, u1, fu1))
         if self._dense is not None:
             return self._local(self._dense_at(self.t + c))
-        return c * fx0, self.u + c * self.a0
+        return c * fx0, self.v + c * self.a0
 
     def step(self):
         """Advance one accepted step; returns None or a failure message (status 'failed')."""
@@ -365,14 +382,11 @@ class ImplicitStepper(LocalStepper):
                 self.rejected += 1
                 continue
             break
-        x1, u1, fx1, fu1 = stages[-1]
-        t0, q0, u0, fx0, a0 = self.t, self.q, self.u, self.u.copy(), self.a0
-        q1 = self._positions(x1)
+        x1, v1, fx1, fv1 = stages[-1]
+        t0, q0, v0, a0 = self.t, self.q, self.v, self.a0
         self.t = t0 + h
-        self.q, self.u = self._project(q1, u1, self.t)
-        self.a0, self.violation = self._acc_checked()
-        self._jac_current = False
-        self._dense = (t0, h, q0, x1, u0, u1, fx0, a0, fx1, fu1)
+        self._accept(x1, v1)
+        self._dense = (t0, h, q0, x1, v0, v1, v0, a0, fx1, fv1)
         ratio = min(5.0, factor)
         if not 1.0 <= ratio <= 1.3:
             self.h = h * ratio
@@ -381,14 +395,11 @@ class ImplicitStepper(LocalStepper):
         return None
 
     def _dense_at(self, t):
-        t0, h, q0, x1, u0, u1, fx0, a0, fx1, fu1 = self._dense
+        t0, h, q0, x1, v0, v1, fx0, a0, fx1, fv1 = self._dense
         s = (t - t0) / h
-        x = _hermite(s, h, 0.0, fx0, x1, fx1)
-        u = _hermite(s, h, u0, a0, u1, fu1)
-        q = q0.copy()
-        q[:, :3] += x[:, :3]
-        q[:, 3:] = rotations.normalize(rotations.multiply(q0[:, 3:], rotations.from_rotation_vector(x[:, 3:])))
-        return np.concatenate([q.ravel(), u.ravel()])
+        q = compose(q0, _hermite(s, h, 0.0, fx0, x1, fx1))
+        v = _hermite(s, h, v0, a0, v1, fv1)
+        return np.concatenate([q.ravel(), to_body(q, v).ravel()])
 
     def dense_output(self):
         """Cubic Hermite interpolant over the last step, ``t → y`` (local coordinates)."""

@@ -76,8 +76,8 @@ def test_dexp_inverse_against_finite_differences():
     w = RNG.standard_normal((3, 3))
     h = 1e-6
     p0 = R.from_rotation_vector(theta)
-    plus = _log(R.multiply(p0, R.from_rotation_vector(h * w)))
-    minus = _log(R.multiply(p0, R.from_rotation_vector(-h * w)))
+    plus = _log(R.multiply(R.from_rotation_vector(h * w), p0))     # global angular velocity w
+    minus = _log(R.multiply(R.from_rotation_vector(-h * w), p0))
     plus[2], minus[2] = h * w[2], -h * w[2]
     assert np.allclose(dexp_inv(theta, w), (plus - minus) / (2 * h), atol=1e-8)
 

@@ -8,7 +8,7 @@ import pytest
 from mbsim.dynamics import equations
 from mbsim.vehicle.build import build_vehicle
 from mbsim.vehicle.data import read_vehicle
-from mbsim.vehicle.equilibrium import equilibrium
+from mbsim.statics import static_equilibrium
 from mbsim.vehicle.modes import FLAT
 from mbsim.vehicle.ride import equilibrium_at_speed, rest_equilibrium
 
@@ -79,7 +79,7 @@ def test_stiffer_bushings_converge_to_the_ideal_equilibrium(car):
     errors = []
     for factor in (1.0, 10.0):
         vm = build_vehicle(car, FLAT, "bushing", 0.0, scales={("all", "all"): factor})
-        state = equilibrium(vm.model, ideal, fixed=vm.neutral).state
+        state = static_equilibrium(vm.model, ideal, fixed=vm.neutral).state
         d = state.q[:, :3] - ideal.q[:, :3]
         errors.append(np.linalg.norm(d[vm.model.body_index("knuckle_FL")] - d[vm.chassis]))
     assert 1e-4 < errors[0] < 5e-3                           # about a millimetre of compliance

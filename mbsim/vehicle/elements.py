@@ -1,5 +1,7 @@
 """Vehicle force elements (the :class:`mbsim.forces.ForceElement` protocol): tyres, anti-roll bar,
-drive-torque speed controller. Each is vectorised over its wheels/links; vectors are global.
+drive-torque speed controller. Each is vectorised over its wheels/links and over a batch of
+states (``batched = True``: kinematics with leading batch axes give loads, energies and outputs
+with the same leading axes); vectors are global.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ class TireElement:
     tires: tyre.TireSet
     road: Road
     bodies: np.ndarray = field(init=False)
+    batched = True
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.asarray(self.wheels))
@@ -37,24 +40,28 @@ class TireElement:
 
     def contact(self, kin: Kinematics) -> tyre.TireForces:
         w = self.wheels
-        axis = (kin.A[w] @ self.axis_body[:, :, None])[:, :, 0]
-        return tyre.evaluate(self.tires, self.road, kin.r[w], axis, kin.v[w], kin.w[w])
+        axis = (kin.A[..., w, :, :] @ self.axis_body[:, :, None])[..., 0]
+        return tyre.evaluate(self.tires, self.road, kin.r[..., w, :], axis, kin.v[..., w, :],
+                             kin.w[..., w, :])
 
     def loads(self, kin, t):
         out = self.contact(kin)
         return out.force, out.moment
 
     def energy(self, kin, t):
-        d = np.maximum(self.contact(kin).deflection, 0.0)
-        return float(np.sum(0.5 * self.tires.vertical_stiffness * d * d))
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
+        return self.report(kin, t)[1]
+
+    def report(self, kin, t):
+        """Elastic energy of the tyres (J) and the outputs, from one contact evaluation."""
         out = self.contact(kin)
-        cols = {}
-        for m, c in enumerate(self.corners):
-            for key in ("fz", "fx", "fy", "kappa", "alpha", "deflection"):
-                cols[f"tire.{c}.{key}"] = getattr(out, key)[m]
-        return cols
+        d = np.maximum(out.deflection, 0.0)
+        energy = np.sum(0.5 * self.tires.vertical_stiffness * d * d, axis=-1)
+        cols = {f"tire.{c}.{key}": getattr(out, key)[..., m] for m, c in enumerate(self.corners)
+                for key in ("fz", "fx", "fy", "kappa", "alpha", "deflection")}
+        return (float(energy) if energy.ndim == 0 else energy), cols
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,6 +89,7 @@ class AntiRollBarElement:
     damping: float           # c, N m s/rad
     arm: float               # a, m
     bodies: np.ndarray = field(init=False)
+    batched = True
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.array([self.links[0], self.links[1], self.chassis]))
@@ -93,30 +101,36 @@ class AntiRollBarElement:
     def _twist(self, kin):
         b = self.links
         c = self.chassis
-        s = (kin.A[b] @ self.sp[:, :, None])[:, :, 0]
-        p = kin.r[b] + s
-        e = kin.A[c][:, 2]
-        arm_c = p - kin.r[c]
-        rel = kin.v[b] + _cross(kin.w[b], s) - kin.v[c] - _cross(kin.w[c][None, :], arm_c)
-        z = arm_c @ e - self.z0
-        zdot = rel @ e
-        sign = np.array([1.0, -1.0])
-        return (sign @ z) / self.arm, (sign @ zdot) / self.arm, e, s, arm_c, sign
+        s = (kin.A[..., b, :, :] @ self.sp[:, :, None])[..., 0]
+        p = kin.r[..., b, :] + s
+        e = kin.A[..., c, :, 2][..., None, :]                      # (..., 1, 3)
+        arm_c = p - kin.r[..., c, None, :]
+        rel = (kin.v[..., b, :] + _cross(kin.w[..., b, :], s) - kin.v[..., c, None, :]
+               - _cross(kin.w[..., c, None, :], arm_c))
+        z = np.sum(arm_c * e, axis=-1) - self.z0
+        zdot = np.sum(rel * e, axis=-1)
+        return (z[..., 0] - z[..., 1]) / self.arm, (zdot[..., 0] - zdot[..., 1]) / self.arm, e, s, arm_c
 
     def loads(self, kin, t):
-        phi, phidot, e, s, arm_c, sign = self._twist(kin)
+        phi, phidot, e, s, arm_c = self._twist(kin)
         g = (self.rate * phi + self.damping * phidot) / self.arm
-        f = -(g * sign)[:, None] * e[None, :]
-        force = np.vstack([f, -f.sum(axis=0)])
-        torque = np.vstack([_cross(s, f), -_cross(arm_c, f).sum(axis=0)])
+        f = -(g[..., None] * np.array([1.0, -1.0]))[..., None] * e          # (..., 2, 3)
+        force = np.concatenate([f, -f.sum(axis=-2, keepdims=True)], axis=-2)
+        torque = np.concatenate([_cross(s, f), -_cross(arm_c, f).sum(axis=-2, keepdims=True)], axis=-2)
         return force, torque
 
     def energy(self, kin, t):
-        return float(0.5 * self.rate * self._twist(kin)[0] ** 2)
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
+        return self.report(kin, t)[1]
+
+    def report(self, kin, t):
+        """Bar energy (J) and outputs."""
         phi, phidot = self._twist(kin)[:2]
-        return {f"{self.name}.twist": phi, f"{self.name}.torque": self.rate * phi + self.damping * phidot}
+        energy = 0.5 * self.rate * phi**2
+        return (float(energy) if np.ndim(energy) == 0 else energy), {
+            f"{self.name}.twist": phi, f"{self.name}.torque": self.rate * phi + self.damping * phidot}
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,24 +154,30 @@ class DriveElement:
     t_ss: float              # N m
     names: tuple[str, ...] = ("drive",)
     bodies: np.ndarray = field(init=False)
+    batched = True
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.append(np.asarray(self.wheels), self.chassis))
 
     def torque(self, kin) -> float:
         c = self.chassis
-        v_x = kin.v[c] @ kin.A[c][:, 0]
+        v_x = np.sum(kin.v[..., c, :] * kin.A[..., c, :, 0], axis=-1)
         return self.t_ss + self.gain * (self.v_ref - v_x)
 
     def loads(self, kin, t):
         w = self.wheels
-        axis = (kin.A[w] @ self.axis_body[:, :, None])[:, :, 0]
-        tw = (self.torque(kin) / len(w)) * axis
-        force = np.zeros((len(w) + 1, 3))
-        return force, np.vstack([tw, -tw.sum(axis=0)])
+        axis = (kin.A[..., w, :, :] @ self.axis_body[:, :, None])[..., 0]
+        tw = (self.torque(kin) / len(w))[..., None, None] * axis
+        force = np.zeros(tw.shape[:-2] + (len(w) + 1, 3))
+        return force, np.concatenate([tw, -tw.sum(axis=-2, keepdims=True)], axis=-2)
 
     def energy(self, kin, t):
-        return 0.0
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
-        return {"drive.torque": self.torque(kin)}
+        return self.report(kin, t)[1]
+
+    def report(self, kin, t):
+        """No stored energy; the drive torque (N m)."""
+        tq = self.torque(kin)
+        return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.modes import linearize
-from mbsim.vehicle.equilibrium import equilibrium
+from mbsim.statics import static_equilibrium
 from mbsim.vehicle.build import CORNERS, build_vehicle
 from mbsim.vehicle.data import Vehicle
 from mbsim.vehicle.ride import rest_equilibrium
@@ -68,7 +68,7 @@ def vehicle_modes(car: Vehicle, joints: Joints | str) -> list[dict]:
     """Modes of variant ``joints`` about the static equilibrium at rest, ascending frequency."""
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
     vm = build_vehicle(car, FLAT, joints, 0.0)
-    eq = equilibrium(vm.model, rest_equilibrium(car, FLAT), fixed=vm.neutral)
+    eq = static_equilibrium(vm.model, rest_equilibrium(car, FLAT), fixed=vm.neutral)
     lin = linearize(vm.model, eq.state)
     return [{"frequency_Hz": m.frequency_Hz, "damping_ratio": m.damping_ratio,
              "damped_frequency_Hz": m.damped_frequency_Hz, "label": label(vm.model, m.shape)}

@@ -2,7 +2,7 @@
 
 Equilibrium at speed (no start-up transient)
 -------------------------------------------
-1. Static equilibrium at rest of the ideal variant (:func:`mbsim.vehicle.equilibrium.equilibrium`;
+1. Static equilibrium at rest of the ideal variant (:func:`mbsim.statics.static_equilibrium`;
    controller off; cached per vehicle): tyre loads ``F_z,i`` and loaded radii ``ρ_i``.
 2. Steady running at speed ``V`` needs, per wheel, the rolling-resistance moment
    ``M_i = f_r F_z,i ρ_i``; the rear wheels roll free, so ``F_x,i = −M_i/ρ_i``; the front (driven)
@@ -40,7 +40,7 @@ from mbsim.bushings import OUTPUT_NAMES
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.state import State, kinematics
-from mbsim.vehicle.equilibrium import equilibrium
+from mbsim.statics import static_equilibrium
 from mbsim.vehicle.build import CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle
 from mbsim.vehicle.data import Vehicle
 from mbsim.vehicle.road import Road
@@ -116,7 +116,7 @@ def rest_equilibrium(car: Vehicle, road: Road) -> State:
     key = _key(car)
     if key not in _REST:
         vm = build_vehicle(car, road, Joints.IDEAL, 0.0)
-        _REST[key] = equilibrium(vm.model, fixed=vm.neutral).state
+        _REST[key] = static_equilibrium(vm.model, fixed=vm.neutral).state
     return _REST[key]
 
 
@@ -148,7 +148,7 @@ def _steady_round(car, road, joints, speed, scales, state, spin, torque):
     """Positions in equilibrium with every force of steady running (velocities held at speed)."""
     model = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque)
     start = State(0.0, state.q, _speed_velocities(state.u, model, speed, spin))
-    eq = equilibrium(model.model, start, fixed=model.neutral)
+    eq = static_equilibrium(model.model, start, fixed=model.neutral)
     return model, eq.state, eq
 
 
@@ -185,7 +185,7 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     steady = steady_loads(ideal, rest, driven)
     loaded = build_vehicle(car, road, joints, 0.0, scales=scales, steady=steady)
     start = rest if guess is None else State(0.0, guess.q.copy(), np.zeros_like(guess.u))
-    eq = equilibrium(loaded.model, start, fixed=loaded.neutral)
+    eq = static_equilibrium(loaded.model, start, fixed=loaded.neutral)
     state = eq.state
     out = _contact(loaded, state)
     tires = loaded.tire.tires
@@ -224,7 +224,7 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
          rtol: float = 1e-6, atol: float = 1e-8, t_end: float | None = None,
-         output_step: float = 0.002, method: str = "bdf", progress: bool = False) -> RideResult:
+         output_step: float = 0.002, method: str = "radau5", progress: bool = False) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``

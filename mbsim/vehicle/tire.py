@@ -1,6 +1,7 @@
 """Tyre forces: enveloping effective-road-plane contact, radial spring–damper, Magic Formula slip.
 
-Vectorised over the wheels (arrays of shape ``(n,)``/``(n, 3)``; all vectors global, SI).
+Vectorised over the wheels and over a batch of states (arrays of shape ``(..., n)``/``(..., n, 3)``;
+all vectors global, SI).
 
 Contact with the road surface (not a point under the wheel centre)
 ------------------------------------------------------------------
@@ -114,7 +115,8 @@ class TireSet:
 
 @dataclass(frozen=True)
 class TireForces:
-    """Tyre outputs, global frame. ``force``/``moment`` act on the wheel (moment about its centre)."""
+    """Tyre outputs, global frame, shapes for n wheels (with any leading batch axes). ``force``/
+    ``moment`` act on the wheel (moment about its centre)."""
 
     force: np.ndarray        # (n, 3) N
     moment: np.ndarray       # (n, 3) N m
@@ -130,50 +132,51 @@ class TireForces:
 
 
 def _cross(a, b):
-    """Row-wise ``a × b`` for (n, 3) arrays (explicit components: much cheaper than np.cross here)."""
+    """Row-wise ``a × b`` for (..., 3) arrays (explicit components: much cheaper than np.cross)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
 
 
 def _dot(a, b):
-    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def _unit(v):
-    return v / np.sqrt(_dot(v, v))[:, None]
+    return v / np.sqrt(_dot(v, v))[..., None]
 
 
 def effective_road(tires: TireSet, road: Road, centre, heading):
-    """Effective height ``z_e`` (n,) and gradient ``(∂z_e/∂x, ∂z_e/∂y)`` (n, 2) under each wheel."""
-    px = centre[:, 0:1] + tires.offsets * heading[:, 0:1]
-    py = centre[:, 1:2] + tires.offsets * heading[:, 1:2]
+    """Effective height ``z_e`` (..., n) and gradient ``(∂z_e/∂x, ∂z_e/∂y)`` (..., n, 2) under
+    each wheel."""
+    px = centre[..., 0:1] + tires.offsets * heading[..., 0:1]
+    py = centre[..., 1:2] + tires.offsets * heading[..., 1:2]
     z, zx, zy = road.height_and_gradient(px, py)
     w = tires.weights
-    return np.sum(w * z, axis=1), np.stack([np.sum(w * zx, axis=1), np.sum(w * zy, axis=1)], axis=1)
+    return np.sum(w * z, axis=-1), np.stack([np.sum(w * zx, axis=-1), np.sum(w * zy, axis=-1)], axis=-1)
 
 
 def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireForces:
-    """Tyre forces for wheel centres ``centre`` (n,3), unit spin axes ``axis`` (n,3, pointing left
-    for forward rolling with ω·a > 0), centre velocities ``velocity`` and angular velocities
-    ``omega`` (n,3, global)."""
+    """Tyre forces for wheel centres ``centre`` (..., n, 3), unit spin axes ``axis`` (pointing
+    left for forward rolling with ω·a > 0), centre velocities ``velocity`` and angular velocities
+    ``omega`` (all (..., n, 3), global)."""
     c = np.asarray(centre, dtype=float)
     a = np.asarray(axis, dtype=float)
     v = np.asarray(velocity, dtype=float)
     w = np.asarray(omega, dtype=float)
     heading = _unit(_cross(a, E_Z[None, :]))
     z_e, grad = effective_road(tires, road, c, heading)
-    n = _unit(np.column_stack([-grad[:, 0], -grad[:, 1], np.ones(len(c))]))
-    r_hat = _unit(n - _dot(n, a)[:, None] * a)
+    n = _unit(np.stack([-grad[..., 0], -grad[..., 1], np.ones(grad.shape[:-1])], axis=-1))
+    r_hat = _unit(n - _dot(n, a)[..., None] * a)
     cos_rn = _dot(r_hat, n)
-    dist = (c[:, 2] - z_e) * n[:, 2]
+    dist = (c[..., 2] - z_e) * n[..., 2]
     R = tires.radius
     deflection = R * cos_rn - dist
     rho = dist / cos_rn
-    point = c - rho[:, None] * r_hat
-    rate = -n[:, 2] * (v[:, 2] - grad[:, 0] * v[:, 0] - grad[:, 1] * v[:, 1])
+    point = c - rho[..., None] * r_hat
+    rate = -n[..., 2] * (v[..., 2] - grad[..., 0] * v[..., 0] - grad[..., 1] * v[..., 1])
     touching = deflection > 0.0
     dplus = np.where(touching, deflection, 0.0)
     ramp = np.minimum(dplus / tires.damping_ramp, 1.0)
@@ -194,8 +197,8 @@ def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireF
     b_y = tires.cornering_stiffness / (tires.shape_lateral * mu)
     fx = mu * fz * np.sin(tires.shape_longitudinal * np.arctan(b_x * kappa))
     fy = -mu * fz * np.sin(tires.shape_lateral * np.arctan(b_y * alpha))
-    force = fz[:, None] * n + fx[:, None] * e_x + fy[:, None] * e_y
+    force = fz[..., None] * n + fx[..., None] * e_x + fy[..., None] * e_y
     resist = -tires.rolling_resistance * fz * rho * np.tanh(spin * r_e / tires.low_speed)
-    moment = _cross(arm, force) + resist[:, None] * a
+    moment = _cross(arm, force) + resist[..., None] * a
     return TireForces(force=force, moment=moment, fz=fz, fx=fx, fy=fy, deflection=deflection,
                       kappa=kappa, alpha=alpha, rolling_radius=r_e, point=point, normal=n)
