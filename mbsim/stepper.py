@@ -192,24 +192,29 @@ class LocalStepper:
         return float(min(max(h, 1e-6), 1e-2, self.max_step))
 
     def _jacobian(self):
-        """Forward differences of ``V̇`` in ``X`` and ``V`` at the step start: (6n, 12n),
-        12 evaluations per colour of :attr:`mbsim.dynamics.Equations.colors`, as one batch."""
+        """Forward differences of ``V̇`` in ``X`` and ``V`` at the step start: (6n, 12n). Each
+        colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies' dof k together
+        (12 states per colour); all colours go through the model as one batch."""
         n, t = self.n, self.t
-        jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
+        colors = self.eq.colors
+        nc = len(colors)
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
         step_v = 1e-7 * (1.0 + np.abs(self.v))
-        for members, rows in self.eq.colors:
-            dx = np.zeros((6, n, 6))                     # batch: one perturbed dof k per state
-            dv = np.repeat(self.v[None], 6, axis=0)
+        dx = np.zeros((nc, 6, n, 6))
+        dv = np.repeat(np.repeat(self.v[None, None], nc, axis=0), 6, axis=1)
+        for c, (members, _) in enumerate(colors):
             for k in range(6):
-                dx[k, members, k] = step_x[members, k]
-                dv[k, members, k] += step_v[members, k]
-            q = np.concatenate([self._positions(dx), np.repeat(self.q[None], 6, axis=0)])
-            diff = self._acc(q, np.concatenate([np.repeat(self.v[None], 6, axis=0), dv]), t) - self.a0
-            for c in members:
-                r = rows[c]
-                jac[r, :, 0, c, :] = np.moveaxis(diff[:6, r], 0, -1) / step_x[c]
-                jac[r, :, 1, c, :] = np.moveaxis(diff[6:, r], 0, -1) / step_v[c]
+                dx[c, k, members, k] = step_x[members, k]
+                dv[c, k, members, k] += step_v[members, k]
+        q = np.concatenate([self._positions(dx.reshape(-1, n, 6)), np.repeat(self.q[None], 6 * nc, axis=0)])
+        v = np.concatenate([np.repeat(self.v[None], 6 * nc, axis=0), dv.reshape(-1, n, 6)])
+        diff = (self._acc(q, v, t) - self.a0).reshape(2, nc, 6, n, 6)
+        jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
+        for c, (members, rows) in enumerate(colors):
+            for b in members:
+                r = rows[b]
+                jac[r, :, 0, b, :] = np.moveaxis(diff[0, c][:, r], 0, -1) / step_x[b]
+                jac[r, :, 1, b, :] = np.moveaxis(diff[1, c][:, r], 0, -1) / step_v[b]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
         self._jac = (jac[:, : 6 * n], jac[:, 6 * n:])
