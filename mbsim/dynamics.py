@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mbsim import rotations
+from mbsim.joints.types import JointTable
 from mbsim.model import Model
 from mbsim.state import Kinematics, State, kinematics
 
@@ -76,13 +77,10 @@ class Equations:
         slots, row = [], 0
         for s in m.joint_sets:
             nj = len(s.names)
-            rows = row + np.arange(nj * s.n_eq).reshape(nj, s.n_eq)
-            bi = np.where(s.body_i < 0, n, s.body_i)
-            bj = np.where(s.body_j < 0, n, s.body_j)
-            cols = np.concatenate([6 * bi[:, None] + np.arange(6), 6 * bj[:, None] + np.arange(6)], axis=1)
-            slots.append((rows, cols))
+            slots.append(row + np.arange(nj * s.n_eq).reshape(nj, s.n_eq))
             row += nj * s.n_eq
         object.__setattr__(self, "_slots", tuple(slots))
+        object.__setattr__(self, "_joints", JointTable.pack(m.joint_sets))
         bodies = [np.where(np.asarray(e.bodies) < 0, n, e.bodies) for e in m.elements]
         allb = np.concatenate(bodies) if bodies else np.zeros(0, dtype=int)
         scatter = np.zeros((n + 1, allb.size))
@@ -111,19 +109,10 @@ class Equations:
 
     def constraints(self, kin: Kinematics, t) -> ConstraintTerms:
         """Φ, Φ_q (..., nc, 6n), γ and ν of all joints (leading axes: a batch of states)."""
-        n, nc = self.n, self.nc
         batch = kin.batch
-        phi = np.empty(batch + (nc,))
-        gamma = np.empty(batch + (nc,))
-        nu = np.empty(batch + (nc,))
-        jac = np.zeros(batch + (nc, 6 * (n + 1)))
-        for s, (rows, cols) in zip(self.model.joint_sets, self._slots):
-            terms = s.evaluate(kin, t)
-            phi[..., rows] = terms.phi
-            gamma[..., rows] = terms.gamma
-            nu[..., rows] = terms.nu
-            jac[..., rows[:, :, None], cols[:, None, :]] = terms.jac
-        return ConstraintTerms(phi, jac[..., : 6 * n], gamma, nu)
+        phi, jac, gamma, nu = self._joints.terms(kin, t, 6 * self.n)
+        return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
+                               gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
 
     def inverse_mass_times(self, x: np.ndarray) -> np.ndarray:
         """``M⁻¹ x`` for x of shape (..., n, 6)."""
@@ -195,7 +184,7 @@ class Equations:
         _, lam = self.accelerations(q, u, t)
         kin = kinematics(q, u)
         out = []
-        for s, (rows, _) in zip(self.model.joint_sets, self._slots):
+        for s, rows in zip(self.model.joint_sets, self._slots):
             jac = s.evaluate(kin, t).jac
             gen = -np.einsum("nmk,nm->nk", jac, lam[rows])
             a_i, a_j = kin.A[s.body_i], kin.A[s.body_j]

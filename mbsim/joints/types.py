@@ -26,7 +26,7 @@ else 0).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -83,30 +83,6 @@ class JointTerms:
     nu: np.ndarray
 
 
-@dataclass(frozen=True)
-class _World:
-    """Global quantities of the joints of one set at the current state."""
-
-    a_i: np.ndarray
-    a_j: np.ndarray
-    s_i: np.ndarray
-    s_j: np.ndarray
-    d: np.ndarray
-    ddot: np.ndarray
-    w_i: np.ndarray
-    w_j: np.ndarray
-    fr_i: np.ndarray   # rows f, g, h (global)
-    fr_j: np.ndarray
-
-    def axes(self):
-        """Angular velocities with a rows axis for the multi-row primitives."""
-        return self.w_i[..., None, :], self.w_j[..., None, :]
-
-    def line(self):
-        """``d, ḋ, s_i, s_j`` with a rows axis."""
-        return self.d[..., None, :], self.ddot[..., None, :], self.s_i[..., None, :], self.s_j[..., None, :]
-
-
 def _unit(v, what, name):
     v = np.asarray(v, dtype=float)
     if v.shape != (3,) or not np.all(np.isfinite(v)):
@@ -117,12 +93,27 @@ def _unit(v, what, name):
     return v / n
 
 
-class _Kind:
-    """Base of a joint type: required keys, number of equations, geometry and rows."""
+_SPHERICAL_ROWS = ((prim.ROW_SPHERICAL, 0, 0), (prim.ROW_SPHERICAL, 1, 0), (prim.ROW_SPHERICAL, 2, 0))
+_PARALLEL_ROWS = ((prim.ROW_DOT1, 0, 2), (prim.ROW_DOT1, 1, 2))          # f_i·h_j = g_i·h_j = 0
+_IN_LINE_ROWS = ((prim.ROW_DOT2, 0, 0), (prim.ROW_DOT2, 1, 0))           # f_i·d = g_i·d = 0
+_NO_TWIST_ROW = ((prim.ROW_DOT1, 0, 1),)                                 # f_i·g_j = 0
 
-    n_eq: int
+
+class _Kind:
+    """Base of a joint type: required keys, its equations as a row program (module table;
+    codes :data:`mbsim.joints.primitives.ROW_SPHERICAL` …) and its geometry."""
+
+    rows: tuple[tuple[int, int, int], ...]
     required: tuple[str, ...] = ("point",)
     optional: tuple[str, ...] = ()
+
+    @property
+    def n_eq(self) -> int:
+        return len(self.rows)
+
+    def program(self, spec: JointSpec) -> tuple[tuple[int, int, int], ...]:
+        """Row codes and frame-axis indices of one joint (``rows`` unless the spec changes them)."""
+        return self.rows
 
     def frames(self, spec: JointSpec) -> tuple[np.ndarray, np.ndarray]:
         """Global frames ``[f, g, h]`` (columns) attached to body i and body j at t = 0."""
@@ -133,59 +124,32 @@ class _Kind:
         frame = rotations.perpendicular_frame(axis, x)
         return frame, frame
 
-    def rows(self, w: _World, t: float, extra) -> list[prim.Rows]:
-        raise NotImplementedError
-
-
-def _dot1_single(w, a_i, a_j):
-    wi, wj = w.axes()
-    return prim.dot1(a_i, a_j, wi, wj)
-
 
 class _Spherical(_Kind):
-    n_eq = 3
+    rows = _SPHERICAL_ROWS
 
     def frames(self, spec):
         return np.eye(3), np.eye(3)
 
-    def rows(self, w, t, extra):
-        return [prim.spherical(w.d, w.s_i, w.s_j, w.w_i, w.w_j)]
-
-
-def _parallel_rows(w):
-    """``f_i·h_j = g_i·h_j = 0`` (two rows)."""
-    wi, wj = w.axes()
-    return prim.dot1(w.fr_i[..., 0:2, :], w.fr_j[..., 2:3, :], wi, wj)
-
 
 class _Revolute(_Kind):
-    n_eq = 5
+    rows = _SPHERICAL_ROWS + _PARALLEL_ROWS
     required = ("point", "axis")
     optional = ("x_axis",)
-
-    def rows(self, w, t, extra):
-        return [prim.spherical(w.d, w.s_i, w.s_j, w.w_i, w.w_j), _parallel_rows(w)]
 
 
 class _Cylindrical(_Kind):
-    n_eq = 4
+    rows = _PARALLEL_ROWS + _IN_LINE_ROWS
     required = ("point", "axis")
     optional = ("x_axis",)
 
-    def rows(self, w, t, extra):
-        wi, wj = w.axes()
-        return [_parallel_rows(w), prim.dot2(w.fr_i[..., 0:2, :], *w.line(), wi, wj)]
-
 
 class _Translational(_Cylindrical):
-    n_eq = 5
-
-    def rows(self, w, t, extra):
-        return super().rows(w, t, extra) + [_dot1_single(w, w.fr_i[..., 0:1, :], w.fr_j[..., 1:2, :])]
+    rows = _PARALLEL_ROWS + _IN_LINE_ROWS + _NO_TWIST_ROW
 
 
 class _Universal(_Kind):
-    n_eq = 4
+    rows = _SPHERICAL_ROWS + ((prim.ROW_DOT1, 2, 2),)                      # h_i·h_j = 0
     required = ("point", "axis", "axis_j")
 
     def frames(self, spec):
@@ -196,13 +160,9 @@ class _Universal(_Kind):
                              f"(cosine {a @ b:.3g})")
         return rotations.perpendicular_frame(a), rotations.perpendicular_frame(b)
 
-    def rows(self, w, t, extra):
-        return [prim.spherical(w.d, w.s_i, w.s_j, w.w_i, w.w_j),
-                _dot1_single(w, w.fr_i[..., 2:3, :], w.fr_j[..., 2:3, :])]
-
 
 class _Fixed(_Kind):
-    n_eq = 6
+    rows = _SPHERICAL_ROWS + _PARALLEL_ROWS + _NO_TWIST_ROW
     optional = ("axis", "x_axis")
 
     def frames(self, spec):
@@ -210,47 +170,25 @@ class _Fixed(_Kind):
             return np.eye(3), np.eye(3)
         return super().frames(spec)
 
-    def rows(self, w, t, extra):
-        return [prim.spherical(w.d, w.s_i, w.s_j, w.w_i, w.w_j), _parallel_rows(w),
-                _dot1_single(w, w.fr_i[..., 0:1, :], w.fr_j[..., 1:2, :])]
-
 
 class _Distance(_Kind):
-    n_eq = 1
+    rows = ((prim.ROW_DISTANCE, 0, 0),)
     required = ("point", "point_j")
     optional = ("length",)
 
     def frames(self, spec):
         return np.eye(3), np.eye(3)
 
-    def rows(self, w, t, extra):
-        return [prim.distance(w.d, w.ddot, w.s_i, w.s_j, w.w_i, w.w_j, extra["length"])]
-
 
 class _Driver(_Kind):
-    n_eq = 1
+    rows = ((prim.ROW_DRIVE_TRANSLATION, 2, 0),)                           # h_i·d − f(t)
     required = ("point", "axis", "coordinate", "motion")
     optional = ("x_axis",)
 
-    def rows(self, w, t, extra):
-        f_i, g_i = w.fr_i[..., 0, :], w.fr_i[..., 1, :]
-        motions = extra["motions"]
-        value = motion_values(motions, t, "value")[..., None]
-        accel = motion_values(motions, t, "accel")[..., None]
-        wi, wj = w.axes()
-        trans = prim.dot2(w.fr_i[..., 2:3, :], *w.line(), wi, wj)
-        theta, grad_i, _ = rotations.twist_angle(f_i, g_i, w.fr_j[..., 0, :])
-        rot = prim.twist(f_i, g_i, w.fr_j[..., 0, :], w.w_i, w.w_j, theta, grad_i)
-        is_rot = extra["is_rotation"][:, None]
-        pick = {k: np.where(is_rot[:, :, None], getattr(rot, k), getattr(trans, k))
-                for k in ("ri", "pi_i", "rj", "pi_j")}
-        raw = np.where(is_rot, rot.phi, trans.phi) - value
-        phi = np.where(is_rot, (raw + np.pi) % (2.0 * np.pi) - np.pi, raw)
-        gamma = np.where(is_rot, rot.gamma, trans.gamma) + accel
-        return [prim.Rows(phi, pick["ri"], pick["pi_i"], pick["rj"], pick["pi_j"], gamma)]
-
-    def nu(self, t, extra):
-        return motion_values(extra["motions"], t, "rate")[..., None]
+    def program(self, spec):
+        if spec.coordinate is DriverCoordinate.ROTATION:
+            return ((prim.ROW_DRIVE_ROTATION, 0, 0),)                     # θ(f_j about h_i) − f(t)
+        return self.rows
 
 
 JOINT_KINDS: dict[JointType, _Kind] = {
@@ -260,11 +198,14 @@ JOINT_KINDS: dict[JointType, _Kind] = {
     JointType.DRIVER: _Driver(),
 }
 
+MAX_ROWS = max(k.n_eq for k in JOINT_KINDS.values())
+
 
 @dataclass(frozen=True, eq=False)
 class JointSet:
     """All joints of one type, geometry in body coordinates; ``body_*`` index the moving bodies
-    (``-1`` = ground)."""
+    (``-1`` = ground). ``program`` (n, MAX_ROWS, 3): each joint's rows (``-1`` padding);
+    ``length`` (n,): distance-joint lengths (0 for other types); ``motions``: driver motions."""
 
     kind: JointType
     names: tuple[str, ...]
@@ -274,32 +215,108 @@ class JointSet:
     sp_j: np.ndarray
     frame_i: np.ndarray
     frame_j: np.ndarray
-    extra: dict = field(default_factory=dict)
+    program: np.ndarray
+    length: np.ndarray
+    motions: tuple = ()
 
     @property
     def n_eq(self) -> int:
         return JOINT_KINDS[self.kind].n_eq
 
-    def evaluate(self, kin: Kinematics, t: float) -> JointTerms:
-        """Φ, Jacobian w.r.t. ``(δr_i, δπ'_i, δr_j, δπ'_j)``, γ and ν of every joint of the set."""
-        bi, bj = self.body_i, self.body_j
-        a_i, a_j = kin.A[..., bi, :, :], kin.A[..., bj, :, :]
-        s_i = (a_i @ self.sp_i[:, :, None])[..., 0]
-        s_j = (a_j @ self.sp_j[:, :, None])[..., 0]
-        w_i, w_j = kin.w[..., bi, :], kin.w[..., bj, :]
-        d = kin.r[..., bj, :] + s_j - kin.r[..., bi, :] - s_i
-        ddot = kin.v[..., bj, :] + rotations.cross(w_j, s_j) - kin.v[..., bi, :] - rotations.cross(w_i, s_i)
-        world = _World(a_i, a_j, s_i, s_j, d, ddot, w_i, w_j, np.swapaxes(a_i @ self.frame_i, -1, -2),
-                       np.swapaxes(a_j @ self.frame_j, -1, -2))
-        kind = JOINT_KINDS[self.kind]
-        rows = prim.concatenate(kind.rows(world, t, self.extra))
-        jac = np.empty(rows.phi.shape + (12,))
-        jac[..., 0:3] = rows.ri
-        jac[..., 3:6] = rows.pi_i @ a_i
-        jac[..., 6:9] = rows.rj
-        jac[..., 9:12] = rows.pi_j @ a_j
-        nu = kind.nu(t, self.extra) if isinstance(kind, _Driver) else np.zeros_like(rows.phi)
-        return JointTerms(rows.phi, jac, rows.gamma, nu)
+    def drive(self, t) -> np.ndarray:
+        """``(Bd, n, 3)`` driver value, rate and acceleration at ``t`` (scalar or (B,))."""
+        if not self.motions:
+            return np.zeros((1, len(self.names), 3))
+        out = np.stack([motion_values(self.motions, t, which) for which in ("value", "rate", "accel")],
+                       axis=-1)
+        return np.ascontiguousarray(out.reshape(-1, len(self.names), 3))
+
+    def evaluate(self, kin: Kinematics, t) -> JointTerms:
+        """Φ (..., n, m), Jacobian (..., n, m, 12) w.r.t. ``(δr_i, δπ'_i, δr_j, δπ'_j)``, γ and ν
+        of every joint of the set (leading axes: a batch of states)."""
+        batch = kin.batch
+        nj, m = len(self.names), self.n_eq
+        r, a, v, w = flat_kinematics(kin)
+        nb = r.shape[0]
+        phi, gamma, nu = (np.empty((nb, nj * m)) for _ in range(3))
+        jac = np.zeros((nb, nj * m, 12))
+        zero, six = np.zeros(nj, dtype=np.int64), np.full(nj, 6, dtype=np.int64)
+        prim.joint_terms(r, a, v, w, self.body_i, self.body_j, self.sp_i, self.sp_j, self.frame_i,
+                         self.frame_j, self.program, self.length, self.drive(t),
+                         np.arange(nj, dtype=np.int64) * m, zero, six, phi, jac, gamma, nu)
+        shape = batch + (nj, m)
+        return JointTerms(phi.reshape(shape), jac.reshape(shape + (12,)), gamma.reshape(shape),
+                          nu.reshape(shape))
+
+
+@dataclass(frozen=True, eq=False)
+class JointTable:
+    """The joints of all sets packed for one compiled evaluation into the global Φ_q.
+
+    Joint k occupies rows ``row0[k] …`` in the order of the sets; its body-i / body-j blocks of
+    six columns start at ``col_i[k]``, ``col_j[k]`` (``-1`` for the ground: not stored).
+    """
+
+    sets: tuple[JointSet, ...]
+    n_rows: int
+    body_i: np.ndarray
+    body_j: np.ndarray
+    sp_i: np.ndarray
+    sp_j: np.ndarray
+    frame_i: np.ndarray
+    frame_j: np.ndarray
+    program: np.ndarray
+    length: np.ndarray
+    row0: np.ndarray
+    col_i: np.ndarray
+    col_j: np.ndarray
+    drivers: tuple[tuple[JointSet, np.ndarray], ...]
+
+    @classmethod
+    def pack(cls, sets) -> "JointTable":
+        sets = tuple(sets)
+        cat = lambda key, empty: (np.ascontiguousarray(np.concatenate([getattr(s, key) for s in sets]))  # noqa: E731
+                                  if sets else empty)
+        rows = [np.arange(len(s.names)) * s.n_eq for s in sets]
+        offsets = np.cumsum([0] + [len(s.names) * s.n_eq for s in sets])
+        row0 = (np.concatenate([r + o for r, o in zip(rows, offsets)]) if sets else np.zeros(0)).astype(np.int64)
+        body_i = cat("body_i", np.zeros(0, dtype=np.int64)).astype(np.int64)
+        body_j = cat("body_j", np.zeros(0, dtype=np.int64)).astype(np.int64)
+        first = np.cumsum([0] + [len(s.names) for s in sets])
+        drivers = tuple((s, np.arange(first[q], first[q + 1])) for q, s in enumerate(sets) if s.motions)
+        return cls(sets, int(offsets[-1]), body_i, body_j, cat("sp_i", np.zeros((0, 3))),
+                   cat("sp_j", np.zeros((0, 3))), cat("frame_i", np.zeros((0, 3, 3))),
+                   cat("frame_j", np.zeros((0, 3, 3))), cat("program", np.zeros((0, MAX_ROWS, 3), dtype=np.int64)),
+                   cat("length", np.zeros(0)), row0, np.where(body_i < 0, -1, 6 * body_i),
+                   np.where(body_j < 0, -1, 6 * body_j), drivers)
+
+    def drive(self, t) -> np.ndarray:
+        """``(Bd, nj, 3)`` driver value, rate and acceleration of every joint (0 for non-drivers)."""
+        if not self.drivers:
+            return np.zeros((1, self.body_i.size, 3))
+        parts = [(s.drive(t), idx) for s, idx in self.drivers]
+        out = np.zeros((max(p.shape[0] for p, _ in parts), self.body_i.size, 3))
+        for p, idx in parts:
+            out[:, idx] = p
+        return out
+
+    def terms(self, kin: Kinematics, t, n_cols: int):
+        """Φ (B, rows), Φ_q (B, rows, n_cols), γ, ν at the flattened batch of ``kin``."""
+        r, a, v, w = flat_kinematics(kin)
+        nb = r.shape[0]
+        phi, gamma, nu = (np.empty((nb, self.n_rows)) for _ in range(3))
+        jac = np.zeros((nb, self.n_rows, n_cols))
+        prim.joint_terms(r, a, v, w, self.body_i, self.body_j, self.sp_i, self.sp_j, self.frame_i,
+                         self.frame_j, self.program, self.length, self.drive(t), self.row0,
+                         self.col_i, self.col_j, phi, jac, gamma, nu)
+        return phi, jac, gamma, nu
+
+
+def flat_kinematics(kin: Kinematics):
+    """``r, A, v, w`` of ``kin`` with the batch axes flattened to one (contiguous)."""
+    nb = kin.r.shape[-2]
+    return (np.ascontiguousarray(kin.r.reshape(-1, nb, 3)), np.ascontiguousarray(kin.A.reshape(-1, nb, 3, 3)),
+            np.ascontiguousarray(kin.v.reshape(-1, nb, 3)), np.ascontiguousarray(kin.w.reshape(-1, nb, 3)))
 
 
 def build_joint_sets(specs, body_index: dict[str, int], r0: np.ndarray, a0: np.ndarray) -> tuple[JointSet, ...]:
@@ -322,7 +339,7 @@ def build_joint_sets(specs, body_index: dict[str, int], r0: np.ndarray, a0: np.n
         fr_i, fr_j = kind.frames(spec)
         sp_i = a0[i].T @ (p_i - r0[i])
         sp_j = a0[j].T @ (p_j - r0[j])
-        extra = {}
+        extra = {"program": kind.program(spec)}
         if spec.kind is JointType.DISTANCE:
             length = float(np.linalg.norm(p_j - p_i)) if spec.length is None else float(spec.length)
             if not length > 0:
@@ -330,18 +347,16 @@ def build_joint_sets(specs, body_index: dict[str, int], r0: np.ndarray, a0: np.n
             extra["length"] = length
         if spec.kind is JointType.DRIVER:
             extra["motion"] = spec.motion
-            extra["is_rotation"] = spec.coordinate is DriverCoordinate.ROTATION
         groups.setdefault(spec.kind, []).append(
             (spec.name, i, j, sp_i, sp_j, a0[i].T @ fr_i, a0[j].T @ fr_j, extra))
     sets = []
     for kind, items in groups.items():
         names, bi, bj, spi, spj, fi, fj, extras = zip(*items)
-        extra = {}
-        if kind is JointType.DISTANCE:
-            extra["length"] = np.array([e["length"] for e in extras])
-        if kind is JointType.DRIVER:
-            extra["motions"] = tuple(e["motion"] for e in extras)
-            extra["is_rotation"] = np.array([e["is_rotation"] for e in extras])
-        sets.append(JointSet(kind, tuple(names), np.array(bi), np.array(bj), np.array(spi), np.array(spj),
-                             np.array(fi), np.array(fj), extra))
+        program = np.full((len(names), MAX_ROWS, 3), -1, dtype=np.int64)
+        for k, e in enumerate(extras):
+            program[k, :len(e["program"])] = e["program"]
+        motions = tuple(e["motion"] for e in extras) if kind is JointType.DRIVER else ()
+        sets.append(JointSet(kind, tuple(names), np.array(bi, dtype=np.int64), np.array(bj, dtype=np.int64),
+                             np.array(spi), np.array(spj), np.array(fi), np.array(fj), program,
+                             np.array([e.get("length", 0.0) for e in extras]), motions))
     return tuple(sets)
