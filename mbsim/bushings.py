@@ -60,14 +60,18 @@ At zero deformation the loads are finite and continuous.
 from __future__ import annotations
 
 import enum
-import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from fecharac.table import StiffnessLaw
-from mbsim.laws import LawSet
+from mbsim.kernels.vec3 import (JIT, add, cross, dot, mat, matmul, matvec, matvec_t, neg, norm,
+                                positive, row, scale, store, sub, transpose)
+from mbsim.laws import LawSet, law_at
+from mbsim.rotations import log_map
 
 
 class BushingType(enum.Enum):
@@ -267,141 +271,175 @@ def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> Bushin
 
     Parameters
     ----------
-    A_i, A_j : ``(n, 3, 3)`` body→global rotations of body i / j (identity for ground).
-    r_i, r_j : ``(n, 3)`` CoM positions (m); v_i, v_j CoM velocities (m/s);
-    w_i, w_j : ``(n, 3)`` global angular velocities (rad/s); zeros for ground.
+    A_i, A_j : ``(..., n, 3, 3)`` body→global rotations of body i / j (identity for ground).
+    r_i, r_j : ``(..., n, 3)`` CoM positions (m); v_i, v_j CoM velocities (m/s);
+    w_i, w_j : ``(..., n, 3)`` global angular velocities (rad/s); zeros for ground.
+    Leading axes are a batch of states; the results carry them too.
     """
-    arm_i = _matvec(A_i, bset.point_i)
-    p_i = r_i + arm_i
-    d = r_j + _matvec(A_j, bset.point_j) - p_i
-    arm_j = p_i - r_j
-    rho = v_j - v_i + _cross(w_j, arm_j) - _cross(w_i, arm_i)
-    g, couple, deformations, rates, energy, power = _KERNELS[bset.kind](
-        bset, A_i, A_j, d, rho, w_j - w_i)
-    return BushingLoads(force_i=g, torque_i=_cross(arm_i, g) + couple,
-                        force_j=-g, torque_j=-_cross(arm_j, g) - couple,
-                        deformations=deformations, rates=rates, energy=energy,
-                        power_damping=power)
-
-
-# --- kernels: (bset, A_i, A_j, d, ρ, ω_j − ω_i) -> g, c, deformations, rates, energy, power ---
-
-def _spherical(bset, A_i, A_j, d, rho, w_rel):
-    delta = _norm(d)
-    unit = d / _positive(delta)[:, None]
-    rate = _dot(unit, rho)
-    law = bset.packed.values(delta)
-    b = bset.packed_damping
-    damping = b * law.tangent * rate
-    g_swing, couple, power_swing = _transverse_damping(b * law.secant, rho, w_rel, d, (unit,))
-    g = law.secant[:, None] * d + damping[:, None] * unit + g_swing
-    return (g, couple, {"radial": delta}, {"radial": rate}, law.energy,
-            -damping * rate + power_swing)
-
-
-def _axial_kernel(bset, A_i, A_j, d, rho, w_rel, axial):
-    """Cylindrical (radial, angular) or revolute (radial, axial, angular) bushings."""
     n = len(bset)
-    s_i = _matvec(A_i, bset.frame_i[:, :, 2])
-    s_j = _matvec(A_j, bset.frame_j[:, :, 2])
-    d_t = _dot(d, s_j)
-    d_n = d - d_t[:, None] * s_j
-    delta_n = _norm(d_n)
-    n_hat = d_n / _positive(delta_n)[:, None]
-    rate_n = _dot(n_hat, rho)
-    c = _cross(s_i, s_j)
-    sin_theta = _norm(c)
-    theta = np.arctan2(sin_theta, _dot(s_i, s_j))
-    u_m = c / _positive(sin_theta)[:, None]
-    rate_theta = _dot(u_m, w_rel)
-    if axial:
-        rate_t = _dot(s_j, rho)
-        q, q_rate = (delta_n, d_t, theta), (rate_n, rate_t, rate_theta)
-    else:
-        q, q_rate = (delta_n, theta), (rate_n, rate_theta)
-    law = bset.packed.values(np.concatenate(q))
-    damping = bset.packed_damping * law.tangent * np.concatenate(q_rate)
-    secant, force = law.secant.reshape(-1, n), law.force.reshape(-1, n)
-    damp = damping.reshape(-1, n)
-    b = bset.packed_damping.reshape(-1, n)
-    g_slide, couple, power_slide = _transverse_damping(b[0] * secant[0], rho, w_rel, d,
-                                                       (s_j, n_hat))
-    s_mean = s_i + s_j
-    s_mean = s_mean / _norm(s_mean)[:, None]
-    swing = w_rel - _dot(s_mean, w_rel)[:, None] * s_mean - rate_theta[:, None] * u_m
-    c_swing = b[-1] * secant[-1]
-    g = secant[0][:, None] * d_n + damp[0][:, None] * n_hat + g_slide
-    if axial:
-        g += (force[1] + damp[1])[:, None] * s_j
-    couple += (force[-1] + damp[-1])[:, None] * u_m + c_swing[:, None] * swing
+    shape = np.shape(r_i)[:-1]
+    if shape[-1:] != (n,):
+        raise ValueError(f"need states of {n} bushings (..., {n}, 3), got {np.shape(r_i)}")
+    flat = [np.ascontiguousarray(x, dtype=float).reshape((-1, 3)) for x in (r_i, v_i, w_i, r_j, v_j, w_j)]
+    rot = [np.ascontiguousarray(x, dtype=float).reshape((-1, 3, 3)) for x in (A_i, A_j)]
+    total = flat[0].shape[0]
+    comps = len(COMPONENTS[bset.kind])
+    g, torque_i, torque_j = (np.empty((total, 3)) for _ in range(3))
+    q, q_rate = np.empty((comps, total)), np.empty((comps, total))
+    energy, power = np.empty(total), np.empty(total)
+    law = bset.packed
+    _loads(_KIND_CODES[bset.kind], n, bset.point_i, bset.point_j, bset.frame_i, bset.frame_j,
+           law.starts, law.piece_start, law.blocks, law.first_row, bset.packed_damping,
+           rot[0], flat[0], flat[1], flat[2], rot[1], flat[3], flat[4], flat[5],
+           g, torque_i, torque_j, q, q_rate, energy, power)
+    vec = shape + (3,)
     names = _OUTPUTS[bset.kind]
-    energy = law.energy.reshape(-1, n).sum(axis=0)
-    power = (-(damping * np.concatenate(q_rate)).reshape(-1, n).sum(axis=0)
-             + power_slide - c_swing * _dot(swing, swing))
-    return g, couple, dict(zip(names, q)), dict(zip(names, q_rate)), energy, power
+    return BushingLoads(force_i=g.reshape(vec), torque_i=torque_i.reshape(vec),
+                        force_j=-g.reshape(vec), torque_j=torque_j.reshape(vec),
+                        deformations={k: q[c].reshape(shape) for c, k in enumerate(names)},
+                        rates={k: q_rate[c].reshape(shape) for c, k in enumerate(names)},
+                        energy=energy.reshape(shape), power_damping=power.reshape(shape))
 
 
-def _transverse_damping(c, rho, w_rel, d, directions):
-    """Damping ``c ρ_t`` (c = b S, N·s/m) of the relative velocity ``ρ_t`` across the deformation.
-
-    The rate is measured at P_j, ``ρ' = ρ + (ω_j − ω_i) × d`` (ρ is at P_i), so that rotation of
-    body j about its own attachment point — free in these joints — and rigid motions of the
-    pair are not damped; ``ρ_t`` is ``ρ'`` less its components along the orthonormal
-    ``directions`` (the deformation direction, and the axis if any). The pair acts at P_j: as
-    loads at P_i that is the force ``g`` plus the couple ``d × g`` (on i; the opposite on j).
-    Returns ``g`` (on i), the couple, and the power ``−c |ρ_t|²``.
-    """
-    rate = rho + _cross(w_rel, d)
-    for e in directions:
-        rate = rate - _dot(e, rate)[:, None] * e
-    g = c[:, None] * rate
-    return g, _cross(d, g), -c * _dot(rate, rate)
-
-
-def _general(bset, A_i, A_j, d, rho, w_rel):
-    n = len(bset)
-    c_i = A_i @ bset.frame_i
-    c_j = A_j @ bset.frame_j
-    u = _matvec_t(c_j, d)
-    u_rate = _matvec_t(c_j, rho)
-    phi, j_inv = _rotation_vector(np.swapaxes(c_i, 1, 2) @ c_j)
-    phi_rate = _matvec(j_inv, _matvec_t(c_j, w_rel))
-    q = np.concatenate((u, phi), axis=1)
-    q_rate = np.concatenate((u_rate, phi_rate), axis=1)
-    law = bset.packed.values(q.T.ravel())
-    damping = bset.packed_damping * law.tangent * q_rate.T.ravel()
-    load = (law.force + damping).reshape(6, n).T
-    g = _matvec(c_j, load[:, :3])
-    couple = _matvec(c_j @ np.swapaxes(j_inv, 1, 2), load[:, 3:])
-    names = _OUTPUTS[_G]
-    energy = law.energy.reshape(6, n).sum(axis=0)
-    power = -(damping * q_rate.T.ravel()).reshape(6, n).sum(axis=0)
-    return (g, couple, dict(zip(names, q.T)), dict(zip(names, q_rate.T)), energy, power)
-
-
-_KERNELS = {_S: _spherical, _C: functools.partial(_axial_kernel, axial=False),
-            _R: functools.partial(_axial_kernel, axial=True), _G: _general}
+_KIND_CODES = {_S: 0, _C: 1, _R: 2, _G: 3}
 _OUTPUTS = {kind: tuple(OUTPUT_NAMES[c] for c in components)
             for kind, components in COMPONENTS.items()}
 
 
-# --- small vector algebra on stacks of 3-vectors (explicit, faster than np.cross/einsum) ---
+@njit(**JIT)
+def _secant(f, k, x):
+    """``F(x)/x`` with its limit ``K(0)`` at ``x = 0``."""
+    return f / x if x != 0.0 else k
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
-_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
-_CROSS = np.moveaxis(_LEVI_CIVITA, 0, 2).reshape(9, 3)   # (a⊗b) · _CROSS = a × b
-_SKEW = -_LEVI_CIVITA.transpose(2, 0, 1).reshape(3, 9)    # a · _SKEW = vec([a]×)
-_EYE = np.eye(3)
-_LOG_MAP = np.zeros((9, 4))  # vec(r) · _LOG_MAP = (vee(r − rᵀ)/2, tr(r)/2)
-_LOG_MAP[[7, 2, 3], [0, 1, 2]] = 0.5
-_LOG_MAP[[5, 6, 1], [0, 1, 2]] = -0.5
-_LOG_MAP[[0, 4, 8], 3] = 0.5
 
+@njit(**JIT)
+def _transverse(c, rho, w_rel, d, e1, e2):
+    """Damping ``c ρ_t`` (c = b S, N·s/m) of the relative velocity ``ρ_t`` across the deformation.
+
+    The rate is measured at P_j, ``ρ' = ρ + (ω_j − ω_i) × d`` (ρ is at P_i), so that rotation of
+    body j about its own attachment point — free in these joints — and rigid motions of the
+    pair are not damped; ``ρ_t`` is ``ρ'`` less its components along the orthonormal directions
+    ``e1`` then ``e2`` (the deformation direction, and the axis if any; zero vectors add
+    nothing). The pair acts at P_j: as loads at P_i that is the force ``g`` plus the couple
+    ``d × g`` (on i; the opposite on j). Returns ``g`` (on i), the couple and the power
+    ``−c |ρ_t|²``.
+    """
+    rate = add(rho, cross(w_rel, d))
+    rate = sub(rate, scale(dot(e1, rate), e1))
+    rate = sub(rate, scale(dot(e2, rate), e2))
+    g = scale(c, rate)
+    return g, cross(d, g), -c * dot(rate, rate)
+
+
+@njit(**JIT)
+def _loads(kind, n, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks, first_row,
+           damping, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j, g_out, ti_out, tj_out, q_out,
+           rate_out, energy_out, power_out):
+    """Loads of ``M`` bushing entries (entry e is bushing ``e mod n`` of a set of n; kind 0–3 =
+    spherical, cylindrical, revolute, general); law and damping of component c of bushing m at
+    ``c n + m``. Writes ``g`` (force on i), the moments about the CoMs on i and j, the
+    deformations and rates per component, the elastic energy and the damping power."""
+    zero = (0.0, 0.0, 0.0)
+    for e in range(r_i.shape[0]):
+        m = e % n
+        a_i, a_j = mat(A_i, e), mat(A_j, e)
+        arm_i = matvec(a_i, row(point_i, m))
+        p_i = add(row(r_i, e), arm_i)
+        d = sub(add(row(r_j, e), matvec(a_j, row(point_j, m))), p_i)
+        arm_j = sub(p_i, row(r_j, e))
+        w_rel = sub(row(w_j, e), row(w_i, e))
+        rho = add(sub(row(v_j, e), row(v_i, e)), sub(cross(row(w_j, e), arm_j), cross(row(w_i, e), arm_i)))
+        if kind == 0:
+            delta = norm(d)
+            unit = scale(1.0 / positive(delta), d)
+            rate = dot(unit, rho)
+            f, k, v = law_at(m, delta, starts, piece_start, blocks, first_row)
+            b = damping[m]
+            damp = b * k * rate
+            sec = _secant(f, k, delta)
+            g_swing, couple, power_swing = _transverse(b * sec, rho, w_rel, d, unit, zero)
+            g = add(add(scale(sec, d), scale(damp, unit)), g_swing)
+            q_out[0, e], rate_out[0, e] = delta, rate
+            energy_out[e] = v
+            power_out[e] = -damp * rate + power_swing
+        elif kind <= 2:
+            axial = kind == 2
+            last = 2 if axial else 1
+            s_i = matvec(a_i, (frame_i[m, 0, 2], frame_i[m, 1, 2], frame_i[m, 2, 2]))
+            s_j = matvec(a_j, (frame_j[m, 0, 2], frame_j[m, 1, 2], frame_j[m, 2, 2]))
+            d_t = dot(d, s_j)
+            d_n = sub(d, scale(d_t, s_j))
+            delta_n = norm(d_n)
+            n_hat = scale(1.0 / positive(delta_n), d_n)
+            rate_n = dot(n_hat, rho)
+            c = cross(s_i, s_j)
+            sin_theta = norm(c)
+            theta = math.atan2(sin_theta, dot(s_i, s_j))
+            u_m = scale(1.0 / positive(sin_theta), c)
+            rate_theta = dot(u_m, w_rel)
+            f0, k0, v0 = law_at(m, delta_n, starts, piece_start, blocks, first_row)
+            fa, ka, va = law_at(last * n + m, theta, starts, piece_start, blocks, first_row)
+            b0, ba = damping[m], damping[last * n + m]
+            damp0, damp_a = b0 * k0 * rate_n, ba * ka * rate_theta
+            sec0, sec_a = _secant(f0, k0, delta_n), _secant(fa, ka, theta)
+            g_slide, couple, power_slide = _transverse(b0 * sec0, rho, w_rel, d, s_j, n_hat)
+            s_mean = add(s_i, s_j)
+            s_mean = scale(1.0 / norm(s_mean), s_mean)
+            swing = sub(sub(w_rel, scale(dot(s_mean, w_rel), s_mean)), scale(rate_theta, u_m))
+            c_swing = ba * sec_a
+            g = add(add(scale(sec0, d_n), scale(damp0, n_hat)), g_slide)
+            couple = add(couple, add(scale(fa + damp_a, u_m), scale(c_swing, swing)))
+            q_out[0, e], rate_out[0, e] = delta_n, rate_n
+            q_out[last, e], rate_out[last, e] = theta, rate_theta
+            energy = v0 + va
+            dissipated = damp0 * rate_n + damp_a * rate_theta
+            if axial:
+                rate_t = dot(s_j, rho)
+                f1, k1, v1 = law_at(n + m, d_t, starts, piece_start, blocks, first_row)
+                damp1 = damping[n + m] * k1 * rate_t
+                g = add(g, scale(f1 + damp1, s_j))
+                q_out[1, e], rate_out[1, e] = d_t, rate_t
+                energy = energy + v1
+                dissipated = dissipated + damp1 * rate_t
+            energy_out[e] = energy
+            power_out[e] = -dissipated + power_slide - c_swing * dot(swing, swing)
+        else:
+            c_i = matmul(a_i, mat(frame_i, m))
+            c_j = matmul(a_j, mat(frame_j, m))
+            u = matvec_t(c_j, d)
+            u_rate = matvec_t(c_j, rho)
+            phi, j_inv = log_map(matmul(transpose(c_i), c_j))
+            phi_rate = matvec(j_inv, matvec_t(c_j, w_rel))
+            load_u = [0.0, 0.0, 0.0]
+            load_phi = [0.0, 0.0, 0.0]
+            energy = 0.0
+            dissipated = 0.0
+            for c in range(6):
+                x = u[c] if c < 3 else phi[c - 3]
+                x_rate = u_rate[c] if c < 3 else phi_rate[c - 3]
+                f, k, v = law_at(c * n + m, x, starts, piece_start, blocks, first_row)
+                damp = damping[c * n + m] * k * x_rate
+                if c < 3:
+                    load_u[c] = f + damp
+                else:
+                    load_phi[c - 3] = f + damp
+                q_out[c, e], rate_out[c, e] = x, x_rate
+                energy += v
+                dissipated += damp * x_rate
+            g = matvec(c_j, (load_u[0], load_u[1], load_u[2]))
+            couple = matvec(c_j, matvec_t(j_inv, (load_phi[0], load_phi[1], load_phi[2])))
+            energy_out[e] = energy
+            power_out[e] = -dissipated
+        store(g_out, e, g)
+        store(ti_out, e, add(cross(arm_i, g), couple))
+        store(tj_out, e, sub(neg(cross(arm_j, g)), couple))
+
+
+# --- small vector algebra on stacks of 3-vectors (building the sets) ---
 
 def _cross(a, b):
     """Row-wise ``a × b`` for ``(n, 3)`` arrays."""
-    return (a[:, :, None] * b[:, None, :]).reshape(-1, 9) @ _CROSS
+    return np.cross(a, b)
 
 
 def _dot(a, b):
@@ -412,41 +450,9 @@ def _norm(a):
     return np.sqrt((a * a).sum(axis=1))
 
 
-def _positive(x):
-    """``x`` with zeros replaced by 1 (safe denominator for unit vectors that vanish at 0)."""
-    return np.where(x > 0.0, x, 1.0)
-
-
 def _matvec(a, x):
     """``a @ x`` row-wise: ``(n, 3, 3)``, ``(n, 3)`` → ``(n, 3)``."""
     return (a @ x[:, :, None])[:, :, 0]
-
-
-def _matvec_t(a, x):
-    """``aᵀ @ x`` row-wise: ``(n, 3, 3)``, ``(n, 3)`` → ``(n, 3)``."""
-    return (x[:, None, :] @ a)[:, 0, :]
-
-
-def _rotation_vector(r):
-    """Rotation vector ``φ`` of rotation matrices ``r = exp([φ]×)`` and ``J_r⁻¹(φ)``.
-
-    ``(sin θ/θ) φ = vee(r − rᵀ)/2``, ``cos θ = (tr r − 1)/2``, ``θ = atan2(sin θ, cos θ)``
-    (accurate for ``θ`` well below π). With ``ratio = θ/sin θ``,
-    ``β = (1 − ratio (1 + cos θ)/2)/θ²``; below ``θ = 10⁻²`` its series ``1/12 + θ²/720``
-    (the omitted ``θ⁴/30240`` changes ``β θ²`` by less than 10⁻¹⁶).
-    """
-    log = r.reshape(-1, 9) @ _LOG_MAP
-    w, cos_theta = log[:, :3], log[:, 3] - 0.5
-    sin_theta = _norm(w)
-    theta = np.arctan2(sin_theta, cos_theta)
-    ratio = theta / _positive(sin_theta)  # w = 0 where sin θ = 0, so φ = 0 there
-    phi = ratio[:, None] * w
-    theta2 = theta * theta
-    small = theta < 1e-2
-    beta = np.where(small, 1.0 / 12.0 + theta2 / 720.0,
-                    (1.0 - 0.5 * (1.0 + cos_theta) * ratio) / np.where(small, 1.0, theta2))
-    skew = (phi @ _SKEW).reshape(-1, 3, 3)
-    return phi, _EYE + 0.5 * skew + beta[:, None, None] * (skew @ skew)
 
 
 def _array(value, shape, name):
@@ -460,7 +466,7 @@ def _array(value, shape, name):
 
 def _rotations(value, n, name):
     a = _array(value, (n, 3, 3), name)
-    error = np.abs(np.swapaxes(a, 1, 2) @ a - _EYE).max(axis=(1, 2))
+    error = np.abs(np.swapaxes(a, 1, 2) @ a - np.eye(3)).max(axis=(1, 2))
     for m in np.flatnonzero((error > 1e-9) | (np.linalg.det(a) < 0)):
         raise ValueError(f"{name}[{m}] is not a rotation matrix (|AᵀA − I| = {error[m]:.1e})")
     return a

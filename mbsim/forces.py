@@ -34,7 +34,6 @@ import numpy as np
 
 from mbsim import bushings
 from mbsim.curves import Curves
-from mbsim.laws import LawSet
 from mbsim.motion import motion_values
 from mbsim.rotations import cross, dot, twist_angle
 from mbsim.state import Kinematics
@@ -315,42 +314,22 @@ class BushingForces:
 
     def __post_init__(self):
         _pair_bodies(self)
-        object.__setattr__(self, "_tiles", {})
 
     @property
     def names(self) -> tuple[str, ...]:
         return self.bset.names
 
-    def _tiled(self, copies: int) -> bushings.BushingSet:
-        """The set repeated ``copies`` times (to evaluate a batch of states in one call)."""
-        if copies not in self._tiles:
-            b = self.bset
-            comps = bushings.COMPONENTS[b.kind]
-            self._tiles[copies] = bushings.BushingSet(
-                b.kind, b.names * copies, np.tile(b.point_i, (copies, 1)), np.tile(b.point_j, (copies, 1)),
-                np.tile(b.frame_i, (copies, 1, 1)), np.tile(b.frame_j, (copies, 1, 1)),
-                {c: LawSet.concatenate([b.laws[c]] * copies) for c in comps},
-                {c: np.tile(b.damping[c], copies) for c in comps})
-        return self._tiles[copies]
-
     def evaluate(self, kin) -> bushings.BushingLoads:
+        """Bushing loads at a state or a batch of states (leading axes of ``kin``)."""
         bi, bj = self.body_i, self.body_j
-        batch = kin.batch
-        copies = int(np.prod(batch)) if batch else 1
-        bset = self.bset if not batch else self._tiled(copies)
-
-        def take(x, idx):
-            y = x[..., idx, :] if x.ndim == len(batch) + 2 else x[..., idx, :, :]
-            return y.reshape((-1,) + y.shape[len(batch) + 1:])
-
-        return bushings.evaluate(bset, take(kin.A, bi), take(kin.r, bi), take(kin.v, bi), take(kin.w, bi),
-                                 take(kin.A, bj), take(kin.r, bj), take(kin.v, bj), take(kin.w, bj))
+        return bushings.evaluate(self.bset, kin.A[..., bi, :, :], kin.r[..., bi, :], kin.v[..., bi, :],
+                                 kin.w[..., bi, :], kin.A[..., bj, :, :], kin.r[..., bj, :],
+                                 kin.v[..., bj, :], kin.w[..., bj, :])
 
     def loads(self, kin, t):
         out = self.evaluate(kin)
-        shape = kin.batch + (len(self.names), 3)
-        return (np.concatenate([out.force_i.reshape(shape), out.force_j.reshape(shape)], axis=-2),
-                np.concatenate([out.torque_i.reshape(shape), out.torque_j.reshape(shape)], axis=-2))
+        return (np.concatenate([out.force_i, out.force_j], axis=-2),
+                np.concatenate([out.torque_i, out.torque_j], axis=-2))
 
     def energy(self, kin, t):
         return float(np.sum(self.evaluate(kin).energy))
@@ -361,8 +340,7 @@ class BushingForces:
     def report(self, kin, t):
         """Energy and deformation outputs from one kernel evaluation (a state or a batch)."""
         out = self.evaluate(kin)
-        shape = kin.batch + (len(self.names),)
-        energy = np.sum(out.energy.reshape(shape), axis=-1)
+        energy = np.sum(out.energy, axis=-1)
         return (energy if kin.batch else float(energy),
-                {f"{b}.{key}": values.reshape(shape)[..., m] for key, values in out.deformations.items()
+                {f"{b}.{key}": values[..., m] for key, values in out.deformations.items()
                  for m, b in enumerate(self.names)})

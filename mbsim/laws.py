@@ -17,23 +17,55 @@ extrapolation piece, ``c0 = f_N, c1 = k_N, c2 = c3 = 0``. ``V(b)`` accumulates t
 interval integrals ``h (f_i + f_{i+1})/2 + h² (k_i − k_{i+1})/12``.
 
 For speed (this runs at every right-hand-side evaluation) the pieces of all laws are stored
-in one padded table: locating the piece of every entry is one comparison against the padded
-piece starts, and ``(F, K, V)`` of all entries is one batched product of the gathered 3×5
-coefficient blocks with ``(1, s, s², s³, s⁴)``. Nothing loops over laws.
+in one padded table, and :func:`law_at` — compiled, callable from other compiled kernels —
+locates the piece of a deformation among the sorted piece starts of its law and evaluates the
+three polynomials of ``(1, s, s², s³, s⁴)``.
 
 Units are those of the laws: x in m or rad, F in N or N·m, K in N/m or N·m/rad, V in J.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from fecharac.table import StiffnessLaw
+from numba import njit
 
-_POWERS = np.arange(5.0)
+from fecharac.table import StiffnessLaw
+from mbsim.kernels.vec3 import JIT
+
+
+@njit(**JIT)
+def law_at(m, x, starts, piece_start, blocks, first_row):
+    """``(F, K, V)`` of law m at ``x`` (see the module docstring; arrays of a :class:`LawSet`).
+
+    The piece is ``j = #{starts[m] ≤ |x|}`` (the starts are sorted, padding +inf); with
+    ``s = |x| − piece_start[row]`` each of F, K, V is ``Σ_p blocks[row, ·, p] s^p``;
+    ``F`` takes the sign of x (odd law), K and V are even.
+    """
+    a = abs(x)
+    j = 0
+    while j < starts.shape[1] and a >= starts[m, j]:
+        j += 1
+    row = first_row[m] + j
+    s = a - piece_start[row]
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    c = blocks[row]
+    f = c[0, 0] + c[0, 1] * s + c[0, 2] * s2 + c[0, 3] * s3 + c[0, 4] * s4
+    k = c[1, 0] + c[1, 1] * s + c[1, 2] * s2 + c[1, 3] * s3 + c[1, 4] * s4
+    v = c[2, 0] + c[2, 1] * s + c[2, 2] * s2 + c[2, 3] * s3 + c[2, 4] * s4
+    return math.copysign(f, x), k, v
+
+
+@njit(**JIT)
+def _values(x, starts, piece_start, blocks, first_row, f, k, v):
+    for m in range(x.shape[0]):
+        f[m], k[m], v[m] = law_at(m, x[m], starts, piece_start, blocks, first_row)
 
 
 @dataclass(frozen=True)
@@ -150,12 +182,12 @@ class LawSet:
 
     def values(self, x) -> LawValues:
         """Force, tangent and energy of law m at ``x[m]``, ``x`` of shape ``(n,)``."""
-        x = np.asarray(x, dtype=float)
-        a = np.abs(x)
-        row = (a[:, None] >= self.starts).sum(axis=1) + self.first_row
-        s = a - self.piece_start.take(row)
-        fkv = self.blocks.take(row, axis=0) @ (s[:, None] ** _POWERS)[:, :, None]
-        return LawValues(x, np.copysign(fkv[:, 0, 0], x), fkv[:, 1, 0], fkv[:, 2, 0])
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != self.reach.shape:
+            raise ValueError(f"need one deformation per law, shape {self.reach.shape}, got {x.shape}")
+        f, k, v = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+        _values(x, self.starts, self.piece_start, self.blocks, self.first_row, f, k, v)
+        return LawValues(x, f, k, v)
 
     def force(self, x) -> np.ndarray:
         """``F_m(x_m)`` for ``x`` of shape ``(n,)``."""

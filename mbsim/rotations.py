@@ -16,7 +16,12 @@ A small body-frame rotation ``δπ'`` changes a body-fixed vector ``a = A a'`` b
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
+
+from mbsim.kernels.vec3 import JIT
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
@@ -219,3 +224,35 @@ def twist_angle(f_i: np.ndarray, g_i: np.ndarray, f_j: np.ndarray):
     grad_i = cs * cross(g_i, f_j) - sn * cross(f_i, f_j)
     grad_j = -grad_i
     return theta, grad_i, grad_j
+
+
+@njit(**JIT)
+def log_map(r):
+    """Rotation vector ``φ`` of a rotation matrix ``r = exp([φ]×)`` and the inverse right Jacobian
+    ``J_r⁻¹(φ) = I + ½[φ]× + β [φ]×²`` (compiled; ``r`` and ``J_r⁻¹`` as tuples of rows).
+
+    ``(sin θ/θ) φ = vee(r − rᵀ)/2``, ``cos θ = (tr r − 1)/2``, ``θ = atan2(sin θ, cos θ)``
+    (accurate for ``θ`` well below π). With ``ratio = θ/sin θ``,
+    ``β = 1/θ² − (1 + cos θ)/(2 θ sin θ) = (1 − ratio (1 + cos θ)/2)/θ²``; below ``θ = 10⁻²``
+    its series ``1/12 + θ²/720`` (the omitted ``θ⁴/30240`` changes ``β θ²`` by less than 10⁻¹⁶).
+    ``φ̇ = J_r⁻¹(φ) ω_rel`` for a relative angular velocity ``ω_rel`` in the rotated frame.
+    """
+    w0 = 0.5 * (r[2][1] - r[1][2])
+    w1 = 0.5 * (r[0][2] - r[2][0])
+    w2 = 0.5 * (r[1][0] - r[0][1])
+    cos_theta = 0.5 * (r[0][0] + r[1][1] + r[2][2]) - 0.5
+    sin_theta = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    theta = math.atan2(sin_theta, cos_theta)
+    ratio = theta / (sin_theta if sin_theta > 0.0 else 1.0)   # w = 0 where sin θ = 0: φ = 0
+    x, y, z = ratio * w0, ratio * w1, ratio * w2
+    theta2 = theta * theta
+    if theta < 1e-2:
+        beta = 1.0 / 12.0 + theta2 / 720.0
+    else:
+        beta = (1.0 - 0.5 * (1.0 + cos_theta) * ratio) / theta2
+    # [φ]× = ((0, −z, y), (z, 0, −x), (−y, x, 0)); [φ]×² = φ φᵀ − |φ|² I
+    n2 = x * x + y * y + z * z
+    j_inv = ((1.0 + beta * (x * x - n2), -0.5 * z + beta * x * y, 0.5 * y + beta * x * z),
+             (0.5 * z + beta * y * x, 1.0 + beta * (y * y - n2), -0.5 * x + beta * y * z),
+             (-0.5 * y + beta * z * x, 0.5 * x + beta * z * y, 1.0 + beta * (z * z - n2)))
+    return (x, y, z), j_inv
