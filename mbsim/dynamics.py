@@ -17,9 +17,11 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from mbsim import rotations
 from mbsim.joints.types import JointTable
+from mbsim.kernels.vec3 import JIT
 from mbsim.model import Model
 from mbsim.state import Kinematics, State, kinematics
 
@@ -80,7 +82,12 @@ class Equations:
             slots.append(row + np.arange(nj * s.n_eq).reshape(nj, s.n_eq))
             row += nj * s.n_eq
         object.__setattr__(self, "_slots", tuple(slots))
-        object.__setattr__(self, "_joints", JointTable.pack(m.joint_sets))
+        table = JointTable.pack(m.joint_sets)
+        object.__setattr__(self, "_joints", table)
+        owner = np.repeat(np.arange(table.body_i.size), [s.n_eq for s in m.joint_sets
+                                                          for _ in s.names])
+        object.__setattr__(self, "_row_cols", np.ascontiguousarray(
+            np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
         bodies = [np.where(np.asarray(e.bodies) < 0, n, e.bodies) for e in m.elements]
         allb = np.concatenate(bodies) if bodies else np.zeros(0, dtype=int)
         scatter = np.zeros((n + 1, allb.size))
@@ -136,22 +143,21 @@ class Equations:
         if self.nc == 0:
             return (a0, np.zeros(batch + (0,))) + (((0.0, 0.0),) if violations else ())
         c = self.constraints(kin, t)
-        uf = u.reshape(batch + (6 * self.n, 1))
-        vel = (c.jac @ uf)[..., 0] - c.nu
-        rhs = c.gamma
-        if stabilize:
-            rhs = rhs - 2.0 * self.alpha * vel - self.beta**2 * c.phi
-        jm = self.inverse_mass_times(c.jac.reshape(batch + (self.nc, self.n, 6))).reshape(c.jac.shape)
-        schur = jm @ np.swapaxes(c.jac, -1, -2)
-        b = (c.jac @ a0.reshape(batch + (6 * self.n, 1)))[..., 0] - rhs
-        try:
-            lam = np.linalg.solve(schur, b[..., None])[..., 0]
-        except np.linalg.LinAlgError:
+        nb = int(np.prod(batch))
+        udot = np.empty((nb, 6 * self.n))
+        lam = np.empty((nb, self.nc))
+        worst = np.zeros(2)
+        ok = _schur_solve(np.ascontiguousarray(a0.reshape(nb, -1)), c.jac.reshape(nb, self.nc, -1),
+                          c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
+                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
+                          self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
+                          self.beta**2 if stabilize else 0.0, udot, lam, worst)
+        if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
-                                      "singular configuration)") from None
-        udot = a0 - (np.swapaxes(jm, -1, -2) @ lam[..., None])[..., 0].reshape(a0.shape)
+                                      "singular configuration)")
+        udot, lam = udot.reshape(a0.shape), lam.reshape(batch + (self.nc,))
         if violations:
-            return udot, lam, (float(np.max(np.abs(c.phi))), float(np.max(np.abs(vel))))
+            return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -222,6 +228,91 @@ class Equations:
         if not kin.batch:
             return float(energy), {k: float(x) for k, x in out.items()}
         return energy, out
+
+
+PIVOT_TOLERANCE = 1e-13
+"""A Cholesky pivot of the Schur complement below this fraction of its diagonal entry means the
+constraint Jacobian has lost rank."""
+
+
+@njit(**JIT)
+def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, inv_mass, inv_inertia, two_alpha, beta2,
+                 udot, lam, worst):
+    """Constrained accelerations of B states through the Schur complement (module docstring).
+
+    ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six
+    columns starting at ``row_cols[p]`` (``-1``: none); ``u`` (B, 6n). With
+    ``ν_e = Φ_q u − ν``, ``γ_s = γ − 2α ν_e − β² Φ`` (``two_alpha = 2α``, ``beta2 = β²``, 0 without
+    stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) is factored by Cholesky and
+    ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``, ``lam`` and
+    ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
+    :data:`PIVOT_TOLERANCE` of its diagonal).
+    """
+    nc = jac.shape[1]
+    jm = np.zeros((nc, 2, 6))
+    schur = np.empty((nc, nc))
+    rhs = np.empty(nc)
+    for b in range(a0.shape[0]):
+        for p in range(nc):
+            vel = -nu[b, p]
+            proj = 0.0
+            for h in range(2):
+                c = row_cols[p, h]
+                if c < 0:
+                    continue
+                body = c // 6
+                for k in range(6):
+                    vel += jac[b, p, c + k] * u[b, c + k]
+                    proj += jac[b, p, c + k] * a0[b, c + k]
+                for k in range(3):
+                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
+                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
+                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
+                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+            worst[0] = max(worst[0], abs(phi[b, p]))
+            worst[1] = max(worst[1], abs(vel))
+            rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
+        for p in range(nc):
+            for q in range(p + 1):
+                total = 0.0
+                for h in range(2):
+                    c = row_cols[p, h]
+                    if c < 0:
+                        continue
+                    for hq in range(2):
+                        if row_cols[q, hq] == c:
+                            for k in range(6):
+                                total += jm[p, h, k] * jac[b, q, c + k]
+                schur[p, q] = total
+        for p in range(nc):                     # Cholesky S = L Lᵀ, L in the lower triangle
+            diag = schur[p, p]
+            for k in range(p):
+                schur[p, p] -= schur[p, k] * schur[p, k]
+            if not schur[p, p] > PIVOT_TOLERANCE * diag:
+                return False
+            schur[p, p] = np.sqrt(schur[p, p])
+            for q in range(p + 1, nc):
+                for k in range(p):
+                    schur[q, p] -= schur[q, k] * schur[p, k]
+                schur[q, p] /= schur[p, p]
+        for p in range(nc):                     # L y = rhs
+            for k in range(p):
+                rhs[p] -= schur[p, k] * rhs[k]
+            rhs[p] /= schur[p, p]
+        for p in range(nc - 1, -1, -1):         # Lᵀ λ = y
+            for k in range(p + 1, nc):
+                rhs[p] -= schur[k, p] * rhs[k]
+            rhs[p] /= schur[p, p]
+        for k in range(a0.shape[1]):
+            udot[b, k] = a0[b, k]
+        for p in range(nc):
+            lam[b, p] = rhs[p]
+            for h in range(2):
+                c = row_cols[p, h]
+                if c >= 0:
+                    for k in range(6):
+                        udot[b, c + k] -= jm[p, h, k] * rhs[p]
+    return True
 
 
 def _element_loads(element, kin: Kinematics, t):

@@ -256,3 +256,39 @@ def log_map(r):
              (0.5 * z + beta * y * x, 1.0 + beta * (y * y - n2), -0.5 * x + beta * y * z),
              (-0.5 * y + beta * z * x, 0.5 * x + beta * z * y, 1.0 + beta * (z * z - n2)))
     return (x, y, z), j_inv
+
+
+@njit(**JIT)
+def body_kinematics(q, u, r, a, v, w, w_body):
+    """Per-body kinematics of B states (compiled): from ``q`` (B, n, 7) and ``u`` (B, n, 6) fill
+    ``r, v, w, w_body`` (B, n + 1, 3) and ``a`` (B, n + 1, 3, 3) — CoM, rotation ``A(p/|p|)``
+    (component form of :func:`rotation_matrix`), CoM velocity, global ``ω = A ω'`` and ``ω'``;
+    row n is the ground (identity rotation, zero position and velocities)."""
+    n = q.shape[1]
+    for b in range(q.shape[0]):
+        for k in range(n):
+            size = math.sqrt(q[b, k, 3] ** 2 + q[b, k, 4] ** 2 + q[b, k, 5] ** 2 + q[b, k, 6] ** 2)
+            e0, e1, e2, e3 = q[b, k, 3] / size, q[b, k, 4] / size, q[b, k, 5] / size, q[b, k, 6] / size
+            d = 2.0 * e0 * e0 - 1.0
+            a[b, k, 0, 0] = d + 2.0 * e1 * e1
+            a[b, k, 1, 1] = d + 2.0 * e2 * e2
+            a[b, k, 2, 2] = d + 2.0 * e3 * e3
+            a[b, k, 0, 1] = 2.0 * (e1 * e2 - e0 * e3)
+            a[b, k, 1, 0] = 2.0 * (e1 * e2 + e0 * e3)
+            a[b, k, 0, 2] = 2.0 * (e1 * e3 + e0 * e2)
+            a[b, k, 2, 0] = 2.0 * (e1 * e3 - e0 * e2)
+            a[b, k, 1, 2] = 2.0 * (e2 * e3 - e0 * e1)
+            a[b, k, 2, 1] = 2.0 * (e2 * e3 + e0 * e1)
+            for c in range(3):
+                r[b, k, c] = q[b, k, c]
+                v[b, k, c] = u[b, k, c]
+                w_body[b, k, c] = u[b, k, 3 + c]
+            for c in range(3):
+                w[b, k, c] = a[b, k, c, 0] * u[b, k, 3] + a[b, k, c, 1] * u[b, k, 4] + a[b, k, c, 2] * u[b, k, 5]
+        for c in range(3):
+            r[b, n, c] = 0.0
+            v[b, n, c] = 0.0
+            w[b, n, c] = 0.0
+            w_body[b, n, c] = 0.0
+            for c2 in range(3):
+                a[b, n, c, c2] = 1.0 if c == c2 else 0.0

@@ -96,17 +96,15 @@ def kinematics(q: np.ndarray, u: np.ndarray) -> Kinematics:
     states; Euler parameters are normalised first. Arrays get ``n + 1`` rows (ground last)."""
     n = q.shape[-2]
     batch = q.shape[:-2]
-    r = np.zeros(batch + (n + 1, 3))
-    r[..., :n, :] = q[..., :3]
-    a = np.empty(batch + (n + 1, 3, 3))
-    a[..., :n, :, :] = rotations.rotation_matrix(rotations.normalize(q[..., 3:]))
-    a[..., n, :, :] = np.eye(3)
-    v = np.zeros(batch + (n + 1, 3))
-    v[..., :n, :] = u[..., :3]
-    wb = np.zeros(batch + (n + 1, 3))
-    wb[..., :n, :] = u[..., 3:]
-    w = (a @ wb[..., None])[..., 0]
-    return Kinematics(r, a, v, w, wb)
+    qf = np.ascontiguousarray(q, dtype=float).reshape(-1, n, 7)
+    uf = np.ascontiguousarray(u, dtype=float).reshape(-1, n, 6)
+    nb = qf.shape[0]
+    r, v, w, wb = (np.empty((nb, n + 1, 3)) for _ in range(4))
+    a = np.empty((nb, n + 1, 3, 3))
+    rotations.body_kinematics(qf, uf, r, a, v, w, wb)
+    rows = batch + (n + 1,)
+    return Kinematics(r.reshape(rows + (3,)), a.reshape(rows + (3, 3)), v.reshape(rows + (3,)),
+                      w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
 
 
 def displaced(q: np.ndarray, dx: np.ndarray) -> np.ndarray:
