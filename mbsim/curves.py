@@ -3,7 +3,7 @@
 Law m is given by knots ``x_m`` (strictly increasing) and values ``f_m``; it is linear between knots
 and extrapolated linearly with the end slopes. A linear law ``F = k x`` is the two-knot table
 ``x = (−1, 1)``, ``f = (−k, k)``. Tables of different length are padded with ``+inf`` knots so that
-all n laws evaluate at once: interval index = (number of knots ≤ x) − 1, clipped per law.
+all n laws evaluate at once: interval index = (number of knots ≤ x) − 1, clipped per law (compiled lookup, the knots being sorted).
 ``energy(x) = ∫_0^x F(s) ds`` (exact for the piecewise-linear law).
 """
 
@@ -12,6 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from mbsim.kernels.vec3 import JIT
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,35 +51,50 @@ class Curves:
             cum[m, x.size:] = c[-1]
             last[m] = x.size - 1
         curves = cls(xs, fs, last, cum, np.zeros(n))
-        object.__setattr__(curves, "zero", curves._integral(np.zeros(n)))
+        object.__setattr__(curves, "zero", curves.energy(np.zeros(n)))
         return curves
 
     @classmethod
     def linear(cls, slopes) -> "Curves":
         return cls.from_tables([((-1.0, 1.0), (-s, s)) for s in np.atleast_1d(slopes)])
 
-    def _segment(self, x):
-        rows = np.arange(self.x.shape[0])
-        idx = np.clip(np.sum(x[..., None] >= self.x, axis=-1) - 1, 0, self.last - 1)
-        x0, x1 = self.x[rows, idx], self.x[rows, idx + 1]
-        f0, f1 = self.f[rows, idx], self.f[rows, idx + 1]
-        slope = (f1 - f0) / (x1 - x0)
-        return rows, idx, x0, f0, slope
+    def _evaluate(self, x):
+        """``(F, dF/dx, ∫_0^x F)`` at x of shape (..., n) (compiled, :func:`_curve_values`)."""
+        x = np.asarray(x, dtype=float)
+        xf = np.ascontiguousarray(np.broadcast_to(x, np.broadcast_shapes(x.shape, self.last.shape)))
+        flat = xf.reshape(-1)
+        f, k, v = np.empty_like(flat), np.empty_like(flat), np.empty_like(flat)
+        _curve_values(flat, self.x, self.f, self.last, self.cum, self.zero, f, k, v)
+        return f.reshape(xf.shape), k.reshape(xf.shape), v.reshape(xf.shape)
 
     def force(self, x: np.ndarray) -> np.ndarray:
         """``F_m(x_m)`` for x of shape (..., n) (leading axes: a batch of states)."""
-        _, _, x0, f0, slope = self._segment(x)
-        return f0 + slope * (x - x0)
+        return self._evaluate(x)[0]
 
     def tangent(self, x: np.ndarray) -> np.ndarray:
         """``dF_m/dx`` at x (the slope of the segment; right slope at a knot)."""
-        return self._segment(x)[4]
-
-    def _integral(self, x):
-        rows, idx, x0, f0, slope = self._segment(x)
-        dx = x - x0
-        return self.cum[rows, idx] + f0 * dx + 0.5 * slope * dx * dx
+        return self._evaluate(x)[1]
 
     def energy(self, x: np.ndarray) -> np.ndarray:
         """``∫_0^x F_m(s) ds`` (J)."""
-        return self._integral(x) - self.zero
+        return self._evaluate(x)[2]
+
+
+@njit(**JIT)
+def _curve_values(x, knots, values, last, cum, zero, f, k, v):
+    """Entry e uses law ``m = e mod n``: segment ``i = clip(#{knots ≤ x} − 1, 0, last − 1)``,
+    slope ``k = (f_{i+1} − f_i)/(x_{i+1} − x_i)``, ``F = f_i + k (x − x_i)`` and
+    ``∫_0^x F = cum_i + f_i (x − x_i) + ½ k (x − x_i)² − zero`` (``zero`` = ∫ from knot 0 to 0,
+    0 while it is being computed)."""
+    n = last.shape[0]
+    for e in range(x.shape[0]):
+        m = e % n
+        i = 0
+        while i < knots.shape[1] and x[e] >= knots[m, i]:
+            i += 1
+        i = min(max(i - 1, 0), last[m] - 1)
+        slope = (values[m, i + 1] - values[m, i]) / (knots[m, i + 1] - knots[m, i])
+        dx = x[e] - knots[m, i]
+        f[e] = values[m, i] + slope * dx
+        k[e] = slope
+        v[e] = cum[m, i] + values[m, i] * dx + 0.5 * slope * dx * dx - zero[m]
