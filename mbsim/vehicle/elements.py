@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mbsim.rotations import cross as _cross
 from mbsim.state import Kinematics
 from mbsim.vehicle import tire as tyre
 from mbsim.vehicle.road import Road
-from mbsim.vehicle.tire import _cross
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,12 +17,16 @@ File format: ``docs/vehicle.md`` (section "Road files"); examples in ``data/road
 
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
+
+from mbsim.kernels.vec3 import JIT
 
 ROAD_KEYS = ("name", "length", "settling_distance", "lateral_ramp")
 BUMP_KEYS = ("x_start", "length", "height", "y_min", "y_max")
@@ -80,45 +84,50 @@ class Road:
         cols = np.array([[u.x_start, u.length, u.height, u.y_min, u.y_max] for u in b]).reshape(-1, 5)
         object.__setattr__(self, "_cols", cols)
 
-    def _columns(self, x):
-        """Columns of the bumps whose x range meets that of the points ``x`` (others add 0)."""
-        c = self._cols
-        if c.shape[0] == 0 or x.size == 0:
-            return None
-        near = (c[:, 0] <= x.max()) & (c[:, 0] + c[:, 1] >= x.min())
-        if not near.any():
-            return None
-        return c[near].T
-
     def height_and_gradient(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``z``, ``∂z/∂x`` and ``∂z/∂y`` at the points (x, y) (any equal shapes; m, –, –)."""
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        cols = self._columns(x)
-        if cols is None:
-            zero = np.zeros(np.broadcast(x, y).shape)
-            return zero, zero.copy(), zero.copy()
-        x0, L, h, ylo, yhi = cols
-        xe, ye = x[..., None], y[..., None]
-        phase = 2.0 * np.pi * (xe - x0) / L
-        on = (xe >= x0) & (xe <= x0 + L)
-        f = np.where(on, 0.5 * (1.0 - np.cos(phase)), 0.0)
-        df = np.where(on, np.pi / L * np.sin(phase), 0.0)
-        w = self.lateral_ramp
-        s_hi, s_lo = ye - yhi, ylo - ye            # distance outside the band (> 0 outside)
-        s = np.maximum(np.maximum(s_hi, s_lo), 0.0)
-        ramp = s < w
-        g = np.where(ramp, 0.5 * (1.0 + np.cos(np.pi * np.minimum(s, w) / w)), 0.0)
-        dg_ds = np.where(ramp & (s > 0.0), -0.5 * np.pi / w * np.sin(np.pi * np.minimum(s, w) / w), 0.0)
-        ds_dy = np.where(s_hi > 0.0, 1.0, np.where(s_lo > 0.0, -1.0, 0.0))
-        z = np.sum(h * f * g, axis=-1)
-        zx = np.sum(h * df * g, axis=-1)
-        zy = np.sum(h * f * dg_ds * ds_dy, axis=-1)
-        return z, zx, zy
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        xf, yf = np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1)
+        z, zx, zy = np.empty_like(xf), np.empty_like(xf), np.empty_like(xf)
+        _surface_points(xf, yf, self._cols, self.lateral_ramp, z, zx, zy)
+        return z.reshape(x.shape), zx.reshape(x.shape), zy.reshape(x.shape)
 
     def height(self, x, y) -> np.ndarray:
         """Road height ``z(x, y)`` (m)."""
         return self.height_and_gradient(x, y)[0]
+
+
+@njit(**JIT)
+def surface(x, y, cols, ramp_width):
+    """``(z, ∂z/∂x, ∂z/∂y)`` at one point (compiled, callable from other kernels): the module
+    docstring's sum over the bumps ``cols`` (rows ``x_b, L_b, h_b, y_min, y_max``) with lateral
+    fade-out width ``w = ramp_width``; with ``s`` the distance outside the band,
+    ``∂g/∂y = −(π/2w) sin(π s/w) ∂s/∂y`` for ``0 < s < w``."""
+    z = zx = zy = 0.0
+    for b in range(cols.shape[0]):
+        x0, length, h, ylo, yhi = cols[b, 0], cols[b, 1], cols[b, 2], cols[b, 3], cols[b, 4]
+        if x < x0 or x > x0 + length:
+            continue
+        phase = 2.0 * np.pi * (x - x0) / length
+        f = 0.5 * (1.0 - math.cos(phase))
+        df = np.pi / length * math.sin(phase)
+        s_hi, s_lo = y - yhi, ylo - y
+        s = max(max(s_hi, s_lo), 0.0)
+        if s >= ramp_width:
+            continue
+        g = 0.5 * (1.0 + math.cos(np.pi * s / ramp_width))
+        dg_ds = -0.5 * np.pi / ramp_width * math.sin(np.pi * s / ramp_width) if s > 0.0 else 0.0
+        ds_dy = 1.0 if s_hi > 0.0 else (-1.0 if s_lo > 0.0 else 0.0)
+        z += h * f * g
+        zx += h * df * g
+        zy += h * f * dg_ds * ds_dy
+    return z, zx, zy
+
+
+@njit(**JIT)
+def _surface_points(x, y, cols, ramp_width, z, zx, zy):
+    for k in range(x.shape[0]):
+        z[k], zx[k], zy[k] = surface(x[k], y[k], cols, ramp_width)
 
 
 def _number(path, key, value, *, positive=False, nonnegative=False) -> float:

@@ -47,13 +47,14 @@ No self-aligning moment, no combined-slip reduction (the ride runs straight; doc
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
-from mbsim.vehicle.road import Road
-
-E_Z = np.array([0.0, 0.0, 1.0])
+from mbsim.kernels.vec3 import JIT, add, cross, dot, norm, row, scale, store, sub
+from mbsim.vehicle.road import Road, surface
 
 
 @dataclass(frozen=True)
@@ -131,74 +132,84 @@ class TireForces:
     normal: np.ndarray       # (n, 3) effective road normal
 
 
-def _cross(a, b):
-    """Row-wise ``a × b`` for (..., 3) arrays (explicit components: much cheaper than np.cross)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _dot(a, b):
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def _unit(v):
-    return v / np.sqrt(_dot(v, v))[..., None]
-
-
-def effective_road(tires: TireSet, road: Road, centre, heading):
-    """Effective height ``z_e`` (..., n) and gradient ``(∂z_e/∂x, ∂z_e/∂y)`` (..., n, 2) under
-    each wheel."""
-    px = centre[..., 0:1] + tires.offsets * heading[..., 0:1]
-    py = centre[..., 1:2] + tires.offsets * heading[..., 1:2]
-    z, zx, zy = road.height_and_gradient(px, py)
-    w = tires.weights
-    return np.sum(w * z, axis=-1), np.stack([np.sum(w * zx, axis=-1), np.sum(w * zy, axis=-1)], axis=-1)
-
-
 def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireForces:
     """Tyre forces for wheel centres ``centre`` (..., n, 3), unit spin axes ``axis`` (pointing
     left for forward rolling with ω·a > 0), centre velocities ``velocity`` and angular velocities
-    ``omega`` (all (..., n, 3), global)."""
+    ``omega`` (all (..., n, 3), global). Compiled: :func:`_tire_kernel`."""
     c = np.asarray(centre, dtype=float)
-    a = np.asarray(axis, dtype=float)
-    v = np.asarray(velocity, dtype=float)
-    w = np.asarray(omega, dtype=float)
-    heading = _unit(_cross(a, E_Z[None, :]))
-    z_e, grad = effective_road(tires, road, c, heading)
-    n = _unit(np.stack([-grad[..., 0], -grad[..., 1], np.ones(grad.shape[:-1])], axis=-1))
-    r_hat = _unit(n - _dot(n, a)[..., None] * a)
-    cos_rn = _dot(r_hat, n)
-    dist = (c[..., 2] - z_e) * n[..., 2]
-    R = tires.radius
-    deflection = R * cos_rn - dist
-    rho = dist / cos_rn
-    point = c - rho[..., None] * r_hat
-    rate = -n[..., 2] * (v[..., 2] - grad[..., 0] * v[..., 0] - grad[..., 1] * v[..., 1])
-    touching = deflection > 0.0
-    dplus = np.where(touching, deflection, 0.0)
-    ramp = np.minimum(dplus / tires.damping_ramp, 1.0)
-    fz = np.where(touching, np.maximum(0.0, tires.vertical_stiffness * dplus
-                                       + tires.vertical_damping * ramp * rate), 0.0)
-    e_x = _unit(_cross(a, n))
-    e_y = _cross(n, e_x)
-    r_e = R - dplus / 3.0
-    v_x = _dot(v, e_x)
-    spin = _dot(w, a)
-    arm = point - c
-    v_point = v + _cross(w, arm)
-    big_v = np.sqrt(v_x**2 + tires.low_speed**2)
-    kappa = (spin * r_e - v_x) / big_v
-    alpha = np.arctan(_dot(v_point, e_y) / big_v)
-    mu = tires.friction
-    b_x = tires.slip_stiffness / (tires.shape_longitudinal * mu)
-    b_y = tires.cornering_stiffness / (tires.shape_lateral * mu)
-    fx = mu * fz * np.sin(tires.shape_longitudinal * np.arctan(b_x * kappa))
-    fy = -mu * fz * np.sin(tires.shape_lateral * np.arctan(b_y * alpha))
-    force = fz[..., None] * n + fx[..., None] * e_x + fy[..., None] * e_y
-    resist = -tires.rolling_resistance * fz * rho * np.tanh(spin * r_e / tires.low_speed)
-    moment = _cross(arm, force) + resist[..., None] * a
+    shape = c.shape[:-1]
+    flat = [np.ascontiguousarray(x, dtype=float).reshape(-1, 3) for x in (centre, axis, velocity, omega)]
+    total = flat[0].shape[0]
+    vectors = [np.empty((total, 3)) for _ in range(4)]
+    scalars = [np.empty(total) for _ in range(7)]
+    params = np.stack([tires.radius, tires.vertical_stiffness, tires.vertical_damping, tires.damping_ramp,
+                       tires.friction, tires.rolling_resistance, tires.cornering_stiffness,
+                       tires.slip_stiffness, tires.shape_lateral, tires.shape_longitudinal,
+                       tires.low_speed], axis=1)
+    _tire_kernel(*flat, params, tires.offsets, tires.weights, road._cols, road.lateral_ramp,
+                 *vectors, *scalars)
+    force, moment, point, normal = (x.reshape(shape + (3,)) for x in vectors)
+    fz, fx, fy, deflection, kappa, alpha, r_e = (x.reshape(shape) for x in scalars)
     return TireForces(force=force, moment=moment, fz=fz, fx=fx, fy=fy, deflection=deflection,
-                      kappa=kappa, alpha=alpha, rolling_radius=r_e, point=point, normal=n)
+                      kappa=kappa, alpha=alpha, rolling_radius=r_e, point=point, normal=normal)
+
+
+@njit(**JIT)
+def _unit(v):
+    return scale(1.0 / norm(v), v)
+
+
+@njit(**JIT)
+def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_cols, road_ramp,
+                 force, moment, point, normal, fz, fx, fy, deflection, kappa, alpha, r_e):
+    """The module docstring's equations for entries e (wheel ``e mod n``); ``params`` (n, 11):
+    R, k, c_z, δ_r, μ, f_r, C_α, C_κ, C_y, C_x, v_low; road bumps ``road_cols`` (see
+    :func:`mbsim.vehicle.road.surface`)."""
+    n = params.shape[0]
+    for e in range(centre.shape[0]):
+        m = e % n
+        radius, k_z, c_z, ramp_width, mu, f_r, c_alpha, c_kappa, shape_y, shape_x, v_low = (
+            params[m, 0], params[m, 1], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
+            params[m, 6], params[m, 7], params[m, 8], params[m, 9], params[m, 10])
+        c, a, v, w = row(centre, e), row(axis, e), row(velocity, e), row(omega, e)
+        heading = _unit(cross(a, (0.0, 0.0, 1.0)))
+        z_e = gx = gy = 0.0
+        for k in range(offsets.shape[1]):
+            z, zx, zy = surface(c[0] + offsets[m, k] * heading[0], c[1] + offsets[m, k] * heading[1],
+                                road_cols, road_ramp)
+            z_e += weights[m, k] * z
+            gx += weights[m, k] * zx
+            gy += weights[m, k] * zy
+        nrm = _unit((-gx, -gy, 1.0))
+        r_hat = _unit(sub(nrm, scale(dot(nrm, a), a)))
+        cos_rn = dot(r_hat, nrm)
+        dist = (c[2] - z_e) * nrm[2]
+        delta = radius * cos_rn - dist
+        rho = dist / cos_rn
+        p = sub(c, scale(rho, r_hat))
+        rate = -nrm[2] * (v[2] - gx * v[0] - gy * v[1])
+        dplus = delta if delta > 0.0 else 0.0
+        ramp = min(dplus / ramp_width, 1.0)
+        f_n = max(0.0, k_z * dplus + c_z * ramp * rate) if delta > 0.0 else 0.0
+        e_x = _unit(cross(a, nrm))
+        e_y = cross(nrm, e_x)
+        rolling = radius - dplus / 3.0
+        v_x = dot(v, e_x)
+        spin = dot(w, a)
+        arm = sub(p, c)
+        v_point = add(v, cross(w, arm))
+        big_v = math.sqrt(v_x ** 2 + v_low ** 2)
+        slip = (spin * rolling - v_x) / big_v
+        angle = math.atan(dot(v_point, e_y) / big_v)
+        b_x = c_kappa / (shape_x * mu)
+        b_y = c_alpha / (shape_y * mu)
+        f_x = mu * f_n * math.sin(shape_x * math.atan(b_x * slip))
+        f_y = -mu * f_n * math.sin(shape_y * math.atan(b_y * angle))
+        f = add(add(scale(f_n, nrm), scale(f_x, e_x)), scale(f_y, e_y))
+        resist = -f_r * f_n * rho * math.tanh(spin * rolling / v_low)
+        store(force, e, f)
+        store(moment, e, add(cross(arm, f), scale(resist, a)))
+        store(point, e, p)
+        store(normal, e, nrm)
+        fz[e], fx[e], fy[e], deflection[e] = f_n, f_x, f_y, delta
+        kappa[e], alpha[e], r_e[e] = slip, angle, rolling
