@@ -84,7 +84,7 @@ def _run_dask(tasks, scheduler, bar):
                    for k, task in enumerate(tasks)]
         index = {f.key: k for k, f in enumerate(futures)}
         outcomes: list[TaskOutcome | None] = [None] * len(tasks)
-        for future in dask_completed(futures):
+        for future in dask_completed(futures, loop=client.loop):   # no default client is set
             outcomes[index[future.key]] = future.result()
             bar.update()
     return outcomes
