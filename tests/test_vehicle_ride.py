@@ -51,6 +51,30 @@ def test_left_bump_lifts_the_left_front_first_and_rolls_the_car(car):
     assert np.max(c["chassis.z"] - c["chassis.z"][0]) > 2e-3
 
 
+def test_stiff_bushings_converge_to_the_ideal_joints(car):
+    """Issue #4 §4: all bushing stiffness ×100 gives the ideal variant's peaks within a few per
+    cent, ×1000 closer still (single bump, 0.4 s: the front wheels over it and airborne)."""
+    road = read_road(DATA / "roads" / "single_bump.toml")
+
+    def run(joints, scale=None):
+        r = ride(car, road, V, joints, scales=None if scale is None else {("all", "all"): scale},
+                 t_end=0.4, rtol=1e-4, atol=1e-6, output_step=0.002)
+        assert r.success
+        return r.columns
+
+    ideal = run("ideal")
+    gap = {}
+    for scale in (1.0, 100.0, 1000.0):
+        c = run("bushing", scale)
+        gap[scale] = np.max(np.abs(c["chassis.z"] - ideal["chassis.z"]))
+        if scale > 1.0:
+            for key in ("chassis.z", "chassis.az", "chassis.roll_acc", "tire.FL.fz"):
+                peak = np.max(np.abs(c[key] - c[key][0]))
+                assert peak == pytest.approx(np.max(np.abs(ideal[key] - ideal[key][0])), rel=0.02), key
+    assert gap[1.0] > 5e-4                   # the production bushings do change the ride (~1 mm)
+    assert gap[1000.0] < gap[100.0] < 0.1 * gap[1.0]
+
+
 def test_cli_ride_writes_the_fixed_interface(tmp_path):
     out = tmp_path / "run"
     rc = main(["ride", str(CAR), "--road", str(DATA / "roads" / "single_bump.toml"), "--speed", "90",
