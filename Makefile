@@ -21,7 +21,7 @@ venv: $(STAMP) ## create .venv and install the project
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest -q
 
-test-e2e: $(STAMP) ## whole-pipeline tests (quick study, Dask cluster): slow, not part of make test
+test-e2e: $(STAMP) ## only the whole-pipeline tests (quick study, Dask cluster; also in make test)
 	$(BIN)/python -m pytest -q -m e2e
 
 pipeline: $(STAMP) ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md

@@ -114,7 +114,8 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
 
 def _apply_quick(config: PipelineConfig, quick: dict, check: "_Checker") -> PipelineConfig:
     check.keys("quick.", quick, required=(),
-               optional=("mesh", "steps", "ride_duration", "speeds", "schemes", "tolerance_factor"))
+               optional=("mesh", "steps", "ride_duration", "speeds", "schemes", "tolerance_factor",
+                         "rtol", "atol"))
     changes = {"quick": True}
     if "mesh" in quick:
         changes["mesh_override"] = dict(quick["mesh"])
@@ -130,6 +131,9 @@ def _apply_quick(config: PipelineConfig, quick: dict, check: "_Checker") -> Pipe
     if "tolerance_factor" in quick:
         changes["tolerance_factor"] = check.fraction("quick.tolerance_factor",
                                                      quick["tolerance_factor"])
+    for key in ("rtol", "atol"):
+        if key in quick:
+            changes[key] = check.positive(f"quick.{key}", quick[key])
     return replace(config, **changes)
 
 

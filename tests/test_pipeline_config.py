@@ -21,6 +21,7 @@ def test_shipped_config_is_valid_and_quick_overrides_apply(tmp_path):
         "rear_angular", "spherical"}
     quick = load_config(DATA / "pipeline.toml", quick=True)
     assert quick.quick and quick.mesh_override["radial"] == 2 and quick.ride_duration > 0
+    assert quick.rtol > config.rtol and quick.atol > config.atol
 
 
 @pytest.mark.parametrize("old, new, key", [

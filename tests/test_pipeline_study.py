@@ -1,8 +1,7 @@
 """End to end: the quick study runs the whole chain, its report states the key facts, an
 unchanged rerun does no work, and a Dask LocalCluster on loopback gives identical results.
 
-Marked ``e2e``: at the current ride speed (minutes per ride, see README) these take far longer
-than the suite's budget, so ``make test`` deselects them and ``make test-e2e`` runs them."""
+Marked ``e2e`` (``make test-e2e`` runs only these); part of ``make test`` (about a minute)."""
 
 import json
 
@@ -17,7 +16,7 @@ from pipeline_files import design_variables_table, study_file
 def quick_study(tmp_path, variables=None, duration=None):
     edits = [] if variables is None else [design_variables_table(variables)]
     if duration is not None:
-        edits.append(("ride_duration = 0.05", f"ride_duration = {duration}"))
+        edits.append(("ride_duration = 0.8 ", f"ride_duration = {duration} "))
     return study_file(tmp_path, edits)
 
 
@@ -38,7 +37,11 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
         assert 5 < k0[(bushing, "conical")] * np.pi / 180 < 100
     # rides: both variants ran; tire loads of the static equilibrium add up to the weight
     assert {r["joints"] for r in facts["rides"]} == {"ideal", "bushing"}
-    for r in facts["rides"]:
+    for r in facts["rides"]:        # 0.8 s: the front wheels cross the first 0.1 m bump
+        assert 0.01 < r["peaks"]["chassis.z_displacement_m"] < 0.1
+        if r["joints"] == "bushing":          # RB1: millimetres and about a degree (paper, Fig. 14)
+            assert 1e-4 < r["peaks"]["RB1_left.radial"] < 1e-2
+            assert np.radians(0.1) < r["peaks"]["RB1_left.angle"] < np.radians(5.0)
         ride = json.loads((out / "rides" / f"{r['joints']}_90kmh" / "ride.json").read_text())
         assert ride["static"]["sum_tire_loads_N"] == pytest.approx(ride["static"]["weight_N"], rel=1e-3)
     # sensitivities: all seven design variables for each response, finite, ranked by RMS
@@ -46,7 +49,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
         ranked = facts["sensitivity"][response]
         assert len(ranked) == 7
         rms = [s["rms"] for s in ranked]
-        assert rms == sorted(rms, reverse=True) and all(np.isfinite(rms))
+        assert rms == sorted(rms, reverse=True) and all(np.isfinite(rms)) and rms[-1] > 0.0
         assert (out / "sensitivities" / f"{response}.csv").is_file()
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
                    "fig14_rb1", "fig15_sensitivity_chassis.z"):
