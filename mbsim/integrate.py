@@ -84,6 +84,8 @@ class SimulationResult:
     success: bool
     message: str
     final: State = field(repr=False)
+    step_times: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    """End times of the accepted steps (s): a ``schedule`` that replays this run's steps."""
 
 
 def _outputs(model, eq, times, ys, chunk=32):
@@ -110,13 +112,17 @@ def _outputs(model, eq, times, ys, chunk=32):
 def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
              atol: float = DEFAULT_ATOL, method: Method | str = Method.RADAU5,
              state: State | None = None, max_step: float | None = None,
-             progress: bool = False) -> SimulationResult:
+             schedule: np.ndarray | None = None, progress: bool = False) -> SimulationResult:
     """Integrate from ``state`` (default: the model's initial state at t = 0) to ``t_end``.
 
     Outputs at ``t0, t0 + output_step, ...`` up to ``t_end`` (s) from the solvers' dense output.
     ``rtol``/``atol`` are the local error tolerances (atol in SI units of each state component).
+    ``schedule``: step end times (s) to replay without error control (radau5 only; e.g. the
+    ``step_times`` of a reference run, for finite-difference sensitivities — :mod:`mbsim.radau`).
     """
     method = Method(method)
+    if schedule is not None and method is not Method.RADAU5:
+        raise ValueError(f"a step schedule needs method 'radau5', got {method.value!r}")
     eq = equations(model)
     n = model.n_bodies
     if state is None:
@@ -133,7 +139,8 @@ def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DE
         if method in _SCIPY:
             solver = _SCIPY[method](eq.rhs, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step)
         elif method is Method.RADAU5:
-            solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step)
+            solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                                  schedule=schedule)
         else:
             solver = ImplicitStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                                      scheme=method.value)
@@ -150,6 +157,7 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
     bar = tqdm(total=float(t_end - t0), disable=not progress, unit="s sim", leave=False,
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     last_t, last_y = t0, y0.copy()
+    step_times = []
     try:
         rows.append(y0.copy())
         k_next = 1
@@ -160,6 +168,7 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
             if not np.all(np.isfinite(solver.y)):
                 raise RuntimeError("state became non-finite")
             steps += 1
+            step_times.append(solver.t)
             violation = getattr(solver, "violation", None)
             if violation is None:
                 violation = eq.violations(solver.y[: 7 * n].reshape(n, 7), solver.y[7 * n:].reshape(n, 6), solver.t)
@@ -185,4 +194,5 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
                        max_pos, max_vel)
     final = State.from_flat(last_t, last_y, n)
     final.q[:, 3:] = rotations.normalize(final.q[:, 3:])
-    return SimulationResult(times, q, u, udot, energy, outputs, stats, success, message, final)
+    return SimulationResult(times, q, u, udot, energy, outputs, stats, success, message, final,
+                            np.array(step_times))

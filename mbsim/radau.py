@@ -11,6 +11,13 @@ from the exact ``A`` at import. Error estimate (RADAU5's embedded order-3 formul
 once through ``F(Z_0 + err)`` after a rejection; step factor ``0.9 (2k_max + 1)/(2k_max + k)
 err^(−1/4)``. Predictor and dense output: the collocation polynomial through ``(0, 0)`` and
 ``(c_i, W_i)``.
+
+Frozen step sequence (``schedule``): the steps end exactly at the given times, without error
+control, and Newton is converged :data:`FROZEN_KAPPA`/κ times tighter. Runs of slightly different
+models (finite-difference sensitivities) then share one discretisation, so their difference is
+the derivative of one smooth map of the parameters ("internal numerical differentiation", Bock
+1981) instead of carrying step-size switching noise of the order of the tolerance. A step whose
+Newton iteration fails with a fresh Jacobian is split in two (the schedule times are kept).
 """
 
 from __future__ import annotations
@@ -41,6 +48,8 @@ T, TI, GAMMA, ALPHA_BETA = _transformation()
 """``A⁻¹ T = T Λ``: with ``T = [v_γ, Re v, Im v]`` for ``A⁻¹ v = (α + iβ) v``, ``Λ`` has the
 block ``[[α, β], [−β, α]]``, so the complex system uses ``μ = (α − iβ)/h``."""
 _VANDER_INV = np.linalg.inv(np.column_stack([C, C**2, C**3]))
+FROZEN_KAPPA = 1e-4
+"""Newton stopping constant on a frozen step sequence (κ = 0.05 with error control)."""
 
 
 class RadauStepper(LocalStepper):
@@ -51,10 +60,21 @@ class RadauStepper(LocalStepper):
     coloured, batched differences it costs about as much as four Newton iterations)."""
 
     def __init__(self, eq: Equations, t0, y0, t_bound, rtol=1e-6, atol=1e-8, max_step=np.inf,
-                 first_step=None):
+                 first_step=None, schedule=None):
         super().__init__(eq, t0, y0, t_bound, rtol, atol, max_step, first_step)
         self._lu_c = None
         self._poly = None
+        self._schedule = None
+        if schedule is not None:
+            times = np.asarray(schedule, dtype=float)
+            times = times[(times > self.t) & (times < self.t_bound)]
+            if np.any(np.diff(times) <= 0):
+                raise ValueError("step schedule must be increasing")
+            self._schedule = np.append(times, self.t_bound)
+            self._next = 0
+            self.kappa = FROZEN_KAPPA
+            self.newton_max = 12
+            self.h = self._schedule[0] - self.t
 
     def _factor(self, h):
         self._lu = self._velocity_matrix(GAMMA / h)
@@ -148,6 +168,8 @@ class RadauStepper(LocalStepper):
                 self.rejected += 1
                 rejected_before = True
                 continue
+            if self._schedule is not None:
+                return self._advance(h, w, iters)
             f0 = np.concatenate([self.v, self.a0], axis=1)
             ze = np.tensordot(E, w, axes=1) / h
             mu_r = GAMMA / h
@@ -170,18 +192,29 @@ class RadauStepper(LocalStepper):
                 rejected_before = True
                 continue
             break
-        coeff = np.tensordot(_VANDER_INV, w, axes=1)
-        t0, q0, v0 = self.t, self.q, self.v
-        self.t = t0 + h
-        self._accept(w[2, :, :6], self.v + w[2, :, 6:])
-        if iters >= self.refresh_after:     # slow contraction: a fresh Jacobian for the next step
-            self._jacobian()
-        self._poly = (t0, h, q0, v0, coeff)
+        self._advance(h, w, iters)
         ratio = min(10.0, factor)
         if rejected_before:
             ratio = min(1.0, ratio)
         if not 1.0 <= ratio <= 1.2:
             self.h = h * ratio
+        return None
+
+    def _advance(self, h, w, iters):
+        """Accept the step of size ``h`` with stage increments ``w``; on a frozen sequence, aim
+        the next step at the next schedule time."""
+        coeff = np.tensordot(_VANDER_INV, w, axes=1)
+        t0, q0, v0 = self.t, self.q, self.v
+        self.t = t0 + h
+        if self._schedule is not None:
+            if self.t >= self._schedule[self._next] - 1e-12 * max(1.0, abs(self.t)):
+                self.t = self._schedule[self._next]          # exactly on the schedule
+                self._next = min(self._next + 1, len(self._schedule) - 1)
+            self.h = self._schedule[self._next] - self.t
+        self._accept(w[2, :, :6], self.v + w[2, :, 6:])
+        if iters >= self.refresh_after:     # slow contraction: a fresh Jacobian for the next step
+            self._jacobian()
+        self._poly = (t0, h, q0, v0, coeff)
         if self.t >= self.t_bound:
             self.status = "finished"
         return None

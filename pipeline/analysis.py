@@ -5,7 +5,8 @@ beyond reading the stage CSV/JSON files).
 * peak responses and the ISO 2631-1 comfort figure of every ride;
 * relative sensitivities ``S = ∂ψ/∂ln k`` of each response to each design variable, as time
   histories (forward and, when run, central differences; the tolerance study) and their RMS and
-  peak, ranked.
+  peak, ranked. Every difference is taken between rides on the same frozen step sequence (that of
+  the adaptive reference ride at the same tolerance), so it carries no step-size switching noise.
 """
 
 from __future__ import annotations
@@ -92,17 +93,18 @@ def sensitivities(record: StudyRecord, config: PipelineConfig) -> list[Sensitivi
         entry = record.rides.get(key)
         return read_ride(entry.directory)[0] if entry is not None else None
 
-    reference = load(RideKey(v, "bushing"))
+    reference = load(RideKey(v, "bushing", frozen=True))
     if reference is None:
         return []
-    tight_reference = load(RideKey(v, "bushing", tolerance=tol)) if tol else None
+    tight_reference = load(RideKey(v, "bushing", tolerance=tol, frozen=True)) if tol else None
     out = []
     for dv in config.design_variables:
-        plus = load(RideKey(v, "bushing", dv.name, 1.0 + h))
+        plus = load(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
         if plus is None:
             continue
-        minus = load(RideKey(v, "bushing", dv.name, 1.0 - h)) if "central" in config.schemes else None
-        tight_plus = load(RideKey(v, "bushing", dv.name, 1.0 + h, tol)) if tol else None
+        minus = (load(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
+                 if "central" in config.schemes else None)
+        tight_plus = load(RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True)) if tol else None
         t = reference["time"]
         comfort = forward_difference(weighted_rms(t, reference["chassis.az"]),
                                      weighted_rms(t, plus["chassis.az"]), h)

@@ -233,7 +233,12 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
     if items:
         blocks.append(Heading(f"Sensitivities at {config.sensitivity_speed * 3.6:.0f} km/h"))
         blocks.append(Paragraph("S = ∂ψ/∂ln k in the unit of the response: a 1 % stiffness increase moves "
-                                "ψ by about 0.01 S. Ranked by the RMS of S over the ride."))
+                                "ψ by about 0.01 S. Ranked by the RMS of S over the ride. Reference and "
+                                "perturbed rides replay the step sequence of the adaptive reference ride "
+                                f"(rtol {config.rtol:g}, atol {config.atol:g}), so the differences carry no "
+                                "step-size switching noise; the last columns compare forward with central "
+                                "differences and with the study at tolerances "
+                                f"×{config.tolerance_factor:g} (relative RMS difference)."))
         for number, response in zip((15, 16, 17, 18, 19), config.responses):
             label, unit = RESPONSE_LABELS[response]
             ranked = analysis.ranking(items, response)

@@ -10,6 +10,8 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from bushride.atomic import write_text_atomic
 from fecharac.config import load_bushing, mesh_bushing
 from fecharac.curve import read_curve_csv, write_curve_csv
@@ -84,19 +86,25 @@ def vehicle_with_tables(car: Vehicle, tables: dict[str, str]) -> Vehicle:
 
 def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float, joints: str,
          scales: list, rtol: float, atol: float, output_step: float, duration: float | None,
-         out_dir: str) -> dict:
-    """One ride → ``ride.csv``, ``ride.json``, ``ride.png`` (and ``rb1.png``) in ``out_dir``.
+         out_dir: str, schedule_file: str | None = None) -> dict:
+    """One ride → ``ride.csv``, ``ride.json``, ``steps.csv`` (end time of every accepted step, s),
+    ``ride.png`` (and ``rb1.png``) in ``out_dir``.
 
     ``scales``: ``[[group, component, factor], …]`` stiffness factors (damping b unchanged);
-    ``duration`` (s) shortens the ride (None: the road's full ride). A ride that fails keeps
-    what it computed up to the failure and raises :class:`StageFailure`.
+    ``duration`` (s) shortens the ride (None: the road's full ride); ``schedule_file``: the
+    ``steps.csv`` of a reference ride whose steps this one replays (frozen step sequence, for
+    finite-difference sensitivities). A ride that fails keeps what it computed up to the
+    failure and raises :class:`StageFailure`.
     """
     car = vehicle_with_tables(read_vehicle(vehicle_file), tables)
+    schedule = (np.loadtxt(schedule_file, delimiter=",", skiprows=1, ndmin=1)
+                if schedule_file else None)
     result = ride_vehicle(car, read_road(road_file), speed, joints,
                           scales={(g, c): f for g, c, f in scales}, rtol=rtol, atol=atol,
-                          t_end=duration, output_step=output_step)
+                          t_end=duration, output_step=output_step, schedule=schedule)
     out = Path(out_dir)
     output.write_csv(out / "ride.csv", result.columns)
+    output.write_csv(out / "steps.csv", {"time": result.step_times})
     output.write_json(out / "ride.json", result.summary)
     output.plot_ride(out / "ride.png", result.columns, result.summary)
     if joints == "bushing":

@@ -26,13 +26,16 @@ log = logging.getLogger("pipeline")
 
 @dataclass(frozen=True)
 class RideKey:
-    """One ride of the study: speed (m/s), joints variant, scaled design variable and tolerance."""
+    """One ride of the study: speed (m/s), joints variant, scaled design variable, tolerance, and
+    whether it replays the step sequence of the adaptive reference ride at that tolerance
+    (``frozen``; every sensitivity ride does, :mod:`mbsim.radau`)."""
 
     speed: float
     joints: str
     variable: str | None = None   # design variable scaled, or None for the reference
     factor: float = 1.0           # its scale factor
     tolerance: float = 1.0        # rtol, atol multiplied by this
+    frozen: bool = False
 
     @property
     def label(self) -> str:
@@ -41,7 +44,14 @@ class RideKey:
             text += f" {self.variable} x{self.factor:g}"
         if self.tolerance != 1.0:
             text += f" tol x{self.tolerance:g}"
+        if self.frozen:
+            text += " (frozen steps)"
         return text
+
+    @property
+    def schedule_source(self) -> "RideKey":
+        """The adaptive ride whose steps a frozen ride replays."""
+        return RideKey(self.speed, self.joints, tolerance=self.tolerance)
 
 
 @dataclass
@@ -65,17 +75,19 @@ def validate_inputs(config: PipelineConfig) -> None:
 
 
 def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
-    """Reference and perturbed bushing rides at the sensitivity speed (and the tolerance study)."""
+    """Bushing rides at the sensitivity speed: the adaptive reference (whose steps the others
+    replay), the reference and the perturbed rides on its frozen steps, and the same at the
+    tightened tolerance of the tolerance study (forward differences)."""
     h, v = config.perturbation, config.sensitivity_speed
-    keys = [RideKey(v, "bushing")]
+    keys = [RideKey(v, "bushing"), RideKey(v, "bushing", frozen=True)]
     for dv in config.design_variables:
-        keys.append(RideKey(v, "bushing", dv.name, 1.0 + h))
+        keys.append(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
         if "central" in config.schemes:
-            keys.append(RideKey(v, "bushing", dv.name, 1.0 - h))
+            keys.append(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
     if config.tolerance_factor:
         tol = config.tolerance_factor
-        keys.append(RideKey(v, "bushing", tolerance=tol))
-        keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol) for dv in config.design_variables]
+        keys += [RideKey(v, "bushing", tolerance=tol), RideKey(v, "bushing", tolerance=tol, frozen=True)]
+        keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True) for dv in config.design_variables]
     return keys
 
 
@@ -153,9 +165,18 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
             if key.joints == "bushing" and not complete_tables:
                 record.failures.append(("rides", key.label, "skipped: a stiffness table is missing"))
                 continue
+            schedule = None
+            if key.frozen:
+                source = record.rides.get(key.schedule_source)
+                if source is None:
+                    record.failures.append(("sensitivity", key.label, "skipped: its adaptive "
+                                            f"reference ({key.schedule_source.label}) failed"))
+                    continue
+                schedule = str(source.directory / "steps.csv")
             scale = [[*scales[key.variable], key.factor]] if key.variable else []
             inputs = {**vehicle_inputs, "speed": key.speed, "joints": key.joints, "scales": scale,
-                      "rtol": config.rtol * key.tolerance, "atol": config.atol * key.tolerance}
+                      "rtol": config.rtol * key.tolerance, "atol": config.atol * key.tolerance,
+                      "schedule": file_digest(schedule) if schedule else None}
             if key.joints == "ideal":
                 inputs.pop("tables")  # the ideal variant has no bushings
             planned.append((key, key.label, inputs, stages.ride,
@@ -163,11 +184,13 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
                              "tables": tables, "speed": key.speed, "joints": key.joints,
                              "scales": scale, "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
-                             "duration": config.ride_duration}))
+                             "duration": config.ride_duration, "schedule_file": schedule}))
         return planned
 
-    main = [RideKey(v, j) for v in config.speeds for j in config.joints]
-    record.rides = stage("rides", plan_rides(main))
-    extra = [k for k in sensitivity_rides(config) if k not in main]
-    record.rides.update(stage("sensitivity", plan_rides(extra)))
+    # adaptive rides first (every speed and variant, and the references of the sensitivities),
+    # then the sensitivity rides on their references' frozen steps
+    wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
+    adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
+    record.rides = stage("rides", plan_rides(adaptive))
+    record.rides.update(stage("sensitivity", plan_rides([k for k in wanted if k.frozen])))
     return record

@@ -10,19 +10,19 @@ from mbsim.state import State
 M, K, C = 2.0, 800.0, 8.0
 
 
-def _oscillator():
+def _oscillator(k=K):
     b = ModelBuilder(gravity=(0.0, 0.0, 0.0))
     b.body("mass", mass=M, inertia=(0.01, 0.02, 0.03), position=(0.3, 0.0, 0.0))
     b.joint("rail", type="translational", bodies=("ground", "mass"), point=(0.3, 0, 0), axis=(1, 0, 0))
     b.force("coil", type="spring_damper", bodies=("ground", "mass"), point=(0, 0, 0), point_j=(0.3, 0, 0),
-            free_length=0.25, stiffness=K, damping=C)
+            free_length=0.25, stiffness=k, damping=C)
     return b.build()
 
 
-def _exact(t):
+def _exact(t, k=K):
     """x(t) − 0.25 for x(0) = 0.3, ẋ(0) = 0: underdamped free vibration."""
-    wn = np.sqrt(K / M)
-    z = C / (2 * np.sqrt(K * M))
+    wn = np.sqrt(k / M)
+    z = C / (2 * np.sqrt(k * M))
     wd = wn * np.sqrt(1 - z * z)
     return 0.05 * np.exp(-z * wn * t) * (np.cos(wd * t) + z * wn / wd * np.sin(wd * t))
 
@@ -42,6 +42,28 @@ def test_implicit_error_falls_with_the_tolerance(method, ratio, bound):
         assert np.allclose(np.linalg.norm(res.q[:, 0, 3:], axis=1), 1.0, atol=1e-14)
     assert errors[1] < errors[0] / ratio
     assert errors[1] < bound * 0.05          # relative to the amplitude, at rtol = 1e-5
+
+
+def test_frozen_step_sequence_gives_smooth_finite_difference_sensitivities():
+    """Replaying a reference run's steps (no error control) makes ∂x/∂ln k by forward differences
+    far more accurate than differencing two adaptive runs (step-switching noise ~ tolerance)."""
+    h, rtol = 0.01, 1e-3
+
+    def run(k, schedule=None):
+        res = simulate(_oscillator(k), 1.0, 0.01, rtol=rtol, atol=rtol * 1e-2, schedule=schedule)
+        assert res.success
+        return res
+
+    reference = run(K)
+    base, plus = run(K, reference.step_times), run(K * (1 + h), reference.step_times)
+    assert np.array_equal(plus.step_times, reference.step_times)
+    exact = (_exact(base.times, K * (1 + h)) - _exact(base.times)) / np.log1p(h)
+
+    def error(a, b):
+        return np.max(np.abs((b.q[:, 0, 0] - a.q[:, 0, 0]) / np.log1p(h) - exact))
+
+    frozen, adaptive = error(base, plus), error(reference, run(K * (1 + h)))
+    assert frozen < 0.02 * np.max(np.abs(exact)) and frozen < 0.2 * adaptive
 
 
 def test_outputs_on_the_requested_grid_and_reported_statistics():

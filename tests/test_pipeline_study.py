@@ -73,7 +73,7 @@ def test_dask_cluster_gives_identical_results(tmp_path):
                       dashboard_address=None, processes=True) as cluster:
         remote = run_study(config, tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert not local.failures and not remote.failures
-    assert set(local.rides) == set(remote.rides) and len(local.rides) == 3
+    assert set(local.rides) == set(remote.rides) and len(local.rides) == 4   # + frozen reference
     for key, entry in local.rides.items():
         a = (entry.directory / "ride.csv").read_text()
         assert a == (remote.rides[key].directory / "ride.csv").read_text(), key

@@ -72,12 +72,14 @@ class Static:
 @dataclass(frozen=True)
 class RideResult:
     """A finished (or failed) ride: output ``columns`` (name → (k,)), the ``summary`` dict written
-    to ride.json, ``success`` and ``message``."""
+    to ride.json, ``success``, ``message`` and the accepted steps' end times ``step_times`` (s; a
+    ``schedule`` that replays the run)."""
 
     columns: dict[str, np.ndarray]
     summary: dict
     success: bool
     message: str
+    step_times: np.ndarray
 
 
 def cardan(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -224,7 +226,8 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
          rtol: float = 1e-6, atol: float = 1e-8, t_end: float | None = None,
-         output_step: float = 0.002, method: str = "radau5", progress: bool = False) -> RideResult:
+         output_step: float = 0.002, method: str = "radau5", schedule: np.ndarray | None = None,
+         progress: bool = False) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``
@@ -236,10 +239,10 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     model, static = equilibrium_at_speed(car, road, joints, speed, scales=scales)
     wall_static = time.perf_counter() - wall0
     res = simulate(model.model, duration, output_step, rtol=rtol, atol=atol, method=method,
-                   state=static.state, progress=progress)
+                   state=static.state, schedule=schedule, progress=progress)
     cols = _columns(model, res)
     summary = _summary(model, static, res, cols, wall_static, rtol, atol)
-    return RideResult(cols, summary, res.success, res.message)
+    return RideResult(cols, summary, res.success, res.message, res.step_times)
 
 
 def _columns(vm: VehicleModel, res) -> dict[str, np.ndarray]:
