@@ -69,7 +69,7 @@ from numba import njit
 
 from fecharac.table import StiffnessLaw
 from mbsim.kernels.vec3 import (JIT, add, cross, dot, mat, matmul, matvec, matvec_t, neg, norm,
-                                positive, row, scale, store, sub, transpose)
+                                positive, row, scale, sub, transpose)
 from mbsim.laws import LawSet, law_at
 from mbsim.rotations import log_map
 
@@ -280,25 +280,38 @@ def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> Bushin
     shape = np.shape(r_i)[:-1]
     if shape[-1:] != (n,):
         raise ValueError(f"need states of {n} bushings (..., {n}, 3), got {np.shape(r_i)}")
-    flat = [np.ascontiguousarray(x, dtype=float).reshape((-1, 3)) for x in (r_i, v_i, w_i, r_j, v_j, w_j)]
-    rot = [np.ascontiguousarray(x, dtype=float).reshape((-1, 3, 3)) for x in (A_i, A_j)]
-    total = flat[0].shape[0]
-    comps = len(COMPONENTS[bset.kind])
-    g, torque_i, torque_j = (np.empty((total, 3)) for _ in range(3))
-    q, q_rate = np.empty((comps, total)), np.empty((comps, total))
-    energy, power = np.empty(total), np.empty(total)
-    law = bset.packed
-    _loads(_KIND_CODES[bset.kind], n, bset.point_i, bset.point_j, bset.frame_i, bset.frame_j,
-           law.starts, law.piece_start, law.blocks, law.first_row, bset.packed_damping,
-           rot[0], flat[0], flat[1], flat[2], rot[1], flat[3], flat[4], flat[5],
-           g, torque_i, torque_j, q, q_rate, energy, power)
+    # one "body" row per bushing side: rows m (body i of bushing m) and n + m (its body j)
+    r, v, w = (np.concatenate(np.broadcast_arrays(x_i, x_j), axis=-2).reshape(-1, 2 * n, 3)
+               for x_i, x_j in ((r_i, r_j), (v_i, v_j), (w_i, w_j)))
+    a = np.concatenate(np.broadcast_arrays(A_i, A_j), axis=-3).reshape(-1, 2 * n, 3, 3)
+    loads = np.zeros((r.shape[0], 2 * n, 2, 3))
+    slots = np.arange(2 * n, dtype=np.int64)
+    q, q_rate, energy, power = add_loads(bset, slots[:n], slots[n:], *(np.ascontiguousarray(x, dtype=float)
+                                                                       for x in (r, a, v, w)), loads)
     vec = shape + (3,)
     names = _OUTPUTS[bset.kind]
-    return BushingLoads(force_i=g.reshape(vec), torque_i=torque_i.reshape(vec),
-                        force_j=-g.reshape(vec), torque_j=torque_j.reshape(vec),
+    return BushingLoads(force_i=loads[:, :n, 0].reshape(vec), torque_i=loads[:, :n, 1].reshape(vec),
+                        force_j=loads[:, n:, 0].reshape(vec), torque_j=loads[:, n:, 1].reshape(vec),
                         deformations={k: q[c].reshape(shape) for c, k in enumerate(names)},
                         rates={k: q_rate[c].reshape(shape) for c, k in enumerate(names)},
                         energy=energy.reshape(shape), power_damping=power.reshape(shape))
+
+
+def add_loads(bset: BushingSet, body_i, body_j, r, A, v, w, loads):
+    """Add the loads of the bushings of ``bset`` between bodies ``body_i`` and ``body_j`` (n,)
+    (int64 rows of the kinematics, ``-1`` = last row) to ``loads`` (B, rows, 2, 3) (global force
+    and moment about the CoM per body), for the kinematics ``r, v, w`` (B, rows, 3) and ``A``
+    (B, rows, 3, 3) of B states (compiled, :func:`_loads`). Returns the deformations and rates
+    (components, B·n), the elastic energy and the damping power (B·n), entry ``b n + m``."""
+    total = r.shape[0] * len(bset)
+    comps = len(COMPONENTS[bset.kind])
+    q, q_rate = np.empty((comps, total)), np.empty((comps, total))
+    energy, power = np.empty(total), np.empty(total)
+    law = bset.packed
+    _loads(_KIND_CODES[bset.kind], body_i, body_j, bset.point_i, bset.point_j, bset.frame_i,
+           bset.frame_j, law.starts, law.piece_start, law.blocks, law.first_row, bset.packed_damping,
+           r, A, v, w, loads, q, q_rate, energy, power)
+    return q, q_rate, energy, power
 
 
 _KIND_CODES = {_S: 0, _C: 1, _R: 2, _G: 3}
@@ -332,23 +345,25 @@ def _transverse(c, rho, w_rel, d, e1, e2):
 
 
 @njit(**JIT)
-def _loads(kind, n, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks, first_row,
-           damping, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j, g_out, ti_out, tj_out, q_out,
-           rate_out, energy_out, power_out):
-    """Loads of ``M`` bushing entries (entry e is bushing ``e mod n`` of a set of n; kind 0–3 =
-    spherical, cylindrical, revolute, general); law and damping of component c of bushing m at
-    ``c n + m``. Writes ``g`` (force on i), the moments about the CoMs on i and j, the
+def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks,
+           first_row, damping, pos, rot, vel, omega, loads, q_out, rate_out, energy_out, power_out):
+    """Loads of n bushings (kind 0–3 = spherical, cylindrical, revolute, general) between bodies
+    ``body_i[m]`` and ``body_j[m]`` at B states (kinematics rows); law and damping of component c
+    of bushing m at ``c n + m``. Adds the force ``g`` on i and ``−g`` on j and the moments about
+    the CoMs (module docstring) to ``loads[st]``; writes, at entry ``e = b n + m``, the
     deformations and rates per component, the elastic energy and the damping power."""
     zero = (0.0, 0.0, 0.0)
-    for e in range(r_i.shape[0]):
-        m = e % n
-        a_i, a_j = mat(A_i, e), mat(A_j, e)
+    n = body_i.shape[0]
+    for e in range(pos.shape[0] * n):
+        st, m = e // n, e % n
+        i, j = body_i[m], body_j[m]
+        a_i, a_j = mat(rot[st], i), mat(rot[st], j)
         arm_i = matvec(a_i, row(point_i, m))
-        p_i = add(row(r_i, e), arm_i)
-        d = sub(add(row(r_j, e), matvec(a_j, row(point_j, m))), p_i)
-        arm_j = sub(p_i, row(r_j, e))
-        w_rel = sub(row(w_j, e), row(w_i, e))
-        rho = add(sub(row(v_j, e), row(v_i, e)), sub(cross(row(w_j, e), arm_j), cross(row(w_i, e), arm_i)))
+        p_i = add(row(pos[st], i), arm_i)
+        d = sub(add(row(pos[st], j), matvec(a_j, row(point_j, m))), p_i)
+        arm_j = sub(p_i, row(pos[st], j))
+        w_rel = sub(row(omega[st], j), row(omega[st], i))
+        rho = add(sub(row(vel[st], j), row(vel[st], i)), sub(cross(row(omega[st], j), arm_j), cross(row(omega[st], i), arm_i)))
         if kind == 0:
             delta = norm(d)
             unit = scale(1.0 / positive(delta), d)
@@ -430,9 +445,13 @@ def _loads(kind, n, point_i, point_j, frame_i, frame_j, starts, piece_start, blo
             couple = matvec(c_j, matvec_t(j_inv, (load_phi[0], load_phi[1], load_phi[2])))
             energy_out[e] = energy
             power_out[e] = -dissipated
-        store(g_out, e, g)
-        store(ti_out, e, add(cross(arm_i, g), couple))
-        store(tj_out, e, sub(neg(cross(arm_j, g)), couple))
+        t_i = add(cross(arm_i, g), couple)
+        t_j = sub(neg(cross(arm_j, g)), couple)
+        for h in range(3):
+            loads[st, i, 0, h] += g[h]
+            loads[st, j, 0, h] -= g[h]
+            loads[st, i, 1, h] += t_i[h]
+            loads[st, j, 1, h] += t_j[h]
 
 
 # --- small vector algebra on stacks of 3-vectors (building the sets) ---

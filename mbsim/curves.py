@@ -42,7 +42,7 @@ class Curves:
         xs = np.full((n, k), np.inf)
         fs = np.zeros((n, k))
         cum = np.zeros((n, k))
-        last = np.zeros(n, dtype=int)
+        last = np.zeros(n, dtype=np.int64)
         for m, (x, f) in enumerate(tables):
             xs[m, : x.size], fs[m, : x.size] = x, f
             fs[m, x.size:] = f[-1]
@@ -58,13 +58,18 @@ class Curves:
     def linear(cls, slopes) -> "Curves":
         return cls.from_tables([((-1.0, 1.0), (-s, s)) for s in np.atleast_1d(slopes)])
 
+    @property
+    def packed(self) -> tuple:
+        """``(x, f, last, cum, zero)``: the arrays :func:`curve_at` takes."""
+        return self.x, self.f, self.last, self.cum, self.zero
+
     def _evaluate(self, x):
         """``(F, dF/dx, ∫_0^x F)`` at x of shape (..., n) (compiled, :func:`_curve_values`)."""
         x = np.asarray(x, dtype=float)
         xf = np.ascontiguousarray(np.broadcast_to(x, np.broadcast_shapes(x.shape, self.last.shape)))
         flat = xf.reshape(-1)
         f, k, v = np.empty_like(flat), np.empty_like(flat), np.empty_like(flat)
-        _curve_values(flat, self.x, self.f, self.last, self.cum, self.zero, f, k, v)
+        _curve_values(self.packed, flat, f, k, v)
         return f.reshape(xf.shape), k.reshape(xf.shape), v.reshape(xf.shape)
 
     def force(self, x: np.ndarray) -> np.ndarray:
@@ -81,20 +86,26 @@ class Curves:
 
 
 @njit(**JIT)
-def _curve_values(x, knots, values, last, cum, zero, f, k, v):
-    """Entry e uses law ``m = e mod n``: segment ``i = clip(#{knots ≤ x} − 1, 0, last − 1)``,
-    slope ``k = (f_{i+1} − f_i)/(x_{i+1} − x_i)``, ``F = f_i + k (x − x_i)`` and
-    ``∫_0^x F = cum_i + f_i (x − x_i) + ½ k (x − x_i)² − zero`` (``zero`` = ∫ from knot 0 to 0,
-    0 while it is being computed)."""
-    n = last.shape[0]
+def curve_at(curve, m, x):
+    """``(F, dF/dx, ∫_0^x F)`` of law m at x (compiled, callable from other kernels; ``curve``
+    is :attr:`Curves.packed`, knots, values, last, cum, zero): segment
+    ``i = clip(#{knots ≤ x} − 1, 0, last − 1)``, slope ``k = (f_{i+1} − f_i)/(x_{i+1} − x_i)``,
+    ``F = f_i + k (x − x_i)`` and ``∫_0^x F = cum_i + f_i (x − x_i) + ½ k (x − x_i)² − zero``
+    (``zero`` = ∫ from knot 0 to 0, 0 while it is being computed)."""
+    knots, values, last, cum, zero = curve
+    i = 0
+    while i < knots.shape[1] and x >= knots[m, i]:
+        i += 1
+    i = min(max(i - 1, 0), last[m] - 1)
+    slope = (values[m, i + 1] - values[m, i]) / (knots[m, i + 1] - knots[m, i])
+    dx = x - knots[m, i]
+    return (values[m, i] + slope * dx, slope,
+            cum[m, i] + values[m, i] * dx + 0.5 * slope * dx * dx - zero[m])
+
+
+@njit(**JIT)
+def _curve_values(curve, x, f, k, v):
+    """:func:`curve_at` for entry e with law ``m = e mod n``."""
+    n = curve[2].shape[0]
     for e in range(x.shape[0]):
-        m = e % n
-        i = 0
-        while i < knots.shape[1] and x[e] >= knots[m, i]:
-            i += 1
-        i = min(max(i - 1, 0), last[m] - 1)
-        slope = (values[m, i + 1] - values[m, i]) / (knots[m, i + 1] - knots[m, i])
-        dx = x[e] - knots[m, i]
-        f[e] = values[m, i] + slope * dx
-        k[e] = slope
-        v[e] = cum[m, i] + values[m, i] * dx + 0.5 * slope * dx * dx - zero[m]
+        f[e], k[e], v[e] = curve_at(curve, e % n, x[e])

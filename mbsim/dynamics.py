@@ -21,7 +21,7 @@ from numba import njit
 
 from mbsim import rotations
 from mbsim.joints.types import JointTable
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
 from mbsim.model import Model
 from mbsim.state import Kinematics, State, kinematics
 
@@ -88,11 +88,8 @@ class Equations:
                                                           for _ in s.names])
         object.__setattr__(self, "_row_cols", np.ascontiguousarray(
             np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
-        bodies = [np.where(np.asarray(e.bodies) < 0, n, e.bodies) for e in m.elements]
-        allb = np.concatenate(bodies) if bodies else np.zeros(0, dtype=int)
-        scatter = np.zeros((n + 1, allb.size))
-        scatter[allb, np.arange(allb.size)] = 1.0
-        object.__setattr__(self, "_scatter", scatter[:n])
+        object.__setattr__(self, "_element_rows", tuple(
+            np.where(np.asarray(e.bodies) < 0, n, e.bodies).astype(np.int64) for e in m.elements))
         object.__setattr__(self, "colors", _colors(m))
 
     # -- pieces ------------------------------------------------------------------------------
@@ -104,15 +101,25 @@ class Equations:
 
         With a batch of states (``kin`` with a leading axis of B, ``t`` a scalar or (B,)),
         elements with ``batched = True`` are called once, the others once per state."""
-        n = self.n
-        loads = [_element_loads(e, kin, t) for e in self.model.elements]
-        f = self._scatter @ np.concatenate([l[0] for l in loads], axis=-2)
-        tq = self._scatter @ np.concatenate([l[1] for l in loads], axis=-2)
-        wb = kin.w_body[..., :n, :]
-        a = kin.A[..., :n, :, :]
-        n_body = (np.swapaxes(a, -1, -2) @ tq[..., None])[..., 0]
-        hw = (self._inertia @ wb[..., None])[..., 0]
-        return np.concatenate([f, n_body - rotations.cross(wb, hw)], axis=-1)
+        return self._forces(kin, t)[0].reshape(kin.batch + (self.n, 6))
+
+    def _forces(self, kin: Kinematics, t):
+        """``g`` and ``M⁻¹ g``, both (B, 6n). Elements with ``batched = True`` and ``add_loads``
+        add into one array of global forces and moments (B, n + 1, 2, 3); the loads of the others
+        are scatter-added to it (:func:`_scatter_loads`); :func:`_body_forces` finishes."""
+        loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
+        for e, rows in zip(self.model.elements, self._element_rows):
+            if getattr(e, "batched", False) and hasattr(e, "add_loads"):
+                e.add_loads(kin, t, loads)
+            else:
+                f, tq = _element_loads(e, kin, t)
+                _scatter_loads(rows, np.ascontiguousarray(f, dtype=float).reshape(loads.shape[0], -1, 3),
+                               np.ascontiguousarray(tq, dtype=float).reshape(loads.shape[0], -1, 3), loads)
+        g = np.empty((loads.shape[0], 6 * self.n))
+        a0 = np.empty_like(g)
+        _, a, _, _, wb = kin.stacked
+        _body_forces(loads, a, wb, self._inertia, self._inv_mass, self._inv_inertia, g, a0)
+        return g, a0
 
     def constraints(self, kin: Kinematics, t) -> ConstraintTerms:
         """Φ, Φ_q (..., nc, 6n), γ and ν of all joints (leading axes: a batch of states)."""
@@ -137,17 +144,17 @@ class Equations:
         ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one time per state), with the
         Baumgarte terms if ``stabilize``; with ``violations`` also ``(max|Φ|, max|Φ_q u − ν|)``."""
         kin = kinematics(q, u)
-        g = self.generalized_forces(kin, t)
-        a0 = self.inverse_mass_times(g)
+        _, a0 = self._forces(kin, t)
         batch = q.shape[:-2]
         if self.nc == 0:
-            return (a0, np.zeros(batch + (0,))) + (((0.0, 0.0),) if violations else ())
+            return ((a0.reshape(batch + (self.n, 6)), np.zeros(batch + (0,)))
+                    + (((0.0, 0.0),) if violations else ()))
         c = self.constraints(kin, t)
         nb = int(np.prod(batch))
         udot = np.empty((nb, 6 * self.n))
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
-        ok = _schur_solve(np.ascontiguousarray(a0.reshape(nb, -1)), c.jac.reshape(nb, self.nc, -1),
+        ok = _schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
                           c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
                           np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
                           self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
@@ -155,7 +162,7 @@ class Equations:
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
                                       "singular configuration)")
-        udot, lam = udot.reshape(a0.shape), lam.reshape(batch + (self.nc,))
+        udot, lam = udot.reshape(batch + (self.n, 6)), lam.reshape(batch + (self.nc,))
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
@@ -313,6 +320,37 @@ def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, inv_mass, inv_inertia, tw
                     for k in range(6):
                         udot[b, c + k] -= jm[p, h, k] * rhs[p]
     return True
+
+
+@njit(**JIT)
+def _scatter_loads(rows, force, torque, loads):
+    """``loads[b, rows[k]] += (force[b, k], torque[b, k])`` (repeated rows add up)."""
+    for b in range(loads.shape[0]):
+        for k in range(rows.shape[0]):
+            for c in range(3):
+                loads[b, rows[k], 0, c] += force[b, k, c]
+                loads[b, rows[k], 1, c] += torque[b, k, c]
+
+
+@njit(**JIT)
+def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
+    """From the global forces ``f`` and moments ``n`` per body (``loads`` (B, n + 1, 2, 3), the
+    ground row ignored): ``g = [f ; Aᵀ n − ω' × J' ω']`` and ``a0 = M⁻¹ g``, both (B, 6n), with
+    ``a`` (B, n + 1, 3, 3) the rotations and ``w_body`` (B, n + 1, 3) the body-axis ω'."""
+    n = inv_mass.shape[0]
+    for b in range(loads.shape[0]):
+        for k in range(n):
+            rot = mat(a[b], k)
+            wb = row(w_body[b], k)
+            jw = matvec(mat(inertia, k), wb)
+            moment = sub(matvec_t(rot, (loads[b, k, 1, 0], loads[b, k, 1, 1], loads[b, k, 1, 2])),
+                         cross(wb, jw))
+            acc = matvec(mat(inv_inertia, k), moment)
+            for c in range(3):
+                g[b, 6 * k + c] = loads[b, k, 0, c]
+                g[b, 6 * k + 3 + c] = moment[c]
+                a0[b, 6 * k + c] = inv_mass[k] * loads[b, k, 0, c]
+                a0[b, 6 * k + 3 + c] = acc[c]
 
 
 def _element_loads(element, kin: Kinematics, t):

@@ -7,6 +7,12 @@ axes (``n' = Aᵀ n``). Elements also report their potential energy (J; 0 for no
 parts) and named scalar outputs for the result file. Any object with this interface — e.g. the
 tyres of the vehicle — can be added to a model with :meth:`mbsim.model.ModelBuilder.add_element`.
 
+Compiled elements also offer ``add_loads(kin, t, loads)``: their numba kernel adds the loads of
+all instances and all states of a batch straight into the assembler's array ``loads``
+(B, n + 1, 2, 3) — global force and global moment about the CoM per body, the ground row last —
+with no per-element arrays to concatenate and scatter. Their ``loads`` runs the same kernel on
+the kinematics gathered at ``bodies`` (:func:`slot_loads`), so both give the same numbers.
+
 Built-in elements
 -----------------
 - :class:`Gravity` — ``f = m g`` on every body; ``V = −Σ m g·r``.
@@ -31,9 +37,11 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from mbsim import bushings
-from mbsim.curves import Curves
+from mbsim.curves import Curves, curve_at
+from mbsim.kernels.vec3 import JIT, add, cross as cross3, dot as dot3, mat, matvec, norm, row, scale, sub
 from mbsim.motion import motion_values
 from mbsim.rotations import cross, dot, twist_angle
 from mbsim.state import Kinematics
@@ -61,34 +69,101 @@ class ForceElement(Protocol):
         """Output columns ``<element>.<quantity>`` → value (SI)."""
 
 
-def _points(kin, body, sp):
-    a = kin.A[..., body, :, :]
-    s = (a @ sp[:, :, None])[..., 0]
-    return s, kin.r[..., body, :] + s, kin.v[..., body, :] + cross(kin.w[..., body, :], s)
+def body_rows(*indices) -> tuple[np.ndarray, ...]:
+    """Body indices as int64 arrays (``-1`` = ground, the last kinematics row), for the kernels."""
+    return tuple(np.ascontiguousarray(np.atleast_1d(i), dtype=np.int64) for i in indices)
 
 
-def _line_direction(kin, bi, bj, sp_i, sp_j):
-    """For point pairs: global arms, length ``|d|`` of ``d = P_j − P_i`` (m), unit vector
-    ``u = d/|d|`` (i → j) and the rate ``u·ḋ`` (m/s)."""
-    s_i, p_i, v_i = _points(kin, bi, sp_i)
-    s_j, p_j, v_j = _points(kin, bj, sp_j)
-    d, ddot = p_j - p_i, v_j - v_i
-    length = np.sqrt(dot(d, d))
-    u = d / np.maximum(length, 1e-300)[..., None]
-    return s_i, s_j, length, u, dot(u, ddot)
+def load_array(kin: Kinematics) -> np.ndarray:
+    """Zero loads ``(B, n + 1, 2, 3)`` (force, moment per body; ground last) for ``kin``."""
+    r = kin.stacked[0]
+    return np.zeros(r.shape[:2] + (2, 3))
+
+
+def slot_loads(element, kin: Kinematics, t):
+    """``loads`` of a compiled element: its kernel ``element._run(kin4, t, loads, rows)`` on the
+    kinematics gathered at ``element.bodies`` (slot k is body ``bodies[k]``), with the element's
+    body indices replaced by their slots ``element._slots``. Returns the global forces and moments
+    about the CoMs per slot, each (..., k, 3)."""
+    rows = np.asarray(element.bodies)
+    local = tuple(x[:, rows] for x in kin.stacked[:4])
+    loads = np.zeros((local[0].shape[0], rows.size, 2, 3))
+    element._run(local, t, loads, element._slots)
+    shape = kin.batch + (rows.size, 3)
+    return loads[:, :, 0].reshape(shape), loads[:, :, 1].reshape(shape)
 
 
 def _pair_bodies(element) -> None:
-    """Set ``bodies`` and ``coupled_pairs`` of an element acting between body_i and body_j."""
+    """Set ``bodies``, ``coupled_pairs``, the kernel body rows ``_rows`` and their slots
+    ``_slots`` in ``bodies`` of an element acting between body_i and body_j."""
+    n = np.size(element.body_i)
     object.__setattr__(element, "bodies", np.concatenate([element.body_i, element.body_j]))
     object.__setattr__(element, "coupled_pairs", np.column_stack([element.body_i, element.body_j]))
+    object.__setattr__(element, "_rows", body_rows(element.body_i, element.body_j))
+    object.__setattr__(element, "_slots", body_rows(np.arange(n), n + np.arange(n)))
 
 
-def _pair_loads(s_i, s_j, f_i):
-    """Force ``f_i`` on body i at arm ``s_i`` and ``−f_i`` on j at ``s_j``, stacked i then j."""
-    force = np.concatenate([f_i, -f_i], axis=-2)
-    torque = np.concatenate([cross(s_i, f_i), cross(s_j, -f_i)], axis=-2)
-    return force, torque
+@njit(**JIT)
+def _line(r, a, v, w, b, i, j, point_i, point_j):
+    """Point pair of state b: global arms ``s = A s'`` of ``point_i`` on body i and ``point_j``
+    on j, length ``|d|`` of ``d = P_j − P_i`` (m), unit ``u = d/|d|`` (i → j; 0 at ``d = 0``) and
+    the rate ``u·ḋ`` with ``ḋ = v_j + ω_j × s_j − v_i − ω_i × s_i`` (m/s)."""
+    s_i = matvec(mat(a[b], i), point_i)
+    s_j = matvec(mat(a[b], j), point_j)
+    d = sub(add(row(r[b], j), s_j), add(row(r[b], i), s_i))
+    d_rate = sub(add(row(v[b], j), cross3(row(w[b], j), s_j)), add(row(v[b], i), cross3(row(w[b], i), s_i)))
+    length = norm(d)
+    unit = scale(1.0 / max(length, 1e-300), d)
+    return s_i, s_j, length, unit, dot3(unit, d_rate)
+
+
+@njit(**JIT)
+def _add_pair(loads, b, i, j, s_i, s_j, f):
+    """Add force ``f`` on body i at arm ``s_i`` and ``−f`` on j at ``s_j`` (moments about the
+    CoMs ``s_i × f`` and ``−s_j × f``) to ``loads[b]``."""
+    t_i = cross3(s_i, f)
+    t_j = cross3(s_j, f)
+    for c in range(3):
+        loads[b, i, 0, c] += f[c]
+        loads[b, j, 0, c] -= f[c]
+        loads[b, i, 1, c] += t_i[c]
+        loads[b, j, 1, c] -= t_j[c]
+
+
+@njit(**JIT)
+def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring, damper, actuation,
+                          r, a, v, w, loads, length_out, tension_out):
+    """Spring–damper–actuators of all states b: ``T = F_s(L − L0) + F_d(L̇) + F_a``
+    (``actuation`` (1 or B, n)), ``f_i = T u`` at ``P_i``, ``−f_i`` at ``P_j`` added to
+    ``loads``; writes L and T (B, n)."""
+    for b in range(r.shape[0]):
+        for m in range(body_i.shape[0]):
+            i, j = body_i[m], body_j[m]
+            s_i, s_j, length, unit, rate = _line(r, a, v, w, b, i, j, row(point_i, m), row(point_j, m))
+            tension = (curve_at(spring, m, length - free_length[m])[0] + curve_at(damper, m, rate)[0]
+                       + actuation[b % actuation.shape[0], m])
+            _add_pair(loads, b, i, j, s_i, s_j, scale(tension, unit))
+            length_out[b, m] = length
+            tension_out[b, m] = tension
+
+
+@njit(**JIT)
+def _bump_stop_kernel(body_i, body_j, point_i, point_j, contact_length, side, spring, damping,
+                      r, a, v, w, loads, penetration_out, push_out):
+    """One-sided stops of all states b: ``δ = σ (L_c − L)``, ``F = max(0, F_s(δ) + c δ̇)`` for
+    ``δ > 0`` else 0, tension ``T = −σ F``: ``f_i = T u`` at ``P_i``, ``−f_i`` at ``P_j`` added to
+    ``loads``; writes δ and F (B, n)."""
+    for b in range(r.shape[0]):
+        for m in range(body_i.shape[0]):
+            i, j = body_i[m], body_j[m]
+            s_i, s_j, length, unit, rate = _line(r, a, v, w, b, i, j, row(point_i, m), row(point_j, m))
+            pen = side[m] * (contact_length[m] - length)
+            push = 0.0
+            if pen > 0.0:
+                push = max(curve_at(spring, m, pen)[0] + damping[m] * (-side[m] * rate), 0.0)
+            _add_pair(loads, b, i, j, s_i, s_j, scale(-side[m] * push, unit))
+            penetration_out[b, m] = pen
+            push_out[b, m] = push
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,6 +186,10 @@ class Gravity:
     def loads(self, kin, t):
         force = np.broadcast_to(self._force, kin.batch + self._force.shape)
         return force, np.zeros_like(force)
+
+    def add_loads(self, kin, t, loads):
+        """Add ``m g`` to the forces of the moving bodies of ``loads`` (B, n + 1, 2, 3)."""
+        loads[:, :-1, 0, :] += self._force
 
     def energy(self, kin, t):
         return float(-np.sum(self._force * kin.r[:-1]))
@@ -142,27 +221,36 @@ class SpringDamperSet:
 
     def __post_init__(self):
         _pair_bodies(self)
+        object.__setattr__(self, "_no_actuation", np.zeros((1, len(self.names))))
 
-    def _state(self, kin):
-        return _line_direction(kin, self.body_i, self.body_j, self.sp_i, self.sp_j)
+    def _run(self, kin4, t, loads, rows):
+        """Compiled loads (:func:`_spring_damper_kernel`) added to ``loads``; returns L, T (B, n)."""
+        actuation = (np.ascontiguousarray(np.reshape(motion_values(self.actuators, t), (-1, len(self.names))))
+                     if self.actuators else self._no_actuation)
+        shape = (kin4[0].shape[0], len(self.names))
+        length, tension = np.empty(shape), np.empty(shape)
+        _spring_damper_kernel(*rows, self.sp_i, self.sp_j, self.free_length, self.spring.packed,
+                              self.damper.packed, actuation, *kin4, loads, length, tension)
+        return length, tension
 
-    def _tension(self, kin, t):
-        s_i, s_j, length, u, rate = self._state(kin)
-        tension = self.spring.force(length - self.free_length) + self.damper.force(rate)
-        if self.actuators:
-            tension = tension + motion_values(self.actuators, t)
-        return s_i, s_j, length, u, tension
+    def add_loads(self, kin, t, loads):
+        self._run(kin.stacked[:4], t, loads, self._rows)
 
     def loads(self, kin, t):
-        s_i, s_j, _, u, tension = self._tension(kin, t)
-        return _pair_loads(s_i, s_j, tension[..., None] * u)
+        return slot_loads(self, kin, t)
+
+    def _tension(self, kin, t):
+        """Length L (m) and tension T (N), (..., n)."""
+        length, tension = self._run(kin.stacked[:4], t, load_array(kin), self._rows)
+        shape = kin.batch + (len(self.names),)
+        return length.reshape(shape), tension.reshape(shape)
 
     def energy(self, kin, t):
-        length = self._state(kin)[2]
+        length = self._tension(kin, t)[0]
         return float(np.sum(self.spring.energy(length - self.free_length)))
 
     def outputs(self, kin, t):
-        _, _, length, _, tension = self._tension(kin, t)
+        length, tension = self._tension(kin, t)
         out = {}
         for m, name in enumerate(self.names):
             out[f"{name}.length"] = length[m]
@@ -190,26 +278,32 @@ class BumpStopSet:
     def __post_init__(self):
         _pair_bodies(self)
 
-    def _push(self, kin):
-        s_i, s_j, length, u, rate = _line_direction(kin, self.body_i, self.body_j, self.sp_i,
-                                                    self.sp_j)
-        pen = self.side * (self.contact_length - length)
-        pen_rate = -self.side * rate
-        active = pen > 0
-        elastic = np.where(active, self.spring.force(np.maximum(pen, 0.0)), 0.0)
-        push = np.where(active, np.maximum(elastic + self.damping * pen_rate, 0.0), 0.0)
-        return s_i, s_j, u, pen, push
+    def _run(self, kin4, t, loads, rows):
+        """Compiled loads (:func:`_bump_stop_kernel`) added to ``loads``; returns δ, F (B, n)."""
+        shape = (kin4[0].shape[0], len(self.names))
+        pen, push = np.empty(shape), np.empty(shape)
+        _bump_stop_kernel(*rows, self.sp_i, self.sp_j, self.contact_length, self.side,
+                          self.spring.packed, self.damping, *kin4, loads, pen, push)
+        return pen, push
+
+    def add_loads(self, kin, t, loads):
+        self._run(kin.stacked[:4], t, loads, self._rows)
 
     def loads(self, kin, t):
-        s_i, s_j, u, _, push = self._push(kin)
-        return _pair_loads(s_i, s_j, (-self.side * push)[..., None] * u)
+        return slot_loads(self, kin, t)
+
+    def _push(self, kin):
+        """Penetration δ (m; negative when clear) and push F (N), (..., n)."""
+        pen, push = self._run(kin.stacked[:4], 0.0, load_array(kin), self._rows)
+        shape = kin.batch + (len(self.names),)
+        return pen.reshape(shape), push.reshape(shape)
 
     def energy(self, kin, t):
-        pen = self._push(kin)[3]
+        pen = self._push(kin)[0]
         return float(np.sum(np.where(pen > 0, self.spring.energy(np.maximum(pen, 0.0)), 0.0)))
 
     def outputs(self, kin, t):
-        _, _, _, pen, push = self._push(kin)
+        pen, push = self._push(kin)
         out = {}
         for m, name in enumerate(self.names):
             out[f"{name}.penetration"] = max(pen[m], 0.0)
@@ -325,6 +419,9 @@ class BushingForces:
         return bushings.evaluate(self.bset, kin.A[..., bi, :, :], kin.r[..., bi, :], kin.v[..., bi, :],
                                  kin.w[..., bi, :], kin.A[..., bj, :, :], kin.r[..., bj, :],
                                  kin.v[..., bj, :], kin.w[..., bj, :])
+
+    def add_loads(self, kin, t, loads):
+        bushings.add_loads(self.bset, *self._rows, *kin.stacked[:4], loads)
 
     def loads(self, kin, t):
         out = self.evaluate(kin)

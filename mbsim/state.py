@@ -13,6 +13,7 @@ rotation, zero position and velocity), so body index ``-1`` always means the gro
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,15 @@ class Kinematics:
     v: np.ndarray
     w: np.ndarray
     w_body: np.ndarray
+
+    @functools.cached_property
+    def stacked(self) -> tuple[np.ndarray, ...]:
+        """``(r, A, v, w, w_body)`` as C-contiguous arrays with one flat batch axis,
+        ``(B, n + 1, 3)`` and ``(B, n + 1, 3, 3)`` (B = 1 for a single state): what the compiled
+        force kernels take. Computed once per :class:`Kinematics`."""
+        rows = self.r.shape[-2]
+        return tuple(np.ascontiguousarray(x, dtype=float).reshape((-1, rows) + x.shape[-1 - k:])
+                     for x, k in ((self.r, 0), (self.A, 1), (self.v, 0), (self.w, 0), (self.w_body, 0)))
 
 
 def kinematics(q: np.ndarray, u: np.ndarray) -> Kinematics:

@@ -9,8 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
-from mbsim.rotations import cross as _cross
+from mbsim.forces import body_rows, load_array, slot_loads
+from mbsim.kernels.vec3 import JIT, add, column, cross, dot, mat, matvec, row, scale, sub
 from mbsim.state import Kinematics
 from mbsim.vehicle import tire as tyre
 from mbsim.vehicle.road import Road
@@ -33,10 +35,15 @@ class TireElement:
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.asarray(self.wheels))
+        object.__setattr__(self, "_rows", body_rows(self.wheels)[0])
+        object.__setattr__(self, "_axis_body", np.ascontiguousarray(self.axis_body, dtype=float))
 
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(f"tire.{c}" for c in self.corners)
+
+    def add_loads(self, kin, t, loads):
+        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *kin.stacked[:4], loads)
 
     def contact(self, kin: Kinematics) -> tyre.TireForces:
         w = self.wheels
@@ -93,31 +100,25 @@ class AntiRollBarElement:
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.array([self.links[0], self.links[1], self.chassis]))
+        object.__setattr__(self, "_rows", body_rows(self.links, self.chassis))
+        object.__setattr__(self, "_slots", body_rows([0, 1], 2))
 
     @property
     def names(self) -> tuple[str, ...]:
         return (self.name,)
 
-    def _twist(self, kin):
-        b = self.links
-        c = self.chassis
-        s = (kin.A[..., b, :, :] @ self.sp[:, :, None])[..., 0]
-        p = kin.r[..., b, :] + s
-        e = kin.A[..., c, :, 2][..., None, :]                      # (..., 1, 3)
-        arm_c = p - kin.r[..., c, None, :]
-        rel = (kin.v[..., b, :] + _cross(kin.w[..., b, :], s) - kin.v[..., c, None, :]
-               - _cross(kin.w[..., c, None, :], arm_c))
-        z = np.sum(arm_c * e, axis=-1) - self.z0
-        zdot = np.sum(rel * e, axis=-1)
-        return (z[..., 0] - z[..., 1]) / self.arm, (zdot[..., 0] - zdot[..., 1]) / self.arm, e, s, arm_c
+    def _run(self, kin4, t, loads, rows):
+        """Compiled loads (:func:`_anti_roll_bar`) added to ``loads``; returns φ, φ̇ (B,)."""
+        twist, twist_rate = np.empty(kin4[0].shape[0]), np.empty(kin4[0].shape[0])
+        _anti_roll_bar(*rows, self.sp, self.z0, self.rate, self.damping, self.arm, *kin4, loads,
+                       twist, twist_rate)
+        return twist, twist_rate
+
+    def add_loads(self, kin, t, loads):
+        self._run(kin.stacked[:4], t, loads, self._rows)
 
     def loads(self, kin, t):
-        phi, phidot, e, s, arm_c = self._twist(kin)
-        g = (self.rate * phi + self.damping * phidot) / self.arm
-        f = -(g[..., None] * np.array([1.0, -1.0]))[..., None] * e          # (..., 2, 3)
-        force = np.concatenate([f, -f.sum(axis=-2, keepdims=True)], axis=-2)
-        torque = np.concatenate([_cross(s, f), -_cross(arm_c, f).sum(axis=-2, keepdims=True)], axis=-2)
-        return force, torque
+        return slot_loads(self, kin, t)
 
     def energy(self, kin, t):
         return self.report(kin, t)[0]
@@ -127,10 +128,48 @@ class AntiRollBarElement:
 
     def report(self, kin, t):
         """Bar energy (J) and outputs."""
-        phi, phidot = self._twist(kin)[:2]
+        phi, phidot = (x.reshape(kin.batch) for x in self._run(kin.stacked[:4], t, load_array(kin), self._rows))
         energy = 0.5 * self.rate * phi**2
         return (float(energy) if np.ndim(energy) == 0 else energy), {
             f"{self.name}.twist": phi, f"{self.name}.torque": self.rate * phi + self.damping * phidot}
+
+
+@njit(**JIT)
+def _anti_roll_bar(links, chassis, sp, z0, rate, damping, arm, r, a, v, w, loads, twist, twist_rate):
+    """:class:`AntiRollBarElement` at B states: heights ``z_s = e·(P_s − r_c) − z_s0`` and their
+    rates ``e·(v_s + ω_s × s_s − v_c − ω_c × (P_s − r_c))``, ``φ = (z_L − z_R)/a``; the force
+    ``∓ g e`` with ``g = (k φ + c φ̇)/a`` on link L/R at ``P_s`` and its opposite on the chassis
+    at the same point, added to ``loads``; writes φ and φ̇ (B,)."""
+    c = chassis[0]
+    for b in range(r.shape[0]):
+        e = column(mat(a[b], c), 2)
+        r_c, v_c, w_c = row(r[b], c), row(v[b], c), row(w[b], c)
+        z = [0.0, 0.0]
+        z_rate = [0.0, 0.0]
+        for k in range(2):
+            body = links[k]
+            s = matvec(mat(a[b], body), row(sp, k))
+            arm_c = sub(add(row(r[b], body), s), r_c)
+            rel = sub(sub(add(row(v[b], body), cross(row(w[b], body), s)), v_c), cross(w_c, arm_c))
+            z[k] = dot(arm_c, e) - z0[k]
+            z_rate[k] = dot(rel, e)
+        phi = (z[0] - z[1]) / arm
+        phidot = (z_rate[0] - z_rate[1]) / arm
+        g = (rate * phi + damping * phidot) / arm
+        for k in range(2):
+            body = links[k]
+            s = matvec(mat(a[b], body), row(sp, k))
+            arm_c = sub(add(row(r[b], body), s), r_c)
+            f = scale(-g if k == 0 else g, e)
+            t_link = cross(s, f)
+            t_chassis = cross(arm_c, f)
+            for h in range(3):
+                loads[b, body, 0, h] += f[h]
+                loads[b, body, 1, h] += t_link[h]
+                loads[b, c, 0, h] -= f[h]
+                loads[b, c, 1, h] -= t_chassis[h]
+        twist[b] = phi
+        twist_rate[b] = phidot
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,18 +197,27 @@ class DriveElement:
 
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.append(np.asarray(self.wheels), self.chassis))
+        object.__setattr__(self, "_rows", body_rows(self.wheels, self.chassis))
+        n = len(self.wheels)
+        object.__setattr__(self, "_slots", body_rows(np.arange(n), n))
+        object.__setattr__(self, "_axis_body", np.ascontiguousarray(self.axis_body, dtype=float))
 
-    def torque(self, kin) -> float:
-        c = self.chassis
-        v_x = np.sum(kin.v[..., c, :] * kin.A[..., c, :, 0], axis=-1)
-        return self.t_ss + self.gain * (self.v_ref - v_x)
+    def _run(self, kin4, t, loads, rows):
+        """Compiled loads (:func:`_drive`) added to ``loads``; returns T (B,)."""
+        torque = np.empty(kin4[0].shape[0])
+        _drive(*rows, self._axis_body, self.v_ref, self.gain, self.t_ss, *kin4, loads, torque)
+        return torque
+
+    def torque(self, kin) -> float | np.ndarray:
+        """Drive torque T (N m), one per state."""
+        tq = self._run(kin.stacked[:4], 0.0, load_array(kin), self._rows).reshape(kin.batch)
+        return float(tq) if tq.ndim == 0 else tq
+
+    def add_loads(self, kin, t, loads):
+        self._run(kin.stacked[:4], t, loads, self._rows)
 
     def loads(self, kin, t):
-        w = self.wheels
-        axis = (kin.A[..., w, :, :] @ self.axis_body[:, :, None])[..., 0]
-        tw = (self.torque(kin) / len(w))[..., None, None] * axis
-        force = np.zeros(tw.shape[:-2] + (len(w) + 1, 3))
-        return force, np.concatenate([tw, -tw.sum(axis=-2, keepdims=True)], axis=-2)
+        return slot_loads(self, kin, t)
 
     def energy(self, kin, t):
         return self.report(kin, t)[0]
@@ -181,3 +229,21 @@ class DriveElement:
         """No stored energy; the drive torque (N m)."""
         tq = self.torque(kin)
         return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}
+
+
+@njit(**JIT)
+def _drive(wheels, chassis, axis_body, v_ref, gain, t_ss, r, a, v, w, loads, torque):
+    """:class:`DriveElement` at B states: ``T = T_ss + K (v_ref − v_c·(A_c e_x))``, moment
+    ``(T/n) A_w a'_w`` on each wheel and the opposite sum on the chassis, added to ``loads``;
+    writes T (B,)."""
+    c = chassis[0]
+    n = wheels.shape[0]
+    for b in range(r.shape[0]):
+        tq = t_ss + gain * (v_ref - dot(row(v[b], c), column(mat(a[b], c), 0)))
+        for m in range(n):
+            k = wheels[m]
+            moment = scale(tq / n, matvec(mat(a[b], k), row(axis_body, m)))
+            for h in range(3):
+                loads[b, k, 1, h] += moment[h]
+                loads[b, c, 1, h] -= moment[h]
+        torque[b] = tq

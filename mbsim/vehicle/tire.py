@@ -47,13 +47,14 @@ No self-aligning moment, no combined-slip reduction (the ride runs straight; doc
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
 
-from mbsim.kernels.vec3 import JIT, add, cross, dot, norm, row, scale, store, sub
+from mbsim.kernels.vec3 import JIT, add, cross, dot, mat, matvec, norm, row, scale, store, sub
 from mbsim.vehicle.road import Road, surface
 
 
@@ -95,6 +96,14 @@ class TireSet:
     offsets: np.ndarray           # (n, N) window sample offsets s_k (m)
     weights: np.ndarray           # (n, N) Hann weights, rows sum to 1
 
+    @functools.cached_property
+    def params(self) -> np.ndarray:
+        """``(n, 11)`` parameters in the order of :func:`_tire`."""
+        return np.ascontiguousarray(np.stack(
+            [self.radius, self.vertical_stiffness, self.vertical_damping, self.damping_ramp,
+             self.friction, self.rolling_resistance, self.cornering_stiffness, self.slip_stiffness,
+             self.shape_lateral, self.shape_longitudinal, self.low_speed], axis=1), dtype=float)
+
     @classmethod
     def from_params(cls, names, params) -> "TireSet":
         """Pack one :class:`TireParams` per wheel (all must share the same ``samples``)."""
@@ -132,6 +141,15 @@ class TireForces:
     normal: np.ndarray       # (n, 3) effective road normal
 
 
+def add_loads(tires: TireSet, road: Road, wheels, axis_body, r, A, v, w, loads) -> None:
+    """Add the tyre forces and moments about the wheel centres of the wheel bodies ``wheels``
+    (n,) (int64 kinematics rows; spin axes ``axis_body`` (n, 3) in wheel-body axes) to ``loads``
+    (B, rows, 2, 3), for the kinematics ``r, v, w`` (B, rows, 3) and ``A`` (B, rows, 3, 3) of B
+    states (compiled, :func:`_tire_loads`; same equations as :func:`evaluate`)."""
+    _tire_loads(wheels, axis_body, tires.params, tires.offsets, tires.weights, road._cols,
+                road.lateral_ramp, r, A, v, w, loads)
+
+
 def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireForces:
     """Tyre forces for wheel centres ``centre`` (..., n, 3), unit spin axes ``axis`` (pointing
     left for forward rolling with ω·a > 0), centre velocities ``velocity`` and angular velocities
@@ -142,11 +160,7 @@ def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireF
     total = flat[0].shape[0]
     vectors = [np.empty((total, 3)) for _ in range(4)]
     scalars = [np.empty(total) for _ in range(7)]
-    params = np.stack([tires.radius, tires.vertical_stiffness, tires.vertical_damping, tires.damping_ramp,
-                       tires.friction, tires.rolling_resistance, tires.cornering_stiffness,
-                       tires.slip_stiffness, tires.shape_lateral, tires.shape_longitudinal,
-                       tires.low_speed], axis=1)
-    _tire_kernel(*flat, params, tires.offsets, tires.weights, road._cols, road.lateral_ramp,
+    _tire_kernel(*flat, tires.params, tires.offsets, tires.weights, road._cols, road.lateral_ramp,
                  *vectors, *scalars)
     force, moment, point, normal = (x.reshape(shape + (3,)) for x in vectors)
     fz, fx, fy, deflection, kappa, alpha, r_e = (x.reshape(shape) for x in scalars)
@@ -160,56 +174,78 @@ def _unit(v):
 
 
 @njit(**JIT)
+def _tire(params, offsets, weights, road_cols, road_ramp, m, c, a, v, w):
+    """The module docstring's equations for tyre m with centre ``c``, unit spin axis ``a``,
+    centre velocity ``v`` and angular velocity ``w`` (global tuples); ``params`` (n, 11):
+    R, k, c_z, δ_r, μ, f_r, C_α, C_κ, C_y, C_x, v_low; road bumps ``road_cols`` (see
+    :func:`mbsim.vehicle.road.surface`). Returns the force, the moment about the centre, the
+    contact point, the road normal and ``F_n, F_x, F_y, Δ, κ, α, r_e``."""
+    radius, k_z, c_z, ramp_width, mu, f_r, c_alpha, c_kappa, shape_y, shape_x, v_low = (
+        params[m, 0], params[m, 1], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
+        params[m, 6], params[m, 7], params[m, 8], params[m, 9], params[m, 10])
+    heading = _unit(cross(a, (0.0, 0.0, 1.0)))
+    z_e = gx = gy = 0.0
+    for k in range(offsets.shape[1]):
+        z, zx, zy = surface(c[0] + offsets[m, k] * heading[0], c[1] + offsets[m, k] * heading[1],
+                            road_cols, road_ramp)
+        z_e += weights[m, k] * z
+        gx += weights[m, k] * zx
+        gy += weights[m, k] * zy
+    nrm = _unit((-gx, -gy, 1.0))
+    r_hat = _unit(sub(nrm, scale(dot(nrm, a), a)))
+    cos_rn = dot(r_hat, nrm)
+    dist = (c[2] - z_e) * nrm[2]
+    delta = radius * cos_rn - dist
+    rho = dist / cos_rn
+    p = sub(c, scale(rho, r_hat))
+    rate = -nrm[2] * (v[2] - gx * v[0] - gy * v[1])
+    dplus = delta if delta > 0.0 else 0.0
+    ramp = min(dplus / ramp_width, 1.0)
+    f_n = max(0.0, k_z * dplus + c_z * ramp * rate) if delta > 0.0 else 0.0
+    e_x = _unit(cross(a, nrm))
+    e_y = cross(nrm, e_x)
+    rolling = radius - dplus / 3.0
+    v_x = dot(v, e_x)
+    spin = dot(w, a)
+    arm = sub(p, c)
+    v_point = add(v, cross(w, arm))
+    big_v = math.sqrt(v_x ** 2 + v_low ** 2)
+    slip = (spin * rolling - v_x) / big_v
+    angle = math.atan(dot(v_point, e_y) / big_v)
+    b_x = c_kappa / (shape_x * mu)
+    b_y = c_alpha / (shape_y * mu)
+    f_x = mu * f_n * math.sin(shape_x * math.atan(b_x * slip))
+    f_y = -mu * f_n * math.sin(shape_y * math.atan(b_y * angle))
+    f = add(add(scale(f_n, nrm), scale(f_x, e_x)), scale(f_y, e_y))
+    resist = -f_r * f_n * rho * math.tanh(spin * rolling / v_low)
+    moment = add(cross(arm, f), scale(resist, a))
+    return f, moment, p, nrm, f_n, f_x, f_y, delta, slip, angle, rolling
+
+
+@njit(**JIT)
 def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_cols, road_ramp,
                  force, moment, point, normal, fz, fx, fy, deflection, kappa, alpha, r_e):
-    """The module docstring's equations for entries e (wheel ``e mod n``); ``params`` (n, 11):
-    R, k, c_z, δ_r, μ, f_r, C_α, C_κ, C_y, C_x, v_low; road bumps ``road_cols`` (see
-    :func:`mbsim.vehicle.road.surface`)."""
+    """:func:`_tire` for entries e (wheel ``e mod n``), all outputs stored."""
     n = params.shape[0]
     for e in range(centre.shape[0]):
-        m = e % n
-        radius, k_z, c_z, ramp_width, mu, f_r, c_alpha, c_kappa, shape_y, shape_x, v_low = (
-            params[m, 0], params[m, 1], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
-            params[m, 6], params[m, 7], params[m, 8], params[m, 9], params[m, 10])
-        c, a, v, w = row(centre, e), row(axis, e), row(velocity, e), row(omega, e)
-        heading = _unit(cross(a, (0.0, 0.0, 1.0)))
-        z_e = gx = gy = 0.0
-        for k in range(offsets.shape[1]):
-            z, zx, zy = surface(c[0] + offsets[m, k] * heading[0], c[1] + offsets[m, k] * heading[1],
-                                road_cols, road_ramp)
-            z_e += weights[m, k] * z
-            gx += weights[m, k] * zx
-            gy += weights[m, k] * zy
-        nrm = _unit((-gx, -gy, 1.0))
-        r_hat = _unit(sub(nrm, scale(dot(nrm, a), a)))
-        cos_rn = dot(r_hat, nrm)
-        dist = (c[2] - z_e) * nrm[2]
-        delta = radius * cos_rn - dist
-        rho = dist / cos_rn
-        p = sub(c, scale(rho, r_hat))
-        rate = -nrm[2] * (v[2] - gx * v[0] - gy * v[1])
-        dplus = delta if delta > 0.0 else 0.0
-        ramp = min(dplus / ramp_width, 1.0)
-        f_n = max(0.0, k_z * dplus + c_z * ramp * rate) if delta > 0.0 else 0.0
-        e_x = _unit(cross(a, nrm))
-        e_y = cross(nrm, e_x)
-        rolling = radius - dplus / 3.0
-        v_x = dot(v, e_x)
-        spin = dot(w, a)
-        arm = sub(p, c)
-        v_point = add(v, cross(w, arm))
-        big_v = math.sqrt(v_x ** 2 + v_low ** 2)
-        slip = (spin * rolling - v_x) / big_v
-        angle = math.atan(dot(v_point, e_y) / big_v)
-        b_x = c_kappa / (shape_x * mu)
-        b_y = c_alpha / (shape_y * mu)
-        f_x = mu * f_n * math.sin(shape_x * math.atan(b_x * slip))
-        f_y = -mu * f_n * math.sin(shape_y * math.atan(b_y * angle))
-        f = add(add(scale(f_n, nrm), scale(f_x, e_x)), scale(f_y, e_y))
-        resist = -f_r * f_n * rho * math.tanh(spin * rolling / v_low)
+        f, tq, p, nrm, fz[e], fx[e], fy[e], deflection[e], kappa[e], alpha[e], r_e[e] = _tire(
+            params, offsets, weights, road_cols, road_ramp, e % n, row(centre, e), row(axis, e),
+            row(velocity, e), row(omega, e))
         store(force, e, f)
-        store(moment, e, add(cross(arm, f), scale(resist, a)))
+        store(moment, e, tq)
         store(point, e, p)
         store(normal, e, nrm)
-        fz[e], fx[e], fy[e], deflection[e] = f_n, f_x, f_y, delta
-        kappa[e], alpha[e], r_e[e] = slip, angle, rolling
+
+
+@njit(**JIT)
+def _tire_loads(wheels, axis_body, params, offsets, weights, road_cols, road_ramp, r, a, v, w, loads):
+    """:func:`_tire` for the wheel bodies ``wheels`` (n,) of B states (kinematics rows; spin
+    axes ``A axis_body``); adds the force and the moment about the wheel centre to ``loads``."""
+    for b in range(r.shape[0]):
+        for m in range(wheels.shape[0]):
+            k = wheels[m]
+            f, tq = _tire(params, offsets, weights, road_cols, road_ramp, m, row(r[b], k),
+                          matvec(mat(a[b], k), row(axis_body, m)), row(v[b], k), row(w[b], k))[:2]
+            for c in range(3):
+                loads[b, k, 0, c] += f[c]
+                loads[b, k, 1, c] += tq[c]
