@@ -386,3 +386,21 @@ def test_body_rotation_that_is_not_a_rotation_is_rejected():
     with pytest.raises(ValueError, match=r"A_j\[0\] is not a rotation matrix"):
         bushing_set_from_global(BushingType.SPHERICAL, ["b"], [[0.0, 0, 0]], None, None, **pose,
                                 laws={"radial": [law_for("radial")]}, damping={"radial": [0.01]})
+
+
+@pytest.mark.parametrize("kind", KINDS, ids=lambda k: k.value)
+def test_a_batch_of_states_equals_the_states_one_by_one(kind):
+    """The compiled kernel loops over states and bushings: a (3, n) batch gives the results of
+    each state evaluated alone (loads, deformations, rates, energy, damping power)."""
+    bset, pose, points = make_case(kind, n=3, seed=11)
+    rng = np.random.default_rng(12)
+    states = [deformed_state(pose, points, rng, velocity=0.05) for _ in range(3)]
+    batch = evaluate(bset, **{k: np.stack([s[k] for s in states]) for k in states[0]})
+    for b, state in enumerate(states):
+        one = evaluate(bset, **state)
+        for name in ("force_i", "torque_i", "force_j", "torque_j", "energy", "power_damping"):
+            assert np.allclose(getattr(batch, name)[b], getattr(one, name), rtol=1e-13, atol=0.0), name
+        for key in one.deformations:
+            assert np.allclose(batch.deformations[key][b], one.deformations[key], rtol=1e-13, atol=0.0)
+            assert np.allclose(batch.rates[key][b], one.rates[key], rtol=1e-13, atol=0.0)
+        assert np.max(np.abs(one.force_i)) > 1.0        # a deformed state with real loads (N)
