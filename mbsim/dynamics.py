@@ -150,7 +150,7 @@ class Equations:
             return ((a0.reshape(batch + (self.n, 6)), np.zeros(batch + (0,)))
                     + (((0.0, 0.0),) if violations else ()))
         c = self.constraints(kin, t)
-        nb = int(np.prod(batch))
+        nb = a0.shape[0]
         udot = np.empty((nb, 6 * self.n))
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
