@@ -54,7 +54,10 @@ class ForceElement(Protocol):
     tyre, declares an empty array). It only speeds up the integrator's Jacobian. Optional
     attribute ``batched = True``: ``loads`` accepts a batch of states (``kin`` arrays with leading
     axes, ``t`` a scalar or one time per state) and returns (..., k, 3); otherwise the integrator
-    calls it once per state."""
+    calls it once per state. Optional method ``add_loads(kin, t, loads)`` of a batched element:
+    add its loads of all states to ``loads`` (B, n + 1, 2, 3) (:func:`load_array`; row = body,
+    ground last; ``[.., 0, :]`` global force, ``[.., 1, :]`` global moment about the CoM), which
+    the assembler then uses instead of ``loads``."""
 
     names: tuple[str, ...]
     bodies: np.ndarray
