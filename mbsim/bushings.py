@@ -137,6 +137,8 @@ class BushingSet:
     damping : per component, ``(n,)`` stiffness-proportional damping factors b (s).
     packed, packed_damping : all components' laws and b in one LawSet, component-major
         (entry ``k·n + m`` is component k of bushing m); derived.
+    kernel_arguments : the type code, geometry, packed law arrays and damping in the order
+        :func:`_loads` takes them; derived.
     """
 
     kind: BushingType
@@ -149,6 +151,7 @@ class BushingSet:
     damping: dict[str, np.ndarray]
     packed: LawSet = field(init=False, repr=False)
     packed_damping: np.ndarray = field(init=False, repr=False)
+    kernel_arguments: tuple = field(init=False, repr=False)
 
     def __post_init__(self):
         n = len(self.names)
@@ -171,6 +174,10 @@ class BushingSet:
         packed_damping.setflags(write=False)
         object.__setattr__(self, "packed", LawSet.concatenate([self.laws[c] for c in components]))
         object.__setattr__(self, "packed_damping", packed_damping)
+        law = self.packed
+        object.__setattr__(self, "kernel_arguments", (
+            _KIND_CODES[self.kind], self.point_i, self.point_j, self.frame_i, self.frame_j,
+            law.starts, law.piece_start, law.blocks, law.first_row, packed_damping))
 
     def __len__(self) -> int:
         return len(self.names)
@@ -304,13 +311,10 @@ def add_loads(bset: BushingSet, body_i, body_j, r, A, v, w, loads):
     (B, rows, 3, 3) of B states (compiled, :func:`_loads`). Returns the deformations and rates
     (components, B·n), the elastic energy and the damping power (B·n), entry ``b n + m``."""
     total = r.shape[0] * len(bset)
-    comps = len(COMPONENTS[bset.kind])
-    q, q_rate = np.empty((comps, total)), np.empty((comps, total))
+    q, q_rate = np.empty((len(bset.laws), total)), np.empty((len(bset.laws), total))
     energy, power = np.empty(total), np.empty(total)
-    law = bset.packed
-    _loads(_KIND_CODES[bset.kind], body_i, body_j, bset.point_i, bset.point_j, bset.frame_i,
-           bset.frame_j, law.starts, law.piece_start, law.blocks, law.first_row, bset.packed_damping,
-           r, A, v, w, loads, q, q_rate, energy, power)
+    kind, *data = bset.kernel_arguments
+    _loads(kind, body_i, body_j, *data, r, A, v, w, loads, q, q_rate, energy, power)
     return q, q_rate, energy, power
 
 

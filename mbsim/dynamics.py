@@ -88,8 +88,9 @@ class Equations:
                                                           for _ in s.names])
         object.__setattr__(self, "_row_cols", np.ascontiguousarray(
             np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
-        object.__setattr__(self, "_element_rows", tuple(
-            np.where(np.asarray(e.bodies) < 0, n, e.bodies).astype(np.int64) for e in m.elements))
+        object.__setattr__(self, "_element_passes", tuple(
+            (e.add_loads if getattr(e, "batched", False) and hasattr(e, "add_loads") else None, e,
+             np.where(np.asarray(e.bodies) < 0, n, e.bodies).astype(np.int64)) for e in m.elements))
         object.__setattr__(self, "colors", _colors(m))
 
     # -- pieces ------------------------------------------------------------------------------
@@ -108,9 +109,9 @@ class Equations:
         add into one array of global forces and moments (B, n + 1, 2, 3); the loads of the others
         are scatter-added to it (:func:`_scatter_loads`); :func:`_body_forces` finishes."""
         loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
-        for e, rows in zip(self.model.elements, self._element_rows):
-            if getattr(e, "batched", False) and hasattr(e, "add_loads"):
-                e.add_loads(kin, t, loads)
+        for add, e, rows in self._element_passes:
+            if add is not None:
+                add(kin, t, loads)
             else:
                 f, tq = _element_loads(e, kin, t)
                 _scatter_loads(rows, np.ascontiguousarray(f, dtype=float).reshape(loads.shape[0], -1, 3),

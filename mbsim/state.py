@@ -113,8 +113,10 @@ def kinematics(q: np.ndarray, u: np.ndarray) -> Kinematics:
     a = np.empty((nb, n + 1, 3, 3))
     rotations.body_kinematics(qf, uf, r, a, v, w, wb)
     rows = batch + (n + 1,)
-    return Kinematics(r.reshape(rows + (3,)), a.reshape(rows + (3, 3)), v.reshape(rows + (3,)),
-                      w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
+    kin = Kinematics(r.reshape(rows + (3,)), a.reshape(rows + (3, 3)), v.reshape(rows + (3,)),
+                     w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
+    kin.__dict__["stacked"] = (r, a, v, w, wb)      # the cached property, already at hand
+    return kin
 
 
 def displaced(q: np.ndarray, dx: np.ndarray) -> np.ndarray:
