@@ -288,13 +288,12 @@ def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> Bushin
     if shape[-1:] != (n,):
         raise ValueError(f"need states of {n} bushings (..., {n}, 3), got {np.shape(r_i)}")
     # one "body" row per bushing side: rows m (body i of bushing m) and n + m (its body j)
-    r, v, w = (np.concatenate(np.broadcast_arrays(x_i, x_j), axis=-2).reshape(-1, 2 * n, 3)
+    r, v, w = (np.concatenate((x_i, x_j), axis=-2, dtype=float).reshape(-1, 2 * n, 3)
                for x_i, x_j in ((r_i, r_j), (v_i, v_j), (w_i, w_j)))
-    a = np.concatenate(np.broadcast_arrays(A_i, A_j), axis=-3).reshape(-1, 2 * n, 3, 3)
+    a = np.concatenate((A_i, A_j), axis=-3, dtype=float).reshape(-1, 2 * n, 3, 3)
     loads = np.zeros((r.shape[0], 2 * n, 2, 3))
     slots = np.arange(2 * n, dtype=np.int64)
-    q, q_rate, energy, power = add_loads(bset, slots[:n], slots[n:], *(np.ascontiguousarray(x, dtype=float)
-                                                                       for x in (r, a, v, w)), loads)
+    q, q_rate, energy, power = add_loads(bset, slots[:n], slots[n:], r, a, v, w, loads)
     vec = shape + (3,)
     names = _OUTPUTS[bset.kind]
     return BushingLoads(force_i=loads[:, :n, 0].reshape(vec), torque_i=loads[:, :n, 1].reshape(vec),

@@ -416,31 +416,30 @@ class BushingForces:
     def names(self) -> tuple[str, ...]:
         return self.bset.names
 
-    def evaluate(self, kin) -> bushings.BushingLoads:
-        """Bushing loads at a state or a batch of states (leading axes of ``kin``)."""
-        bi, bj = self.body_i, self.body_j
-        return bushings.evaluate(self.bset, kin.A[..., bi, :, :], kin.r[..., bi, :], kin.v[..., bi, :],
-                                 kin.w[..., bi, :], kin.A[..., bj, :, :], kin.r[..., bj, :],
-                                 kin.v[..., bj, :], kin.w[..., bj, :])
+    def _run(self, kin4, t, loads, rows):
+        """Compiled loads (:func:`mbsim.bushings.add_loads`) added to ``loads``; returns the
+        deformations (components, B·n) and the elastic energy (B·n)."""
+        q, _, energy, _ = bushings.add_loads(self.bset, *rows, *kin4, loads)
+        return q, energy
 
     def add_loads(self, kin, t, loads):
-        bushings.add_loads(self.bset, *self._rows, *kin.stacked[:4], loads)
+        self._run(kin.stacked[:4], t, loads, self._rows)
 
     def loads(self, kin, t):
-        out = self.evaluate(kin)
-        return (np.concatenate([out.force_i, out.force_j], axis=-2),
-                np.concatenate([out.torque_i, out.torque_j], axis=-2))
+        return slot_loads(self, kin, t)
 
     def energy(self, kin, t):
-        return float(np.sum(self.evaluate(kin).energy))
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
         return self.report(kin, t)[1]
 
     def report(self, kin, t):
         """Energy and deformation outputs from one kernel evaluation (a state or a batch)."""
-        out = self.evaluate(kin)
-        energy = np.sum(out.energy, axis=-1)
+        q, energy = self._run(kin.stacked[:4], t, load_array(kin), self._rows)
+        shape = kin.batch + (len(self.names),)
+        energy = np.sum(energy.reshape(shape), axis=-1)
+        names = [bushings.OUTPUT_NAMES[c] for c in bushings.COMPONENTS[self.bset.kind]]
         return (energy if kin.batch else float(energy),
-                {f"{b}.{key}": values[..., m] for key, values in out.deformations.items()
+                {f"{b}.{key}": q[c].reshape(shape)[..., m] for c, key in enumerate(names)
                  for m, b in enumerate(self.names)})
