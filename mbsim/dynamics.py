@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from mbsim import rotations
 from mbsim.joints.types import JointTable
@@ -88,6 +90,7 @@ class Equations:
                                                           for _ in s.names])
         object.__setattr__(self, "_row_cols", np.ascontiguousarray(
             np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
+        object.__setattr__(self, "_order", _envelope_order(self._row_cols))
         object.__setattr__(self, "_element_passes", tuple(
             (e.add_loads if getattr(e, "batched", False) and hasattr(e, "add_loads") else None, e,
              np.where(np.asarray(e.bodies) < 0, n, e.bodies).astype(np.int64)) for e in m.elements))
@@ -158,7 +161,7 @@ class Equations:
         ok = _schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
                           c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
                           np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
-                          self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
+                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
                           self.beta**2 if stabilize else 0.0, udot, lam, worst)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
@@ -243,23 +246,44 @@ PIVOT_TOLERANCE = 1e-13
 constraint Jacobian has lost rank."""
 
 
+def _envelope_order(row_cols):
+    """Row order and envelope of the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``.
+
+    Rows p and q couple (``S_pq ≠ 0``) only if they share a body block of columns. Reverse
+    Cuthill–McKee numbering of that graph keeps the nonzeros of S near the diagonal; row a of the
+    reordered S (constraint row ``order[a]``) has its first nonzero in column ``first[a] ≤ a``,
+    and so does its Cholesky factor (the envelope is kept), which :func:`_schur_solve` uses to skip
+    the zeros. Returns ``(order, first)``, int64 arrays of length nc."""
+    nc = row_cols.shape[0]
+    blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
+    coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
+                       dtype=bool).reshape(nc, nc)
+    order = (reverse_cuthill_mckee(csr_matrix(coupled), symmetric_mode=True).astype(np.int64)
+             if nc else np.zeros(0, dtype=np.int64))
+    permuted = coupled[np.ix_(order, order)]
+    first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
+    return order, first
+
+
 @njit(**JIT)
-def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, inv_mass, inv_inertia, two_alpha, beta2,
-                 udot, lam, worst):
+def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
+                 two_alpha, beta2, udot, lam, worst):
     """Constrained accelerations of B states through the Schur complement (module docstring).
 
     ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six
     columns starting at ``row_cols[p]`` (``-1``: none); ``u`` (B, 6n). With
     ``ν_e = Φ_q u − ν``, ``γ_s = γ − 2α ν_e − β² Φ`` (``two_alpha = 2α``, ``beta2 = β²``, 0 without
-    stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) is factored by Cholesky and
-    ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``, ``lam`` and
-    ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
+    stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) in the row order ``order`` is
+    factored by an envelope Cholesky (row a of S and of L start at column ``first[a]``,
+    :func:`_envelope_order`) and ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``,
+    ``lam`` and ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
     :data:`PIVOT_TOLERANCE` of its diagonal).
     """
     nc = jac.shape[1]
     jm = np.zeros((nc, 2, 6))
-    schur = np.empty((nc, nc))
+    schur = np.zeros((nc, nc))
     rhs = np.empty(nc)
+    y = np.empty(nc)
     for b in range(a0.shape[0]):
         for p in range(nc):
             vel = -nu[b, p]
@@ -280,8 +304,10 @@ def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, inv_mass, inv_inertia, tw
             worst[0] = max(worst[0], abs(phi[b, p]))
             worst[1] = max(worst[1], abs(vel))
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
-        for p in range(nc):
-            for q in range(p + 1):
+        for a in range(nc):                     # S in the envelope, reordered rows
+            p = order[a]
+            for e in range(first[a], a + 1):
+                q = order[e]
                 total = 0.0
                 for h in range(2):
                     c = row_cols[p, h]
@@ -291,35 +317,40 @@ def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, inv_mass, inv_inertia, tw
                         if row_cols[q, hq] == c:
                             for k in range(6):
                                 total += jm[p, h, k] * jac[b, q, c + k]
-                schur[p, q] = total
-        for p in range(nc):                     # Cholesky S = L Lᵀ, L in the lower triangle
-            diag = schur[p, p]
-            for k in range(p):
-                schur[p, p] -= schur[p, k] * schur[p, k]
-            if not schur[p, p] > PIVOT_TOLERANCE * diag:
+                schur[a, e] = total
+        for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
+            diag = schur[a, a]
+            for k in range(first[a], a):
+                schur[a, a] -= schur[a, k] * schur[a, k]
+            if not schur[a, a] > PIVOT_TOLERANCE * diag:
                 return False
-            schur[p, p] = np.sqrt(schur[p, p])
-            for q in range(p + 1, nc):
-                for k in range(p):
-                    schur[q, p] -= schur[q, k] * schur[p, k]
-                schur[q, p] /= schur[p, p]
-        for p in range(nc):                     # L y = rhs
-            for k in range(p):
-                rhs[p] -= schur[p, k] * rhs[k]
-            rhs[p] /= schur[p, p]
-        for p in range(nc - 1, -1, -1):         # Lᵀ λ = y
-            for k in range(p + 1, nc):
-                rhs[p] -= schur[k, p] * rhs[k]
-            rhs[p] /= schur[p, p]
+            schur[a, a] = np.sqrt(schur[a, a])
+            for e in range(a + 1, nc):
+                if first[e] > a:
+                    continue
+                for k in range(max(first[a], first[e]), a):
+                    schur[e, a] -= schur[e, k] * schur[a, k]
+                schur[e, a] /= schur[a, a]
+        for a in range(nc):                     # L z = rhs (reordered)
+            y[a] = rhs[order[a]]
+            for k in range(first[a], a):
+                y[a] -= schur[a, k] * y[k]
+            y[a] /= schur[a, a]
+        for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
+            for k in range(a + 1, nc):
+                if first[k] <= a:
+                    y[a] -= schur[k, a] * y[k]
+            y[a] /= schur[a, a]
         for k in range(a0.shape[1]):
             udot[b, k] = a0[b, k]
-        for p in range(nc):
-            lam[b, p] = rhs[p]
+        for a in range(nc):
+            p = order[a]
+            lam[b, p] = y[a]
             for h in range(2):
                 c = row_cols[p, h]
                 if c >= 0:
                     for k in range(6):
-                        udot[b, c + k] -= jm[p, h, k] * rhs[p]
+                        udot[b, c + k] -= jm[p, h, k] * y[a]
     return True
 
 

@@ -84,3 +84,27 @@ def test_stiffer_bushings_converge_to_the_ideal_equilibrium(car):
         errors.append(np.linalg.norm(d[vm.model.body_index("knuckle_FL")] - d[vm.chassis]))
     assert 1e-4 < errors[0] < 5e-3                           # about a millimetre of compliance
     assert errors[1] / errors[0] == pytest.approx(0.1, rel=0.2)
+
+
+@pytest.mark.parametrize("variant", ["ideal", "bushing"])
+def test_constrained_accelerations_solve_the_full_kkt_system(request, variant):
+    """The compiled Schur-complement solve (rows renumbered by reverse Cuthill–McKee, envelope
+    Cholesky) gives u̇ and λ that satisfy ``M u̇ + Φ_qᵀ λ = g`` and ``Φ_q u̇ = γ`` to round-off, at
+    perturbed moving states of the vehicle (64 ideal-joint rows, or the bushing variant's 38)."""
+    from mbsim import rotations
+    vm, static = request.getfixturevalue(variant)
+    eq = equations(vm.model)
+    rng = np.random.default_rng(3)
+    q = np.repeat(static.state.q[None], 2, axis=0)
+    q[:, :, :3] += 1e-3 * rng.standard_normal(q[:, :, :3].shape)
+    q[:, :, 3:] = rotations.rotate_body(q[:, :, 3:], 1e-3 * rng.standard_normal(q[:, :, :3].shape))
+    u = static.state.u[None] + 0.1 * rng.standard_normal((2,) + static.state.u.shape)
+    udot, lam = eq.accelerations(q, u, 0.0, stabilize=False)
+    for k in range(2):
+        kin = eq.kinematics(q[k], u[k])
+        g = eq.generalized_forces(kin, 0.0).ravel()
+        c = eq.constraints(kin, 0.0)
+        m_udot = (udot[k] / eq.inverse_mass_times(np.ones_like(udot[k]))).ravel()
+        assert np.allclose(m_udot + c.jac.T @ lam[k], g, rtol=0.0, atol=1e-8 * np.abs(g).max())
+        assert np.allclose(c.jac @ udot[k].ravel(), c.gamma, rtol=0.0,
+                           atol=1e-9 * max(1.0, np.abs(c.gamma).max()))
