@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.dynamics import Equations
-from mbsim.stepper import LocalStepper, compose, dexp_inv, to_body
+from mbsim.step_frames import compose, to_body
+from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
 C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
@@ -102,19 +103,18 @@ class RadauStepper(LocalStepper):
         if self._poly is None:
             return np.zeros((3, self.n, 12))
         t_prev, h_prev, q_prev, v_prev, coeff = self._poly
-        w = np.empty((3, self.n, 12))
-        for i in range(3):
-            x, v = self._local(self._poly_state(t_prev, h_prev, q_prev, v_prev, coeff, self.t + C[i] * h))
-            w[i, :, :6], w[i, :, 6:] = x, v - self.v
-        return w
+        x, v = self._local(self._poly_state(t_prev, h_prev, q_prev, v_prev, coeff, self.t + C * h))
+        return np.concatenate([x, v - self.v], axis=-1)
 
     @staticmethod
     def _poly_state(t0, h, q0, v0, coeff, t):
-        """Flat state ``y`` (body-frame velocities) on the collocation polynomial at ``t``."""
-        s = (t - t0) / h
+        """Flat state ``y`` (body-frame velocities) on the collocation polynomial at ``t`` (a
+        scalar, or an array of times: then one state per time)."""
+        s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
         w = s * coeff[0] + s * s * coeff[1] + s**3 * coeff[2]
-        q = compose(q0, w[:, :6])
-        return np.concatenate([q.ravel(), to_body(q, v0 + w[:, 6:]).ravel()])
+        q = compose(q0, w[..., :6])
+        u = to_body(q, v0 + w[..., 6:])
+        return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
 
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations."""

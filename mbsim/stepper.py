@@ -43,6 +43,7 @@ import scipy.linalg
 from mbsim import rotations
 from mbsim.dynamics import Equations
 from mbsim.state import kinematics
+from mbsim.step_frames import compose, local, to_body, to_global
 
 
 @dataclass(frozen=True)
@@ -126,12 +127,10 @@ class LocalStepper:
         self._dense = None
 
     def _local(self, y):
-        """A flat state ``y`` in this step's local coordinates: ``X`` (n, 6) and ``V`` (n, 6)."""
-        q = y[: 7 * self.n].reshape(self.n, 7)
-        x = np.concatenate([q[:, :3] - self.q[:, :3],
-                            rotations.to_rotation_vector(rotations.multiply(
-                                q[:, 3:], rotations.conjugate(self.q[:, 3:])))], axis=1)
-        return x, to_global(q, y[7 * self.n:].reshape(self.n, 6))
+        """A flat state ``y`` (or a batch, leading axes) in this step's local coordinates:
+        ``X`` (..., n, 6) and ``V`` (..., n, 6)."""
+        q = y[..., : 7 * self.n].reshape(y.shape[:-1] + (self.n, 7))
+        return local(self.q, q), to_global(q, y[..., 7 * self.n:].reshape(q.shape[:-1] + (6,)))
 
     def _reduced_solve(self, mu, fac, rx, ru):
         """Solve ``(μ I − J_F) [δX; δV] = [r_X; r_V]`` with ``J_F = [[D, I], [K_x, K_u]]``:
@@ -263,28 +262,6 @@ class LocalStepper:
         if self._lu is None or self._lu_h != h:
             self._factor(h)
         return h, None
-
-
-def to_global(q, u):
-    """Body-frame ``(ṙ, ω')`` (or ``(r̈, ω̇')``) → global ``(ṙ, A ω')``; q (..., n, 7), u (..., n, 6)."""
-    out = u.copy()
-    out[..., 3:] = (rotations.rotation_matrix(q[..., 3:]) @ u[..., 3:, None])[..., 0]
-    return out
-
-
-def to_body(q, v):
-    """Global ``(ṙ, ω)`` → body-frame ``(ṙ, Aᵀ ω)``."""
-    out = v.copy()
-    out[..., 3:] = (np.swapaxes(rotations.rotation_matrix(q[..., 3:]), -1, -2) @ v[..., 3:, None])[..., 0]
-    return out
-
-
-def compose(q0, x):
-    """Positions ``q_0 ⊕ X``: ``r_0 + Δr`` and ``exp(Θ) ⊗ p_0`` (global Θ), for X (..., n, 6)."""
-    q = np.empty(x.shape[:-1] + (7,))
-    q[..., :3] = q0[:, :3] + x[..., :3]
-    q[..., 3:] = rotations.normalize(rotations.multiply(rotations.from_rotation_vector(x[..., 3:]), q0[:, 3:]))
-    return q
 
 
 class ImplicitStepper(LocalStepper):

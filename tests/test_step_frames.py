@@ -1,0 +1,39 @@
+"""The integrators' local-coordinate maps against the quaternion algebra of mbsim.rotations."""
+
+import numpy as np
+
+from mbsim import rotations as R
+from mbsim.step_frames import compose, local, to_body, to_global
+
+RNG = np.random.default_rng(7)
+
+
+def _positions(shape):
+    q = np.empty(shape + (7,))
+    q[..., :3] = RNG.standard_normal(shape + (3,))
+    q[..., 3:] = R.normalize(RNG.standard_normal(shape + (4,)))
+    return q
+
+
+def test_velocity_frames_match_the_rotation_matrix_and_invert():
+    q = _positions((5, 4))                       # a batch of 5 states of 4 bodies
+    u = RNG.standard_normal((5, 4, 6))
+    a = R.rotation_matrix(q[..., 3:])
+    v = to_global(q, u)
+    assert np.allclose(v[..., :3], u[..., :3], rtol=0, atol=0)
+    assert np.allclose(v[..., 3:], (a @ u[..., 3:, None])[..., 0], atol=1e-14)
+    assert np.allclose(to_body(q, v), u, atol=1e-14)
+
+
+def test_compose_is_a_left_rotation_and_local_inverts_it():
+    q0 = _positions((4,))
+    x = RNG.standard_normal((3, 4, 6)) * np.array([1, 1, 1, 0.8, 0.8, 0.8])   # |Θ| < π
+    q = compose(q0, x)
+    expected = R.normalize(R.multiply(R.from_rotation_vector(x[..., 3:]), q0[:, 3:]))
+    sign = np.sign(np.sum(q[..., 3:] * expected, axis=-1, keepdims=True))
+    assert np.allclose(q[..., 3:], sign * expected, atol=1e-14)
+    assert np.allclose(q[..., :3], q0[:, :3] + x[..., :3], atol=1e-15)
+    assert np.allclose(local(q0, q), x, atol=1e-12)
+    tiny = np.zeros((4, 6))
+    tiny[:, 3:] = 1e-10 * RNG.standard_normal((4, 3))          # series branches near identity
+    assert np.allclose(local(q0, compose(q0, tiny)), tiny, rtol=0, atol=1e-15)   # round-off of p
