@@ -46,11 +46,13 @@ def _call(task: Task) -> TaskOutcome:
 
 
 def run_tasks(tasks: Sequence[Task], jobs: int = 1, scheduler: str | None = None,
-              description: str = "tasks") -> list[TaskOutcome]:
-    """Run ``tasks``; ``scheduler`` (a Dask address) wins over ``jobs`` local processes."""
+              description: str = "tasks", overall: tqdm | None = None) -> list[TaskOutcome]:
+    """Run ``tasks``; ``scheduler`` (a Dask address) wins over ``jobs`` local processes. A stage
+    bar counts the tasks; ``overall`` (the whole run's bar) advances with it."""
     if not tasks:
         return []
-    bar = tqdm(total=len(tasks), desc=description, unit="task", leave=True)
+    bar = _Bars(tqdm(total=len(tasks), desc=description, unit="task", leave=True,
+                     position=1 if overall is not None else 0), overall)
     try:
         if scheduler:
             return _run_dask(tasks, scheduler, bar)
@@ -63,6 +65,21 @@ def run_tasks(tasks: Sequence[Task], jobs: int = 1, scheduler: str | None = None
         return _run_processes(tasks, jobs, bar)
     finally:
         bar.close()
+
+
+class _Bars:
+    """A stage bar and the overall bar, advanced together."""
+
+    def __init__(self, stage: tqdm, overall: tqdm | None):
+        self.stage, self.overall = stage, overall
+
+    def update(self, n: int = 1):
+        self.stage.update(n)
+        if self.overall is not None:
+            self.overall.update(n)
+
+    def close(self):
+        self.stage.close()
 
 
 def _run_processes(tasks, jobs, bar):

@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
 from fecharac.config import load_bushing
 from mbsim.vehicle.data import read_vehicle
 from mbsim.vehicle.road import read_road
@@ -98,6 +100,21 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
     record = StudyRecord()
     fe_code = code_version("fecharac", "bushride")
     ride_code = code_version("mbsim", "fecharac", "bushride")
+    overall = tqdm(total=planned_task_count(config), desc="study", unit="task", position=0)
+    try:
+        return _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, overall)
+    finally:
+        overall.close()
+
+
+def planned_task_count(config: PipelineConfig) -> int:
+    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides), cached or not."""
+    fe = sum(len(load_bushing(f).cases) for f in config.bushing_files.values())
+    rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
+    return fe + len(config.bushing_files) + len(rides)
+
+
+def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, overall):
 
     def stage(name, planned):
         """Run the planned (label, inputs, function, kwargs) tasks of a stage through the cache."""
@@ -112,7 +129,8 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
             tasks.append(Task(label, function, {**kwargs, "out_dir": str(entry.directory)}))
             fresh.append((key, entry, inputs))
         log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
-        for (key, entry, inputs), outcome in zip(fresh, run_tasks(tasks, jobs, scheduler, name)):
+        overall.update(len(planned) - len(tasks))
+        for (key, entry, inputs), outcome in zip(fresh, run_tasks(tasks, jobs, scheduler, name, overall)):
             if outcome.ok:
                 entry.seal({"inputs": inputs, "result": outcome.value})
                 entries[key] = entry

@@ -6,6 +6,7 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.config import PipelineConfigError, load_config
+from pipeline.study import planned_task_count, sensitivity_rides
 from pipeline_files import DATA, design_variables_table, study_file
 
 
@@ -65,3 +66,16 @@ def test_cli_bad_bushing_file_exits_2(tmp_path, capsys):
                        f'directory = "{tmp_path / "bushings"}"')
     assert main(["run", str(path), "--out", str(tmp_path / "r")]) == 2
     assert "rb2.toml" in capsys.readouterr().err
+
+
+def test_study_plans_frozen_step_sensitivity_rides():
+    """7 design variables, forward + central, tolerance study: every sensitivity ride replays the
+    steps of the adaptive reference at its own tolerance (which is planned as an adaptive ride)."""
+    config = load_config(DATA / "pipeline.toml")
+    keys = sensitivity_rides(config)
+    frozen = [k for k in keys if k.frozen]
+    assert len(frozen) == 1 + 2 * 7 + 1 + 7 and len(set(keys)) == len(keys)
+    assert {k.schedule_source for k in frozen} <= {k for k in keys if not k.frozen}
+    assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
+    main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
+    assert planned_task_count(config) == 13 + 4 + main_rides + 1 + len(frozen)
