@@ -36,15 +36,18 @@ def input_key(inputs: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def code_version(*packages: str) -> str:
-    """Digest of every ``.py`` file of the named packages: a code change invalidates the cache."""
+def code_version(*modules: str) -> str:
+    """Digest of the source of the named packages (every ``.py`` file below them) and modules:
+    a code change invalidates the cache."""
     import importlib
 
     h = hashlib.sha256()
-    for name in sorted(packages):
-        root = Path(importlib.import_module(name).__file__).parent
-        for path in sorted(root.rglob("*.py")):
-            h.update(str(path.relative_to(root)).encode())
+    for name in sorted(modules):
+        file = Path(importlib.import_module(name).__file__)
+        root = file.parent
+        paths = sorted(root.rglob("*.py")) if file.name == "__init__.py" else [file]
+        for path in paths:
+            h.update(f"{name}:{path.relative_to(root)}".encode())
             h.update(path.read_bytes())
     return h.hexdigest()
 

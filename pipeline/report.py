@@ -276,8 +276,9 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
 
 
 def comparison_blocks(facts: dict) -> list:
-    """Point-by-point comparison with the paper's findings (NOTES.md §5), from the numbers."""
-    rows = []
+    """Point-by-point comparison with the paper's findings (NOTES.md §5), from the numbers, with
+    the likely reason of each disagreement."""
+    rows, why = [], []
     rides = facts.get("rides", [])
     for joints in ("ideal", "bushing"):
         runs = sorted((r for r in rides if r["joints"] == joints), key=lambda r: r["speed"])
@@ -314,16 +315,45 @@ def comparison_blocks(facts: dict) -> list:
             ranked = sens["chassis.roll_acc"]
             rear = max((s["rms"] for s in ranked if s["variable"].startswith("rear")), default=0.0)
             front_max = max((s["rms"] for s in ranked if s["variable"].startswith("front")), default=0.0)
+            rear_ok = rear < 0.2 * front_max
             rows.append(("Rear bushings hardly affect roll acceleration",
-                         "agree" if rear < 0.2 * front_max else "disagree",
+                         "agree" if rear_ok else "disagree",
                          f"largest rear RMS S {rear:.3g} vs front {front_max:.3g} rad/s²"))
+            if not rear_ok:
+                why.append("Rear bushings and roll: the torsion beam is located laterally by its two "
+                           "pivot bushings alone (RB3, axis lateral), so the rear axial stiffness is "
+                           "the rear axle's lateral stiffness; the one-track bumps load the rear tyres "
+                           "laterally and that compliance feeds the roll motion. The paper's rear "
+                           "bushing data and axle model are not given in enough detail to tell whether "
+                           "its rear axle was located differently.")
         axial_first = sum(1 for r in sens if top(r) == "front_axial")
         rows.append(("Front tangential (axial) stiffness matters most",
                      "agree" if axial_first == len(sens) else ("partly" if axial_first else "disagree"),
                      f"first for {axial_first} of {len(sens)} responses"))
+        if axial_first < len(sens):
+            why.append("Front tangential vs radial: in this McPherson model the strut carries most of "
+                       "the vertical wheel load, and the lower-arm bushings (axis fore-aft) take the "
+                       "lateral load radially and the longitudinal load of the bump impact axially. "
+                       "The radial stiffness sets the arm's lateral and vertical compliance, i.e. the "
+                       "camber and track change that the tyre turns into lateral force, which moves "
+                       "the chassis; the axial one only the wheel's fore-aft recession. RB1 deforms "
+                       "more axially and less radially than the paper's (see its peak table), which "
+                       "points to a different load split in the paper's suspension.")
+    rb1 = [r for r in rides if r["joints"] == "bushing" and "RB1_left.radial" in r["peaks"]]
+    if rb1:
+        p = min(rb1, key=lambda r: abs(r["speed"] - 90 / 3.6))["peaks"]     # the paper: 90 km/h
+        radial = max(p["RB1_left.radial"], p["RB1_right.radial"])
+        axial = max(p["RB1_left.axial"], p["RB1_right.axial"])
+        angle = np.degrees(max(p["RB1_left.angle"], p["RB1_right.angle"]))
+        order = 2e-4 < radial < 1e-2 and 2e-4 < axial < 1e-2 and 0.3 < angle < 3.0
+        rows.append(("RB1 deforms by millimetres and about a degree (paper at 90 km/h: 2.13 mm, "
+                     "1.34 mm, 1.34°)", "agree" if order else "disagree",
+                     f"{1e3 * radial:.2f} mm radial, {1e3 * axial:.2f} mm axial, {angle:.2f}°"))
     if not rows:
         return []
-    return [Heading("Comparison with the paper (Ambrósio & Verissimo 2009, NOTES.md §5)"),
-            Table(("finding", "here", "evidence"), tuple(rows)),
-            Paragraph("Where this model disagrees, the reasons are discussed in the project notes; "
-                      "the model is never tuned to agree.")]
+    blocks = [Heading("Comparison with the paper (Ambrósio & Verissimo 2009, NOTES.md §5)"),
+              Table(("finding", "here", "evidence"), tuple(rows))]
+    blocks += [Paragraph(text) for text in why]
+    return blocks + [Paragraph("The model is never tuned to agree: the vehicle data come from public "
+                               "sources (data/vehicle/small_car.toml), the bushing tables from the FE "
+                               "model.")]

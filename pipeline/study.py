@@ -98,8 +98,8 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
     """Run (or resume) the whole study into ``out``; returns where everything is."""
     cache = StageCache(out / "cache")
     record = StudyRecord()
-    fe_code = code_version("fecharac", "bushride")
-    ride_code = code_version("mbsim", "fecharac", "bushride")
+    fe_code = code_version("fecharac", "bushride", "pipeline.stages")
+    ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages")
     overall = tqdm(total=planned_task_count(config), desc="study", unit="task", position=0)
     try:
         return _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, overall)

@@ -1,6 +1,6 @@
 """Stage cache: hits on equal inputs, misses on any change, partial or corrupted entries rejected."""
 
-from pipeline.cache import StageCache, input_key
+from pipeline.cache import StageCache, code_version, input_key
 
 
 def make_entry(cache, inputs, text="result"):
@@ -48,3 +48,17 @@ def test_fresh_clears_previous_content(tmp_path):
 def test_input_key_is_stable_and_sensitive():
     assert input_key({"a": 1, "b": [1.0, 2.0]}) == input_key({"b": [1.0, 2.0], "a": 1})
     assert input_key({"a": 1.0}) != input_key({"a": 1.01})
+
+
+def test_code_version_covers_a_package_or_one_module(tmp_path, monkeypatch):
+    pkg = tmp_path / "codever_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "stage.py").write_text("X = 1\n")
+    (pkg / "other.py").write_text("Y = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    whole, module = code_version("codever_pkg"), code_version("codever_pkg.stage")
+    (pkg / "other.py").write_text("Y = 2\n")
+    assert code_version("codever_pkg") != whole and code_version("codever_pkg.stage") == module
+    (pkg / "stage.py").write_text("X = 2\n")
+    assert code_version("codever_pkg.stage") != module
