@@ -1,9 +1,13 @@
 """Benchmark: the 90 km/h ten-bump ride, ideal and bushing variants (issue 4 §5).
 
 Prints, per variant: wall time of the equilibrium at speed and of the ride, simulated time,
-simulated/wall ratio, steps, function evaluations, largest constraint violation, and the
-right-hand-side cost split by element type (µs per call). Target: bushing variant ≥ 2× faster
-than real time on one core. Run: ``.venv/bin/python benchmarks/ride.py [--rtol 1e-4] [--atol 1e-6]``.
+simulated/wall ratio, steps, rejected steps, function evaluations, Jacobians, LU
+factorisations, largest constraint violation, the right-hand-side cost split by element type
+(µs per call), and the accuracy: RMS and peak differences of chassis z, vertical and roll
+acceleration and RB1_left radial deformation against a ride at tolerances ``--reference``
+times tighter (0 skips it). Tolerances default to the ride's (:data:`mbsim.vehicle.ride.RTOL`).
+Target: bushing variant ≥ 2× faster than real time on one core. Run:
+``.venv/bin/python benchmarks/ride.py [--rtol 1e-3] [--atol 1e-5] [--reference 100]``.
 The machine is shared; the load average is printed with the results.
 """
 
@@ -14,10 +18,12 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
+
 from mbsim.dynamics import equations
 from mbsim.state import kinematics
 from mbsim.vehicle.data import read_vehicle
-from mbsim.vehicle.ride import equilibrium_at_speed, ride
+from mbsim.vehicle.ride import ATOL, RTOL, equilibrium_at_speed, ride
 from mbsim.vehicle.road import read_road
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,10 +50,32 @@ def rhs_profile(vm, state) -> dict[str, float]:
     return out
 
 
+ACCURACY = {"chassis.z": "z", "chassis.az": "az", "chassis.roll_acc": "roll acc",
+            "RB1_left.radial": "RB1 radial"}
+
+
+def accuracy(cols, ref) -> str:
+    """RMS difference / RMS of the reference, and relative difference of the peaks, per column
+    (chassis z about its start value)."""
+    out = []
+    for key, label in ACCURACY.items():
+        if key not in cols:
+            continue
+        a, b = cols[key], ref[key]
+        if key == "chassis.z":
+            a, b = a - a[0], b - b[0]
+        rms = np.sqrt(np.mean((a - b) ** 2) / np.mean(b**2))
+        peak = abs(np.max(np.abs(a)) / np.max(np.abs(b)) - 1.0)
+        out.append(f"{label} {100 * rms:.3f} % RMS, peak {100 * peak:.3f} %")
+    return "; ".join(out)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--rtol", type=float, default=1e-4)
-    p.add_argument("--atol", type=float, default=1e-6)
+    p.add_argument("--rtol", type=float, default=RTOL)
+    p.add_argument("--atol", type=float, default=ATOL)
+    p.add_argument("--reference", type=float, default=100.0,
+                   help="accuracy against a ride at tolerances this many times tighter (0: skip)")
     p.add_argument("--speed", type=float, default=90.0, help="km/h")
     p.add_argument("--variants", default="ideal,bushing")
     args = p.parse_args(argv)
@@ -58,15 +86,21 @@ def main(argv=None) -> int:
     for joints in args.variants.split(","):
         vm, static = equilibrium_at_speed(car, road, joints, speed)
         prof = rhs_profile(vm, static.state)
-        res = ride(car, road, speed, joints, rtol=args.rtol, atol=args.atol, progress=True)
+        res = ride(car, road, speed, joints, rtol=args.rtol, atol=args.atol)
         s = res.summary
         print(f"{joints}: simulated {s['t_end']:.3f} s in {s['wall_time_s']:.2f} s wall "
               f"(simulated/wall {s['realtime_ratio']:.3f}); equilibrium {s['wall_time_equilibrium_s']:.2f} s; "
-              f"steps {s['steps']}, evaluations {s['function_evaluations']}, "
+              f"steps {s['steps']} (rejected {s['rejected_steps']}), evaluations {s['function_evaluations']}, "
+              f"Jacobians {s['jacobian_evaluations']}, LU {s['lu_decompositions']}, "
               f"largest violation {s['max_position_violation']:.2e} m; success {res.success}")
         print("   rhs cost (µs/call): " + ", ".join(f"{k} {v:.0f}" for k, v in prof.items()))
         print(f"   peaks: z {1e3 * s['peaks']['chassis.z_displacement_m']:.1f} mm, "
               f"az {s['peaks']['chassis.az_mps2']:.2f} m/s², roll acc {s['peaks']['chassis.roll_acc_radps2']:.2f} rad/s²")
+        if args.reference > 0:
+            tight = ride(car, road, speed, joints, rtol=args.rtol / args.reference,
+                         atol=args.atol / args.reference)
+            print(f"   accuracy vs rtol {args.rtol / args.reference:g}, atol {args.atol / args.reference:g} "
+                  f"({tight.summary['wall_time_s']:.1f} s wall): " + accuracy(res.columns, tight.columns))
     print(f"load average at end: {os.getloadavg()}")
     return 0
 

@@ -180,6 +180,32 @@ class Equations:
         pdot = rotations.p_dot(q[:, 3:], u[:, 3:])
         return np.concatenate([np.concatenate([u[:, :3], pdot], axis=1).ravel(), udot.ravel()])
 
+    def projection(self, q, u, t):
+        """Mass-orthogonal corrections of one state ``q`` (n, 7), ``u`` (n, 6) onto the
+        constraints, from the Jacobian at ``q``: the position step ``δx = −M⁻¹ Φ_qᵀ S⁻¹ Φ``
+        (n, 6; ``(δr, δπ')`` with the rotation in body axes), which minimises ``½ δxᵀ M δx``
+        subject to ``Φ + Φ_q δx = 0``, and the velocities ``u − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q u − ν)`` of least
+        kinetic-energy change with ``Φ_q u = ν`` (``S = Φ_q M⁻¹ Φ_qᵀ``). Both are one batched
+        Schur-complement solve (the acceleration kernel with ``a0 = 0, γ = −Φ`` and
+        ``a0 = u, γ = ν``, no stabilisation)."""
+        if self.nc == 0:
+            return np.zeros((self.n, 6)), u
+        c = self.constraints(kinematics(q, u), t)
+        m = 6 * self.n
+        jac = np.ascontiguousarray(np.broadcast_to(c.jac.reshape(1, self.nc, m), (2, self.nc, m)))
+        a0 = np.zeros((2, m))
+        a0[1] = u.ravel()
+        gamma = np.stack([-c.phi.ravel(), c.nu.ravel()])
+        zeros = np.zeros((2, self.nc))
+        out = np.empty((2, m))
+        lam = np.empty((2, self.nc))
+        ok = _schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
+                          self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
+        if not ok:
+            raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
+                                      "singular configuration)")
+        return out[0].reshape(self.n, 6), out[1].reshape(self.n, 6)
+
     # -- diagnostics ------------------------------------------------------------------------------
     def violations(self, q, u, t) -> tuple[float, float]:
         """Largest ``|Φ|`` (m or dimensionless) and ``|Φ_q u − ν|`` of a state."""

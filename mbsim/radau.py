@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.dynamics import Equations
+from mbsim.kernels.newton import radau_newton_update
 from mbsim.step_frames import compose, to_body
 from mbsim.stepper import LocalStepper, dexp_inv
 
@@ -82,15 +83,6 @@ class RadauStepper(LocalStepper):
         self._lu_c = self._velocity_matrix(ALPHA_BETA.conjugate() / h)
         self._lu_h = h
 
-    def _stage_f(self, w, h):
-        """``F(Z_0 + W_i)`` for the three stages: (3, n, 12)."""
-        x, v = w[..., :6], self.v + w[..., 6:]
-        out = np.empty_like(w)
-        out[..., :3] = v[..., :3]
-        out[..., 3:6] = dexp_inv(x[..., 3:], v[..., 3:])
-        out[..., 6:] = self._acc(self._positions(x), v, self.t + C * h)   # one batched call
-        return out
-
     def _norm(self, w, scale):
         return float(np.sqrt(np.mean((w / scale) ** 2)))
 
@@ -117,27 +109,23 @@ class RadauStepper(LocalStepper):
         return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
 
     def _newton(self, h, scale):
-        """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations."""
-        w = self._prediction(h)
-        v = np.tensordot(TI, w, axes=1)
+        """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations.
+        The model is evaluated at the three stages in one batch; the rest of an iteration is one
+        compiled pass (:func:`mbsim.kernels.newton.radau_newton_update`)."""
+        w = np.ascontiguousarray(self._prediction(h))
+        z = np.tensordot(TI, w, axes=1)
         mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
+        (lu_r, piv_r), kx, b_r = self._lu
+        (lu_c, piv_c), _, b_c = self._lu_c
+        times = self.t + C * h
         prev = None
         eta = max(self._eta, 1e-3) ** 0.8
         for it in range(self.newton_max):
-            f = self._stage_f(w, h)
-            if not np.all(np.isfinite(f)):
+            acc = self._acc(self._positions(w[..., :6]), self.v + w[..., 6:], times)
+            norm = radau_newton_update(acc, self.v, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
+                                       piv_c, b_c, kx, T, TI, scale)
+            if not np.isfinite(norm):
                 return None, it
-            g = np.tensordot(TI, f, axes=1)
-            r1 = g[0] - mu_r * v[0]
-            rc = (g[1] + 1j * g[2]) - mu_c * (v[1] + 1j * v[2])
-            d1x, d1u = self._reduced_solve(mu_r, self._lu, r1[:, :6], r1[:, 6:])
-            dcx, dcu = self._reduced_solve(mu_c, self._lu_c, rc[:, :6], rc[:, 6:])
-            dv = np.stack([np.concatenate([d1x, d1u], axis=1),
-                           np.concatenate([dcx.real, dcu.real], axis=1),
-                           np.concatenate([dcx.imag, dcu.imag], axis=1)])
-            v = v + dv
-            w = np.tensordot(T, v, axes=1)
-            norm = self._norm(np.tensordot(T, dv, axes=1), scale)
             if prev is not None:
                 rate = norm / prev
                 if rate >= 0.99:

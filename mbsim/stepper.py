@@ -30,7 +30,7 @@ block (μ = 1/(hγ))
 stalls). The error estimate ``E = h Σ (b_i − b̂_i) F_i`` is filtered by ``(I − hγ J_F)⁻¹``
 (stiff components) and measured in the RMS norm scaled by ``atol + rtol |·|``. After every
 accepted step positions and velocities are projected onto the constraints (one Newton step on
-Φ, least-norm; least-kinetic-energy velocity correction).
+Φ in the mass metric; least-kinetic-energy velocity correction).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import scipy.linalg
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
-from mbsim.state import kinematics
+from mbsim.kernels.newton import reduced_solve, velocity_matrix
 from mbsim.step_frames import compose, local, to_body, to_global
 
 
@@ -135,26 +135,27 @@ class LocalStepper:
     def _reduced_solve(self, mu, fac, rx, ru):
         """Solve ``(μ I − J_F) [δX; δV] = [r_X; r_V]`` with ``J_F = [[D, I], [K_x, K_u]]``:
         ``(μ I − K_u − K_x B) δV = r_V + K_x B r_X``, ``δX = B (r_X + δV)``, ``B = (μ I − D)⁻¹``
-        (block diagonal per body; ``fac`` from :meth:`_velocity_matrix`)."""
-        lu, kx, b = fac
-        shape = ru.shape
-        brx = (b @ rx.reshape(self.n, 6, 1))[..., 0]
-        flat = brx.reshape(-1)
-        kxb = kx @ flat if flat.dtype.kind != "c" else kx @ flat.real + 1j * (kx @ flat.imag)
-        du = scipy.linalg.lu_solve(lu, ru.reshape(-1) + kxb, check_finite=False)
-        du = du.reshape(shape)
-        return (b @ (rx + du).reshape(self.n, 6, 1))[..., 0].reshape(shape), du
+        (block diagonal per body; ``fac`` from :meth:`_velocity_matrix`; compiled,
+        :func:`mbsim.kernels.newton.reduced_solve`)."""
+        (lu, piv), kx, b = fac
+        dtype = lu.dtype
+        dx = np.empty((self.n, 6), dtype=dtype)
+        du = np.empty((self.n, 6), dtype=dtype)
+        reduced_solve(lu, piv, kx, b, np.ascontiguousarray(rx, dtype=dtype),
+                      np.ascontiguousarray(ru, dtype=dtype), dx, du)
+        return dx, du
 
     def _velocity_matrix(self, mu):
-        """Factor ``μ I − K_u − K_x B`` at the current angular velocities (module docstring)."""
+        """Factor ``μ I − K_u − K_x B`` at the current angular velocities (module docstring;
+        assembled by :func:`mbsim.kernels.newton.velocity_matrix`)."""
         n = self.n
         kx, ku = self._jac
-        b = np.zeros((n, 6, 6), dtype=np.result_type(mu, float))
-        b[:, :3, :3] = np.eye(3) / mu
-        b[:, 3:, 3:] = np.linalg.inv(mu * np.eye(3) - 0.5 * rotations.skew(self.v[:, 3:]))
-        kxb = (kx.reshape(6 * n, n, 6).transpose(1, 0, 2) @ b).transpose(1, 0, 2).reshape(6 * n, 6 * n)
+        dtype = np.result_type(mu, float)
+        b = np.empty((n, 6, 6), dtype=dtype)
+        matrix = np.empty((6 * n, 6 * n), dtype=dtype)
+        velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(self.v[:, 3:]), b, matrix)
         self.nlu += 1
-        return scipy.linalg.lu_factor(mu * np.eye(6 * n) - ku - kxb, check_finite=False), kx, b
+        return scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False), kx, b
 
     # -- model evaluations ---------------------------------------------------------------------
     @property
@@ -216,7 +217,7 @@ class LocalStepper:
                 jac[r, :, 1, b, :] = np.moveaxis(diff[1, c][:, r], 0, -1) / step_v[b]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
-        self._jac = (jac[:, : 6 * n], jac[:, 6 * n:])
+        self._jac = (np.ascontiguousarray(jac[:, : 6 * n]), np.ascontiguousarray(jac[:, 6 * n:]))
         self._jac_current = True
         self._lu = None
 
@@ -236,21 +237,14 @@ class LocalStepper:
         self._jac_current = False
 
     def _project(self, q, u, t):
-        """One least-norm Newton step on Φ, then the least-kinetic-energy velocity correction
-        (body-frame ``u``)."""
-        eq = self.eq
-        if eq.nc == 0:
-            return q, u
-        c = eq.constraints(kinematics(q, u), t)
-        jac = c.jac
-        gram = jac @ jac.T
-        dx = -(jac.T @ np.linalg.solve(gram, c.phi)).reshape(self.n, 6)
+        """Mass-orthogonal projection onto the constraints: one Newton step on Φ, then the
+        least-kinetic-energy velocity correction (body-frame ``u``;
+        :meth:`mbsim.dynamics.Equations.projection`)."""
+        dx, u = self.eq.projection(q, u, t)
         qp = q.copy()
         qp[:, :3] += dx[:, :3]
         qp[:, 3:] = rotations.rotate_body(q[:, 3:], dx[:, 3:])
-        jm = eq.inverse_mass_times(jac.reshape(eq.nc, self.n, 6)).reshape(eq.nc, -1)
-        lam = np.linalg.solve(jm @ jac.T, jac @ u.ravel() - c.nu)
-        return qp, u - (jm.T @ lam).reshape(self.n, 6)
+        return qp, u
 
     def _trial_step(self) -> tuple[float, str | None]:
         """The next trial step ``h`` (s) with its iteration matrix factorised, or a failure

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mbsim.vehicle import output
 from mbsim.vehicle.data import is_vehicle_file, read_vehicle
-from mbsim.vehicle.ride import RideError, ride, ride_duration
+from mbsim.vehicle.ride import ATOL, RTOL, RideError, ride, ride_duration
 from mbsim.vehicle.road import read_road
 from mbsim.vehicle.suspension import Joints
 
@@ -130,8 +130,8 @@ def register(subparsers) -> None:
     p.add_argument("--speed", required=True, help="forward speed(s), km/h, comma separated")
     p.add_argument("--joints", default="bushing", help="ideal, bushing or a comma list")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--rtol", type=float, default=1e-4, help="integrator relative tolerance")
-    p.add_argument("--atol", type=float, default=1e-6, help="integrator absolute tolerance (SI)")
+    p.add_argument("--rtol", type=float, default=RTOL, help="integrator relative tolerance")
+    p.add_argument("--atol", type=float, default=ATOL, help="integrator absolute tolerance (SI)")
     p.add_argument("--t-end", type=float, default=None, help="stop after this time (s); default: the road's ride")
     p.add_argument("--output-step", type=float, default=0.002, help="output step (s)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

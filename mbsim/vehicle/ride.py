@@ -50,6 +50,13 @@ BASE_COLUMNS = ("time", "chassis.x", "chassis.y", "chassis.z", "chassis.vx", "ch
                 "chassis.roll", "chassis.roll_rate", "chassis.roll_acc", "chassis.pitch",
                 "chassis.yaw", "tire.FL.fz", "tire.FR.fz", "tire.RL.fz", "tire.RR.fz")
 DEFORMATIONS = ("radial", "axial", "angular")
+RTOL = 1e-3
+ATOL = 1e-5
+"""Default integrator tolerances of a ride (atol in SI units of each state component). Against a
+run at tolerances 100× tighter, the 90 km/h ten-bump bushing ride at these differs by 0.04 % RMS
+in chassis z, 0.06 % in vertical and 0.04 % in roll acceleration and 0.08 % in RB1 radial
+deformation, peaks by 0.03 % or less (``benchmarks/ride.py`` prints this comparison). Finite-difference sensitivities
+need tighter ones (the pipeline's rides run at 1e-4 / 1e-6)."""
 
 
 class RideError(ValueError):
@@ -225,7 +232,7 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 
 
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
-         rtol: float = 1e-6, atol: float = 1e-8, t_end: float | None = None,
+         rtol: float = RTOL, atol: float = ATOL, t_end: float | None = None,
          output_step: float = 0.002, method: str = "radau5", schedule: np.ndarray | None = None,
          progress: bool = False) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
@@ -281,7 +288,8 @@ def _summary(vm, static, res, cols, wall_static, rtol, atol) -> dict:
         "speed_mps": vm.speed, "speed_kmh": vm.speed * 3.6,
         "t_end": float(res.times[-1]), "success": res.success, "message": res.message,
         "wall_time_s": st.wall_time_s, "wall_time_equilibrium_s": wall_static, "steps": st.steps,
-        "function_evaluations": st.function_evaluations, "method": st.method, "rtol": rtol, "atol": atol,
+        "rejected_steps": st.rejected_steps, "function_evaluations": st.function_evaluations,
+        "jacobian_evaluations": st.jacobian_evaluations, "lu_decompositions": st.lu_decompositions, "method": st.method, "rtol": rtol, "atol": atol,
         "max_position_violation": st.max_position_violation,
         "max_velocity_violation": st.max_velocity_violation,
         "realtime_ratio": float(res.times[-1] / st.wall_time_s) if st.wall_time_s > 0 else None,

@@ -1,0 +1,57 @@
+"""Compiled Newton linear algebra (mbsim.kernels.newton) against dense NumPy formulas."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from mbsim import rotations
+from mbsim.kernels.newton import dexp_inv_row, reduced_solve, velocity_matrix
+from mbsim.radau import ALPHA_BETA, GAMMA, T, TI, A
+from mbsim.stepper import dexp_inv
+
+N = 4
+
+
+def _system(mu, rng):
+    """A random J_F = [[D, I], [K_x, K_u]] for N bodies at random angular velocities."""
+    kx = rng.standard_normal((6 * N, 6 * N))
+    ku = rng.standard_normal((6 * N, 6 * N))
+    omega = 3.0 * rng.standard_normal((N, 3))
+    d = np.zeros((6 * N, 6 * N))
+    for b in range(N):
+        d[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = 0.5 * rotations.skew(omega[b])
+    jf = np.block([[d, np.eye(6 * N)], [kx, ku]])
+    dtype = np.result_type(mu, float)
+    blocks = np.empty((N, 6, 6), dtype=dtype)
+    matrix = np.empty((6 * N, 6 * N), dtype=dtype)
+    velocity_matrix(dtype.type(mu), kx, ku, omega, blocks, matrix)
+    return jf, kx, ku, d, blocks, matrix
+
+
+@pytest.mark.parametrize("mu", [GAMMA / 1e-3, ALPHA_BETA.conjugate() / 1e-3, 2.5 - 4.0j])
+def test_velocity_matrix_and_reduced_solve_equal_the_dense_system(mu):
+    rng = np.random.default_rng(11)
+    jf, kx, ku, d, blocks, matrix = _system(mu, rng)
+    b_dense = np.linalg.inv(mu * np.eye(6 * N) - d)
+    assert np.allclose(scipy.linalg.block_diag(*blocks), b_dense, rtol=1e-12, atol=1e-14)
+    assert np.allclose(matrix, mu * np.eye(6 * N) - ku - kx @ b_dense, rtol=1e-12, atol=1e-12)
+    lu, piv = scipy.linalg.lu_factor(matrix)
+    r = rng.standard_normal(12 * N) + (1j * rng.standard_normal(12 * N) if np.iscomplexobj(matrix) else 0)
+    dx, du = (np.full((N, 6), np.nan, dtype=matrix.dtype) for _ in range(2))
+    reduced_solve(lu, piv, kx, blocks, r[:6 * N].reshape(N, 6), r[6 * N:].reshape(N, 6), dx, du)
+    exact = np.linalg.solve(mu * np.eye(12 * N) - jf, r)
+    assert np.allclose(np.concatenate([dx.ravel(), du.ravel()]), exact, rtol=1e-10, atol=1e-12)
+
+
+def test_dexp_inv_row_equals_the_numpy_formula_on_both_sides_of_the_series_switch():
+    rng = np.random.default_rng(2)
+    for size in (1e-6, 5e-5, 2e-4, 0.3, 2.0):
+        theta = size * rng.standard_normal(3)
+        w = rng.standard_normal(3)
+        assert np.allclose(dexp_inv_row(*theta, *w), dexp_inv(theta, w), rtol=1e-13, atol=1e-15)
+
+
+def test_radau_transformation_diagonalises_the_inverse_coefficient_matrix():
+    lam = TI @ np.linalg.inv(A) @ T
+    alpha, beta = ALPHA_BETA.real, ALPHA_BETA.imag
+    assert np.allclose(lam, [[GAMMA, 0, 0], [0, alpha, beta], [0, -beta, alpha]], atol=1e-12)
