@@ -38,7 +38,7 @@ def _variant(tmp_path, old, new):
     (r"^free_length = 0.64695$", "", "front.spring.free_length"),
     (r"^radial = \{ table = .*rb1.table.json\" \}", 'radial = { table = "nope/rb1.table.json" }', "bushing.RB1.radial.table"),
     (r"^rate = 20500.0", "rate = -1.0", "front.spring.rate"),
-    (r"^mass = 1050.0", "mass = 1050.0\ncolour = 1", "chassis.colour"),
+    (r"^mass = 1042.8", "mass = 1042.8\ncolour = 1", "chassis.colour"),
     (r"^wheelbase = 2.60", "wheelbase = 2.90", "layout.wheelbase"),
     (r"^damping = 0.01\n\n\[bushing.RB2\]", "\n[bushing.RB2]", "bushing.RB1.damping"),
     (r"^angular = \{ table = .*rb1.table.json\" \}", 'angular = { table = "x.json", size = 1 }', "bushing.RB1.angular.size"),

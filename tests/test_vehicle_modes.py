@@ -11,10 +11,10 @@ from mbsim.vehicle.modes import vehicle_modes
 CAR = Path(__file__).resolve().parents[1] / "data" / "vehicle" / "small_car.toml"
 
 
-@pytest.fixture(scope="module")
-def modes():
+@pytest.fixture(scope="module", params=["ideal", "bushing"])
+def modes(request):
     car = read_vehicle(CAR)
-    return car, vehicle_modes(car, "ideal")
+    return car, vehicle_modes(car, request.param)
 
 
 def _first(modes, label):
@@ -36,6 +36,8 @@ def test_wheel_hop_matches_the_unsprung_mass_on_tyre_plus_wheel_rate(modes):
     front = [m["frequency_Hz"] for m in hops if "F" in m["label"].split()[-1][0]]
     rear = [m["frequency_Hz"] for m in hops if m["label"].split()[-1][0] == "R"]
     assert len(front) == 2 and len(rear) == 2
+    assert all(10.0 <= f <= 16.0 for f in front + rear), (front, rear)      # issue 4 §4
+    assert all(0.1 < m["damping_ratio"] < 0.5 for m in hops)
     f = car.front
     m_front = f.wheel.mass + f.knuckle.mass + f.lower_arm.mass + f.strut_rod.mass
     k_front = car.tires["front"].vertical_stiffness + f.spring.rate * 0.95**2
