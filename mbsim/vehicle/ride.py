@@ -53,9 +53,9 @@ DEFORMATIONS = ("radial", "axial", "angular")
 RTOL = 1e-3
 ATOL = 1e-5
 """Default integrator tolerances of a ride (atol in SI units of each state component). Against a
-run at tolerances 100× tighter, the 90 km/h ten-bump bushing ride at these differs by 0.04 % RMS
-in chassis z, 0.06 % in vertical and 0.04 % in roll acceleration and 0.08 % in RB1 radial
-deformation, peaks by 0.03 % or less (``benchmarks/ride.py`` prints this comparison). Finite-difference sensitivities
+run at tolerances 100× tighter, the 90 km/h ten-bump bushing ride at these differs by 0.03 % RMS
+in chassis z, 0.06 % in vertical and 0.04 % in roll acceleration and 0.13 % in RB1 radial
+deformation, peaks by 0.09 % or less (``benchmarks/ride.py`` prints this comparison). Finite-difference sensitivities
 need tighter ones (the pipeline's rides run at 1e-4 / 1e-6)."""
 
 
