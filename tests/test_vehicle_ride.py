@@ -21,18 +21,19 @@ def car():
     return read_vehicle(CAR)
 
 
-def test_flat_road_runs_straight_without_start_up_transient(car):
-    """Short (0.3 s: the test budget); the issue's 5 s check is in the report (benchmarks/ride.py)."""
-    r = ride(car, read_road(DATA / "roads" / "flat.toml"), V, "ideal", t_end=0.3, rtol=1e-4, atol=1e-6,
-             output_step=0.05)
+@pytest.mark.parametrize("joints", ["ideal", "bushing"])
+def test_flat_road_runs_straight_without_start_up_transient(car, joints):
+    """Issue 4 §4: 5 s on the flat road at 90 km/h, at the ride's default tolerances."""
+    t_end = 5.0
+    r = ride(car, read_road(DATA / "roads" / "flat.toml"), V, joints, t_end=t_end, output_step=0.01)
     c = r.columns
-    assert r.success
-    assert np.max(np.abs(c["chassis.y"])) < 0.05 * 0.3 / 5    # issue: < 0.05 m over 5 s
-    assert np.degrees(np.max(np.abs(c["chassis.yaw"]))) < 0.5 * 0.3 / 5
-    assert np.max(np.abs(c["chassis.vx"] / V - 1.0)) < 1e-3    # issue: within 1 %
+    assert r.success and c["time"][-1] == pytest.approx(t_end)
+    assert np.max(np.abs(c["chassis.y"])) < 1e-3               # issue: < 0.05 m
+    assert np.degrees(np.max(np.abs(c["chassis.yaw"]))) < 0.01  # issue: < 0.5°
+    assert np.max(np.abs(c["chassis.vx"] / V - 1.0)) < 1e-4    # issue: within 1 %
     assert np.ptp(c["chassis.z"]) < 1e-5                      # starts in equilibrium: no transient
     assert np.max(np.abs(c["chassis.az"])) < 0.01
-    assert c["chassis.x"][-1] == pytest.approx(c["chassis.x"][0] + V * 0.3, rel=1e-4)
+    assert c["chassis.x"][-1] == pytest.approx(c["chassis.x"][0] + V * t_end, rel=1e-4)
 
 
 def test_left_bump_lifts_the_left_front_first_and_rolls_the_car(car):
