@@ -1,9 +1,11 @@
 """End to end: the quick study runs the whole chain, its report states the key facts, an
-unchanged rerun does no work, and a Dask LocalCluster on loopback gives identical results.
+unchanged rerun does no work, a changed bushing reruns only what depends on it, and a Dask
+LocalCluster on loopback gives identical results.
 
 Marked ``e2e`` (``make test-e2e`` runs only these); part of ``make test`` (about a minute)."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.study import run_study
-from pipeline_files import design_variables_table, study_file
+from pipeline_files import DATA, design_variables_table, study_file
 
 def quick_study(tmp_path, variables=None, duration=None):
     edits = [] if variables is None else [design_variables_table(variables)]
@@ -60,6 +62,18 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     log = (out / "pipeline.log").read_text().splitlines()
     assert any("stage rides: 2 tasks, 2 cached" in line for line in log[-8:])
     assert any("stage fe: 13 tasks, 13 cached" in line for line in log[-8:])
+    # one bushing changed (same files elsewhere): only its FE cases, its fit and what uses the
+    # tables rerun; the ideal-joint ride stays cached
+    bushings = tmp_path / "bushings"
+    shutil.copytree(DATA / "bushings", bushings)
+    rb3 = bushings / "rb3.toml"
+    rb3.write_text(rb3.read_text().replace("length = 0.065 ", "length = 0.070 "))
+    config.write_text(config.read_text().replace(f'directory = "{DATA / "bushings"}"',
+                                                 f'directory = "{bushings}"'))
+    assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
+    log = (out / "pipeline.log").read_text().splitlines()[-8:]
+    for stage in ("fe: 13 tasks, 9 cached", "fit: 4 tasks, 3 cached", "rides: 2 tasks, 1 cached"):
+        assert any(f"stage {stage}" in line for line in log), (stage, log)
 
 
 @pytest.mark.e2e
