@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +69,9 @@ class Road:
     lateral_ramp: float
     bumps: tuple[Bump, ...] = ()
     source: str = ""
+    bump_table: np.ndarray = field(init=False, repr=False, compare=False)
+    """The bumps packed for the compiled kernels (:func:`surface`): one row
+    ``(x_start, length, height, y_min, y_max)`` per bump (m), (n_bumps, 5)."""
 
     @property
     def last_feature_end(self) -> float:
@@ -82,14 +85,14 @@ class Road:
     def __post_init__(self):
         b = self.bumps
         cols = np.array([[u.x_start, u.length, u.height, u.y_min, u.y_max] for u in b]).reshape(-1, 5)
-        object.__setattr__(self, "_cols", cols)
+        object.__setattr__(self, "bump_table", cols)
 
     def height_and_gradient(self, x, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``z``, ``∂z/∂x`` and ``∂z/∂y`` at the points (x, y) (any equal shapes; m, –, –)."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         xf, yf = np.ascontiguousarray(x).reshape(-1), np.ascontiguousarray(y).reshape(-1)
         z, zx, zy = np.empty_like(xf), np.empty_like(xf), np.empty_like(xf)
-        _surface_points(xf, yf, self._cols, self.lateral_ramp, z, zx, zy)
+        _surface_points(xf, yf, self.bump_table, self.lateral_ramp, z, zx, zy)
         return z.reshape(x.shape), zx.reshape(x.shape), zy.reshape(x.shape)
 
     def height(self, x, y) -> np.ndarray:

@@ -146,7 +146,7 @@ def add_loads(tires: TireSet, road: Road, wheels, axis_body, r, A, v, w, loads) 
     (n,) (int64 kinematics rows; spin axes ``axis_body`` (n, 3) in wheel-body axes) to ``loads``
     (B, rows, 2, 3), for the kinematics ``r, v, w`` (B, rows, 3) and ``A`` (B, rows, 3, 3) of B
     states (compiled, :func:`_tire_loads`; same equations as :func:`evaluate`)."""
-    _tire_loads(wheels, axis_body, tires.params, tires.offsets, tires.weights, road._cols,
+    _tire_loads(wheels, axis_body, tires.params, tires.offsets, tires.weights, road.bump_table,
                 road.lateral_ramp, r, A, v, w, loads)
 
 
@@ -160,7 +160,7 @@ def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireF
     total = flat[0].shape[0]
     vectors = [np.empty((total, 3)) for _ in range(4)]
     scalars = [np.empty(total) for _ in range(7)]
-    _tire_kernel(*flat, tires.params, tires.offsets, tires.weights, road._cols, road.lateral_ramp,
+    _tire_kernel(*flat, tires.params, tires.offsets, tires.weights, road.bump_table, road.lateral_ramp,
                  *vectors, *scalars)
     force, moment, point, normal = (x.reshape(shape + (3,)) for x in vectors)
     fz, fx, fy, deflection, kappa, alpha, r_e = (x.reshape(shape) for x in scalars)
