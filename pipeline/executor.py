@@ -8,6 +8,7 @@ parameters and error and does not stop the others.
 from __future__ import annotations
 
 import multiprocessing
+import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ class TaskOutcome:
     label: str
     value: Any = None
     error: str | None = None  # one-line error, with the traceback's last frame
+    seconds: float = 0.0      # wall time of the task where it ran (s)
 
     @property
     def ok(self) -> bool:
@@ -37,12 +39,15 @@ class TaskOutcome:
 
 
 def _call(task: Task) -> TaskOutcome:
+    start = time.perf_counter()
     try:
-        return TaskOutcome(task.label, task.function(**task.kwargs))
+        value = task.function(**task.kwargs)
+        return TaskOutcome(task.label, value, seconds=time.perf_counter() - start)
     except Exception as exc:  # reported, not raised: the other tasks still complete
         where = traceback.extract_tb(exc.__traceback__)[-1]
         return TaskOutcome(task.label, error=f"{type(exc).__name__}: {exc} "
-                                             f"(at {where.filename}:{where.lineno})")
+                                             f"(at {where.filename}:{where.lineno})",
+                           seconds=time.perf_counter() - start)
 
 
 def run_tasks(tasks: Sequence[Task], jobs: int = 1, scheduler: str | None = None,

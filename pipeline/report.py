@@ -266,8 +266,13 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         blocks.append(Heading("Failures"))
         blocks.append(Table(("stage", "task", "error"), tuple(tuple(f) for f in record.failures)))
     blocks.append(Heading("Run"))
-    blocks.append(Table(("stage", "tasks computed", "wall (s)"),
-                        tuple((s, str(record.computed.get(s, 0)), f"{t:.1f}")
+    blocks.append(Paragraph("This run computed the tasks not found in the cache; the last column "
+                            "sums the time every result took when it was computed (cached ones "
+                            "included, one core each)."))
+    blocks.append(Table(("stage", "tasks", "computed in this run", "wall of this run (s)",
+                         "task time of all results (s)"),
+                        tuple((s, str(record.planned.get(s, 0)), str(record.computed.get(s, 0)),
+                               f"{t:.1f}", f"{record.task_seconds.get(s, 0.0):.1f}")
                               for s, t in record.stage_seconds.items())))
     write_text_atomic(out / "report.md", render_markdown(blocks))
     write_text_atomic(out / "report.html", render_html(blocks, "Bushing ride sensitivity"))

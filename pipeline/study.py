@@ -64,8 +64,11 @@ class StudyRecord:
     tables: dict[str, CacheEntry] = field(default_factory=dict)
     rides: dict[RideKey, CacheEntry] = field(default_factory=dict)
     failures: list[tuple[str, str, str]] = field(default_factory=list)  # stage, label, error
-    stage_seconds: dict[str, float] = field(default_factory=dict)
+    stage_seconds: dict[str, float] = field(default_factory=dict)      # wall time of this run
     computed: dict[str, int] = field(default_factory=dict)              # tasks run per stage
+    planned: dict[str, int] = field(default_factory=dict)               # tasks per stage
+    task_seconds: dict[str, float] = field(default_factory=dict)        # summed over all results,
+                                                                        # cached ones included
 
 
 def validate_inputs(config: PipelineConfig) -> None:
@@ -120,10 +123,12 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
         """Run the planned (label, inputs, function, kwargs) tasks of a stage through the cache."""
         t0 = time.perf_counter()
         entries, tasks, fresh = {}, [], []
+        seconds = 0.0
         for key, label, inputs, function, kwargs in planned:
             hit = None if force else cache.lookup(name, inputs)
             if hit is not None:
                 entries[key] = hit
+                seconds += float(hit.metadata().get("seconds", 0.0))
                 continue
             entry = cache.fresh(name, inputs)
             tasks.append(Task(label, function, {**kwargs, "out_dir": str(entry.directory)}))
@@ -131,14 +136,17 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
         log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
         overall.update(len(planned) - len(tasks))
         for (key, entry, inputs), outcome in zip(fresh, run_tasks(tasks, jobs, scheduler, name, overall)):
+            seconds += outcome.seconds
             if outcome.ok:
-                entry.seal({"inputs": inputs, "result": outcome.value})
+                entry.seal({"inputs": inputs, "result": outcome.value, "seconds": outcome.seconds})
                 entries[key] = entry
             else:
                 log.error("stage %s: %s failed: %s", name, outcome.label, outcome.error)
                 record.failures.append((name, outcome.label, outcome.error))
         record.stage_seconds[name] = time.perf_counter() - t0
         record.computed[name] = len(tasks)
+        record.planned[name] = len(planned)
+        record.task_seconds[name] = seconds
         return entries
 
     # 1. FE curves, one task per bushing and case.

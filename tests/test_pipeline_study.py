@@ -62,6 +62,12 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     log = (out / "pipeline.log").read_text().splitlines()
     assert any("stage rides: 2 tasks, 2 cached" in line for line in log[-8:])
     assert any("stage fe: 13 tasks, 13 cached" in line for line in log[-8:])
+    run_rows = {row.split("|")[1].strip(): row.split("|")[2:6]
+                for row in (out / "report.md").read_text().splitlines() if row.startswith("| fe |")
+                or row.startswith("| rides |")}
+    for stage, tasks in (("fe", "13"), ("rides", "2")):     # nothing computed, the cost remembered
+        planned, computed, _, task_time = (c.strip() for c in run_rows[stage])
+        assert (planned, computed) == (tasks, "0") and float(task_time) > 0.0
     # one bushing changed (same files elsewhere): only its FE cases, its fit and what uses the
     # tables rerun; the ideal-joint ride stays cached
     bushings = tmp_path / "bushings"
