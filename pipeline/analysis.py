@@ -125,6 +125,19 @@ def ranking(items: list[Sensitivity], response: str) -> list[Sensitivity]:
     return sorted((s for s in items if s.response == response), key=lambda s: -s.summary.rms)
 
 
+def alternative_rankings(items: list[Sensitivity], response: str) -> dict[str, list[str]]:
+    """The design variables of one response ordered by the RMS of S from the central differences
+    and from the tightened-tolerance study (where those rides ran), to check that the ranking
+    does not depend on the difference scheme or the tolerance."""
+    chosen = [s for s in items if s.response == response]
+    out = {}
+    for name, attribute in (("central", "central"), ("tolerance", "tight_forward")):
+        if chosen and all(getattr(s, attribute) is not None for s in chosen):
+            out[name] = [s.variable for s in sorted(
+                chosen, key=lambda s: -SensitivitySummary.of(getattr(s, attribute)).rms)]
+    return out
+
+
 def scheme_agreement(s: Sensitivity) -> float | None:
     """Relative RMS difference of forward and central sensitivities (None if not run)."""
     return agreement(s.forward, s.central) if s.central is not None else None

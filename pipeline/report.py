@@ -30,6 +30,7 @@ RESPONSE_LABELS = {"chassis.z": ("CoM vertical position", "m"),
                    "chassis.az": ("CoM vertical acceleration", "m/s²"),
                    "chassis.roll_acc": ("roll acceleration", "rad/s²"),
                    "chassis.roll": ("roll angle", "rad"), "chassis.pitch": ("pitch angle", "rad")}
+RANKING_CHECKS = {"central": "central differences", "tolerance": "the tightened tolerances"}
 
 
 @dataclass(frozen=True)
@@ -247,11 +248,23 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             rows = tuple((str(k + 1), s.variable, _fmt(s.summary.rms), _fmt(s.summary.peak),
                           _fmt(analysis.scheme_agreement(s), 2), _fmt(analysis.tolerance_agreement(s), 2))
                          for k, s in enumerate(ranked))
+            order = [s.variable for s in ranked]
+            others = analysis.alternative_rankings(items, response)
+            same = [name for name, o in others.items() if o == order]
+            moved = {name: o for name, o in others.items() if o != order}
+            checks = []
+            if same:
+                checks.append("The ranking is the same with "
+                              + " and ".join(RANKING_CHECKS[n] for n in same) + ".")
+            checks += [f"With {RANKING_CHECKS[n]} the order is {', '.join(o)}." for n, o in moved.items()]
             blocks += [Heading(f"{label} ({unit})", 3),
                        Table(("rank", "design variable", f"RMS S ({unit})", f"peak S ({unit})",
-                              "forward vs central", "tolerance ×" + f"{config.tolerance_factor:g}"), rows),
-                       Image(f"figures/fig{number}_sensitivity_{response}.png",
-                               f"Sensitivity of the {label} (paper Fig. {number})")]
+                              "forward vs central", "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
+            if checks:
+                blocks.append(Paragraph(" ".join(checks)))
+            blocks.append(Image(f"figures/fig{number}_sensitivity_{response}.png",
+                                f"Sensitivity of the {label} (paper Fig. {number})"))
+            facts.setdefault("ranking_unchanged", {})[response] = {n: o == order for n, o in others.items()}
             facts["sensitivity"][response] = [
                 {"variable": s.variable, "rms": s.summary.rms, "peak": s.summary.peak,
                  "forward_vs_central": analysis.scheme_agreement(s),

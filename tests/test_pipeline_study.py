@@ -53,6 +53,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
         rms = [s["rms"] for s in ranked]
         assert rms == sorted(rms, reverse=True) and all(np.isfinite(rms)) and rms[-1] > 0.0
         assert (out / "sensitivities" / f"{response}.csv").is_file()
+        assert facts["ranking_unchanged"][response] == {}     # quick: forward differences only
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
                    "fig14_rb1", "fig15_sensitivity_chassis.z"):
         assert (out / "figures" / f"{figure}.png").stat().st_size > 1000

@@ -40,3 +40,20 @@ def test_summary_and_agreement():
 def test_non_positive_step_rejected(h):
     with pytest.raises(ValueError, match="positive"):
         forward_difference(T, T, h)
+
+
+def test_alternative_rankings_order_by_each_scheme_and_skip_missing_ones():
+    from pipeline.analysis import Sensitivity, alternative_rankings
+
+    t = np.linspace(0.0, 1.0, 11)
+
+    def item(name, forward, central, tight):
+        return Sensitivity(name, "chassis.z", t, forward * np.sin(t), central * np.sin(t),
+                           None if tight is None else tight * np.sin(t), 0.0)
+
+    items = [item("a", 3.0, 1.0, 3.0), item("b", 2.0, 2.0, 2.0), item("c", 1.0, 3.0, 1.0)]
+    orders = alternative_rankings(items, "chassis.z")
+    assert orders == {"central": ["c", "b", "a"], "tolerance": ["a", "b", "c"]}
+    items[0] = item("a", 3.0, 1.0, None)        # one tolerance ride missing: no tolerance ranking
+    assert set(alternative_rankings(items, "chassis.z")) == {"central"}
+    assert alternative_rankings(items, "chassis.az") == {}
