@@ -285,12 +285,17 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
     blocks.append(Table(("stage", "tasks", "computed in this run", "wall of this run (s)",
                          "task time of all results (s)"),
                         tuple((s, str(record.planned.get(s, 0)), str(record.computed.get(s, 0)),
-                               f"{t:.1f}", f"{record.task_seconds.get(s, 0.0):.1f}")
+                               f"{t:.1f}", _seconds(record.task_seconds.get(s)))
                               for s, t in record.stage_seconds.items())))
     write_text_atomic(out / "report.md", render_markdown(blocks))
     write_text_atomic(out / "report.html", render_html(blocks, "Bushing ride sensitivity"))
     write_text_atomic(out / "summary.json", json.dumps(facts, indent=1, default=str))
     return facts
+
+
+def _seconds(value: float | None) -> str:
+    """A task time for the run table; "–" where a cached result did not record its time."""
+    return "–" if value is None else f"{value:.1f}"
 
 
 def comparison_blocks(facts: dict) -> list:

@@ -67,8 +67,9 @@ class StudyRecord:
     stage_seconds: dict[str, float] = field(default_factory=dict)      # wall time of this run
     computed: dict[str, int] = field(default_factory=dict)              # tasks run per stage
     planned: dict[str, int] = field(default_factory=dict)               # tasks per stage
-    task_seconds: dict[str, float] = field(default_factory=dict)        # summed over all results,
-                                                                        # cached ones included
+    task_seconds: dict[str, float | None] = field(default_factory=dict)
+    """Per stage, the time of every result when it was computed, cached ones included (s; None
+    if a cached result did not record it)."""
 
 
 def validate_inputs(config: PipelineConfig) -> None:
@@ -128,7 +129,8 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
             hit = None if force else cache.lookup(name, inputs)
             if hit is not None:
                 entries[key] = hit
-                seconds += float(hit.metadata().get("seconds", 0.0))
+                recorded = hit.metadata().get("seconds")
+                seconds = None if recorded is None or seconds is None else seconds + float(recorded)
                 continue
             entry = cache.fresh(name, inputs)
             tasks.append(Task(label, function, {**kwargs, "out_dir": str(entry.directory)}))
@@ -136,7 +138,7 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
         log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
         overall.update(len(planned) - len(tasks))
         for (key, entry, inputs), outcome in zip(fresh, run_tasks(tasks, jobs, scheduler, name, overall)):
-            seconds += outcome.seconds
+            seconds = None if seconds is None else seconds + outcome.seconds
             if outcome.ok:
                 entry.seal({"inputs": inputs, "result": outcome.value, "seconds": outcome.seconds})
                 entries[key] = entry
