@@ -62,6 +62,15 @@ def to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 @njit(**JIT)
+def _product(a0, a1, a2, a3, b0, b1, b2, b3):
+    """Quaternion product ``a ⊗ b`` of Euler parameters, as a tuple."""
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2,
+            a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
+            a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1)
+
+
+@njit(**JIT)
 def _compose(q0, x, out):
     n = q0.shape[0]
     for k in range(x.shape[0]):
@@ -75,10 +84,7 @@ def _compose(q0, x, out):
         s = 0.5 - angle * angle / 48.0 if angle < 1e-8 else math.sin(0.5 * angle) / angle
         a0, a1, a2, a3 = c, s * t1, s * t2, s * t3              # exp(Θ)
         b0, b1, b2, b3 = q0[b, 3], q0[b, 4], q0[b, 5], q0[b, 6]
-        p0 = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
-        p1 = a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2
-        p2 = a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3
-        p3 = a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1
+        p0, p1, p2, p3 = _product(a0, a1, a2, a3, b0, b1, b2, b3)
         norm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3)
         out[k, 3], out[k, 4], out[k, 5], out[k, 6] = p0 / norm, p1 / norm, p2 / norm, p3 / norm
 
@@ -100,10 +106,7 @@ def _local(q0, q, out):
         out[k, 2] = q[k, 2] - q0[b, 2]
         a0, a1, a2, a3 = q[k, 3], q[k, 4], q[k, 5], q[k, 6]
         b0, b1, b2, b3 = q0[b, 3], -q0[b, 4], -q0[b, 5], -q0[b, 6]   # p ⊗ p_0⁻¹
-        p0 = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
-        p1 = a0 * b1 + b0 * a1 + a2 * b3 - a3 * b2
-        p2 = a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3
-        p3 = a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1
+        p0, p1, p2, p3 = _product(a0, a1, a2, a3, b0, b1, b2, b3)
         if p0 < 0.0:
             p0, p1, p2, p3 = -p0, -p1, -p2, -p3
         s = math.sqrt(p1 * p1 + p2 * p2 + p3 * p3)
