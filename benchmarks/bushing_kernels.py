@@ -15,7 +15,7 @@ import timeit
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.bushings import COMPONENTS, ROTATIONAL, BushingType, bushing_set_from_global, evaluate
 from mbsim.laws import LawSet
 

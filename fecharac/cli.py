@@ -28,7 +28,7 @@ from fecharac.fit import FitError, fit_curve, fit_directory
 from fecharac.loadcases import MOTIONS, BondedBushing, run_case
 from fecharac.plot import plot_curves
 from fecharac.results import case_record, run_record, write_run_json, write_vtu
-from fecharac.table import write_table
+from bushride.table import write_table
 
 
 class _UsageError(Exception):

@@ -16,9 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from bushride.atomic import write_text_atomic
+from bushride.table import ROTATION_CASES, TRANSLATION_CASES
 
-TRANSLATION_CASES = ("radial", "axial", "spherical")
-ROTATION_CASES = ("torsional", "conical")
 CASES = ("radial", "axial", "torsional", "conical", "spherical")
 TRANSLATION_HEADER = ("displacement_m", "force_N")
 ROTATION_HEADER = ("angle_rad", "moment_Nm")

@@ -1,4 +1,4 @@
-"""Fit FE force–displacement curves into the stiffness laws of :mod:`fecharac.table`.
+"""Fit FE force–displacement curves into the stiffness laws of :mod:`bushride.table`.
 
 The law of one load case is the odd cubic Hermite spline of :class:`StiffnessLaw` with
 
@@ -27,7 +27,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from fecharac.curve import CASES, Curve, read_curve_csv
-from fecharac.table import StiffnessLaw, StiffnessTable
+from bushride.table import StiffnessLaw, StiffnessTable
 
 START_TOLERANCE = 1e-9
 """A curve must start at (0, 0) within this fraction of its largest |x| and |F|."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from bushride.atomic import atomic_path
 from fecharac.curve import Curve, is_rotation
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.kernels.vec3 import (JIT, add, cross, dot, mat, matmul, matvec, matvec_t, neg, norm,
                                 positive, row, scale, sub, transpose)
 from mbsim.laws import LawSet, law_at

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fecharac.table import TableError
+from bushride.table import TableError
 from mbsim import io
 from mbsim.assembly import AssemblyError, assemble
 from mbsim.dynamics import SingularConstraints, equations

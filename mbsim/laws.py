@@ -1,6 +1,6 @@
 """Packed elastic laws: n stiffness laws evaluated at once, entry m with law m.
 
-Every law is a :class:`fecharac.table.StiffnessLaw`: on the positive branch a cubic
+Every law is a :class:`bushride.table.StiffnessLaw`: on the positive branch a cubic
 Hermite spline through knots ``0 = x_0 < … < x_N`` (values ``f_i``, slopes ``k_i``),
 continued linearly beyond the last knot, ``F(x) = f_N + k_N (x − x_N)``, and extended
 as an odd function, ``F(−x) = −F(x)``. The same semantics here, in power form: the
@@ -34,7 +34,7 @@ import numpy as np
 
 from numba import njit
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.kernels.vec3 import JIT
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fecharac.table import StiffnessLaw, TableError, read_table
+from bushride.table import StiffnessLaw, TableError, read_table
 from mbsim import bushings, rotations
 from mbsim.curves import Curves
 from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, ForceElement, Gravity,
@@ -291,7 +291,7 @@ class ModelBuilder:
                 damping=DEFAULT_BUSHING_DAMPING, **components) -> "ModelBuilder":
         """Add a bushing joint. Each component (``COMPONENTS[type]``) is a table
         ``{stiffness = k}`` or ``{table = "path", case = "..."}`` with optional ``scale`` and
-        ``damping``, or a :class:`fecharac.table.StiffnessLaw`."""
+        ``damping``, or a :class:`bushride.table.StiffnessLaw`."""
         where = f"bushing {name!r}"
         self._claim(name, "bushing")
         try:

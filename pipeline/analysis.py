@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from fecharac.curve import is_rotation
-from fecharac.table import read_table
+from bushride.table import read_table
 from pipeline.comfort import weighted_rms
 from pipeline.config import PipelineConfig
 from pipeline.sensitivity import SensitivitySummary, agreement, central_difference, forward_difference

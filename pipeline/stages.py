@@ -20,7 +20,7 @@ from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.mesh import MeshSpec
 from fecharac.plot import plot_curves
 from fecharac.results import case_record
-from fecharac.table import StiffnessTable, read_table, write_table
+from bushride.table import StiffnessTable, read_table, write_table
 from mbsim.bushings import DEFAULT_TABLE_CASE
 from mbsim.vehicle import output
 from mbsim.vehicle.data import Vehicle, read_vehicle

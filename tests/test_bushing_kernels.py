@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.bushings import (COMPONENTS, DEFAULT_TABLE_CASE, OUTPUT_NAMES, ROTATIONAL,
                             BushingType, bushing_set_from_global, evaluate)
 

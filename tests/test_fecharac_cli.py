@@ -13,7 +13,7 @@ from fecharac import config
 from fecharac.cli import main
 from fecharac.mesh import MeshError
 from fecharac.loadcases import MOTIONS, LoadCase
-from fecharac.table import read_table
+from bushride.table import read_table
 
 COARSE = """\
 name = "coarse"

@@ -9,7 +9,7 @@ import pytest
 
 from fecharac.curve import Curve, write_curve_csv
 from fecharac.fit import FitError, fit_curve, fit_directory
-from fecharac.table import read_table, write_table
+from bushride.table import read_table, write_table
 
 K0, B, REACH = 2.0e6, 1.0e-3, 3.0e-3     # N/m, m, m
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.laws import LawSet
 
 

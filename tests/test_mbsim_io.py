@@ -5,7 +5,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from fecharac.table import StiffnessLaw, StiffnessTable, write_table
+from bushride.table import StiffnessLaw, StiffnessTable, write_table
 from mbsim import bushings, rotations
 from mbsim.dynamics import equations
 from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, RotationalSpringDamperSet,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fecharac.curve import read_curve_csv
-from fecharac.table import read_table
+from bushride.table import read_table
 from mbsim.vehicle.data import read_vehicle
 from pipeline import stages
 from pipeline_files import DATA

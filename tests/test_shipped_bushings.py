@@ -17,7 +17,7 @@ import pytest
 from fecharac.config import load_bushing
 from fecharac.loadcases import CASES_OF_KIND, BondedBushing, run_case
 from fecharac.mesh import build_mesh
-from fecharac.table import read_table
+from bushride.table import read_table
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "bushings"
 BUSHINGS = sorted(DATA.glob("*.toml"))

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from fecharac.table import StiffnessLaw, StiffnessTable, TableError, read_table, write_table
+from bushride.table import StiffnessLaw, StiffnessTable, TableError, read_table, write_table
 
 
 def stiffening_law():

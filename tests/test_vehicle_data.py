@@ -52,7 +52,7 @@ def test_bad_vehicle_files_name_file_and_key(tmp_path, old, new, key):
 
 
 def test_bushing_tables_are_read_relative_to_the_vehicle_file(tmp_path):
-    from fecharac.table import StiffnessLaw, StiffnessTable, write_table
+    from bushride.table import StiffnessLaw, StiffnessTable, write_table
     law = StiffnessLaw(np.array([0.0, 1e-3, 3e-3]), np.array([0.0, 1500.0, 6000.0]),
                        np.array([1.4e6, 1.7e6, 3.0e6]))
     write_table(StiffnessTable("rb1", {"radial": law}), tmp_path / "tables" / "rb1.table.json")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fecharac.table import StiffnessLaw, TableError, read_table
+from bushride.table import StiffnessLaw, TableError, read_table
 from mbsim.bushings import COMPONENTS, DEFAULT_TABLE_CASE, BushingType
 from mbsim.vehicle.tire import TireParams
 

@@ -33,7 +33,7 @@ import enum
 
 import numpy as np
 
-from fecharac.table import StiffnessLaw
+from bushride.table import StiffnessLaw
 from mbsim.model import ModelBuilder
 from mbsim.vehicle.data import BushingSpec, Vehicle
 

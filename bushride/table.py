@@ -1,5 +1,8 @@
 """Stiffness tables: the odd, monotone, C¹ elastic laws that join fecharac and mbsim.
 
+The format is shared by the package that writes it (fecharac) and the one that reads it (mbsim),
+so it lives here, in the package both import.
+
 A table file holds, for one bushing, one law per load case (``radial``, ``axial``,
 ``torsional``, ``conical``, ``spherical``). Each law is a cubic Hermite spline through
 knots ``0 = x_0 < x_1 < … < x_n`` on the positive branch, with values ``f_i`` and
@@ -23,7 +26,11 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from bushride.atomic import write_text_atomic
-from fecharac.curve import ROTATION_CASES, TRANSLATION_CASES
+
+TRANSLATION_CASES = ("radial", "axial", "spherical")
+"""Load cases whose motion is a translation: x in m, F in N."""
+ROTATION_CASES = ("torsional", "conical")
+"""Load cases whose motion is a rotation: x in rad, F in N·m."""
 
 FORMAT = "fecharac.stiffness-table"
 VERSION = 1
