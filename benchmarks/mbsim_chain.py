@@ -1,4 +1,4 @@
-"""Benchmark: the 16-body chain (../shared/benchmarks/chain16.toml), 5 s, as the issue §5 asks.
+"""Benchmark: the 16-body chain (benchmarks/chain16.toml), 5 s, as the issue §5 asks.
 
 Reports wall time, simulated/wall, steps, rejected steps, evaluations, largest constraint
 violations, µs per right-hand-side evaluation, a cProfile summary of the run, and the position
@@ -27,7 +27,7 @@ from mbsim.integrate import Method, simulate
 from mbsim.io import load_model
 from mbsim.threads import blas_single_thread
 
-DEFAULT_MODEL = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "benchmarks", "chain16.toml")
+DEFAULT_MODEL = os.path.join(os.path.dirname(__file__), "chain16.toml")
 
 
 def _run(model, state, t_end, step, method, rtol, atol):

@@ -1,7 +1,7 @@
 """Benchmark: cost of one right-hand-side evaluation, ``Equations.accelerations``, split by part.
 
 Models: the vehicle (bushing and ideal variants at 90 km/h, positions of the rest equilibrium,
-velocities of steady running) and chain16 (``../shared/benchmarks/chain16.toml``, assembled
+velocities of steady running) and chain16 (``benchmarks/chain16.toml``, assembled
 initial state). For a single state and batches of 3 (one Radau Newton iteration) and 156 (a
 finite-difference Jacobian) it prints µs per call of the whole ``accelerations`` and of its
 parts: kinematics, each force-element type (``add_loads`` into the assembler's array where the
@@ -29,7 +29,7 @@ from mbsim.state import kinematics
 from mbsim.threads import blas_single_thread
 
 ROOT = Path(__file__).resolve().parents[1]
-CHAIN = ROOT.parent / "shared" / "benchmarks" / "chain16.toml"
+CHAIN = ROOT / "benchmarks" / "chain16.toml"
 BATCHES = (1, 3, 156)
 SPEED = 25.0
 """m/s (90 km/h)."""

@@ -1,7 +1,7 @@
 """Hyperelastic laws for nearly incompressible rubber, in ABAQUS's conventions.
 
 The strain energy per unit reference volume (J/m³) splits into an isochoric and a
-volumetric part (NOTES.md §4),
+volumetric part (docs/conventions.md §7),
 
     W(F) = W_iso(F̄) + U(J),   F̄ = J^(−1/3) F,   J = det F,
 

@@ -1,4 +1,4 @@
-"""Bushing joints: vectorised force kernels for n bushings of one type (NOTES.md §2).
+"""Bushing joints: vectorised force kernels for n bushings of one type (docs/conventions.md §5).
 
 A bushing joins a point and frame of body i to a point and frame of body j; both coincide
 in the configuration the set is built in (undeformed). Global vectors throughout:
@@ -31,7 +31,7 @@ Loads. Each component q with law F_q and damping factor b_q (s) carries the gene
 force ``Q_q = F_q(q) + b_q K_q(q) q̇`` (``K = dF/dq``).
 
 Damping is stiffness-proportional in the matrix sense: damping matrix = b × the elastic
-tangent stiffness. Along a magnitude (δ, δ_n, θ) that is NOTES.md §2's ``b K(δ) δ̇``; across
+tangent stiffness. Along a magnitude (δ, δ_n, θ) that is ``b K(δ) δ̇`` (docs/conventions.md §5.5); across
 it — sliding of the radial deformation at constant δ_n (the rate ``ρ_slide``, ⟂ s_j and
 ⟂ d_n), swinging of the spherical deformation at constant δ, or of the misalignment axis u_M
 at constant θ (the rate ``ω_swing`` of ``ω_j − ω_i`` ⟂ u_M and ⟂ the mean axis) — the tangent
@@ -111,7 +111,7 @@ DEFAULT_TABLE_CASE: dict[tuple[BushingType, str], str] = {
     (_G, "x"): "radial", (_G, "y"): "radial", (_G, "z"): "axial",
     (_G, "rx"): "conical", (_G, "ry"): "conical", (_G, "rz"): "torsional",
 }
-"""Stiffness-table load case (docs/stiffness-table.md) feeding each component (NOTES.md §3)."""
+"""Stiffness-table load case feeding each component (docs/stiffness-table.md, docs/conventions.md §5.2)."""
 
 OUTPUT_NAMES: dict[str, str] = {
     "radial": "radial", "axial": "axial", "angular": "angle",

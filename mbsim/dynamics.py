@@ -1,4 +1,4 @@
-"""Equations of motion in body coordinates with Lagrange multipliers (paper Eq. (1), NOTES.md §1).
+"""Equations of motion in body coordinates with Lagrange multipliers (paper Eq. (1), docs/conventions.md §3.4).
 
 Velocity variables per body ``u = (ṙ, ω')``; ``M = diag(m I, J')``; generalised force
 ``g = [f ; n' − ω̃' J' ω']`` (global force, body-axis moment about the CoM); constraint

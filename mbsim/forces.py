@@ -28,7 +28,7 @@ Built-in elements
   ``n_j = −τ ∂θ/∂π_j``, ``n_i = −τ ∂θ/∂π_i`` (exactly ``−∂V/∂π``).
 - :class:`AppliedLoadSet` — force at a body point and torque, constant vectors (global or body
   axes) times a motion ``s(t)``.
-- :class:`BushingForces` — one :class:`mbsim.bushings.BushingSet` (NOTES.md §2).
+- :class:`BushingForces` — one :class:`mbsim.bushings.BushingSet` (docs/conventions.md §5).
 """
 
 from __future__ import annotations

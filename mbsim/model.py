@@ -37,7 +37,7 @@ from mbsim.motion import Motion, motion_from_table
 
 GROUND = "ground"
 DEFAULT_BUSHING_DAMPING = 0.01
-"""Stiffness-proportional damping factor b (s) of a bushing when not given (NOTES.md §2)."""
+"""Stiffness-proportional damping factor b (s) of a bushing when not given (docs/conventions.md §5.5)."""
 ZERO_STIFFNESS = 1e-200
 """A bushing component declared with stiffness 0 gets this linear law (N/m or N·m/rad): free."""
 

@@ -1,4 +1,4 @@
-"""Euler-parameter algebra (Nikravesh's conventions, NOTES.md §1). Pure, vectorised functions.
+"""Euler-parameter algebra (Nikravesh's conventions, docs/conventions.md §3). Pure, vectorised functions.
 
 This is the only module that spells out the components ``e0, e1, e2, e3`` of an Euler-parameter
 vector ``p``. Every function accepts leading batch dimensions ``(...)``.

@@ -4,7 +4,7 @@ State of ``n`` moving bodies (the ground is not part of it):
 
 - positions ``q`` (n, 7): CoM ``r`` (global, m) and Euler parameters ``p`` (body → global);
 - velocities ``u`` (n, 6): CoM velocity ``ṙ`` (global, m/s) and angular velocity ``ω'`` in
-  *body* axes (rad/s) — the velocity variables of the equations of motion, NOTES.md §1.
+  *body* axes (rad/s) — the velocity variables of the equations of motion, docs/conventions.md §3.2.
 
 Flat vector used by the integrators: ``y = [q.ravel(), u.ravel()]`` (length 13 n).
 :class:`Kinematics` holds per-body arrays with one extra last row for the ground (identity

@@ -256,7 +256,7 @@ def test_revolute_translation_hand_values():
                          ids=lambda k: k.value)
 @pytest.mark.parametrize("alpha", [0.03, 0.12], ids=["tabulated", "beyond-reach"])
 def test_misalignment_moment_restores(kind, alpha):
-    """Tilt j by α about x through the bushing point: moment on j is −M(α) x (NOTES.md §2)."""
+    """Tilt j by α about x through the bushing point: moment on j is −M(α) x (docs/conventions.md §8.8)."""
     point = np.array([0.2, 0.1, -0.1])
     bset, pose, laws = hand_set(kind, point=point)
     A_j, r_j = moved(pose["A_j"], pose["r_j"], point[None], [alpha, 0, 0], 0.0)

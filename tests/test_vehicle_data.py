@@ -13,7 +13,7 @@ CAR = Path(__file__).resolve().parents[1] / "data" / "vehicle" / "small_car.toml
 
 def test_small_car_mass_budget_and_layout():
     car = read_vehicle(CAR)
-    assert car.total_mass == pytest.approx(1200.0)                     # VD §B1
+    assert car.total_mass == pytest.approx(1200.0)                     # docs/vehicle-data.md §B1
     # sprung CoM from the axle-load split: 61 % front of 1200 kg, unsprung 2 x 40 front, 2 x 35 rear
     sprung_front = 0.61 * 1200 - 80.0
     assert -car.chassis.com[0] == pytest.approx(car.wheelbase * (car.chassis.mass - sprung_front)

@@ -36,7 +36,7 @@ def test_tire_loads_add_up_to_the_weight(request, car, variant):
     vm, static = request.getfixturevalue(variant)
     loads = static.tire_loads
     assert sum(loads.values()) == pytest.approx(car.total_mass * car.gravity, rel=1e-3)
-    # static axle split of the data set: 61 % front (vehicle-data §B1), symmetric left/right
+    # static axle split of the data set: 61 % front (docs/vehicle-data.md §B1), symmetric left/right
     front = (loads["FL"] + loads["FR"]) / static.weight
     assert front == pytest.approx(0.61, abs=0.005)
     assert loads["FL"] == pytest.approx(loads["FR"], rel=1e-6)
