@@ -3,9 +3,10 @@
 Positions: Newton with least-norm steps in the body coordinates ``(δr, δπ')``,
 ``Δx = −Φ_q⁺ Φ`` (SVD pseudo-inverse; ``δπ'`` applied as a finite rotation ``p ⊗ exp(δπ')``).
 Velocities: the correction with least kinetic-energy change,
-``Δu = −M⁻¹ Φ_qᵀ (Φ_q M⁻¹ Φ_qᵀ)⁻¹ (Φ_q u − ν)``. Redundant constraints (rank-deficient ``Φ_q``
-at the assembled configuration) and constraints that cannot be satisfied are errors naming the
-joint.
+``Δu = −M⁻¹ Φ_qᵀ (Φ_q M⁻¹ Φ_qᵀ)⁻¹ (Φ_q u − ν)``. Only the independent joint equations take part
+(redundant ones were removed when the model was built, :mod:`mbsim.redundancy`). Constraints
+that cannot be satisfied, and equations that become dependent at the assembled configuration
+(a singular configuration, e.g. a linkage at a dead point), are errors naming the joint.
 """
 
 from __future__ import annotations
@@ -13,23 +14,19 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from mbsim import rotations
+from mbsim import redundancy, rotations
 from mbsim.dynamics import Equations, equations
 from mbsim.model import Model
 from mbsim.state import State, displaced, kinematics
 
 
 class AssemblyError(ValueError):
-    """Constraints that cannot be satisfied or are redundant; names the joint."""
+    """Constraints that cannot be satisfied or are dependent where assembled; names the joint."""
 
 
 def row_names(eq: Equations) -> list[str]:
-    """Joint name of every constraint row."""
-    names = []
-    for s in eq.model.joint_sets:
-        for name in s.names:
-            names += [name] * s.n_eq
-    return names
+    """Joint name of every constraint row of ``eq``."""
+    return [r.joint for r in eq.rows]
 
 
 def correct_positions(eq: Equations, q: np.ndarray, t: float, tol: float = 1e-12,
@@ -58,18 +55,31 @@ def correct_positions(eq: Equations, q: np.ndarray, t: float, tol: float = 1e-12
 
 
 def check_independent(eq: Equations, q: np.ndarray, t: float) -> None:
-    """Raise AssemblyError naming a joint whose equations depend on the others at ``q``."""
+    """Raise AssemblyError naming a joint whose equations depend on the others at ``q``
+    (tolerance :data:`mbsim.redundancy.TOLERANCE`, as when the model was built)."""
     if eq.nc == 0:
         return
     jac = eq.constraints(kinematics(q, np.zeros((eq.n, 6))), t).jac
-    _, r, perm = scipy.linalg.qr(jac.T, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(r))
-    tol = max(jac.shape) * np.finfo(float).eps * 1e3 * max(diag[0], 1.0)
-    if diag.size < eq.nc or diag[-1] <= tol:
-        k = perm[-1] if diag.size == eq.nc else perm[diag.size]
-        rank = int(np.sum(diag > tol))
-        raise AssemblyError(f"joint {row_names(eq)[k]!r}: redundant constraints (rank {rank} of "
-                            f"{eq.nc} equations); remove or replace a joint")
+    bad = redundancy.dependent(jac)
+    if bad.size:
+        rows = [eq.rows[k] for k in bad]
+        raise AssemblyError(f"joint {rows[0].joint!r}: joint equations dependent at the assembled "
+                            f"configuration (rank {eq.nc - bad.size} of {eq.nc}; "
+                            f"{redundancy.listing(rows)}): a singular configuration")
+
+
+def check_removed(eq: Equations, q: np.ndarray, t: float, tol: float = 1e-9) -> None:
+    """Raise AssemblyError naming a joint whose equation removed as redundant is violated by
+    more than ``tol`` at ``q``: redundant equations must be consistent with the others."""
+    if not eq.model.removed_constraints:
+        return
+    phi = np.abs(eq.removed_residuals(q, t))
+    k = int(np.argmax(phi))
+    if phi[k] > tol:
+        row = eq.model.removed_constraints[k]
+        raise AssemblyError(f"joint {row.joint!r}: constraints cannot be satisfied (equation "
+                            f"{row.index} ({row.meaning}), removed as redundant, has residual "
+                            f"{phi[k]:.3g} where the others hold: inconsistent joints)")
 
 
 def correct_velocities(eq: Equations, q: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
@@ -83,10 +93,12 @@ def correct_velocities(eq: Equations, q: np.ndarray, u: np.ndarray, t: float) ->
 
 
 def assemble(model: Model, state: State | None = None, tol: float = 1e-12) -> State:
-    """Consistent initial state: positions (Newton), independence check, velocities."""
+    """Consistent initial state: positions (Newton), independence of the equations and
+    consistency of the removed redundant ones, velocities."""
     eq = equations(model)
     if state is None:
         state = State(0.0, model.q0.copy(), model.u0.copy())
     q = correct_positions(eq, state.q, state.t, tol)
     check_independent(eq, q, state.t)
+    check_removed(eq, q, state.t)
     return State(state.t, q, correct_velocities(eq, q, state.u, state.t))

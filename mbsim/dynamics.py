@@ -8,6 +8,9 @@ Jacobian ``Φ_q`` with respect to ``(δr, δπ')``:
 
 solved through the Schur complement ``(Φ_q M⁻¹ Φ_qᵀ) λ = Φ_q M⁻¹ g − γ_s``. Joint reactions
 follow Eq. (2): the generalised load of joint k on body b is ``−Φ_{q_b}^{(k)ᵀ} λ^{(k)}``.
+Φ, Φ_q, γ, ν and λ have one row per *independent* joint equation: the equations found redundant
+when the model was built (``model.removed_constraints``, :mod:`mbsim.redundancy`) are left out,
+and :meth:`Equations.full_multipliers` puts λ back on the full list with zeros on them.
 Position derivatives: ``ṙ`` and ``ṗ = ½ Lᵀ(p) ω'``.
 """
 
@@ -32,7 +35,8 @@ BAUMGARTE = 10.0
 
 
 class SingularConstraints(ValueError):
-    """The constraint Jacobian lost rank (redundant joints or a singular configuration)."""
+    """The constraint Jacobian lost rank (a singular configuration: redundant equations are
+    removed when the model is built)."""
 
 
 @dataclass(frozen=True)
@@ -59,19 +63,30 @@ class Reaction:
 
 @dataclass(frozen=True, eq=False)
 class Equations:
-    """Precomputed structure of a model's equations; all methods are pure in their arguments."""
+    """Precomputed structure of a model's equations; all methods are pure in their arguments.
+
+    ``nc`` independent joint equations: rows ``active_rows`` of the model's full list
+    ``model.constraint_rows`` (all of them unless some were removed as redundant); ``rows`` are
+    their :class:`mbsim.redundancy.ConstraintRow` records, in the order of Φ and λ.
+    """
 
     model: Model
     alpha: float = BAUMGARTE
     beta: float = BAUMGARTE
     n: int = field(init=False)
     nc: int = field(init=False)
+    active_rows: np.ndarray = field(init=False)
+    rows: tuple = field(init=False)
 
     def __post_init__(self):
         m = self.model
         n = m.n_bodies
+        removed = [r.row for r in m.removed_constraints]
+        active = np.setdiff1d(np.arange(m.n_constraints), removed).astype(np.int64)
         object.__setattr__(self, "n", n)
-        object.__setattr__(self, "nc", m.n_constraints)
+        object.__setattr__(self, "nc", int(active.size))
+        object.__setattr__(self, "active_rows", active)
+        object.__setattr__(self, "rows", tuple(m.constraint_rows[k] for k in active))
         object.__setattr__(self, "_inv_mass", 1.0 / m.masses)
         object.__setattr__(self, "_inertia", m.inertias)
         object.__setattr__(self, "_inv_inertia", np.linalg.inv(m.inertias))
@@ -84,10 +99,12 @@ class Equations:
             slots.append(row + np.arange(nj * s.n_eq).reshape(nj, s.n_eq))
             row += nj * s.n_eq
         object.__setattr__(self, "_slots", tuple(slots))
-        table = JointTable.pack(m.joint_sets)
+        full = JointTable.pack(m.joint_sets)
+        table = full.select(active) if removed else full
         object.__setattr__(self, "_joints", table)
+        object.__setattr__(self, "_all_joints", full)
         owner = np.repeat(np.arange(table.body_i.size), [s.n_eq for s in m.joint_sets
-                                                          for _ in s.names])
+                                                          for _ in s.names])[active]
         object.__setattr__(self, "_row_cols", np.ascontiguousarray(
             np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
         object.__setattr__(self, "_order", _envelope_order(self._row_cols))
@@ -132,6 +149,13 @@ class Equations:
         return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
                                gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
 
+    def removed_residuals(self, q, t) -> np.ndarray:
+        """Φ (..., k) of the k equations removed as redundant, at positions ``q`` (..., n, 7):
+        zero wherever the removed equations are implied by the others, as they must be."""
+        kin = kinematics(q, np.zeros(q.shape[:-1] + (6,)))
+        phi = self._all_joints.terms(kin, t, 6 * self.n)[0].reshape(q.shape[:-2] + (-1,))
+        return phi[..., [r.row for r in self.model.removed_constraints]]
+
     def inverse_mass_times(self, x: np.ndarray) -> np.ndarray:
         """``M⁻¹ x`` for x of shape (..., n, 6)."""
         out = np.empty_like(x)
@@ -164,8 +188,8 @@ class Equations:
                           *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
                           self.beta**2 if stabilize else 0.0, udot, lam, worst)
         if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
-                                      "singular configuration)")
+            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                      "configuration of the joints)")
         udot, lam = udot.reshape(batch + (self.n, 6)), lam.reshape(batch + (self.nc,))
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
@@ -202,8 +226,8 @@ class Equations:
         ok = _schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
                           self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
         if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (redundant joints or a "
-                                      "singular configuration)")
+            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                      "configuration of the joints)")
         return out[0].reshape(self.n, 6), out[1].reshape(self.n, 6)
 
     # -- diagnostics ------------------------------------------------------------------------------
@@ -222,9 +246,18 @@ class Equations:
         kinetic += 0.5 * np.sum(wb * (self._inertia @ wb[:, :, None])[:, :, 0])
         return float(kinetic + sum(e.energy(kin, t) for e in self.model.elements))
 
+    def full_multipliers(self, lam: np.ndarray) -> np.ndarray:
+        """λ (..., nc) on the model's full list of joint equations (..., model.n_constraints),
+        zero on the equations removed as redundant: a solution of the full, redundant system
+        (``Φ_qᵀ λ`` is unchanged)."""
+        out = np.zeros(lam.shape[:-1] + (self.model.n_constraints,))
+        out[..., self.active_rows] = lam
+        return out
+
     def reactions(self, q, u, t) -> list[Reaction]:
-        """Joint reactions from the multipliers (paper Eq. (2)), per joint, global axes."""
-        _, lam = self.accelerations(q, u, t)
+        """Joint reactions from the multipliers (paper Eq. (2)), per joint, global axes; a joint
+        with equations removed as redundant carries no load in those directions."""
+        lam = self.full_multipliers(self.accelerations(q, u, t)[1])
         kin = kinematics(q, u)
         out = []
         for s, rows in zip(self.model.joint_sets, self._slots):

@@ -26,14 +26,16 @@ from pathlib import Path
 import numpy as np
 
 from fecharac.table import StiffnessLaw, TableError, read_table
-from mbsim import bushings, rotations
+from mbsim import bushings, redundancy, rotations
 from mbsim.curves import Curves
 from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, ForceElement, Gravity,
                           RotationalSpringDamperSet, SpringDamperSet)
 from mbsim.inertia import Inertia
 from mbsim.joints import JointSpec, JointType, build_joint_sets
-from mbsim.joints.types import JOINT_KINDS, DriverCoordinate
+from mbsim.joints.types import JOINT_KINDS, DriverCoordinate, JointTable
 from mbsim.motion import Motion, motion_from_table
+from mbsim.redundancy import ConstraintRow, Redundant
+from mbsim.state import kinematics
 
 GROUND = "ground"
 DEFAULT_BUSHING_DAMPING = 0.01
@@ -75,6 +77,9 @@ class Model:
 
     Body rows follow ``bodies``; ``-1`` is the ground. ``q0`` (n, 7) and ``u0`` (n, 6) are the
     initial positions and velocities (``u0[:, 3:]`` body-frame angular velocity).
+    ``constraint_rows`` lists every joint equation; ``removed_constraints`` those found redundant
+    when the model was built (:mod:`mbsim.redundancy`), which its equations leave out.
+    ``print(model)`` gives a short summary.
     """
 
     gravity: np.ndarray
@@ -83,6 +88,8 @@ class Model:
     joint_sets: tuple
     elements: tuple
     bushing_info: tuple[BushingInfo, ...]
+    removed_constraints: tuple[ConstraintRow, ...] = ()
+    constraint_rows: tuple[ConstraintRow, ...] = field(init=False)
     masses: np.ndarray = field(init=False)
     inertias: np.ndarray = field(init=False)
     q0: np.ndarray = field(init=False)
@@ -99,6 +106,30 @@ class Model:
         u0 = np.concatenate([np.array([b.velocity for b in self.bodies]).reshape(-1, 3), w_body], axis=1)
         object.__setattr__(self, "q0", q0)
         object.__setattr__(self, "u0", u0)
+        object.__setattr__(self, "constraint_rows", redundancy.constraint_rows(self.joint_sets))
+
+    def __repr__(self) -> str:
+        joints = ", ".join(f"{kind.value} ×{n}" for kind, n in
+                           _counts(j.kind for j in self.joints).items())
+        bushings_ = ", ".join(f"{kind.value} ×{n}" for kind, n in
+                              _counts(b.kind for b in self.bushing_info).items())
+        forces = [name for e in self.elements if not isinstance(e, BushingForces) for name in e.names]
+        removed = f", {len(self.removed_constraints)} redundant removed" if self.removed_constraints else ""
+        return "\n".join([
+            f"Model: {self.n_bodies} bodies, {len(self.joints)} joints, "
+            f"{len(self.bushing_info)} bushings, {len(forces)} force elements",
+            f"  bodies: {_names(self.body_names)}",
+            f"  joints: {_names(j.name for j in self.joints)}" + (f" ({joints})" if joints else ""),
+            f"  constraint equations: {self.n_constraints}{removed}",
+            f"  bushings: {_names(b.name for b in self.bushing_info)}" + (f" ({bushings_})" if bushings_ else ""),
+            f"  force elements: {_names(forces)}"])
+
+    __str__ = __repr__
+
+    @property
+    def redundancy_note(self) -> str:
+        """One line naming the joint equations removed as redundant ('' if none)."""
+        return redundancy.summary(self.removed_constraints, self.n_constraints)
 
     @property
     def n_bodies(self) -> int:
@@ -124,6 +155,22 @@ class Model:
     @property
     def bushing_sets(self) -> tuple[bushings.BushingSet, ...]:
         return tuple(e.bset for e in self.elements if isinstance(e, BushingForces))
+
+
+def _counts(kinds) -> dict:
+    out: dict = {}
+    for k in kinds:
+        out[k] = out.get(k, 0) + 1
+    return out
+
+
+def _names(names, shown=8) -> str:
+    """Up to ``shown`` names, then how many more; '-' if none."""
+    names = list(names)
+    if not names:
+        return "-"
+    more = f", … ({len(names) - shown} more)" if len(names) > shown else ""
+    return ", ".join(names[:shown]) + more
 
 
 def _vec(value, n, what, where):
@@ -376,7 +423,19 @@ class ModelBuilder:
         return self
 
     # -- build ---------------------------------------------------------------------------------
-    def build(self) -> Model:
+    def build(self, redundant: Redundant | str = Redundant.REMOVE) -> Model:
+        """The frozen :class:`Model`.
+
+        Joint equations that depend on others at the initial configuration (a planar linkage of
+        revolute joints, :mod:`mbsim.redundancy`) are removed with ``redundant="remove"`` and
+        listed in ``Model.removed_constraints`` / ``Model.redundancy_note``; with
+        ``redundant="error"`` they raise :class:`ModelError` naming the joint.
+        """
+        try:
+            policy = Redundant(redundant)
+        except ValueError:
+            raise ModelError(f"model: redundant = {redundant!r} unknown; valid: "
+                             f"{', '.join(r.value for r in Redundant)}") from None
         if not self._bodies:
             raise ModelError("model has no bodies")
         r0, a0 = self._initial()
@@ -390,8 +449,30 @@ class ModelBuilder:
         elements += self._build_bushings(index, r0, a0)
         elements += self._elements
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
+        model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
+                      tuple(elements), info)
+        removed = self._redundant(model)
+        if not removed:
+            return model
+        if policy is Redundant.ERROR:
+            raise ModelError(f"joint {removed[0].joint!r}: redundant constraints (rank "
+                             f"{model.n_constraints - len(removed)} of {model.n_constraints} joint "
+                             f"equations; dependent: {redundancy.listing(removed)}); remove or "
+                             f"replace a joint, or build with redundant='remove'")
         return Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
-                     tuple(elements), info)
+                     tuple(elements), info, removed)
+
+    def _redundant(self, model: Model) -> tuple[ConstraintRow, ...]:
+        """Joint equations of ``model`` that depend on earlier ones (definition order) at the
+        initial configuration."""
+        rows = model.constraint_rows
+        if not rows:
+            return ()
+        kin = kinematics(model.q0, np.zeros_like(model.u0))
+        jac = JointTable.pack(model.joint_sets).terms(kin, 0.0, 6 * model.n_bodies)[1][0]
+        defined = {j.name: k for k, j in enumerate(self._joints)}
+        order = sorted(range(len(rows)), key=lambda k: (defined[rows[k].joint], rows[k].index))
+        return tuple(rows[k] for k in redundancy.dependent(jac, np.array(order)))
 
     def _build_bushings(self, index, r0, a0):
         out = []

@@ -8,7 +8,7 @@ from mbsim import rotations
 from mbsim.assembly import AssemblyError, assemble
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
-from mbsim.model import ModelBuilder
+from mbsim.model import ModelBuilder, ModelError
 from mbsim.modes import linearize
 from mbsim.motion import Polynomial
 from mbsim.state import State
@@ -154,8 +154,11 @@ def test_assembly_corrects_positions_and_velocities_and_names_bad_joints():
     b.body("bar", mass=1.0, inertia=(0.1, 0.1, 0.1), position=(0.5, 0, 0))
     b.joint("hinge", type="revolute", bodies=("ground", "bar"), point=(0, 0, 0), axis=(0, 1, 0))
     b.joint("again", type="spherical", bodies=("ground", "bar"), point=(0, 0, 0))
-    with pytest.raises(AssemblyError, match="redundant"):
-        assemble(b.build())
+    with pytest.raises(ModelError, match="joint 'again': redundant"):
+        b.build(redundant="error")
+    model = b.build()                     # default: the spherical's three equations are dropped
+    assert [(r.joint, r.index) for r in model.removed_constraints] == [("again", k) for k in range(3)]
+    assert equations(model).nc == 5
 
 
 def test_static_equilibrium_and_mode_of_a_torsion_spring_pendulum():

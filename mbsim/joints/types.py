@@ -26,7 +26,7 @@ else 0).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -289,6 +289,22 @@ class JointTable:
                    cat("frame_j", np.zeros((0, 3, 3))), cat("program", np.zeros((0, MAX_ROWS, 3), dtype=np.int64)),
                    cat("length", np.zeros(0)), row0, np.where(body_i < 0, -1, 6 * body_i),
                    np.where(body_j < 0, -1, 6 * body_j), drivers)
+
+    def select(self, rows) -> "JointTable":
+        """The table restricted to the equations ``rows`` (indices into this table's rows): each
+        joint keeps its selected equations in their order, renumbered consecutively (a joint
+        left with none is skipped by the kernel)."""
+        keep = np.zeros(self.n_rows, dtype=bool)
+        keep[np.asarray(rows, dtype=np.int64)] = True
+        e = np.arange(self.program.shape[1])
+        valid = self.program[:, :, 0] >= 0
+        kept = valid & keep[np.where(valid, self.row0[:, None] + e, 0)]
+        order = np.argsort(~kept, axis=1, kind="stable")
+        program = np.take_along_axis(self.program, order[:, :, None], axis=1)
+        count = kept.sum(axis=1)
+        program[e[None, :] >= count[:, None]] = -1
+        return replace(self, n_rows=int(count.sum()), program=np.ascontiguousarray(program),
+                       row0=(np.cumsum(count) - count).astype(np.int64))
 
     def drive(self, t) -> np.ndarray:
         """``(Bd, nj, 3)`` driver value, rate and acceleration of every joint (0 for non-drivers)."""
