@@ -20,14 +20,17 @@ state) stops the run; the result keeps the outputs up to the last good step and 
 from __future__ import annotations
 
 import enum
+import functools
 import time as _time
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 import scipy.integrate
 from tqdm import tqdm
 
-from mbsim import rotations
+from mbsim import results, rotations
 from mbsim.dynamics import SingularConstraints, equations
 from mbsim.model import Model
 from mbsim.state import State
@@ -72,7 +75,12 @@ class Statistics:
 class SimulationResult:
     """Outputs at ``times`` (k,): positions ``q`` (k, n, 7), velocities ``u`` (k, n, 6),
     accelerations ``udot`` (k, n, 6), ``energy`` (k,) J, element ``outputs`` (name → (k,)).
-    ``success`` False means the run stopped early at ``times[-1]``; ``message`` says why."""
+    ``success`` False means the run stopped early at ``times[-1]``; ``message`` says why.
+
+    Named columns, the same as the result CSV's (:mod:`mbsim.results`): ``result["body.x"]``
+    (or ``result.columns["body.x"]``, a read-only mapping of (k,) arrays), ``for name in
+    result``, ``"body.x" in result``, and ``result.to_dataframe()`` (pandas, if installed).
+    """
 
     times: np.ndarray
     q: np.ndarray
@@ -86,6 +94,51 @@ class SimulationResult:
     final: State = field(repr=False)
     step_times: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     """End times of the accepted steps (s): a ``schedule`` that replays this run's steps."""
+    column_names: tuple[str, ...] = field(repr=False, default=())
+    """Names of the result columns (:func:`mbsim.results.result_columns` of the model)."""
+
+    @functools.cached_property
+    def table(self) -> np.ndarray:
+        """All columns as one read-only array (k, len(column_names)), the CSV's body."""
+        table = results.column_table(self.column_names, self.times, self.q, self.u, self.udot,
+                                     self.energy, self.outputs)
+        table.flags.writeable = False
+        return table
+
+    @functools.cached_property
+    def columns(self) -> Mapping[str, np.ndarray]:
+        """Column name → values (k,), read-only views of :attr:`table`, in CSV order."""
+        return MappingProxyType({name: self.table[:, k] for k, name in enumerate(self.column_names)})
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            shown = ", ".join(self.column_names[:6])
+            raise KeyError(f"no result column {name!r}; columns: {shown}, … "
+                           f"({len(self.column_names)} in all, see result.column_names)") from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.column_names)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.columns
+
+    def __len__(self) -> int:
+        return len(self.column_names)
+
+    def to_dataframe(self):
+        """The columns as a ``pandas.DataFrame`` (one row per output time, CSV column order).
+
+        Raises ImportError if pandas is not installed (it is optional)."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("SimulationResult.to_dataframe needs pandas, which is not installed "
+                              "(pip install pandas); result.columns gives the same arrays "
+                              "without it") from None
+        return pandas.DataFrame({name: np.array(v) for name, v in self.columns.items()},
+                                columns=list(self.column_names))
 
 
 def _outputs(model, eq, times, ys, chunk=32):
@@ -195,4 +248,4 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
     final = State.from_flat(last_t, last_y, n)
     final.q[:, 3:] = rotations.normalize(final.q[:, 3:])
     return SimulationResult(times, q, u, udot, energy, outputs, stats, success, message, final,
-                            np.array(step_times))
+                            np.array(step_times), tuple(results.result_columns(model)))
