@@ -12,10 +12,14 @@ Each complex pair ``λ = −ζ ω_n ± i ω_n √(1 − ζ²)`` is a mode: natur
 shape ``N z`` per body (translation m, rotation rad in body axes; normalised to largest
 component 1). Real eigenvalues (overdamped motions, rigid-body and neutral directions) are
 counted, not listed.
+
+:func:`modes_document` puts the modes into the one JSON structure every model's modes use (the
+``modes`` command, the vehicle's labelled modes).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +29,7 @@ from mbsim.assembly import correct_positions, correct_velocities
 from mbsim.dynamics import equations
 from mbsim.model import Model
 from mbsim.state import State, displaced, kinematics
+from mbsim.statics import Equilibrium
 from mbsim.threads import single_threaded
 
 
@@ -99,3 +104,30 @@ def linearize(model: Model, state: State, h: float = 1e-6) -> Linearization:
                           complex(lam), shape / big))
     modes.sort(key=lambda m: m.frequency_Hz)
     return Linearization(a, basis, tuple(modes), n_real)
+
+
+def modes_document(model: Model, equilibrium: Equilibrium, *,
+                   label: Callable[[Model, np.ndarray], str] | None = None,
+                   name: str | None = None) -> dict:
+    """The modes about a static equilibrium as a JSON-ready document::
+
+        {"model": name, "degrees_of_freedom": f, "real_eigenvalues": count,
+         "equilibrium_residual": N or N·m,
+         "modes": [{"frequency_Hz", "damping_ratio", "damped_frequency_Hz", "label",
+                    "shape": {body: {"translation": [3] (global), "rotation": [3] (body axes)}}}]}
+
+    Modes in ascending natural frequency (:func:`linearize`); shapes are the real parts of the
+    normalised complex shapes. ``label(model, shape)`` names a mode from its (n, 6) complex shape
+    (``label`` null without it); ``name`` identifies the model (e.g. its file), null if not given.
+    """
+    lin = linearize(model, equilibrium.state)
+    modes = []
+    for m in lin.modes:
+        shape = {b: {"translation": m.shape[k, :3].real.tolist(), "rotation": m.shape[k, 3:].real.tolist()}
+                 for k, b in enumerate(model.body_names)}
+        modes.append({"frequency_Hz": float(m.frequency_Hz), "damping_ratio": float(m.damping_ratio),
+                      "damped_frequency_Hz": float(m.damped_frequency_Hz),
+                      "label": None if label is None else str(label(model, m.shape)), "shape": shape})
+    return {"model": name, "degrees_of_freedom": int(lin.basis.shape[1]),
+            "real_eigenvalues": int(lin.n_real), "equilibrium_residual": float(equilibrium.residual),
+            "modes": modes}
