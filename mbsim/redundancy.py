@@ -32,9 +32,10 @@ from mbsim.joints import primitives as prim
 
 TOLERANCE = 1e-9
 """An equation whose unit gradient lies within this distance of the span of the equations kept
-before it is redundant. Exactly redundant equations leave ~1e-15; the ones kept in the shipped
-vehicle and examples leave 1e-2 or more. A constraint independent by less than 1e-9 would need
-reactions ~1e9 times its load to act, which no physical model means."""
+before it is redundant. Exactly redundant equations leave round-off (the four-bar of
+``data/models``: 6e-33); the equations kept in the shipped vehicle (both joint variants) and the
+examples leave 0.12 or more. A constraint independent by less than 1e-9 would need reactions
+~1e9 times its load to act, which no physical model means."""
 
 
 class Redundant(enum.Enum):

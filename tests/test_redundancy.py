@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mbsim import redundancy, rotations
-from mbsim.assembly import assemble
+from mbsim.assembly import AssemblyError, assemble, check_independent
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.joints.types import JointTable
@@ -169,3 +169,20 @@ def test_dependent_rows_match_the_numerical_rank():
     assert redundancy.dependent(near).size == 0                     # independent by 1e-6: kept
     near[2] = basis[0] + basis[1] + 1e-13 * basis[2]
     assert redundancy.dependent(near).tolist() == [2]
+
+
+def test_equations_dependent_where_assembled_are_a_singular_configuration():
+    """Two distance joints are independent where the point starts, but not where the two
+    spheres touch (0.5, 0, 0): there the check names the second joint."""
+    b = ModelBuilder(gravity=(0.0, 0.0, -G))
+    b.body("bar", mass=1.0, inertia=(0.1, 0.1, 0.1), position=(0.5, 0.1, 0.0))
+    for name, anchor in (("a", (0, 0, 0)), ("b", (1, 0, 0))):
+        b.joint(name, type="distance", bodies=("ground", "bar"), point=anchor,
+                point_j=(0.5, 0.1, 0.0), length=0.5)
+    model = b.build()
+    assert model.removed_constraints == ()
+    q = model.q0.copy()
+    q[0, 1] = 0.0
+    with pytest.raises(AssemblyError, match="joint 'b': joint equations dependent at the assembled "
+                                            r"configuration \(rank 1 of 2.*singular"):
+        check_independent(equations(model), q, 0.0)
