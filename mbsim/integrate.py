@@ -124,9 +124,6 @@ class SimulationResult:
     def __contains__(self, name: object) -> bool:
         return name in self.columns
 
-    def __len__(self) -> int:
-        return len(self.column_names)
-
     def to_dataframe(self):
         """The columns as a ``pandas.DataFrame`` (one row per output time, CSV column order).
 

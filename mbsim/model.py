@@ -32,10 +32,9 @@ from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, ForceEleme
                           RotationalSpringDamperSet, SpringDamperSet)
 from mbsim.inertia import Inertia
 from mbsim.joints import JointSpec, JointType, build_joint_sets
-from mbsim.joints.types import JOINT_KINDS, DriverCoordinate, JointTable
+from mbsim.joints.types import JOINT_KINDS, DriverCoordinate
 from mbsim.motion import Motion, motion_from_table
 from mbsim.redundancy import ConstraintRow, Redundant
-from mbsim.state import kinematics
 
 GROUND = "ground"
 DEFAULT_BUSHING_DAMPING = 0.01
@@ -451,7 +450,7 @@ class ModelBuilder:
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
         model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                       tuple(elements), info)
-        removed = self._redundant(model)
+        removed = redundancy.redundant_rows(model)
         if not removed:
             return model
         if policy is Redundant.ERROR:
@@ -461,18 +460,6 @@ class ModelBuilder:
                              f"replace a joint, or build with redundant='remove'")
         return Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                      tuple(elements), info, removed)
-
-    def _redundant(self, model: Model) -> tuple[ConstraintRow, ...]:
-        """Joint equations of ``model`` that depend on earlier ones (definition order) at the
-        initial configuration."""
-        rows = model.constraint_rows
-        if not rows:
-            return ()
-        kin = kinematics(model.q0, np.zeros_like(model.u0))
-        jac = JointTable.pack(model.joint_sets).terms(kin, 0.0, 6 * model.n_bodies)[1][0]
-        defined = {j.name: k for k, j in enumerate(self._joints)}
-        order = sorted(range(len(rows)), key=lambda k: (defined[rows[k].joint], rows[k].index))
-        return tuple(rows[k] for k in redundancy.dependent(jac, np.array(order)))
 
     def _build_bushings(self, index, r0, a0):
         out = []

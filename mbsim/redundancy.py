@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.joints import primitives as prim
+from mbsim.joints.types import JointTable
+from mbsim.state import kinematics
 
 TOLERANCE = 1e-9
 """An equation whose unit gradient lies within this distance of the span of the equations kept
@@ -115,6 +117,19 @@ def dependent(jac: np.ndarray, order: np.ndarray | None = None, tol: float = TOL
         else:
             out.append(int(k))
     return np.array(sorted(out), dtype=np.int64)
+
+
+def redundant_rows(model) -> tuple[ConstraintRow, ...]:
+    """Joint equations of a :class:`mbsim.model.Model` (all of its joints) that depend on
+    equations defined before them, at the model's initial configuration (module docstring)."""
+    rows = model.constraint_rows
+    if not rows:
+        return ()
+    kin = kinematics(model.q0, np.zeros_like(model.u0))
+    jac = JointTable.pack(model.joint_sets).terms(kin, 0.0, 6 * model.n_bodies)[1][0]
+    defined = {j.name: k for k, j in enumerate(model.joints)}
+    order = sorted(range(len(rows)), key=lambda k: (defined[rows[k].joint], rows[k].index))
+    return tuple(rows[k] for k in dependent(jac, np.array(order)))
 
 
 def listing(rows) -> str:

@@ -34,7 +34,7 @@ def run():
 def test_columns_are_the_csv_columns_with_their_values(run, tmp_path):
     model, res = run
     assert list(res) == result_columns(model) == io.result_columns(model)
-    assert len(res) == 2 + 2 * 16 + 3
+    assert len(res.column_names) == 2 + 2 * 16 + 3
     assert np.array_equal(res["time"], res.times)
     assert np.array_equal(res["tip.z"], res.q[:, 1, 2])
     assert np.array_equal(res["rod.e3"], res.q[:, 0, 6])
