@@ -10,7 +10,9 @@ from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.joints.types import JointTable
 from mbsim.model import ModelBuilder, ModelError
+from mbsim.modes import linearize
 from mbsim.state import kinematics
+from mbsim.statics import static_equilibrium
 
 G = 9.81
 A, D = np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])            # ground pivots (m)
@@ -186,3 +188,19 @@ def test_equations_dependent_where_assembled_are_a_singular_configuration():
     with pytest.raises(AssemblyError, match="joint 'b': joint equations dependent at the assembled "
                                             r"configuration \(rank 1 of 2.*singular"):
         check_independent(equations(model), q, 0.0)
+
+
+def test_redundant_four_bar_has_the_equilibrium_and_linearisation_of_the_non_redundant_one():
+    """Newton from the released configuration finds the upper (unstable) equilibrium of the
+    one-degree-of-freedom loop: one real pair ±√(k/m) of the same value for both joint sets."""
+    results = {}
+    for joints in ("RRRR", "RRSU"):
+        model = _four_bar(joints).build()
+        eqm = static_equilibrium(model)
+        lin = linearize(model, eqm.state)
+        assert lin.basis.shape == (18, 1) and lin.n_real == 2 and not lin.modes
+        results[joints] = eqm.state.q, np.sort(np.linalg.eigvals(lin.matrix).real)
+    assert np.max(np.abs(results["RRRR"][0] - results["RRSU"][0])) < 1e-9
+    rate = results["RRSU"][1]
+    assert rate[0] == pytest.approx(-rate[1]) and rate[1] > 1.0        # 1/s: unstable
+    assert np.allclose(results["RRRR"][1], rate, rtol=1e-6)
