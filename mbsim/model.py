@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from fecharac.table import StiffnessLaw, TableError, read_table
-from mbsim import bushings, redundancy, rotations
+from mbsim import bushings, rotations
 from mbsim.curves import Curves
 from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, ForceElement, Gravity,
                           RotationalSpringDamperSet, SpringDamperSet)
@@ -34,7 +34,7 @@ from mbsim.inertia import Inertia
 from mbsim.joints import JointSpec, JointType, build_joint_sets
 from mbsim.joints.types import JOINT_KINDS, DriverCoordinate
 from mbsim.motion import Motion, motion_from_table
-from mbsim.redundancy import ConstraintRow, Redundant
+from mbsim.redundancy import ConstraintRow, Redundant, constraint_rows, listing, redundant_rows, summary
 
 GROUND = "ground"
 DEFAULT_BUSHING_DAMPING = 0.01
@@ -105,7 +105,7 @@ class Model:
         u0 = np.concatenate([np.array([b.velocity for b in self.bodies]).reshape(-1, 3), w_body], axis=1)
         object.__setattr__(self, "q0", q0)
         object.__setattr__(self, "u0", u0)
-        object.__setattr__(self, "constraint_rows", redundancy.constraint_rows(self.joint_sets))
+        object.__setattr__(self, "constraint_rows", constraint_rows(self.joint_sets))
 
     def __repr__(self) -> str:
         joints = ", ".join(f"{kind.value} ×{n}" for kind, n in
@@ -128,7 +128,7 @@ class Model:
     @property
     def redundancy_note(self) -> str:
         """One line naming the joint equations removed as redundant ('' if none)."""
-        return redundancy.summary(self.removed_constraints, self.n_constraints)
+        return summary(self.removed_constraints, self.n_constraints)
 
     @property
     def n_bodies(self) -> int:
@@ -450,13 +450,13 @@ class ModelBuilder:
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
         model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                       tuple(elements), info)
-        removed = redundancy.redundant_rows(model)
+        removed = redundant_rows(model)
         if not removed:
             return model
         if policy is Redundant.ERROR:
             raise ModelError(f"joint {removed[0].joint!r}: redundant constraints (rank "
                              f"{model.n_constraints - len(removed)} of {model.n_constraints} joint "
-                             f"equations; dependent: {redundancy.listing(removed)}); remove or "
+                             f"equations; dependent: {listing(removed)}); remove or "
                              f"replace a joint, or build with redundant='remove'")
         return Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                      tuple(elements), info, removed)
