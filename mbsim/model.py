@@ -450,7 +450,10 @@ class ModelBuilder:
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
         model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                       tuple(elements), info)
-        removed = redundant_rows(model)
+        try:
+            removed = redundant_rows(model)
+        except ValueError as exc:
+            raise ModelError(str(exc)) from None
         if not removed:
             return model
         if policy is Redundant.ERROR:

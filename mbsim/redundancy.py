@@ -13,7 +13,8 @@ Detection: a QR factorisation ``Φ_qᵀ = Q R`` by Gram–Schmidt with reorthogo
 when its residual ``|R_kk|``, the distance of its gradient from the span of the equations kept
 before it, exceeds :data:`TOLERANCE`; since the largest possible diagonal is 1, the tolerance is
 relative to the largest diagonal. Thus the equations of the joint that closes a loop are the ones
-removed. This is a pivoted QR whose pivot rule is "the next column in order that is independent".
+removed (driver equations are taken last, and one found dependent is an error). This is a pivoted
+QR whose pivot rule is "the next column in order that is independent".
 
 The Jacobian is evaluated at the configuration in which the geometry was given (the bodies'
 initial positions): every joint holds exactly there except distance joints with a given length
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.joints import primitives as prim
-from mbsim.joints.types import JointTable
+from mbsim.joints.types import JointTable, JointType
 from mbsim.state import kinematics
 
 TOLERANCE = 1e-9
@@ -121,15 +122,27 @@ def dependent(jac: np.ndarray, order: np.ndarray | None = None, tol: float = TOL
 
 def redundant_rows(model) -> tuple[ConstraintRow, ...]:
     """Joint equations of a :class:`mbsim.model.Model` (all of its joints) that depend on
-    equations defined before them, at the model's initial configuration (module docstring)."""
+    equations defined before them, at the model's initial configuration (module docstring).
+
+    Driver equations come last in the order: a driver that depends on the other joints drives a
+    coordinate they already fix, which no removal can make consistent once ``f(t)`` moves, so it
+    raises ValueError naming the driver.
+    """
     rows = model.constraint_rows
     if not rows:
         return ()
     kin = kinematics(model.q0, np.zeros_like(model.u0))
     jac = JointTable.pack(model.joint_sets).terms(kin, 0.0, 6 * model.n_bodies)[1][0]
     defined = {j.name: k for k, j in enumerate(model.joints)}
-    order = sorted(range(len(rows)), key=lambda k: (defined[rows[k].joint], rows[k].index))
-    return tuple(rows[k] for k in dependent(jac, np.array(order)))
+    drivers = {j.name for j in model.joints if j.kind is JointType.DRIVER}
+    order = sorted(range(len(rows)), key=lambda k: (rows[k].joint in drivers, defined[rows[k].joint],
+                                                    rows[k].index))
+    removed = tuple(rows[k] for k in dependent(jac, np.array(order)))
+    for r in removed:
+        if r.joint in drivers:
+            raise ValueError(f"joint {r.joint!r}: the driver's equation ({r.meaning}) depends on the "
+                             f"other joints: it drives a coordinate they already fix")
+    return removed
 
 
 def listing(rows) -> str:

@@ -11,6 +11,7 @@ from mbsim.integrate import simulate
 from mbsim.joints.types import JointTable
 from mbsim.model import ModelBuilder, ModelError
 from mbsim.modes import linearize
+from mbsim.motion import Polynomial
 from mbsim.state import kinematics
 from mbsim.statics import static_equilibrium
 
@@ -204,3 +205,17 @@ def test_redundant_four_bar_has_the_equilibrium_and_linearisation_of_the_non_red
     rate = results["RRSU"][1]
     assert rate[0] == pytest.approx(-rate[1]) and rate[1] > 1.0        # 1/s: unstable
     assert np.allclose(results["RRRR"][1], rate, rtol=1e-6)
+
+
+@pytest.mark.parametrize("policy", ["remove", "error"])
+def test_a_driver_on_a_coordinate_the_joints_fix_is_an_error_whatever_the_order(policy):
+    for driver_first in (True, False):
+        b = ModelBuilder(gravity=(0.0, 0.0, -G))
+        b.body("wheel", mass=1.0, inertia=(0.1, 0.1, 0.2), position=(0.0, 0.0, 0.0))
+        joints = [lambda: b.joint("motor", type="driver", bodies=("ground", "wheel"), point=(0, 0, 0),
+                                  axis=Z, coordinate="rotation", motion=Polynomial((0.0, 1.0))),
+                  lambda: b.joint("weld", type="fixed", bodies=("ground", "wheel"), point=(0, 0, 0))]
+        for add in joints if driver_first else joints[::-1]:
+            add()
+        with pytest.raises(ModelError, match="joint 'motor': the driver's equation .* depends on"):
+            b.build(redundant=policy)
