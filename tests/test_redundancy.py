@@ -54,11 +54,11 @@ def _four_bar(joints: str) -> ModelBuilder:
 
 @pytest.fixture(scope="module")
 def runs():
-    """Both four-bars over 2 s (dop853, rtol 1e-11)."""
+    """Both four-bars over 3 s (dop853, rtol 1e-11)."""
     out = {}
     for joints in ("RRRR", "RRSU"):
         model = _four_bar(joints).build()
-        res = simulate(model, 2.0, 0.01, method="dop853", rtol=1e-11, atol=1e-12, state=assemble(model))
+        res = simulate(model, 3.0, 0.01, method="dop853", rtol=1e-11, atol=1e-12, state=assemble(model))
         assert res.success
         out[joints] = (model, res)
     return out
