@@ -60,9 +60,13 @@ def check_independent(eq: Equations, q: np.ndarray, t: float) -> None:
     if eq.nc == 0:
         return
     jac = eq.constraints(kinematics(q, np.zeros((eq.n, 6))), t).jac
-    bad = redundancy.dependent(jac)
-    if bad.size:
-        rows = [eq.rows[k] for k in bad]
+    bad = redundancy.dependent(jac, redundancy.drivers_last(eq.rows))
+    rows = [eq.rows[k] for k in bad]
+    driver = next((r for r in rows if r.driven), None)
+    if driver is not None:
+        raise AssemblyError(f"joint {driver.joint!r}: the driver's equation ({driver.meaning}) "
+                            f"depends on the other joints: it drives a coordinate they already fix")
+    if rows:
         raise AssemblyError(f"joint {rows[0].joint!r}: joint equations dependent at the assembled "
                             f"configuration (rank {eq.nc - bad.size} of {eq.nc}; "
                             f"{redundancy.listing(rows)}): a singular configuration")

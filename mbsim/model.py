@@ -428,7 +428,9 @@ class ModelBuilder:
         Joint equations that depend on others at the initial configuration (a planar linkage of
         revolute joints, :mod:`mbsim.redundancy`) are removed with ``redundant="remove"`` and
         listed in ``Model.removed_constraints`` / ``Model.redundancy_note``; with
-        ``redundant="error"`` they raise :class:`ModelError` naming the joint.
+        ``redundant="error"`` they raise :class:`ModelError` naming the joint. A driver whose
+        equation depends on the other joints is never removed (that would ignore it):
+        :func:`mbsim.assembly.assemble` then raises naming it.
         """
         try:
             policy = Redundant(redundant)
@@ -450,17 +452,15 @@ class ModelBuilder:
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
         model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                       tuple(elements), info)
-        try:
-            removed = redundant_rows(model)
-        except ValueError as exc:
-            raise ModelError(str(exc)) from None
+        dependent = redundant_rows(model)
+        if dependent and policy is Redundant.ERROR:
+            raise ModelError(f"joint {dependent[0].joint!r}: redundant constraints (rank "
+                             f"{model.n_constraints - len(dependent)} of {model.n_constraints} joint "
+                             f"equations; dependent: {listing(dependent)}); remove or "
+                             f"replace a joint, or build with redundant='remove'")
+        removed = tuple(r for r in dependent if not r.driven)    # a driver stays: assembly refuses it
         if not removed:
             return model
-        if policy is Redundant.ERROR:
-            raise ModelError(f"joint {removed[0].joint!r}: redundant constraints (rank "
-                             f"{model.n_constraints - len(removed)} of {model.n_constraints} joint "
-                             f"equations; dependent: {listing(removed)}); remove or "
-                             f"replace a joint, or build with redundant='remove'")
         return Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
                      tuple(elements), info, removed)
 

@@ -13,8 +13,9 @@ Detection: a QR factorisation ``Φ_qᵀ = Q R`` by Gram–Schmidt with reorthogo
 when its residual ``|R_kk|``, the distance of its gradient from the span of the equations kept
 before it, exceeds :data:`TOLERANCE`; since the largest possible diagonal is 1, the tolerance is
 relative to the largest diagonal. Thus the equations of the joint that closes a loop are the ones
-removed (driver equations are taken last, and one found dependent is an error). This is a pivoted
-QR whose pivot rule is "the next column in order that is independent".
+removed. Driver equations are taken last and never removed: a driver that depends on the other
+joints drives a coordinate they already fix, and :func:`mbsim.assembly.assemble` refuses it. This
+is a pivoted QR whose pivot rule is "the next column in order that is independent".
 
 The Jacobian is evaluated at the configuration in which the geometry was given (the bodies'
 initial positions): every joint holds exactly there except distance joints with a given length
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.joints import primitives as prim
-from mbsim.joints.types import JointTable, JointType
+from mbsim.joints.types import JointTable
 from mbsim.state import kinematics
 
 TOLERANCE = 1e-9
@@ -65,6 +66,8 @@ class ConstraintRow:
     joint: str
     index: int
     meaning: str
+    driven: bool = False
+    """A driver's equation ``… = f(t)``."""
 
     def __str__(self) -> str:
         return f"{self.joint}[{self.index}] ({self.meaning})"
@@ -93,7 +96,8 @@ def constraint_rows(joint_sets) -> tuple[ConstraintRow, ...]:
         for k, name in enumerate(s.names):
             for e in range(s.n_eq):
                 code, x, y = (int(v) for v in s.program[k, e])
-                rows.append(ConstraintRow(len(rows), name, e, meaning(code, x, y)))
+                rows.append(ConstraintRow(len(rows), name, e, meaning(code, x, y),
+                                          code in (prim.ROW_DRIVE_TRANSLATION, prim.ROW_DRIVE_ROTATION)))
     return tuple(rows)
 
 
@@ -124,9 +128,10 @@ def redundant_rows(model) -> tuple[ConstraintRow, ...]:
     """Joint equations of a :class:`mbsim.model.Model` (all of its joints) that depend on
     equations defined before them, at the model's initial configuration (module docstring).
 
-    Driver equations come last in the order: a driver that depends on the other joints drives a
-    coordinate they already fix, which no removal can make consistent once ``f(t)`` moves, so it
-    raises ValueError naming the driver.
+    Driver equations come last in the order, so that a driver that depends on the other joints
+    (it drives a coordinate they already fix) is the one found: it is reported, but removing it
+    would silently ignore the driver, so the model's equations keep it (see
+    :meth:`mbsim.model.ModelBuilder.build`).
     """
     rows = model.constraint_rows
     if not rows:
@@ -134,15 +139,13 @@ def redundant_rows(model) -> tuple[ConstraintRow, ...]:
     kin = kinematics(model.q0, np.zeros_like(model.u0))
     jac = JointTable.pack(model.joint_sets).terms(kin, 0.0, 6 * model.n_bodies)[1][0]
     defined = {j.name: k for k, j in enumerate(model.joints)}
-    drivers = {j.name for j in model.joints if j.kind is JointType.DRIVER}
-    order = sorted(range(len(rows)), key=lambda k: (rows[k].joint in drivers, defined[rows[k].joint],
-                                                    rows[k].index))
-    removed = tuple(rows[k] for k in dependent(jac, np.array(order)))
-    for r in removed:
-        if r.joint in drivers:
-            raise ValueError(f"joint {r.joint!r}: the driver's equation ({r.meaning}) depends on the "
-                             f"other joints: it drives a coordinate they already fix")
-    return removed
+    order = sorted(range(len(rows)), key=lambda k: (rows[k].driven, defined[rows[k].joint], rows[k].index))
+    return tuple(rows[k] for k in dependent(jac, np.array(order)))
+
+
+def drivers_last(rows) -> np.ndarray:
+    """Indices of ``rows`` with the driver equations moved to the end (stable)."""
+    return np.array(sorted(range(len(rows)), key=lambda k: rows[k].driven), dtype=np.int64)
 
 
 def listing(rows) -> str:

@@ -207,15 +207,18 @@ def test_redundant_four_bar_has_the_equilibrium_and_linearisation_of_the_non_red
     assert np.allclose(results["RRRR"][1], rate, rtol=1e-6)
 
 
-@pytest.mark.parametrize("policy", ["remove", "error"])
-def test_a_driver_on_a_coordinate_the_joints_fix_is_an_error_whatever_the_order(policy):
-    for driver_first in (True, False):
-        b = ModelBuilder(gravity=(0.0, 0.0, -G))
-        b.body("wheel", mass=1.0, inertia=(0.1, 0.1, 0.2), position=(0.0, 0.0, 0.0))
-        joints = [lambda: b.joint("motor", type="driver", bodies=("ground", "wheel"), point=(0, 0, 0),
-                                  axis=Z, coordinate="rotation", motion=Polynomial((0.0, 1.0))),
-                  lambda: b.joint("weld", type="fixed", bodies=("ground", "wheel"), point=(0, 0, 0))]
-        for add in joints if driver_first else joints[::-1]:
-            add()
-        with pytest.raises(ModelError, match="joint 'motor': the driver's equation .* depends on"):
-            b.build(redundant=policy)
+@pytest.mark.parametrize("driver_first", [True, False])
+def test_a_driver_on_a_coordinate_the_joints_fix_is_refused_whatever_the_order(driver_first):
+    b = ModelBuilder(gravity=(0.0, 0.0, -G))
+    b.body("wheel", mass=1.0, inertia=(0.1, 0.1, 0.2), position=(0.0, 0.0, 0.0))
+    joints = [lambda: b.joint("motor", type="driver", bodies=("ground", "wheel"), point=(0, 0, 0),
+                              axis=Z, coordinate="rotation", motion=Polynomial((0.0, 1.0))),
+              lambda: b.joint("weld", type="fixed", bodies=("ground", "wheel"), point=(0, 0, 0))]
+    for add in joints if driver_first else joints[::-1]:
+        add()
+    with pytest.raises(ModelError, match="joint 'motor': redundant constraints .*θ = f\\(t\\)"):
+        b.build(redundant="error")
+    model = b.build()
+    assert model.removed_constraints == ()                   # the driver is not silently dropped
+    with pytest.raises(AssemblyError, match="joint 'motor': the driver's equation .* depends on"):
+        assemble(model)
