@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -37,3 +38,45 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return Path(path)
+
+
+@contextlib.contextmanager
+def atomic_folder(path: str | os.PathLike):
+    """Yield a new empty temporary folder beside ``path``; on success it replaces ``path``.
+
+    The whole content of ``path`` is then what the body wrote: nothing of an earlier content
+    survives. On any exception (Ctrl-C included) the temporary folder is removed and ``path``
+    is left as it was. The swap is two renames (``path`` → a hidden ``.<name>.old-*`` sibling,
+    the temporary folder → ``path``) and the removal of the old folder; a process killed
+    between them leaves ``path`` absent or complete, never mixed. Temporary folders are hidden
+    siblings (``.<name>.*.tmp``), never inside ``path``, so a stale one left by a kill is never
+    read as results.
+
+    The caller decides beforehand whether an existing ``path`` may be replaced.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    os.chmod(tmp, 0o755)  # mkdtemp makes 0700; results are ordinary readable folders
+    try:
+        yield tmp
+        replace_folder(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def replace_folder(new: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """Put folder ``new`` in the place of ``path`` (removing what was there); return ``path``.
+
+    ``new`` and ``path`` must be on one file system (siblings, as :func:`atomic_folder` makes).
+    """
+    new, path = Path(new), Path(path)
+    if not path.exists():
+        os.replace(new, path)
+        return path
+    old = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
+    os.replace(path, old / "previous")
+    os.replace(new, path)
+    shutil.rmtree(old, ignore_errors=True)
+    return path

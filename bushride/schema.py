@@ -33,7 +33,7 @@ import msgspec.inspect as mi
 T = TypeVar("T")
 
 _AT = re.compile(r"^(?P<msg>.*?)(?: - at `\$(?P<path>[^`]*)`)?$", re.S)
-_FIELD_PREFIX = re.compile(r"^@(?P<field>[A-Za-z0-9_]+): (?P<msg>.*)$", re.S)
+_FIELD_PREFIX = re.compile(r"^@(?P<field>[A-Za-z0-9_.]+): (?P<msg>.*)$", re.S)
 _SEGMENT = re.compile(r"\.([A-Za-z0-9_\-]+)|\[(\d+|\.\.\.)\]")
 _HUMAN = {"float": "a number", "int": "an integer", "str": "a string", "bool": "true or false",
           "array": "an array", "object": "a table", "null": "nothing"}
@@ -44,7 +44,11 @@ class InputError(ValueError):
 
 
 def field_error(field: str, reason: str) -> str:
-    """The message a ``__post_init__`` raises (as ``ValueError``) to blame one of its fields."""
+    """The message a ``__post_init__`` raises (as ``ValueError``) to blame one of its fields.
+
+    ``field`` may be a dotted path into a nested table (``"cases.radial.max"``), for checks
+    that need the fields of several nested tables.
+    """
     return f"@{field}: {reason}"
 
 
@@ -95,7 +99,7 @@ def explain(exc: msgspec.ValidationError, doc: Any, schema: type, source: str | 
     msg, segments = match["msg"], _segments(match["path"] or "")
     own = _FIELD_PREFIX.match(msg)
     if own:                                   # a __post_init__ blaming one of its fields
-        segments, msg = segments + [own["field"]], own["msg"]
+        segments, msg = segments + own["field"].split("."), own["msg"]
     unknown = re.match(r"Object contains unknown field `(.+)`$", msg)
     missing = re.match(r"Object missing required field `(.+)`$", msg)
     if unknown:

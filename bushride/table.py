@@ -18,14 +18,19 @@ in N/m or N·m/rad.
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated, Any, Literal
 
+import msgspec
 import numpy as np
+from msgspec import Meta
 from scipy.interpolate import CubicHermiteSpline
 
 from bushride.atomic import write_text_atomic
+from bushride.schema import InputError, decode, field_error
 
 TRANSLATION_CASES = ("radial", "axial", "spherical")
 """Load cases whose motion is a translation: x in m, F in N."""
@@ -137,13 +142,140 @@ class StiffnessTable:
     laws: dict[str, StiffnessLaw]
     provenance: dict = field(default_factory=dict)
     fit_errors: dict[str, float] = field(default_factory=dict)
+    source: str = ""
+    """The file the table was read from ("" for a table made in memory)."""
 
     def law(self, case: str) -> StiffnessLaw:
+        """The law of ``case``; KeyError (listing the cases there are) if the table has none."""
         try:
             return self.laws[case]
         except KeyError:
             raise KeyError(f"table of bushing {self.bushing!r} has no case {case!r}; "
                            f"it has {sorted(self.laws)}") from None
+
+    def component_law(self, case: str, *, rotation: bool) -> StiffnessLaw:
+        """The law of ``case`` for a bushing component whose motion is a rotation or not.
+
+        Parameters
+        ----------
+        case : load case of the table (``radial``, ``axial``, ``torsional``, ``conical``,
+            ``spherical``).
+        rotation : True for a rotational component (x in rad, F in N·m), False for a
+            translational one (x in m, F in N).
+
+        Raises
+        ------
+        TableError
+            naming the file and the case: the table has no such case, or the case's motion is
+            not the component's (a torsional or conical law on a translational component, a
+            radial, axial or spherical law on a rotational one).
+        """
+        where = f"{self.source}: " if self.source else ""
+        if case not in self.laws:
+            raise TableError(f"{where}case {case!r}: the table of bushing {self.bushing!r} has no "
+                             f"such case; it has {', '.join(sorted(self.laws))}")
+        if (case in ROTATION_CASES) != rotation:
+            have = "a rotation (rad, N m)" if case in ROTATION_CASES else "a translation (m, N)"
+            want = "rotational" if rotation else "translational"
+            fits = ROTATION_CASES if rotation else TRANSLATION_CASES
+            raise TableError(f"{where}case {case!r} is {have}, but the component is {want}; "
+                             f"valid cases: {', '.join(c for c in fits if c in self.laws)}")
+        return self.laws[case]
+
+
+# --- the file's schema --------------------------------------------------------------------
+
+MAX_KNOTS = 100_000
+"""Most knots per case (the increments of a load path, with its cut-back sub-increments)."""
+
+Metres = Annotated[float, Meta(ge=0, le=1.0, description="knot, m")]
+Radians = Annotated[float, Meta(ge=0, le=math.pi, description="knot, rad")]
+Newtons = Annotated[float, Meta(ge=0, le=1e8, description="force at a knot, N")]
+NewtonMetres = Annotated[float, Meta(ge=0, le=1e7, description="moment at a knot, N m")]
+NewtonsPerMetre = Annotated[float, Meta(gt=0, le=1e12, description="slope at a knot, N/m")]
+NewtonMetresPerRadian = Annotated[float, Meta(gt=0, le=1e10,
+                                              description="slope at a knot, N m/rad")]
+FitDeviation = Annotated[float, Meta(ge=0, le=1.0, description=(
+    "largest |F(x_FE) - F_FE| / max |F_FE| over the FE points the law was fitted to"))]
+
+
+def _knots(description: str, item):
+    return Annotated[list[item], Meta(min_length=2, max_length=MAX_KNOTS,
+                                      description=description)]
+
+
+class _Law(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Checks shared by both kinds of case: a monotone law through zero."""
+
+    def __post_init__(self):
+        x, f, k = self.x, self.f, self.k
+        for name, values in (("f", f), ("k", k)):
+            if len(values) != len(x):
+                raise ValueError(field_error(name, f"has {len(values)} values, x has {len(x)}"))
+        if x[0] != 0.0:
+            raise ValueError(field_error("x", f"must start at 0, starts at {x[0]!r}"))
+        if f[0] != 0.0:
+            raise ValueError(field_error("f", f"must start at F(0) = 0, starts at {f[0]!r}"))
+        for name, values in (("x", x), ("f", f)):
+            for i in range(1, len(values)):
+                if not values[i] > values[i - 1]:
+                    what = "knots" if name == "x" else "forces (a monotone law)"
+                    raise ValueError(field_error(name, (
+                        f"{what} must increase strictly; {name}[#{i + 1}] = {values[i]!r} "
+                        f"after {values[i - 1]!r}")))
+
+
+class TranslationLaw(_Law):
+    """A case whose motion is a translation (radial, axial, spherical)."""
+
+    unit_x: Annotated[Literal["m"], Meta(description="unit of x")]
+    unit_f: Annotated[Literal["N"], Meta(description="unit of f")]
+    x: _knots("knots 0 = x_0 < x_1 < ... (m)", Metres)
+    f: _knots("forces at the knots, F(0) = 0, increasing (N)", Newtons)
+    k: _knots("slopes dF/dx at the knots, > 0 (N/m)", NewtonsPerMetre)
+    max_fit_error: FitDeviation | None = None
+
+
+class RotationLaw(_Law):
+    """A case whose motion is a rotation (torsional, conical)."""
+
+    unit_x: Annotated[Literal["rad"], Meta(description="unit of x")]
+    unit_f: Annotated[Literal["N m"], Meta(description="unit of f")]
+    x: _knots("knots 0 = x_0 < x_1 < ... (rad)", Radians)
+    f: _knots("moments at the knots, M(0) = 0, increasing (N m)", NewtonMetres)
+    k: _knots("slopes dM/dx at the knots, > 0 (N m/rad)", NewtonMetresPerRadian)
+    max_fit_error: FitDeviation | None = None
+
+
+class TableCases(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The laws by load case; at least one."""
+
+    radial: Annotated[TranslationLaw, Meta(description="radial translation (m, N)")] | None = None
+    axial: Annotated[TranslationLaw, Meta(description="axial translation (m, N)")] | None = None
+    torsional: Annotated[RotationLaw,
+                         Meta(description="rotation about the axis (rad, N m)")] | None = None
+    conical: Annotated[RotationLaw,
+                       Meta(description="tilt about a diameter (rad, N m)")] | None = None
+    spherical: Annotated[TranslationLaw,
+                         Meta(description="translation of the socket (m, N)")] | None = None
+
+    def __post_init__(self):
+        if all(getattr(self, c) is None for c in TRANSLATION_CASES + ROTATION_CASES):
+            raise ValueError(f"holds no law; give any of "
+                             f"{', '.join(TRANSLATION_CASES + ROTATION_CASES)}")
+
+
+class TableFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A stiffness-table file (JSON): the laws of one bushing."""
+
+    format: Annotated[Literal["fecharac.stiffness-table"], Meta(description="file format")]
+    version: Annotated[Literal[1], Meta(description="format version")]
+    bushing: Annotated[str, Meta(min_length=1, description="bushing name")]
+    law: Annotated[str, Meta(description="the law's form, in words")] = (
+        "odd cubic Hermite on knots x >= 0, linear beyond the last knot")
+    provenance: Annotated[dict[str, Any], Meta(description=(
+        "where the laws came from: curve files and their sha256, input_hash, fit method"))] = {}
+    cases: Annotated[TableCases, Meta(description="the laws by load case")]
 
 
 def write_table(table: StiffnessTable, path: str | os.PathLike) -> Path:
@@ -165,31 +297,39 @@ def write_table(table: StiffnessTable, path: str | os.PathLike) -> Path:
 
 
 def read_table(path: str | os.PathLike) -> StiffnessTable:
-    """Read a table file; raise :class:`TableError` naming the file and key on bad content."""
+    """Read and check a table file (schema :class:`TableFile`).
+
+    Raises
+    ------
+    TableError
+        one line naming the file, the key and the value: unreadable file or JSON, wrong
+        format or version, unknown or missing key, a non-finite or out-of-range number, knots
+        not strictly increasing from 0, F(0) != 0, a force not increasing, a slope <= 0,
+        arrays of unequal length, the unit of a case wrong for its motion.
+    """
     path = Path(path)
     try:
-        doc = json.loads(path.read_text())
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise TableError(f"{path}: stiffness table not found") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise TableError(f"{path}: not a readable JSON stiffness table ({exc})") from None
-    if doc.get("format") != FORMAT or doc.get("version") != VERSION:
-        raise TableError(f"{path}: key 'format'/'version' must be {FORMAT!r}/{VERSION}, "
-                         f"got {doc.get('format')!r}/{doc.get('version')!r}")
+    except IsADirectoryError:
+        raise TableError(f"{path}: is a folder, not a stiffness table") from None
+    except OSError as exc:
+        raise TableError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        doc = json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise TableError(f"{path}: not a JSON stiffness table ({exc})") from None
+    try:
+        checked = decode(doc, TableFile, path)
+    except InputError as exc:
+        raise TableError(str(exc)) from None
     laws, errors = {}, {}
-    for case, entry in doc.get("cases", {}).items():
-        if case not in TRANSLATION_CASES + ROTATION_CASES:
-            raise TableError(f"{path}: key 'cases.{case}' is not a load case; valid: "
-                             f"{', '.join(TRANSLATION_CASES + ROTATION_CASES)}")
-        try:
-            laws[case] = StiffnessLaw(np.array(entry["x"]), np.array(entry["f"]),
-                                      np.array(entry["k"]))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise TableError(f"{path}: key 'cases.{case}' is not a valid law ({exc})") from None
-        if entry.get("max_fit_error") is not None:
-            errors[case] = float(entry["max_fit_error"])
-    if not laws:
-        raise TableError(f"{path}: key 'cases' holds no law")
-    return StiffnessTable(str(doc.get("bushing", path.stem)), laws,
-                          doc.get("provenance", {}), errors)
-
+    for case in TRANSLATION_CASES + ROTATION_CASES:
+        entry = getattr(checked.cases, case)
+        if entry is None:
+            continue
+        laws[case] = StiffnessLaw(np.array(entry.x), np.array(entry.f), np.array(entry.k))
+        if entry.max_fit_error is not None:
+            errors[case] = entry.max_fit_error
+    return StiffnessTable(checked.bushing, laws, checked.provenance, errors, str(path))

@@ -5,70 +5,100 @@ Subcommands::
     fecharac curves BUSHING.toml --out DIR [--plot] [--vtu] [--cases a,b]
     fecharac fit DIR --out TABLE.json
 
-``curves`` writes ``DIR/<case>.csv`` (``displacement_m,force_N`` or ``angle_rad,moment_Nm``,
-one row per converged increment from zero), ``DIR/run.json`` (see :mod:`fecharac.results`),
-with ``--plot`` ``DIR/curves.png`` and with ``--vtu`` ``DIR/<case>.vtu`` (last converged
-increment). Exit status: 0 all cases converged; 1 a case failed (its converged part is written
-and run.json marks it failed); 2 bad input (one-line message, nothing written).
-``fit`` writes the stiffness table (docs/stiffness-table.md); exit 2 on bad curves.
+``curves`` writes the folder ``DIR`` whole: ``<case>.csv`` (``displacement_m,force_N`` or
+``angle_rad,moment_Nm``, one row per converged increment from zero), ``run.json`` (see
+:mod:`fecharac.results`), with ``--plot`` ``curves.png`` and with ``--vtu`` ``<case>.vtu`` (last
+converged increment). The run is written into a temporary sibling folder that replaces ``DIR``
+at the end, so ``DIR`` holds exactly one run. ``fit`` writes the stiffness table
+(docs/stiffness-table.md) of the converged cases of such a folder.
+
+Exit status (:mod:`bushride.cli`): 0 done; 1 a case failed (``DIR`` is still a complete run,
+with run.json marking the case failed and the run partial); 2 bad input (one line, nothing
+written); 130 interrupted (``DIR`` as it was before).
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 from tqdm import tqdm
 
-from fecharac.config import BushingSpec, ConfigError, load_bushing, mesh_bushing
+from bushride.atomic import atomic_folder
+from bushride.cli import ArgumentParser, output_file, output_folder, run
+from bushride.schema import InputError
+from bushride.table import write_table
+from fecharac.config import BushingSpec, load_bushing, mesh_bushing
 from fecharac.curve import write_curve_csv
 from fecharac.fit import FitError, fit_curve, fit_directory
 from fecharac.loadcases import MOTIONS, BondedBushing, run_case
 from fecharac.plot import plot_curves
 from fecharac.results import case_record, run_record, write_run_json, write_vtu
-from bushride.table import write_table
+from fecharac.runindex import RUN_FILE, is_curves_output
+
+PROG = "fecharac"
+
+CURVES_EPILOG = """\
+units: the bushing file is in SI units (m, Pa, 1/Pa, rad; docs/bushing-file.md); curves are
+written in m and N (radial, axial, spherical) or rad and N m (torsional, conical).
+
+DIR holds exactly one run afterwards: it is replaced whole (an earlier run in it is gone, an
+interrupted run leaves it as it was). A DIR that holds other files and no run.json of
+fecharac is refused.
+
+example:
+  fecharac curves data/bushings/rb1.toml --out results/curves/rb1 --plot --cases radial,axial
+"""
+
+FIT_EPILOG = """\
+units: the table is in SI units (x in m or rad, F in N or N m, k in N/m or N m/rad;
+docs/stiffness-table.md). Only the cases run.json lists as converged are fitted; the folder's
+curve files must be those run.json lists (same names, same sha256).
+
+example:
+  fecharac fit results/curves/rb1 --out data/bushings/rb1.table.json
+"""
 
 
-class _UsageError(Exception):
-    """Bad command line or input: reported in one line with exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise _UsageError(f"{self.prog}: {message}")
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="fecharac", description="FE characterisation of rubber bushings.")
+def _parser() -> ArgumentParser:
+    parser = ArgumentParser(prog=PROG, description="FE characterisation of rubber bushings: "
+                            "force-displacement curves, and their fit into stiffness tables.",
+                            epilog="example:\n  fecharac curves data/bushings/rb1.toml --out "
+                            "results/curves/rb1\n  fecharac fit results/curves/rb1 --out "
+                            "rb1.table.json")
     sub = parser.add_subparsers(dest="command", required=True, metavar="{curves,fit}",
-                                parser_class=_Parser)
-    curves = sub.add_parser("curves", help="compute the force-displacement curves of a bushing")
+                                parser_class=ArgumentParser)
+    curves = sub.add_parser("curves", help="compute the force-displacement curves of a bushing",
+                            description="Compute the FE force-displacement (or moment-angle) "
+                            "curves of a bushing's load cases.", epilog=CURVES_EPILOG)
     curves.add_argument("bushing", type=Path, help="bushing file (TOML, SI units)")
-    curves.add_argument("--out", type=Path, required=True, help="output folder")
+    curves.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="output folder (required), replaced whole by this run")
     curves.add_argument("--plot", action="store_true", help="also write DIR/curves.png")
-    curves.add_argument("--vtu", action="store_true", help="also write DIR/<case>.vtu")
-    curves.add_argument("--cases", help="comma-separated subset of the file's cases")
-    fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table")
-    fit.add_argument("curve_dir", type=Path, help="folder written by 'curves'")
-    fit.add_argument("--out", type=Path, required=True, help="stiffness table (JSON)")
+    curves.add_argument("--vtu", action="store_true",
+                        help="also write DIR/<case>.vtu (displacement in m, pressure and von "
+                        "Mises stress in Pa, at the last converged increment)")
+    curves.add_argument("--cases", metavar="A,B",
+                        help="comma-separated subset of the file's cases (default: all of them)")
+    fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table",
+                         description="Fit the converged curves of a 'fecharac curves' folder "
+                         "into one stiffness table (odd, monotone, C1 laws).", epilog=FIT_EPILOG)
+    fit.add_argument("curve_dir", type=Path, metavar="DIR", help="folder written by 'curves'")
+    fit.add_argument("--out", type=Path, required=True, metavar="TABLE",
+                     help="stiffness table to write (JSON, required)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status."""
-    try:
+    def body() -> int:
         try:
             args = _parser().parse_args(argv)
         except SystemExit as done:          # --help
             return int(done.code or 0)
-        if args.command == "curves":
-            return _curves(args)
-        return _fit(args)
-    except (_UsageError, ConfigError, FitError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return _curves(args) if args.command == "curves" else _fit(args)
+    return run(PROG, body)
 
 
 def _selected(spec: BushingSpec, cases: str | None):
@@ -78,49 +108,66 @@ def _selected(spec: BushingSpec, cases: str | None):
     chosen = []
     for name in cases.split(","):
         if name not in available:
-            raise _UsageError(f"--cases: {name!r} is not a case of {spec.source}; "
-                              f"valid: {', '.join(available)}")
+            raise InputError(f"--cases: {name!r} is not a case of {spec.source}; "
+                             f"valid: {', '.join(available)}")
         if available[name] not in chosen:
             chosen.append(available[name])
     return tuple(chosen)
 
 
+def _replaceable(out: Path) -> Path:
+    """``out`` may be replaced whole: it is absent, empty, or an earlier curves output."""
+    out = output_folder(out, "--out")
+    if out.is_dir() and any(out.iterdir()) and not is_curves_output(out):
+        raise InputError(f"--out: folder {out} is not empty and holds no {RUN_FILE} of "
+                         f"'fecharac curves'; it would be replaced whole: give a new or empty "
+                         f"folder")
+    return out
+
+
 def _curves(args) -> int:
     spec = load_bushing(args.bushing)
     cases = _selected(spec, args.cases)
-    if args.out.exists() and not args.out.is_dir():
-        raise _UsageError(f"--out: {args.out} exists and is not a folder")
-    mesh = mesh_bushing(spec)
-    bushing = BondedBushing.build(mesh, spec.material)
+    out = _replaceable(args.out)
+    bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
     t0 = time.perf_counter()
     provenance = {"bushing": spec.name, "input": str(spec.source), "input_hash": spec.sha256}
     results, records = [], {}
-    for case_spec in cases:
-        name = case_spec.case.value
-        with tqdm(total=case_spec.steps, desc=f"{spec.name} {name}", unit="inc",
-                  file=sys.stderr, bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}] "
-                  "{postfix}") as bar:
-            def progress(lam, iterations, residual, bar=bar, steps=case_spec.steps):
-                bar.update(lam * steps - bar.n)
-                bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
-            result = run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
-                              spec.solver, progress, provenance)
-        results.append(result)
-        records[name] = case_record(result, case_spec.steps)
-        write_curve_csv(result.curve, args.out / f"{name}.csv")
-        if args.vtu:
-            write_vtu(bushing, result.path.u, args.out / f"{name}.vtu")
-        if not result.success:
-            unit = "rad" if MOTIONS[case_spec.case].rotation else "m"
-            print(f"error: {spec.source}: case {name!r} failed (last converged motion "
-                  f"{result.curve.abscissa[-1]:.6g} {unit} of {case_spec.maximum:g} {unit}): "
-                  f"{result.path.message}", file=sys.stderr)
-    write_run_json(run_record(spec, bushing, records, time.perf_counter() - t0),
-                   args.out / "run.json")
-    if args.plot:
-        plot_curves([r.curve for r in results], args.out / "curves.png", title=spec.name,
-                    laws=_laws(results))
-    return 0 if all(r.success for r in results) else 1
+    with atomic_folder(out) as tmp:
+        for case_spec in cases:
+            result = _run(bushing, spec, case_spec, provenance)
+            name = case_spec.case.value
+            results.append(result)
+            csv = write_curve_csv(result.curve, tmp / f"{name}.csv")
+            records[name] = case_record(result, case_spec.steps, csv)
+            if args.vtu:
+                write_vtu(bushing, result.path.u, tmp / f"{name}.vtu")
+            if not result.success:
+                unit = "rad" if MOTIONS[case_spec.case].rotation else "m"
+                print(f"{PROG}: {spec.source}: case {name!r} failed (last converged motion "
+                      f"{result.curve.abscissa[-1]:.6g} {unit} of {case_spec.maximum:g} {unit}): "
+                      f"{result.path.message}", file=sys.stderr)
+        if args.plot:
+            plot_curves([r.curve for r in results], tmp / "curves.png", title=spec.name,
+                        laws=_laws(results))
+        write_run_json(run_record(spec, bushing, records, time.perf_counter() - t0),
+                       tmp / RUN_FILE)
+        written = sorted(p.name for p in tmp.iterdir())
+    failed = [r.curve.case for r in results if not r.success]
+    state = f"partial: {', '.join(failed)} failed" if failed else "all cases converged"
+    print(f"{PROG}: wrote {out}/ ({state}): {', '.join(written)}")
+    return 1 if failed else 0
+
+
+def _run(bushing, spec, case_spec, provenance):
+    name = case_spec.case.value
+    with tqdm(total=case_spec.steps, desc=f"{spec.name} {name}", unit="inc", file=sys.stderr,
+              bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}] {postfix}") as bar:
+        def progress(lam, iterations, residual, bar=bar, steps=case_spec.steps):
+            bar.update(lam * steps - bar.n)
+            bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
+        return run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
+                        spec.solver, progress, provenance)
 
 
 def _laws(results):
@@ -135,6 +182,13 @@ def _laws(results):
 
 
 def _fit(args) -> int:
+    out = output_file(args.out, "--out")
+    if args.curve_dir.is_dir() and args.curve_dir.resolve() in out.resolve().parents:
+        raise InputError(f"--out: {out} is inside the curves folder {args.curve_dir}, which "
+                         f"the next 'fecharac curves' replaces whole; write it elsewhere")
     table = fit_directory(args.curve_dir)
-    write_table(table, args.out)
+    write_table(table, out)
+    left_out = table.provenance.get("failed_cases") or []
+    note = f"; left out (failed): {', '.join(left_out)}" if left_out else ""
+    print(f"{PROG}: wrote {out} (cases {', '.join(table.laws)}{note})")
     return 0

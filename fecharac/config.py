@@ -1,34 +1,19 @@
-"""Bushing files (TOML, SI units) → a validated, frozen :class:`BushingSpec`.
+"""Bushing files and material files (TOML, SI units) → validated, frozen objects.
 
-Format (issue §6), every key required unless marked optional::
+Each file kind is described once, by the schemas below (:class:`BushingFile`,
+:class:`MaterialFile`, with the ``[material]`` table :class:`MaterialTable`): keys, bounds,
+defaults and meaning (with units). Validation, defaults, the key tables ``docs/keys/*.md`` and
+the JSON Schemas ``docs/schemas/*.schema.json`` all come from them (:mod:`bushride.schema`).
+Checks across keys (``inner_radius < outer_radius``, the load cases of a kind, the element
+count of the mesh, a deflection smaller than the rubber's thickness) are in the schemas'
+``__post_init__``. Every error is a :class:`ConfigError`: one line naming the file, the key
+and the value.
 
-    name = "rb1"
-    description = "..."               # optional, free text
-    [geometry]
-    kind = "cylindrical"              # or "spherical"
-    inner_radius = 0.012              # m
-    outer_radius = 0.030              # m
-    length = 0.050                    # m, cylindrical only
-    [mesh]
-    radial = 6                        # elements through the thickness, >= 1
-    circumferential = 26              # around the axis / around a great circle, >= 8
-                                      # (spherical: a multiple of 4, cubed-sphere patches)
-    axial = 9                         # cylindrical only, >= 1
-    [material]                        # fecharac.materials.material_from_config
-    model = "mooney-rivlin"
-    C10 = 0.5e6                       # Pa
-    C01 = 0.125e6                     # Pa
-    D1 = 2.0e-9                       # 1/Pa
-    [cases]                           # any of the kind's cases, at least one
-    radial = { max = 0.003, steps = 12 }       # m   (torsional, conical: rad)
-    [solver]                          # optional, fecharac.newton.NewtonOptions
-    rtol = 1e-5                       # ‖r_free‖ / ‖reactions‖
-    atol = 1e-9                       # N
-    max_iterations = 12               # per increment
-    max_cutbacks = 6                  # successive halvings of an increment
-
-Cylindrical cases: radial, axial (m), torsional, conical (rad); spherical: spherical (m).
-Every error is a :class:`ConfigError` naming the file, the key and the value.
+Bounds, chosen so that refused input is physically meaningless or could not be computed here:
+lengths ≤ 1 m; moduli |C_ij|, |μ_p| ≤ 1e10 Pa and the bulk modulus K = 2/D1 ≤ 1e10 Pa;
+≤ :data:`MAX_ELEMENTS` hexahedra; ≤ :data:`MAX_STEPS` load steps per case; a radial or
+spherical deflection below the rubber thickness b − a (at b − a the sleeve would touch the
+inner part); an axial deflection below the rubber's length; torsion ≤ π/2 and tilt ≤ π/6.
 """
 
 from __future__ import annotations
@@ -36,22 +21,312 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Literal
 
-from fecharac.geometry import GEOMETRY_KINDS, Geometry, GeometryKind
+import msgspec
+from msgspec import Meta
+
+from bushride.schema import InputError, decode, field_error, read_toml
+from fecharac.geometry import CylindricalGeometry, Geometry, GeometryKind, SphericalGeometry
 from fecharac.loadcases import CASES_OF_KIND, LoadCase
-from fecharac.materials import MaterialError, NearlyIncompressible, material_from_config
+from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
+                                ReducedPolynomial, Volumetric)
 from fecharac.mesh import BushingMesh, MeshError, MeshSpec, build_mesh
 from fecharac.newton import NewtonOptions
 
+MAX_LENGTH = 1.0
+"""Largest length in a bushing file (m)."""
+MAX_MODULUS = 1.0e10
+"""Largest modulus (Pa): |C_ij|, |μ_p| and the bulk modulus K = 2/D1."""
+MAX_ELEMENTS = 200_000
+"""Most hexahedra of a mesh (a few GB of tangent on this project's 24 GB machines)."""
+MAX_STEPS = 10_000
+"""Most load steps of one case."""
+MAX_TORSION = math.pi / 2
+"""Largest torsion angle (rad)."""
+MAX_TILT = math.pi / 6
+"""Largest conical (tilt) angle (rad)."""
 MIN_CIRCUMFERENTIAL = 8
+DEFAULT_MESH = {GeometryKind.CYLINDRICAL: MeshSpec(6, 26, 9),
+                GeometryKind.SPHERICAL: MeshSpec(4, 24, None)}
+"""Mesh of a bushing file without ``[mesh]`` (or without some of its keys), by kind."""
 
 
-class ConfigError(ValueError):
-    """A bushing file that cannot be used; the message names file, key and value."""
+class ConfigError(InputError):
+    """A bushing or material file that cannot be used; the message names file, key and value."""
 
+
+# --- schema: the bushing file ----------------------------------------------------------------
+
+Length = Annotated[float, Meta(gt=0, le=MAX_LENGTH, description="m")]
+
+
+class GeometryTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The rubber between the fixed inner part and the moving outer sleeve."""
+
+    kind: Annotated[Literal["cylindrical", "spherical"], Meta(description=(
+        "cylindrical: annulus around the z axis; spherical: shell between a ball and a socket"))]
+    inner_radius: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
+        "m, radius of the bonded inner tube or ball"))]
+    outer_radius: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
+        "m, radius of the bonded outer sleeve or socket; > inner_radius"))]
+    length: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
+        "m, axial length of the rubber (-L/2 <= z <= L/2); cylindrical only, required there"))] \
+        | None = None
+
+    def __post_init__(self):
+        if not self.inner_radius < self.outer_radius:
+            raise ValueError(field_error("inner_radius", f"must be less than outer_radius "
+                                         f"= {self.outer_radius!r}"))
+        if self.kind == "cylindrical" and self.length is None:
+            raise ValueError(field_error("length", "is missing (a cylindrical bushing needs it)"))
+        if self.kind == "spherical" and self.length is not None:
+            raise ValueError(field_error("length", "applies only to a cylindrical bushing"))
+
+
+class MeshTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Element counts of the structured hexahedral mesh (each key optional)."""
+
+    radial: Annotated[int, Meta(ge=1, le=100, description=(
+        "elements through the rubber thickness; default 6 (cylindrical), 4 (spherical)"))] | None \
+        = None
+    circumferential: Annotated[int, Meta(ge=MIN_CIRCUMFERENTIAL, le=1000, description=(
+        "elements around the axis (cylindrical, default 26) or around a great circle "
+        "(spherical: a multiple of 4, default 24)"))] | None = None
+    axial: Annotated[int, Meta(ge=1, le=1000, description=(
+        "elements along the axis; cylindrical only, default 9"))] | None = None
+
+
+Steps = Annotated[int, Meta(ge=1, le=MAX_STEPS, description="load steps from 0 to max")]
+
+
+class TranslationCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A case whose sleeve motion is a translation."""
+
+    max: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description="m, largest deflection")]
+    steps: Steps
+
+
+class TorsionCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The torsional case."""
+
+    max: Annotated[float, Meta(gt=0, le=MAX_TORSION, description="rad, largest torsion angle")]
+    steps: Steps
+
+
+class TiltCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The conical (tilt) case."""
+
+    max: Annotated[float, Meta(gt=0, le=MAX_TILT, description="rad, largest tilt angle")]
+    steps: Steps
+
+
+class CasesTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The load cases to compute (at least one; those of the geometry's kind)."""
+
+    radial: Annotated[TranslationCase | None, Meta(description=(
+        "cylindrical: sleeve moved along x; max < outer_radius - inner_radius"))] = None
+    axial: Annotated[TranslationCase | None, Meta(description=(
+        "cylindrical: sleeve moved along z; max < length"))] = None
+    torsional: Annotated[TorsionCase | None, Meta(description=(
+        "cylindrical: sleeve turned about z"))] = None
+    conical: Annotated[TiltCase | None, Meta(description=(
+        "cylindrical: sleeve tilted about x"))] = None
+    spherical: Annotated[TranslationCase | None, Meta(description=(
+        "spherical: socket moved along x; max < outer_radius - inner_radius"))] = None
+
+    def __post_init__(self):
+        if not self.given():
+            raise ValueError(f"is empty; give any of {', '.join(c.value for c in LoadCase)}")
+
+    def given(self) -> dict[LoadCase, object]:
+        """Load case → its table, for the cases the file gives."""
+        return {c: getattr(self, c.value) for c in LoadCase if getattr(self, c.value) is not None}
+
+
+_NEWTON = NewtonOptions()
+
+
+class SolverTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Newton iteration (optional; see fecharac.newton.NewtonOptions)."""
+
+    rtol: Annotated[float, Meta(gt=0, le=0.1, description=(
+        "converged when ||r_free|| <= rtol ||reactions||"))] = _NEWTON.rtol
+    atol: Annotated[float, Meta(gt=0, le=1e3, description=(
+        "N, or when ||r_free|| <= atol"))] = _NEWTON.atol
+    max_iterations: Annotated[int, Meta(ge=1, le=100, description=(
+        "Newton corrections per increment"))] = _NEWTON.max_iterations
+    max_cutbacks: Annotated[int, Meta(ge=0, le=30, description=(
+        "successive halvings of a failing increment"))] = _NEWTON.max_cutbacks
+
+
+# --- schema: the [material] table --------------------------------------------------------------
+
+Modulus = Annotated[float, Meta(ge=-MAX_MODULUS, le=MAX_MODULUS, description="Pa")]
+_POLY_KEYS = ("C10", "C01", "C20", "C11", "C02", "C30", "C21", "C12", "C03")
+MODEL_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "neo-hookean": (("C10",), ()),
+    "mooney-rivlin": (("C10", "C01"), ()),
+    "polynomial": ((), _POLY_KEYS),
+    "yeoh": (("C10",), ("C20", "C30")),
+    "ogden": (("mu", "alpha"), ()),
+}
+"""Model → (required, optional) constants, besides D1 (required) and D2, D3 (optional)."""
+
+
+def _c(i: int, j: int, models: str):
+    return Annotated[float, Meta(ge=-MAX_MODULUS, le=MAX_MODULUS, description=(
+        f"Pa, coefficient of (I1b - 3)^{i} (I2b - 3)^{j}; {models}"))] | None
+
+
+class MaterialTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A nearly incompressible hyperelastic law, W = W_iso + U(J), in ABAQUS's conventions
+    (docs/bushing-file.md#material)."""
+
+    model: Annotated[Literal["neo-hookean", "mooney-rivlin", "polynomial", "yeoh", "ogden"],
+                     Meta(description="isochoric law")]
+    C10: _c(1, 0, "neo-hookean, mooney-rivlin, yeoh (required), polynomial") = None
+    C01: _c(0, 1, "mooney-rivlin (required), polynomial") = None
+    C20: _c(2, 0, "yeoh, polynomial") = None
+    C11: _c(1, 1, "polynomial") = None
+    C02: _c(0, 2, "polynomial") = None
+    C30: _c(3, 0, "yeoh, polynomial") = None
+    C21: _c(2, 1, "polynomial") = None
+    C12: _c(1, 2, "polynomial") = None
+    C03: _c(0, 3, "polynomial") = None
+    mu: Annotated[list[Modulus], Meta(min_length=1, max_length=6, description=(
+        "Pa, Ogden mu_p in ABAQUS's form W = sum 2 mu_p/alpha_p^2 (...); each > 0; "
+        "initial shear modulus sum mu_p; ogden (required)"))] | None = None
+    alpha: Annotated[list[Annotated[float, Meta(ge=-100, le=100)]], Meta(
+        min_length=1, max_length=6, description=(
+            "Ogden exponents alpha_p, nonzero, as many as mu; ogden (required)"))] | None = None
+    D1: Annotated[float, Meta(ge=2 / MAX_MODULUS, le=1e-3, description=(
+        "1/Pa, volumetric U = sum (1/D_i)(J - 1)^(2i); bulk modulus K = 2/D1"))]
+    D2: Annotated[float, Meta(gt=0, le=1.0, description="1/Pa, optional")] | None = None
+    D3: Annotated[float, Meta(gt=0, le=1.0, description="1/Pa, optional, with D2")] | None \
+        = None
+
+    def __post_init__(self):
+        required, optional = MODEL_KEYS[self.model]
+        for key in _POLY_KEYS + ("mu", "alpha"):
+            if getattr(self, key) is not None and key not in required + optional:
+                raise ValueError(field_error(key, f"is not a key of model {self.model!r}; valid: "
+                                             f"{', '.join(required + optional + ('D1', 'D2', 'D3'))}"))
+        for key in required:
+            if getattr(self, key) is None:
+                raise ValueError(field_error(key, f"is missing (model {self.model!r} needs "
+                                             f"{', '.join(required + ('D1',))})"))
+        if self.D3 is not None and self.D2 is None:
+            raise ValueError(field_error("D3", "needs D2 (volumetric constants D1, D2, D3 "
+                                         "are consecutive)"))
+        if self.model == "ogden":
+            self._check_ogden()
+        else:
+            mu0 = 2.0 * ((self.C10 or 0.0) + (self.C01 or 0.0))
+            if not mu0 > 0:
+                key = "C01" if (self.C01 or 0.0) < 0 else "C10"
+                raise ValueError(field_error(key, f"gives the initial shear modulus "
+                                             f"2(C10 + C01) = {mu0!r} Pa; it must be positive"))
+
+    def _check_ogden(self):
+        if len(self.alpha) != len(self.mu):
+            raise ValueError(field_error("alpha", f"has {len(self.alpha)} values, mu has "
+                                         f"{len(self.mu)}; they must have equal length"))
+        for p, (m, a) in enumerate(zip(self.mu, self.alpha), start=1):
+            if a == 0.0:
+                raise ValueError(field_error("alpha", f"alpha[#{p}] = {a!r} must be nonzero"))
+            if not m > 0:
+                raise ValueError(field_error("mu", f"mu[#{p}] = {m!r} must be > 0 (a stable "
+                                             f"term of W = sum 2 mu_p/alpha_p^2 (...))"))
+
+    def law(self) -> NearlyIncompressible:
+        """The hyperelastic law of this table."""
+        D = tuple(d for d in (self.D1, self.D2, self.D3) if d is not None)
+        if self.model == "ogden":
+            isochoric = Ogden(tuple(self.mu), tuple(self.alpha))
+        elif self.model == "neo-hookean":
+            isochoric = NeoHooke(self.C10)
+        elif self.model == "mooney-rivlin":
+            isochoric = MooneyRivlin(self.C10, self.C01)
+        elif self.model == "yeoh":
+            isochoric = ReducedPolynomial(self.C10, self.C20 or 0.0, self.C30 or 0.0)
+        else:
+            isochoric = Polynomial({(int(k[1]), int(k[2])): getattr(self, k)
+                                    for k in _POLY_KEYS if getattr(self, k) is not None})
+        return NearlyIncompressible(isochoric, Volumetric(D))
+
+
+class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A bushing file (`fecharac curves` input)."""
+
+    name: Annotated[str, Meta(min_length=1, max_length=100, description="bushing name")]
+    description: Annotated[str, Meta(description="free text")] | None = None
+    geometry: Annotated[GeometryTable, Meta(description="the rubber's shape")]
+    mesh: Annotated[MeshTable, Meta(description=(
+        f"optional; at most {MAX_ELEMENTS} hexahedra in all"))] = msgspec.field(
+        default_factory=MeshTable)
+    material: Annotated[MaterialTable, Meta(description="the rubber's law")]
+    cases: Annotated[CasesTable, Meta(description="load cases")]
+    solver: Annotated[SolverTable, Meta(description="optional")] = msgspec.field(
+        default_factory=SolverTable)
+
+    def __post_init__(self):
+        kind = GeometryKind(self.geometry.kind)
+        valid = [c.value for c in CASES_OF_KIND[kind]]
+        for case in self.cases.given():
+            if case.value not in valid:
+                raise ValueError(field_error(f"cases.{case.value}", (
+                    f"is not a load case of a {kind.value} bushing; valid: {', '.join(valid)}")))
+        self._check_mesh(kind)
+        thickness = self.geometry.outer_radius - self.geometry.inner_radius
+        for case in (LoadCase.RADIAL, LoadCase.SPHERICAL):
+            entry = getattr(self.cases, case.value)
+            if entry is not None and not entry.max < thickness:
+                raise ValueError(field_error(f"cases.{case.value}.max", (
+                    f"must be less than the rubber thickness outer_radius - inner_radius "
+                    f"= {thickness:.6g} m")))
+        if self.cases.axial is not None and not self.cases.axial.max < self.geometry.length:
+            raise ValueError(field_error("cases.axial.max", (
+                f"must be less than the rubber's length {self.geometry.length!r} m")))
+
+    def _check_mesh(self, kind: GeometryKind) -> None:
+        if kind is GeometryKind.SPHERICAL:
+            if self.mesh.axial is not None:
+                raise ValueError(field_error("mesh.axial", "applies only to a cylindrical "
+                                             "bushing"))
+            if self.mesh.circumferential is not None and self.mesh.circumferential % 4:
+                raise ValueError(field_error("mesh.circumferential", (
+                    "must be a multiple of 4 for a spherical (cubed-sphere) mesh")))
+        spec = self.mesh_spec()
+        if kind is GeometryKind.SPHERICAL:
+            count, formula = 6 * (spec.circumferential // 4) ** 2 * spec.radial, \
+                "6 (circumferential/4)² radial"
+        else:
+            count, formula = spec.radial * spec.circumferential * spec.axial, \
+                "radial × circumferential × axial"
+        if count > MAX_ELEMENTS:
+            raise ValueError(field_error("mesh", f"{formula} = {count} hexahedra; at most "
+                                         f"{MAX_ELEMENTS}"))
+
+    def mesh_spec(self) -> MeshSpec:
+        """The element counts, the kind's defaults where the file gives none."""
+        default = DEFAULT_MESH[GeometryKind(self.geometry.kind)]
+        return MeshSpec(self.mesh.radial or default.radial,
+                        self.mesh.circumferential or default.circumferential,
+                        None if default.axial is None else (self.mesh.axial or default.axial))
+
+
+class MaterialFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A material file (data/materials): a named ``[material]`` table to copy into bushings."""
+
+    name: Annotated[str, Meta(min_length=1, max_length=100, description="material name")]
+    description: Annotated[str, Meta(description="free text")] | None = None
+    material: Annotated[MaterialTable, Meta(description="the law")]
+
+
+# --- validated objects -------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class CaseSpec:
@@ -86,33 +361,48 @@ class BushingSpec:
     solver: NewtonOptions
 
 
+def _load(path: Path, schema: type):
+    try:
+        doc, raw = read_toml(path)
+        return decode(doc, schema, path), doc, raw
+    except ConfigError:
+        raise
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def load_bushing(path: str | os.PathLike) -> BushingSpec:
     """Read and validate a bushing file; raise :class:`ConfigError` on any bad content."""
     path = Path(path)
+    checked, doc, raw = _load(path, BushingFile)
+    g = checked.geometry
+    if g.kind == GeometryKind.CYLINDRICAL.value:
+        geometry = CylindricalGeometry(g.inner_radius, g.outer_radius, g.length)
+    else:
+        geometry = SphericalGeometry(g.inner_radius, g.outer_radius)
+    cases = tuple(CaseSpec(case, entry.max, entry.steps)
+                  for case, entry in checked.cases.given().items())
+    s = checked.solver
+    solver = NewtonOptions(s.rtol, s.atol, s.max_iterations, s.max_cutbacks)
+    return BushingSpec(checked.name, path, hashlib.sha256(raw).hexdigest(), doc, geometry,
+                       checked.mesh_spec(), checked.material.law(), cases, solver)
+
+
+def load_material(path: str | os.PathLike) -> NearlyIncompressible:
+    """Read and validate a material file; raise :class:`ConfigError` on any bad content."""
+    return _load(Path(path), MaterialFile)[0].material.law()
+
+
+class _MaterialOnly(msgspec.Struct, forbid_unknown_fields=True, frozen=True):
+    material: MaterialTable
+
+
+def material_from_config(table: dict, source: str | os.PathLike) -> NearlyIncompressible:
+    """The law of a ``[material]`` table already parsed (errors name ``source``, key, value)."""
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read bushing file ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: not a valid TOML file ({exc})") from None
-    src = str(path)
-    _keys(src, "", doc, required=("name", "geometry", "mesh", "material", "cases"),
-          optional=("description", "solver"))
-    name = doc["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"{src}: key 'name' = {name!r} must be a non-empty string")
-    geometry = _geometry(src, _table(src, "geometry", doc["geometry"]))
-    mesh = _mesh(src, _table(src, "mesh", doc["mesh"]), geometry.kind)
-    try:
-        material = material_from_config(doc["material"], src)
-    except MaterialError as exc:
+        return decode({"material": table}, _MaterialOnly, source).material.law()
+    except InputError as exc:
         raise ConfigError(str(exc)) from None
-    cases = _cases(src, _table(src, "cases", doc["cases"]), geometry.kind)
-    solver = _solver(src, _table(src, "solver", doc.get("solver", {})))
-    return BushingSpec(name, path, hashlib.sha256(raw).hexdigest(), doc, geometry, mesh,
-                       material, cases, solver)
 
 
 def mesh_bushing(spec: BushingSpec) -> BushingMesh:
@@ -120,92 +410,7 @@ def mesh_bushing(spec: BushingSpec) -> BushingMesh:
     try:
         return build_mesh(spec.geometry, spec.mesh)
     except MeshError as exc:
-        raise ConfigError(f"{spec.source}: key 'mesh' = {spec.document['mesh']!r}: {exc}") from None
-
-
-def _keys(src, prefix, table, required, optional=()):
-    for key in table:
-        if key not in required + optional:
-            raise ConfigError(f"{src}: key '{prefix}{key}' = {table[key]!r} is not a valid key; "
-                              f"valid: {', '.join(required + optional)}")
-    for key in required:
-        if key not in table:
-            raise ConfigError(f"{src}: key '{prefix}{key}' is missing")
-
-
-def _table(src, key, value):
-    if not isinstance(value, dict):
-        raise ConfigError(f"{src}: key '{key}' = {value!r} must be a table")
-    return value
-
-
-def _positive(src, key, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) \
-            or not math.isfinite(value) or not value > 0:
-        raise ConfigError(f"{src}: key '{key}' = {value!r} must be a positive number")
-    return float(value)
-
-
-def _count(src, key, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"{src}: key '{key}' = {value!r} must be an integer >= {minimum}")
-    return value
-
-
-def _geometry(src, table) -> Geometry:
-    kind = table.get("kind")
-    if kind not in GEOMETRY_KINDS:
-        what = "is missing" if kind is None else f"= {kind!r} is not a geometry kind"
-        raise ConfigError(f"{src}: key 'geometry.kind' {what}; valid: {', '.join(GEOMETRY_KINDS)}")
-    cls = GEOMETRY_KINDS[kind]
-    names = tuple(f.name for f in fields(cls))
-    _keys(src, "geometry.", table, required=("kind",) + names)
-    values = {n: _positive(src, f"geometry.{n}", table[n]) for n in names}
-    if not values["inner_radius"] < values["outer_radius"]:
-        raise ConfigError(f"{src}: key 'geometry.inner_radius' = {table['inner_radius']!r} must be "
-                          f"less than 'geometry.outer_radius' = {table['outer_radius']!r}")
-    return cls(**values)
-
-
-def _mesh(src, table, kind: GeometryKind) -> MeshSpec:
-    axial = ("axial",) if kind is GeometryKind.CYLINDRICAL else ()
-    _keys(src, "mesh.", table, required=("radial", "circumferential") + axial)
-    radial = _count(src, "mesh.radial", table["radial"], 1)
-    circ = _count(src, "mesh.circumferential", table["circumferential"], MIN_CIRCUMFERENTIAL)
-    if kind is GeometryKind.SPHERICAL and circ % 4:
-        raise ConfigError(f"{src}: key 'mesh.circumferential' = {circ!r} must be a multiple of 4 "
-                          f"for a spherical (cubed-sphere) mesh")
-    return MeshSpec(radial, circ, _count(src, "mesh.axial", table["axial"], 1) if axial else None)
-
-
-def _cases(src, table, kind: GeometryKind) -> tuple[CaseSpec, ...]:
-    valid = {c.value: c for c in CASES_OF_KIND[kind]}
-    if not table:
-        raise ConfigError(f"{src}: key 'cases' is empty; valid cases for a {kind.value} bushing: "
-                          f"{', '.join(valid)}")
-    specs = []
-    for name, entry in table.items():
-        if name not in valid:
-            raise ConfigError(f"{src}: key 'cases.{name}' = {entry!r} is not a load case of a "
-                              f"{kind.value} bushing; valid: {', '.join(valid)}")
-        entry = _table(src, f"cases.{name}", entry)
-        _keys(src, f"cases.{name}.", entry, required=("max", "steps"))
-        specs.append(CaseSpec(valid[name], _positive(src, f"cases.{name}.max", entry["max"]),
-                              _count(src, f"cases.{name}.steps", entry["steps"], 1)))
-    return tuple(specs)
-
-
-def _solver(src, table) -> NewtonOptions:
-    defaults = NewtonOptions()
-    names = tuple(f.name for f in fields(NewtonOptions))
-    _keys(src, "solver.", table, required=(), optional=names)
-    values = {}
-    for name in names:
-        if name not in table:
-            continue
-        if isinstance(getattr(defaults, name), int):
-            values[name] = _count(src, f"solver.{name}", table[name],
-                                  0 if name == "max_cutbacks" else 1)
-        else:
-            values[name] = _positive(src, f"solver.{name}", table[name])
-    return NewtonOptions(**values)
+        shown = {"radial": spec.mesh.radial, "circumferential": spec.mesh.circumferential}
+        if spec.mesh.axial is not None:
+            shown["axial"] = spec.mesh.axial
+        raise ConfigError(f"{spec.source}: key 'mesh' = {shown!r}: {exc}") from None

@@ -19,24 +19,24 @@ The fit error reported per case is ``max |F(x_FE) − F_FE| / max |F_FE|``.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from fecharac.curve import CASES, Curve, read_curve_csv
+from bushride.schema import InputError
 from bushride.table import StiffnessLaw, StiffnessTable
+from fecharac.curve import Curve, read_curve_csv
+from fecharac.runindex import RunMismatch, converged_curves
 
 START_TOLERANCE = 1e-9
 """A curve must start at (0, 0) within this fraction of its largest |x| and |F|."""
 
-RUN_FILE = "run.json"
 FIT_METHOD = "PCHIP slopes on the odd-mirrored FE points (scipy.interpolate.PchipInterpolator)"
 
 
-class FitError(ValueError):
+class FitError(InputError):
     """A curve that cannot be turned into an odd, monotone, C¹ law (names the case and point)."""
 
 
@@ -100,58 +100,47 @@ def fit_curve(curve: Curve) -> tuple[StiffnessLaw, float]:
     return law, error
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _read_run(curve_dir: Path) -> dict:
-    path = curve_dir / RUN_FILE
-    if not path.exists():
-        return {}
-    try:
-        run = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FitError(f"{path}: not a readable JSON run record ({exc})") from None
-    if not isinstance(run, dict):
-        raise FitError(f"{path}: a run record must be a JSON object, got {type(run).__name__}")
-    return run
-
-
 def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None) -> StiffnessTable:
-    """Fit every ``<case>.csv`` in ``curve_dir`` into one :class:`StiffnessTable`.
+    """Fit the converged cases of a ``fecharac curves`` folder into one :class:`StiffnessTable`.
 
     Parameters
     ----------
-    curve_dir : a folder written by ``fecharac curves`` (``radial.csv``, …, ``run.json``).
-    bushing_name : name stored in the table; default ``run.json``'s ``bushing`` (or ``name``)
-        key, else the folder's name.
+    curve_dir : a folder written by ``fecharac curves`` (``<case>.csv``, ``run.json``); it must
+        be one complete run (:func:`fecharac.runindex.converged_curves`).
+    bushing_name : name stored in the table; default ``run.json``'s ``bushing``.
 
-    The table's provenance records the folder, each curve file's sha256 and number of
-    points, a combined ``curves_hash`` and, if ``run.json`` has it, its ``input_hash``.
+    The table's provenance records the folder, each fitted curve file's sha256 and number of
+    points, a combined ``curves_hash``, the bushing file's ``input_hash`` and the cases left
+    out because they failed.
+
+    Raises
+    ------
+    FitError
+        the folder is not one complete run (see ``converged_curves``), or a curve cannot be
+        fitted (see :func:`fit_curve`).
     """
     curve_dir = Path(curve_dir)
     if not curve_dir.is_dir():
-        raise FitError(f"{curve_dir}: not a directory of curves")
-    paths = [curve_dir / f"{case}.csv" for case in CASES if (curve_dir / f"{case}.csv").is_file()]
-    if not paths:
-        raise FitError(f"{curve_dir}: no curve files; expected any of "
-                       f"{', '.join(c + '.csv' for c in CASES)}")
-    run = _read_run(curve_dir)
+        what = "is a file" if curve_dir.exists() else "does not exist"
+        raise FitError(f"{curve_dir}: {what}; a folder written by 'fecharac curves' is wanted")
+    try:
+        index, _, paths = converged_curves(curve_dir)
+    except RunMismatch as exc:
+        raise FitError(str(exc)) from None
     laws, errors, curves = {}, {}, {}
-    for path in paths:
+    for case, path in paths.items():
         try:
-            curve = read_curve_csv(path)
+            curve = read_curve_csv(path, case)
         except ValueError as exc:
             message = str(exc)
             raise FitError(message if message.startswith(str(path)) else f"{path}: {message}") \
                 from None
-        laws[curve.case], errors[curve.case] = fit_curve(curve)
-        curves[curve.case] = {"file": path.name, "sha256": _sha256(path),
-                              "points": int(curve.abscissa.size)}
+        laws[case], errors[case] = fit_curve(curve)
+        curves[case] = {"file": path.name, "sha256": index.cases[case].csv.sha256,
+                        "points": int(curve.abscissa.size)}
     combined = hashlib.sha256("".join(f"{c}:{v['sha256']}\n" for c, v in curves.items()).encode())
     provenance = {"curve_dir": str(curve_dir), "curves": curves,
-                  "curves_hash": combined.hexdigest(), "fit": FIT_METHOD}
-    if "input_hash" in run:
-        provenance["input_hash"] = run["input_hash"]
-    name = bushing_name or run.get("bushing") or run.get("name") or curve_dir.resolve().name
-    return StiffnessTable(str(name), laws, provenance, errors)
+                  "curves_hash": combined.hexdigest(), "fit": FIT_METHOD,
+                  "input_hash": index.input_hash,
+                  "failed_cases": sorted(c for c, e in index.cases.items() if not e.success)}
+    return StiffnessTable(bushing_name or index.bushing, laws, provenance, errors)

@@ -1,6 +1,6 @@
 r"""Load cases of a bonded bushing: a rigid outer sleeve moved about a fixed inner part.
 
-Boundary conditions (NOTES.md §3–4): the inner bonded surface is fixed (``u = 0``); every node
+Boundary conditions: the inner bonded surface is fixed (``u = 0``); every node
 of the outer bonded surface follows one rigid motion of the sleeve,
 
 .. math::

@@ -1,7 +1,7 @@
 """Hyperelastic laws for nearly incompressible rubber, in ABAQUS's conventions.
 
 The strain energy per unit reference volume (J/m³) splits into an isochoric and a
-volumetric part (NOTES.md §4),
+volumetric part,
 
     W(F) = W_iso(F̄) + U(J),   F̄ = J^(−1/3) F,   J = det F,
 
@@ -11,7 +11,9 @@ with the isochoric invariants Ī₁ = tr C̄ = J^(−2/3) I₁, Ī₂ = ½(Ī₁
 * Polynomial:  W_iso = Σ C_ij (Ī₁ − 3)^i (Ī₂ − 3)^j, i + j ≤ 3; Neo-Hooke (C10),
   Mooney–Rivlin (C10, C01) and the reduced polynomial/Yeoh (C10, C20, C30) are
   parametrisations of it. Initial shear modulus μ₀ = 2(C10 + C01).
-* Ogden:       W_iso = Σ_p 2μ_p/α_p² (λ̄₁^α_p + λ̄₂^α_p + λ̄₃^α_p − 3); μ₀ = Σ μ_p.
+* Ogden:       W_iso = Σ_p 2μ_p/α_p² (λ̄₁^α_p + λ̄₂^α_p + λ̄₃^α_p − 3); μ₀ = Σ μ_p; a term is
+  stable for μ_p > 0 (any sign of α_p ≠ 0). This is ABAQUS's form; Ogden's own (1972) form
+  W = Σ_p μ*_p/α_p (…) has the same law with μ_p = μ*_p α_p / 2 (stable there for μ*_p α_p > 0).
 * Volumetric:  U = Σ_i (1/D_i)(J − 1)^(2i); bulk modulus K = 2/D1.
 
 Every isochoric law takes the *full* deformation gradient F (the chain rule through
@@ -51,10 +53,8 @@ and the helpers :func:`dJ_dF`, :func:`d2J_dF2`.
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -344,8 +344,9 @@ class Ogden(_IsochoricLaw):
 
     Parameters
     ----------
-    mu : μ_p in Pa; μ₀ = Σ μ_p.
-    alpha : α_p (dimensionless, nonzero), same length as ``mu``.
+    mu : μ_p in Pa, in ABAQUS's form (μ_p = μ*_p α_p / 2 from Ogden's own constants μ*_p);
+        μ₀ = Σ μ_p.
+    alpha : α_p (dimensionless, nonzero, either sign), same length as ``mu``.
     """
 
     mu: tuple
@@ -519,117 +520,3 @@ def simple_shear_stress(law, gamma):
                    for m, a in zip(law.mu, law.alpha))
     _, (w1, w2), _ = law.invariant_derivatives(3.0 + g ** 2, 3.0 + g ** 2)
     return 2.0 * g * (w1 + w2)
-
-
-# --------------------------------------------------------------------------------------
-# the bushing TOML's [material] table
-
-
-class MaterialError(ValueError):
-    """A [material] table that does not define a valid, stable law (names file, key, value)."""
-
-
-@dataclass(frozen=True)
-class _ModelSpec:
-    """Keys a model takes (besides model, D1, D2, D3) and how to build its isochoric law."""
-
-    required: tuple
-    optional: tuple
-    build: Callable = field(repr=False)
-
-
-_POLY_KEY = re.compile(r"C(\d)(\d)")
-_POLY_KEYS = tuple(f"C{i}{n - i}" for n in (1, 2, 3) for i in range(n, -1, -1))
-_VOLUMETRIC_KEYS = ("D1", "D2", "D3")
-
-MODELS: Mapping[str, _ModelSpec] = MappingProxyType({
-    "neo-hookean": _ModelSpec(("C10",), (), lambda v: NeoHooke(v["C10"])),
-    "mooney-rivlin": _ModelSpec(("C10", "C01"), (), lambda v: MooneyRivlin(v["C10"], v["C01"])),
-    "polynomial": _ModelSpec((), _POLY_KEYS, lambda v: Polynomial(
-        {(int(k[1]), int(k[2])): c for k, c in v.items()})),
-    "yeoh": _ModelSpec(("C10",), ("C20", "C30"), lambda v: ReducedPolynomial(**v)),
-    "ogden": _ModelSpec(("mu", "alpha"), (), lambda v: Ogden(tuple(v["mu"]), tuple(v["alpha"]))),
-})
-
-
-def _number(source, key, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise MaterialError(f"{source}: key 'material.{key}' = {value!r} must be a finite number")
-    return float(value)
-
-
-def _numbers(source, key, value):
-    if not isinstance(value, list) or not value:
-        raise MaterialError(f"{source}: key 'material.{key}' = {value!r} must be a non-empty "
-                            f"list of numbers")
-    return [_number(source, f"{key}[{i}]", v) for i, v in enumerate(value)]
-
-
-def material_from_config(table: dict, source: str) -> NearlyIncompressible:
-    """Build the law of a bushing TOML's ``[material]`` table (SI units: Pa, 1/Pa).
-
-    Keys: ``model`` (one of :data:`MODELS`), the model's constants (``C10``, ``C01``,
-    ``C20``, ``C30``, ``Cij`` with i + j ≤ 3 for ``polynomial``, ``mu`` and ``alpha``
-    lists for ``ogden``), ``D1`` (required) and optionally ``D2``, ``D3``.
-
-    Raises
-    ------
-    MaterialError
-        naming ``source``, the key and the value: unknown model or key, missing key,
-        non-numeric or non-positive D_i, polynomial order above 3, Ogden lists of unequal
-        length or with μ_p α_p ≤ 0, non-positive initial shear modulus.
-    """
-    if not isinstance(table, Mapping):
-        raise MaterialError(f"{source}: key 'material' = {table!r} must be a table")
-    model = table.get("model")
-    if model not in MODELS:
-        what = "is missing" if model is None else f"= {model!r} is not a material model"
-        raise MaterialError(f"{source}: key 'material.model' {what}; valid: {', '.join(MODELS)}")
-    spec = MODELS[model]
-    allowed = ("model",) + spec.required + spec.optional + _VOLUMETRIC_KEYS
-    for key, value in table.items():
-        if key in allowed:
-            continue
-        match = _POLY_KEY.fullmatch(key)
-        if model == "polynomial" and match and int(match[1]) + int(match[2]) > 3:
-            raise MaterialError(f"{source}: key 'material.{key}' = {value!r}: polynomial order "
-                                f"i + j = {int(match[1]) + int(match[2])} exceeds 3; valid: "
-                                f"{', '.join(_POLY_KEYS)}")
-        raise MaterialError(f"{source}: key 'material.{key}' = {value!r} is not a key of model "
-                            f"{model!r}; valid: {', '.join(allowed)}")
-    for key in spec.required + ("D1",):
-        if key not in table:
-            raise MaterialError(f"{source}: key 'material.{key}' is missing (model {model!r} "
-                                f"needs {', '.join(spec.required + ('D1',))})")
-    present = [k for k in _VOLUMETRIC_KEYS if k in table]
-    if present != list(_VOLUMETRIC_KEYS[:len(present)]):
-        raise MaterialError(f"{source}: keys {', '.join(f'material.{k}' for k in present)}: "
-                            f"volumetric constants must be consecutive from D1 (D1, D2, D3)")
-    D = tuple(_number(source, k, table[k]) for k in present)
-    for key, d in zip(present, D):
-        if not d > 0:
-            raise MaterialError(f"{source}: key 'material.{key}' = {table[key]!r} must be "
-                                f"positive (1/Pa; bulk modulus K = 2/D1)")
-    if model == "ogden":
-        mu, alpha = _numbers(source, "mu", table["mu"]), _numbers(source, "alpha", table["alpha"])
-        if len(mu) != len(alpha):
-            raise MaterialError(f"{source}: keys 'material.mu' = {table['mu']!r} and "
-                                f"'material.alpha' = {table['alpha']!r} must have equal length")
-        for p, (m, a) in enumerate(zip(mu, alpha)):
-            if not m * a > 0:
-                raise MaterialError(f"{source}: keys 'material.mu[{p}]' = {m!r}, "
-                                    f"'material.alpha[{p}]' = {a!r}: mu_p * alpha_p must be "
-                                    f"positive (a stable Ogden term)")
-        values = {"mu": mu, "alpha": alpha}
-    else:
-        values = {k: _number(source, k, v) for k, v in table.items()
-                  if k in spec.required + spec.optional}
-    isochoric = spec.build(values)
-    mu0 = isochoric.initial_shear_modulus
-    if not mu0 > 0:
-        given = ", ".join(f"'material.{k}' = {v!r}" for k, v in table.items()
-                          if k not in ("model",) + _VOLUMETRIC_KEYS)
-        raise MaterialError(f"{source}: keys {given}: initial shear modulus "
-                            f"{'sum(mu)' if model == 'ogden' else '2(C10 + C01)'} = {mu0!r} Pa "
-                            f"must be positive")
-    return NearlyIncompressible(isochoric, Volumetric(D))

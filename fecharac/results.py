@@ -2,12 +2,14 @@
 
 Both are written atomically (temporary file in the destination folder, then rename).
 
-``run.json`` keys: ``bushing``, ``input_hash`` (sha256 of the bushing file), ``input`` (path,
+``run.json`` keys: ``format`` (:data:`RUN_FORMAT`), ``version``, ``bushing``, ``input_hash`` (sha256 of the bushing file), ``input`` (path,
 sha256, parsed document), ``mesh`` (kind, counts, elements, nodes, dofs), ``material``,
 ``versions`` (Python and packages), ``cases`` (per case: success, message, max, steps,
 load factors, Newton iterations and residual norms per increment, cut-backs, residual
-evaluations, tangent assemblies, factorisations and their wall times, reactions) and
-``success``, ``wall_time_s``.
+evaluations, tangent assemblies, factorisations and their wall times, reactions, and ``csv``:
+the curve file's name and sha256), ``success`` (every case converged), ``partial`` (its
+negation: some case stopped early) and ``wall_time_s``. ``fecharac fit`` reads the cases
+listed as converged and checks every curve file against its recorded sha256.
 
 VTU (ParaView): the mesh with point data ``displacement`` (m) and cell data ``pressure``
 (``p_e`` of the mixed element, Pa, positive in tension) and ``von_mises`` (Cauchy, Pa).
@@ -28,6 +30,7 @@ from skfem.io.meshio import to_meshio
 from bushride.atomic import atomic_path, write_text_atomic
 from fecharac.config import BushingSpec
 from fecharac.loadcases import BondedBushing, CaseResult
+from fecharac.runindex import RUN_FORMAT, RUN_VERSION, sha256_of
 
 PACKAGES = ("numpy", "scipy", "scikit-fem", "meshio", "matplotlib", "tqdm", "bushride")
 
@@ -43,10 +46,10 @@ def versions() -> dict[str, str]:
     return found
 
 
-def case_record(result: CaseResult, steps: int) -> dict:
-    """The JSON record of one case."""
+def case_record(result: CaseResult, steps: int, csv: Path | None = None) -> dict:
+    """The JSON record of one case; ``csv``: its curve file, recorded by name and sha256."""
     path = result.path
-    return {
+    record = {
         "success": path.success,
         "message": path.message,
         "max": result.amplitude,
@@ -66,13 +69,19 @@ def case_record(result: CaseResult, steps: int) -> dict:
         "reaction_force_N": result.reactions[:, :3].tolist(),
         "reaction_moment_Nm": result.reactions[:, 3:].tolist(),
     }
+    if csv is not None:
+        record["csv"] = {"file": csv.name, "sha256": sha256_of(csv)}
+    return record
 
 
 def run_record(spec: BushingSpec, bushing: BondedBushing, records: dict[str, dict],
                wall_time: float) -> dict:
     """The whole ``run.json`` document."""
     mesh, material = bushing.mesh, spec.material
+    success = all(r["success"] for r in records.values())
     return {
+        "format": RUN_FORMAT,
+        "version": RUN_VERSION,
         "bushing": spec.name,
         "input_hash": spec.sha256,
         "input": {"path": str(spec.source), "sha256": spec.sha256, "document": spec.document},
@@ -85,7 +94,8 @@ def run_record(spec: BushingSpec, bushing: BondedBushing, records: dict[str, dic
                      "bulk_modulus_Pa": material.bulk_modulus},
         "versions": versions(),
         "cases": records,
-        "success": all(r["success"] for r in records.values()),
+        "success": success,
+        "partial": not success,
         "wall_time_s": wall_time,
     }
 

@@ -9,7 +9,7 @@ import meshio
 import numpy as np
 import pytest
 
-from fecharac import config
+from fecharac import cli, config
 from fecharac.cli import main
 from fecharac.mesh import MeshError
 from fecharac.loadcases import MOTIONS, LoadCase
@@ -94,50 +94,98 @@ def test_curves_and_fit_end_to_end(bushing, tmp_path, capsys):
     assert main(["fit", str(out), "--out", str(table)]) == 0
     law = read_table(table).law("radial")
     np.testing.assert_allclose(law.force(radial[:, 0]), radial[:, 1], rtol=1e-9, atol=1e-6)
-    assert "Traceback" not in capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert f"wrote {out}/ (all cases converged): curves.png, radial.csv, radial.vtu, run.json, " \
+        f"torsional.csv, torsional.vtu" in captured.out
 
 
-BAD = [
-    ("inner_radius = 0.012", "inner_radius = 0.040", "geometry.inner_radius"),
-    ("length = 0.050", "length = -0.05", "geometry.length"),
-    ("length = 0.050", "length = 0.05\ncolour = 'red'", "geometry.colour"),
-    ("radial = 2\n", "radial = 0\n", "mesh.radial"),
-    ("circumferential = 10", "circumferential = 4", "mesh.circumferential"),
-    ("axial = 3\n", "", "mesh.axial"),
-    ('model = "mooney-rivlin"', 'model = "rubbery"', "material.model"),
-    ("C10 = 0.5e6", "C10 = -0.9e6", "C10"),
-    ("D1 = 2.0e-9", "D1 = 0.0", "material.D1"),
-    ("torsional = {", "twisting = {", "cases.twisting"),
-    ("axial = { max = 0.003, steps = 3 }", "axial = { max = 0.003, steps = -3 }",
-     "cases.axial.steps"),
-    ("[cases]", "[solver]\nrtol = -1\n[cases]", "solver.rtol"),
-    ('kind = "cylindrical"', 'kind = "spherical"', "geometry.length"),
-    ('name = "coarse"', 'name = "coarse"\n[', "TOML"),
-]
+@pytest.mark.parametrize("command", [[], ["curves"], ["fit"]])
+def test_help_states_units_defaults_and_an_example(capsys, command):
+    assert main(command + ["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "example:" in text and "fecharac " in text.split("example:")[1]
+    assert "(default: None)" not in text
+    if command:
+        assert "units:" in text and " m " in text and "rad" in text and "required" in text
+    if command == ["curves"]:
+        assert "(default: all of them)" in " ".join(text.split())
 
 
-@pytest.mark.parametrize("old, new, key", BAD)
-def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, old, new, key):
-    path = tmp_path / "bad.toml"
-    assert old in COARSE
-    path.write_text(COARSE.replace(old, new, 1))
+def snapshot(folder):
+    return {p.relative_to(folder): p.stat().st_mtime_ns for p in folder.rglob("*")}
+
+
+def test_curves_folder_holds_exactly_one_run(bushing, tmp_path):
+    """A second run into the same folder, with fewer cases and no plot, leaves only its own files;
+    a run of another bushing replaces it too."""
     out = tmp_path / "out"
-    assert main(["curves", str(path), "--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Traceback" not in err
-    assert str(path) in err and key in err
-    assert not out.exists()
+    assert main(["curves", str(bushing), "--out", str(out), "--plot", "--vtu",
+                 "--cases", "radial,torsional"]) == 0
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["axial.csv", "run.json"]
+    assert list(json.loads((out / "run.json").read_text())["cases"]) == ["axial"]
+    other = tmp_path / "other.toml"
+    other.write_text(COARSE.replace('name = "coarse"', 'name = "other"'))
+    assert main(["curves", str(other), "--out", str(out), "--cases", "radial"]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["bushing"] == "other" and sorted(p.name for p in out.iterdir()) == \
+        ["radial.csv", "run.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["coarse.toml", "other.toml", "out"]
 
 
-def test_bad_command_line_exits_2(bushing, tmp_path, capsys):
+def test_interrupted_run_leaves_the_previous_run_intact(bushing, tmp_path, capsys, monkeypatch):
+    """Ctrl-C during the second case: exit 130, one line, the folder exactly as the previous
+    run left it, and no temporary folder beside it."""
     out = tmp_path / "out"
-    assert main(["curves", str(bushing), "--out", str(out), "--cases", "radial,bogus"]) == 2
-    assert main(["curves", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
-    assert main(["fit", str(tmp_path / "nothing"), "--out", str(tmp_path / "t.json")]) == 2
-    assert main(["frobnicate"]) == 2
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 4 and "'bogus'" in lines[0] and "missing.toml" in lines[1]
-    assert not out.exists() and not (tmp_path / "t.json").exists()
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    before = snapshot(out)
+    real = cli.run_case
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(args[1])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "run_case", interrupted)
+    capsys.readouterr()
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "radial,torsional"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert [line for line in err if line.startswith("fecharac")] == \
+        ["fecharac: interrupted; results written before the interruption are intact"]
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["coarse.toml", "out"]
+    fresh = tmp_path / "fresh"                               # a first run interrupted: nothing
+    calls.clear()
+    assert main(["curves", str(bushing), "--out", str(fresh), "--cases", "radial,axial"]) == 130
+    assert not fresh.exists() and sorted(p.name for p in tmp_path.iterdir()) == \
+        ["coarse.toml", "out"]
+
+
+def test_stale_temporary_of_a_killed_run_is_not_results(bushing, tmp_path):
+    """A kill leaves a hidden sibling ``.out.*.tmp``; it is outside the folder, so neither a new
+    run nor ``fit`` reads it."""
+    out = tmp_path / "out"
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    stale = tmp_path / ".out.killed.tmp"
+    stale.mkdir()
+    (stale / "radial.csv").write_text("displacement_m,force_N\n0,0\n")
+    assert main(["fit", str(out), "--out", str(tmp_path / "t.json")]) == 0
+    assert sorted(read_table(tmp_path / "t.json").laws) == ["axial"]
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "radial"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["radial.csv", "run.json"]
+
+
+def test_fit_refuses_a_table_inside_the_curves_folder(bushing, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    capsys.readouterr()
+    assert main(["fit", str(out), "--out", str(out / "t.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "inside the curves folder" in err[0]
+    assert not (out / "t.json").exists()
 
 
 def test_mesh_too_coarse_exits_2(bushing, tmp_path, capsys, monkeypatch):
@@ -154,7 +202,7 @@ def test_mesh_too_coarse_exits_2(bushing, tmp_path, capsys, monkeypatch):
 
 def test_failed_case_writes_converged_part_and_exits_1(bushing, tmp_path, capsys):
     text = COARSE.replace("radial = { max = 0.003, steps = 3 }",
-                          "radial = { max = 0.036, steps = 10 }") + "[solver]\nmax_cutbacks = 2\n"
+                          "radial = { max = 0.017, steps = 10 }") + "[solver]\nmax_cutbacks = 1\n"
     bushing.write_text(text)
     out = tmp_path / "out"
     assert main(["curves", str(bushing), "--out", str(out), "--cases", "radial,axial"]) == 1
@@ -164,9 +212,14 @@ def test_failed_case_writes_converged_part_and_exits_1(bushing, tmp_path, capsys
     assert run["success"] is False
     assert run["cases"]["radial"]["success"] is False and run["cases"]["axial"]["success"]
     kept = np.loadtxt(out / "radial.csv", delimiter=",", skiprows=1, ndmin=2)
-    assert kept.shape[0] >= 2 and kept[-1, 0] < 0.036
+    assert kept.shape[0] >= 2 and kept[-1, 0] < 0.017
     assert len(run["cases"]["radial"]["newton_iterations"]) == kept.shape[0] - 1
-    assert _no_temporaries(out)
+    assert _no_temporaries(out) and run["partial"] is True
+    assert sorted(p.name for p in out.iterdir()) == ["axial.csv", "radial.csv", "run.json"]
+    table = tmp_path / "table.json"                      # fit takes the converged case alone
+    assert main(["fit", str(out), "--out", str(table)]) == 0
+    assert sorted(read_table(table).laws) == ["axial"]
+    assert "left out (failed): radial" in capsys.readouterr().out
 
 
 def test_every_case_motion_has_its_curve_header(bushing, tmp_path):

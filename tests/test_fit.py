@@ -98,11 +98,25 @@ def test_bad_curves_raise_fit_error(x, f, expected):
         assert text in message
 
 
-def write_curves(folder):
+INPUT_HASH = "ab" * 32
+
+
+def write_run(folder, success):
+    """run.json as ``fecharac curves`` writes it (the keys ``fit`` reads), for the CSVs there."""
+    cases = {p.stem: {"success": success.get(p.stem, True),
+                      "csv": {"file": p.name,
+                              "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}}
+             for p in sorted(folder.glob("*.csv"))}
+    (folder / "run.json").write_text(json.dumps({
+        "format": "fecharac.curves", "version": 1, "bushing": "rb1", "input_hash": INPUT_HASH,
+        "cases": cases}))
+
+
+def write_curves(folder, success=None):
     write_curve_csv(sampled(8, "radial"), folder / "radial.csv")
     write_curve_csv(sampled(6, "conical", law=lambda a: 300.0 * np.sinh(a / 0.05),
                             reach=0.0873), folder / "conical.csv")
-    (folder / "run.json").write_text(json.dumps({"bushing": "rb1", "input_hash": "abc123"}))
+    write_run(folder, success or {})
 
 
 def test_fit_directory_round_trip_through_table_file(tmp_path):
@@ -110,7 +124,7 @@ def test_fit_directory_round_trip_through_table_file(tmp_path):
     table = fit_directory(tmp_path)
     assert table.bushing == "rb1"
     assert sorted(table.laws) == ["conical", "radial"]
-    assert table.provenance["input_hash"] == "abc123"
+    assert table.provenance["input_hash"] == INPUT_HASH
     digest = hashlib.sha256((tmp_path / "radial.csv").read_bytes()).hexdigest()
     assert table.provenance["curves"]["radial"]["sha256"] == digest
     assert all(e < 1e-9 for e in table.fit_errors.values())   # CSV keeps 11 digits
@@ -125,14 +139,28 @@ def test_fit_directory_round_trip_through_table_file(tmp_path):
     assert fit_directory(tmp_path, bushing_name="rb2").bushing == "rb2"
 
 
+def test_fit_directory_reads_only_the_converged_cases(tmp_path):
+    """A case run.json marks failed is left out (and named in the provenance), even though its
+    CSV (the converged part of its path) is in the folder."""
+    write_curves(tmp_path, success={"conical": False})
+    table = fit_directory(tmp_path)
+    assert sorted(table.laws) == ["radial"]
+    assert table.provenance["failed_cases"] == ["conical"]
+
+
 def test_fit_directory_errors_name_the_file(tmp_path):
-    with pytest.raises(FitError, match="no curve files"):
+    with pytest.raises(FitError, match="run.json: not found"):
         fit_directory(tmp_path)
     (tmp_path / "axial.csv").write_text("displacement_m,force_N\n0.0,0.0\n1e-3,abc\n")
+    write_run(tmp_path, {})
     with pytest.raises(FitError, match="axial.csv"):
         fit_directory(tmp_path)
     (tmp_path / "axial.csv").write_text("displacement_m,force_N\n0,0\n1e-3,5\n2e-3,4\n")
+    write_run(tmp_path, {})
     with pytest.raises(FitError, match=r"axial\.csv: case 'axial': force is not increasing"):
         fit_directory(tmp_path)
-    with pytest.raises(FitError, match="not a directory"):
+    write_run(tmp_path, {"axial": False})
+    with pytest.raises(FitError, match="no case converged"):
+        fit_directory(tmp_path)
+    with pytest.raises(FitError, match="does not exist"):
         fit_directory(tmp_path / "missing")

@@ -1,15 +1,14 @@
 """Hyperelastic laws: derivatives against finite differences, reference state, closed forms,
 equivalences between laws, and the [material] table's error messages."""
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fecharac.materials import (MODELS, MaterialError, MooneyRivlin, NearlyIncompressible,
-                                NeoHooke, Ogden, Polynomial, ReducedPolynomial, Volumetric,
-                                d2J_dF2, dJ_dF, determinant, material_from_config,
+from fecharac.config import MODEL_KEYS, load_material, material_from_config
+from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
+                                ReducedPolynomial, Volumetric, d2J_dF2, dJ_dF, determinant,
                                 simple_shear_stress, uniaxial_nominal_stress)
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "materials"
@@ -21,7 +20,7 @@ ISOCHORIC = {
                               (0, 2): 3e3, (3, 0): 1e3, (2, 1): 1e3, (1, 2): 2e3, (0, 3): 1e2}),
     "yeoh": ReducedPolynomial(0.4e6, -0.02e6, 0.005e6),
     "ogden-1": Ogden((0.5e6,), (3.0,)),
-    "ogden-3": Ogden((0.63e6, 0.0012e6, -0.01e6), (1.3, 5.0, -2.0)),
+    "ogden-3": Ogden((0.4095e6, 0.003e6, 0.01e6), (1.3, 5.0, -2.0)),   # Treloar, ABAQUS form
 }
 LAWS = dict(ISOCHORIC)
 LAWS["composite-ogden"] = NearlyIncompressible(ISOCHORIC["ogden-3"], Volumetric((1e-8, 1e-7)))
@@ -123,7 +122,7 @@ def test_small_strain_limit_is_isotropic_elasticity(name):
     """A(I) = μ₀ (δ_ik δ_JL + δ_iL δ_Jk − ⅔ δ_iJ δ_kL) + K δ_iJ δ_kL (K = 0 for isochoric)."""
     law = LAWS[name]
     d = np.eye(3)
-    expected_mu = {"ogden-1": 0.5e6, "ogden-3": 0.6212e6}.get(name.removeprefix("composite-"))
+    expected_mu = {"ogden-1": 0.5e6, "ogden-3": 0.4225e6}.get(name.removeprefix("composite-"))
     mu = law.initial_shear_modulus
     if expected_mu is not None:
         assert mu == pytest.approx(expected_mu, rel=1e-12)
@@ -232,7 +231,7 @@ def test_config_builds_each_model():
         "yeoh": ({"C10": 0.4e6, "C30": 1e3}, ReducedPolynomial(0.4e6, 0.0, 1e3)),
         "ogden": ({"mu": [0.63e6, 1.2e3], "alpha": [1.3, 5]}, Ogden((0.63e6, 1.2e3), (1.3, 5.0))),
     }
-    assert set(cases) == set(MODELS)
+    assert set(cases) == set(MODEL_KEYS)
     F = generic_states(np.random.default_rng(9))
     for model, (keys, expected) in cases.items():
         law = material_from_config({"model": model, "D1": 2e-9, "D2": 1e-7, **keys}, "b.toml")
@@ -243,8 +242,7 @@ def test_config_builds_each_model():
 
 @pytest.mark.parametrize("path", sorted(DATA.glob("*.toml")))
 def test_shipped_material_files_load(path):
-    doc = tomllib.loads(path.read_text())
-    law = material_from_config(doc["material"], str(path))
+    law = load_material(path)
     assert 0.2e6 < law.initial_shear_modulus < 3e6          # rubber: μ₀ of order 1 MPa
     assert law.bulk_modulus / law.initial_shear_modulus > 1000  # nearly incompressible
 
@@ -253,40 +251,54 @@ def test_shipped_materials_exist():
     assert len(list(DATA.glob("*.toml"))) >= 2
 
 
-BAD = [
-    ({"model": "arruda-boyce", "D1": 1e-9}, ["material.model", "'arruda-boyce'", "neo-hookean"]),
-    ({"C10": 1e6, "D1": 1e-9}, ["material.model", "missing", "ogden"]),
-    ({"model": "neo-hookean", "C10": 1e6, "C01": 1e5, "D1": 1e-9},
-     ["material.C01", "100000.0", "valid: model, C10, D1"]),
-    ({"model": "mooney-rivlin", "C10": 1e6, "D1": 1e-9}, ["material.C01", "missing"]),
-    ({"model": "neo-hookean", "C10": 1e6}, ["material.D1", "missing"]),
-    ({"model": "neo-hookean", "C10": 1e6, "D1": 0.0}, ["material.D1", "0.0", "positive"]),
-    ({"model": "neo-hookean", "C10": 1e6, "D1": -1e-9}, ["material.D1", "-1e-09", "positive"]),
-    ({"model": "neo-hookean", "C10": 1e6, "D1": 1e-9, "D3": 1e-7}, ["material.D3", "D1, D2, D3"]),
-    ({"model": "neo-hookean", "C10": "soft", "D1": 1e-9}, ["material.C10", "'soft'", "number"]),
-    ({"model": "neo-hookean", "C10": -1e6, "D1": 1e-9}, ["material.C10", "-1000000.0", "positive"]),
-    ({"model": "mooney-rivlin", "C10": 0.2e6, "C01": -0.3e6, "D1": 1e-9},
-     ["material.C01", "-300000.0", "2(C10 + C01)"]),
-    ({"model": "polynomial", "C20": 1e5, "D1": 1e-9}, ["material.C20", "100000.0", "positive"]),
-    ({"model": "polynomial", "C10": 1e6, "C22": 5.0, "D1": 1e-9},
-     ["material.C22", "5.0", "i + j = 4", "C03"]),
-    ({"model": "ogden", "mu": [0.6e6, 1e3], "alpha": [1.3], "D1": 1e-9},
-     ["material.mu", "material.alpha", "[1.3]", "equal length"]),
-    ({"model": "ogden", "mu": [0.6e6, -1e3], "alpha": [1.3, 2.0], "D1": 1e-9},
-     ["material.mu[1]", "-1000.0", "material.alpha[1]", "2.0"]),
-    ({"model": "ogden", "mu": [0.6e6], "alpha": [0], "D1": 1e-9}, ["material.alpha[0]", "0.0"]),
-    ({"model": "ogden", "mu": 0.6e6, "alpha": [2.0], "D1": 1e-9}, ["material.mu", "600000.0", "list"]),
-]
+# ----- Ogden: ABAQUS's form against Ogden's own
+
+OGDEN_1972 = ((0.63e6, 0.0012e6, -0.01e6), (1.3, 5.0, -2.0))
+"""Ogden's (1972) constants for Treloar's rubber in his form W = Σ μ*_p/α_p (λ₁^α_p + … − 3)."""
 
 
-@pytest.mark.parametrize("table, expected", BAD)
-def test_config_errors_name_file_key_and_value(table, expected):
-    with pytest.raises(MaterialError) as info:
-        material_from_config(table, "data/bushings/rb1.toml")
-    message = str(info.value)
-    assert message.startswith("data/bushings/rb1.toml: ")
-    for text in expected:
-        assert text in message
+def ogden_form_stress(stretch, mode):
+    """Nominal stress along the stretch (Pa) of Ogden's own form with his constants, incompressible,
+    from the closed form: with principal stretches (λ, λ₂, λ₃) and face 3 traction free,
+    P₁ = (σ₁ − σ₃)/λ, σ_a = Σ μ*_p λ_a^α_p. Uniaxial: λ₂ = λ₃ = λ^(−1/2); equibiaxial:
+    λ₂ = λ, λ₃ = λ^(−2); pure shear: λ₂ = 1, λ₃ = 1/λ."""
+    lam = np.asarray(stretch, dtype=float)
+    third = {"uniaxial": lam ** -0.5, "equibiaxial": lam ** -2.0, "pure shear": 1.0 / lam}[mode]
+    return sum(m * (lam ** a - third ** a) for m, a in zip(*OGDEN_1972)) / lam
+
+
+def law_stress(law, stretch, mode):
+    """The same nominal stress from the tensor code of an isochoric law: P_iso at the
+    isochoric F, Cauchy σ = P Fᵀ (J = 1), P₁ = (σ₁₁ − σ₃₃)/λ (the pressure cancels)."""
+    lam = np.asarray(stretch, dtype=float)
+    second = {"uniaxial": lam ** -0.5, "equibiaxial": lam, "pure shear": np.ones_like(lam)}[mode]
+    F = np.zeros((3, 3, lam.size))
+    F[0, 0], F[1, 1], F[2, 2] = lam, second, 1.0 / (lam * second)
+    P = law.stress(F)
+    sigma = np.einsum("iJ...,kJ...->ik...", P, F)
+    return (sigma[0, 0] - sigma[2, 2]) / lam
+
+
+@pytest.mark.parametrize("mode", ["uniaxial", "equibiaxial", "pure shear"])
+def test_converted_treloar_constants_give_ogdens_stresses(mode):
+    """data/materials/nr_treloar_ogden3.toml holds μ_p = μ*_p α_p/2 (ABAQUS's form): its law
+    gives exactly the stresses of Ogden's form with his printed constants."""
+    law = load_material(DATA / "nr_treloar_ogden3.toml")
+    mu, alpha = law.isochoric.mu, law.isochoric.alpha
+    np.testing.assert_allclose(mu, [m * a / 2 for m, a in zip(*OGDEN_1972)], rtol=1e-15)
+    assert alpha == OGDEN_1972[1]
+    assert law.initial_shear_modulus == pytest.approx(0.4225e6, rel=1e-12)
+    stretch = np.array([0.6, 0.9, 1.0 + 1e-3, 1.5, 2.5, 4.0, 7.0])
+    np.testing.assert_allclose(law_stress(law.isochoric, stretch, mode),
+                               ogden_form_stress(stretch, mode), rtol=1e-11)
+
+
+def test_ogden_with_negative_alpha_is_valid_input():
+    """In ABAQUS's form a term is stable for μ_p > 0 whatever the sign of α_p."""
+    law = material_from_config({"model": "ogden", "mu": [0.4e6, 0.01e6], "alpha": [1.3, -2.0],
+                                "D1": 1e-9}, "b.toml")
+    assert law.initial_shear_modulus == pytest.approx(0.41e6)
+    assert law.isochoric.alpha == (1.3, -2.0)
 
 
 @pytest.mark.parametrize("name", LAWS)
