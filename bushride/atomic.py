@@ -1,7 +1,9 @@
-"""Atomic file output: every result file appears whole or not at all.
+"""Atomic output: every result file, and every result folder, appears whole or not at all.
 
-Each writer writes to a temporary file in the destination folder and renames it over
-the destination (``os.replace`` is atomic on POSIX within one file system).
+Each file writer writes to a temporary file in the destination folder and renames it over
+the destination (``os.replace`` is atomic on POSIX within one file system). A folder that one
+run owns whole (``fecharac curves --out DIR``) is written as a temporary sibling folder and
+swapped into place at the end (:func:`atomic_folder`).
 """
 
 from __future__ import annotations

@@ -33,6 +33,11 @@ class FileKind:
 
 
 FILE_KINDS: tuple[FileKind, ...] = (
+    FileKind("bushing", "Bushing file (TOML, fecharac curves input)",
+             "fecharac.config:BushingFile"),
+    FileKind("material", "Material file (TOML, data/materials)", "fecharac.config:MaterialFile"),
+    FileKind("stiffness-table", "Stiffness table (JSON, fecharac fit output, mbsim input)",
+             "bushride.table:TableFile"),
 )
 """Every file kind, in the order the docs list them."""
 

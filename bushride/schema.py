@@ -279,6 +279,8 @@ def _type_name(info) -> str:
     names = {mi.FloatType: "number", mi.IntType: "integer", mi.StrType: "string",
              mi.BoolType: "boolean", mi.LiteralType: "string", mi.EnumType: "string",
              mi.DictType: "table", mi.AnyType: "any"}
+    if isinstance(info, mi.LiteralType) and all(isinstance(v, int) for v in info.values):
+        return "integer"
     for cls, name in names.items():
         if isinstance(info, cls):
             return name
@@ -292,6 +294,7 @@ def _type_name(info) -> str:
 
 def _bounds(meta: dict, info=None) -> str:
     parts = []
+    item = _strip(getattr(info, "item_type", None)) if info is not None else None
     if info is not None:
         for attr, sym in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
             value = getattr(info, attr, None)
@@ -304,6 +307,10 @@ def _bounds(meta: dict, info=None) -> str:
         values = _literal_values(info)
         if values:
             parts.append(", ".join(f"`{v}`" for v in values))
+    if isinstance(item, (mi.FloatType, mi.IntType)):
+        each = _bounds({}, item)
+        if each:
+            parts.append(f"each {each}")
     return "; ".join(parts)
 
 

@@ -196,7 +196,7 @@ NewtonsPerMetre = Annotated[float, Meta(gt=0, le=1e12, description="slope at a k
 NewtonMetresPerRadian = Annotated[float, Meta(gt=0, le=1e10,
                                               description="slope at a knot, N m/rad")]
 FitDeviation = Annotated[float, Meta(ge=0, le=1.0, description=(
-    "largest |F(x_FE) - F_FE| / max |F_FE| over the FE points the law was fitted to"))]
+    "largest abs(F(x_FE) - F_FE) / max abs(F_FE) over the FE points the law was fitted to"))]
 
 
 def _knots(description: str, item):

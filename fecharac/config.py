@@ -153,9 +153,9 @@ class SolverTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
     """Newton iteration (optional; see fecharac.newton.NewtonOptions)."""
 
     rtol: Annotated[float, Meta(gt=0, le=0.1, description=(
-        "converged when ||r_free|| <= rtol ||reactions||"))] = _NEWTON.rtol
+        "converged when ‖r_free‖ ≤ rtol ‖reactions‖"))] = _NEWTON.rtol
     atol: Annotated[float, Meta(gt=0, le=1e3, description=(
-        "N, or when ||r_free|| <= atol"))] = _NEWTON.atol
+        "N, or when ‖r_free‖ ≤ atol"))] = _NEWTON.atol
     max_iterations: Annotated[int, Meta(ge=1, le=100, description=(
         "Newton corrections per increment"))] = _NEWTON.max_iterations
     max_cutbacks: Annotated[int, Meta(ge=0, le=30, description=(
@@ -196,9 +196,10 @@ class MaterialTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_
     C21: _c(2, 1, "polynomial") = None
     C12: _c(1, 2, "polynomial") = None
     C03: _c(0, 3, "polynomial") = None
-    mu: Annotated[list[Modulus], Meta(min_length=1, max_length=6, description=(
-        "Pa, Ogden mu_p in ABAQUS's form W = sum 2 mu_p/alpha_p^2 (...); each > 0; "
-        "initial shear modulus sum mu_p; ogden (required)"))] | None = None
+    mu: Annotated[list[Annotated[float, Meta(gt=0, le=MAX_MODULUS)]], Meta(
+        min_length=1, max_length=6, description=(
+            "Pa, Ogden mu_p in ABAQUS's form W = sum 2 mu_p/alpha_p^2 (...); each > 0 (a "
+            "stable term); initial shear modulus sum mu_p; ogden (required)"))] | None = None
     alpha: Annotated[list[Annotated[float, Meta(ge=-100, le=100)]], Meta(
         min_length=1, max_length=6, description=(
             "Ogden exponents alpha_p, nonzero, as many as mu; ogden (required)"))] | None = None
@@ -234,12 +235,9 @@ class MaterialTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_
         if len(self.alpha) != len(self.mu):
             raise ValueError(field_error("alpha", f"has {len(self.alpha)} values, mu has "
                                          f"{len(self.mu)}; they must have equal length"))
-        for p, (m, a) in enumerate(zip(self.mu, self.alpha), start=1):
+        for p, a in enumerate(self.alpha, start=1):
             if a == 0.0:
                 raise ValueError(field_error("alpha", f"alpha[#{p}] = {a!r} must be nonzero"))
-            if not m > 0:
-                raise ValueError(field_error("mu", f"mu[#{p}] = {m!r} must be > 0 (a stable "
-                                             f"term of W = sum 2 mu_p/alpha_p^2 (...))"))
 
     def law(self) -> NearlyIncompressible:
         """The hyperelastic law of this table."""

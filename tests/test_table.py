@@ -92,3 +92,40 @@ def test_bad_tables_name_file_and_key(tmp_path, mutate, key):
 def test_missing_table_is_a_clear_error(tmp_path):
     with pytest.raises(TableError, match="not found"):
         read_table(tmp_path / "nope.json")
+
+
+def two_kind_table(tmp_path):
+    torsion = StiffnessLaw(np.array([0.0, 0.1, 0.2]), np.array([0.0, 2.0, 4.2]),
+                           np.array([20.0, 21.0, 22.0]))
+    table = StiffnessTable("rb1", {"radial": stiffening_law(), "torsional": torsion})
+    return write_table(table, tmp_path / "rb1.table.json")
+
+
+def test_writer_states_the_unit_of_each_case(tmp_path):
+    doc = json.loads(two_kind_table(tmp_path).read_text())
+    assert (doc["cases"]["radial"]["unit_x"], doc["cases"]["radial"]["unit_f"]) == ("m", "N")
+    assert (doc["cases"]["torsional"]["unit_x"], doc["cases"]["torsional"]["unit_f"]) == \
+        ("rad", "N m")
+
+
+def test_component_law_takes_the_case_of_its_motion_kind(tmp_path):
+    path = two_kind_table(tmp_path)
+    table = read_table(path)
+    assert table.source == str(path)
+    assert table.component_law("radial", rotation=False) is table.law("radial")
+    assert table.component_law("torsional", rotation=True) is table.law("torsional")
+
+
+@pytest.mark.parametrize("case, rotation, expected", [
+    ("torsional", False, "case 'torsional' is a rotation (rad, N m), but the component is "
+                         "translational; valid cases: radial"),
+    ("radial", True, "case 'radial' is a translation (m, N), but the component is rotational; "
+                     "valid cases: torsional"),
+    ("conical", True, "case 'conical': the table of bushing 'rb1' has no such case; it has "
+                      "radial, torsional"),
+])
+def test_component_law_refuses_the_other_motion_kind(tmp_path, case, rotation, expected):
+    path = two_kind_table(tmp_path)
+    with pytest.raises(TableError) as info:
+        read_table(path).component_law(case, rotation=rotation)
+    assert str(info.value) == f"{path}: {expected}"
