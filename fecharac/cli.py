@@ -115,20 +115,24 @@ def _selected(spec: BushingSpec, cases: str | None):
     return tuple(chosen)
 
 
-def _replaceable(out: Path) -> Path:
-    """``out`` may be replaced whole: it is absent, empty, or an earlier curves output."""
+def _replaceable(out: Path, bushing: Path) -> Path:
+    """``out`` may be replaced whole: it is absent, empty, or an earlier curves output that does
+    not hold the bushing file."""
     out = output_folder(out, "--out")
     if out.is_dir() and any(out.iterdir()) and not is_curves_output(out):
         raise InputError(f"--out: folder {out} is not empty and holds no {RUN_FILE} of "
                          f"'fecharac curves'; it would be replaced whole: give a new or empty "
                          f"folder")
+    if out.resolve() in bushing.resolve().parents:
+        raise InputError(f"--out: folder {out} holds the bushing file {bushing}; it would be "
+                         f"replaced whole: give another folder")
     return out
 
 
 def _curves(args) -> int:
     spec = load_bushing(args.bushing)
     cases = _selected(spec, args.cases)
-    out = _replaceable(args.out)
+    out = _replaceable(args.out, args.bushing)
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
     t0 = time.perf_counter()
     provenance = {"bushing": spec.name, "input": str(spec.source), "input_hash": spec.sha256}

@@ -239,3 +239,20 @@ def test_module_entry_point_runs(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "fecharac", "curves", str(tmp_path / "no.toml"),
                           "--out", str(tmp_path / "out")], capture_output=True, text=True)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_curves_accepts_an_empty_folder_and_an_earlier_record(bushing, tmp_path):
+    """An existing empty folder, or one holding a run.json of fecharac written before run.json
+    had a ``format`` key, is replaced; the new record has the format."""
+    out = tmp_path / "out"
+    out.mkdir()
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    (out / "run.json").write_text(json.dumps({"bushing": "old", "input_hash": "0" * 64,
+                                              "cases": {}}))
+    (out / "stale.csv").write_text("x\n")
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["axial.csv", "run.json"]
+    run = json.loads((out / "run.json").read_text())
+    assert (run["format"], run["version"], run["partial"]) == ("fecharac.curves", 1, False)
+    assert run["cases"]["axial"]["csv"] == {
+        "file": "axial.csv", "sha256": hashlib.sha256((out / "axial.csv").read_bytes()).hexdigest()}

@@ -389,6 +389,8 @@ COMMAND = [
      ["--out", "a-file"]),
     ("curves-out-foreign", None, ["curves", "{d}/ok.toml", "--out", "{d}/photos"],
      ["--out", "photos"]),
+    ("curves-out-holds-bushing", lambda d: shutil.copy(d / "ok.toml", d / "curves" / "ok.toml"),
+     ["curves", "{d}/curves/ok.toml", "--out", "{d}/curves"], ["--out", "holds the bushing"]),
     ("fit-no-out", None, ["fit", "{d}/curves"], ["--out"]),
     ("fit-missing-dir", None, ["fit", "{d}/nothing", "--out", "{d}/t.json"], ["nothing"]),
     ("fit-dir-is-file", None, ["fit", "{d}/a-file", "--out", "{d}/t.json"], ["a-file"]),
