@@ -187,9 +187,6 @@ def _laws(results):
 
 def _fit(args) -> int:
     out = output_file(args.out, "--out")
-    if args.curve_dir.is_dir() and args.curve_dir.resolve() in out.resolve().parents:
-        raise InputError(f"--out: {out} is inside the curves folder {args.curve_dir}, which "
-                         f"the next 'fecharac curves' replaces whole; write it elsewhere")
     table = fit_directory(args.curve_dir)
     write_table(table, out)
     left_out = table.provenance.get("failed_cases") or []

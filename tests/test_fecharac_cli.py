@@ -178,14 +178,15 @@ def test_stale_temporary_of_a_killed_run_is_not_results(bushing, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["radial.csv", "run.json"]
 
 
-def test_fit_refuses_a_table_inside_the_curves_folder(bushing, tmp_path, capsys):
+def test_table_inside_the_curves_folder_as_make_writes_it(bushing, tmp_path):
+    """``make curves`` fits into DIR/table.json: fit accepts it, and the next curves run
+    replaces the folder (table included) whole."""
     out = tmp_path / "out"
     assert main(["curves", str(bushing), "--out", str(out), "--cases", "axial"]) == 0
-    capsys.readouterr()
-    assert main(["fit", str(out), "--out", str(out / "t.json")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "inside the curves folder" in err[0]
-    assert not (out / "t.json").exists()
+    assert main(["fit", str(out), "--out", str(out / "table.json")]) == 0
+    assert main(["fit", str(out), "--out", str(out / "table.json")]) == 0   # fit again
+    assert main(["curves", str(bushing), "--out", str(out), "--cases", "radial"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["radial.csv", "run.json"]
 
 
 def test_mesh_too_coarse_exits_2(bushing, tmp_path, capsys, monkeypatch):
