@@ -22,10 +22,9 @@ import time
 
 import numpy as np
 
-from fecharac.config import CaseSpec, load_bushing, mesh_bushing
+from fecharac.config import CaseSpec, load_bushing, material_from_config, mesh_bushing
 from fecharac.geometry import CylindricalGeometry
 from fecharac.loadcases import MOTIONS, BondedBushing, LoadCase, run_case
-from fecharac.materials import material_from_config
 from fecharac.mesh import MeshSpec, build_mesh
 from fecharac.newton import NewtonOptions
 
