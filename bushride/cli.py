@@ -29,7 +29,8 @@ class ArgumentParser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message):
-        raise InputError(f"{self.prog}: {message}")
+        command = self.prog.partition(" ")[2]          # "tool sub" -> "sub"; the tool is named by run()
+        raise InputError(f"{command}: {message}" if command else message)
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):

@@ -385,7 +385,7 @@ class ModelBuilder:
             path = path if path.is_absolute() else self.base_dir / path
             case = value.get("case", bushings.DEFAULT_TABLE_CASE[(kind, comp)])
             try:
-                law = read_table(path).law(case)
+                law = read_table(path).component_law(case, rotation=comp in bushings.ROTATIONAL)
             except (TableError, KeyError) as exc:
                 raise ModelError(f"{where}: {exc.args[0]}") from None
         scale = _positive(value.get("scale", 1.0), "scale", where)
