@@ -33,6 +33,7 @@ class FileKind:
 
 
 FILE_KINDS: tuple[FileKind, ...] = (
+    FileKind("model", "mbsim model file", "mbsim.modelfile:ModelFile"),
 )
 """Every file kind, in the order the docs list them."""
 

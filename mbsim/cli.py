@@ -1,34 +1,43 @@
 """Command line: ``python -m mbsim simulate|describe|modes MODEL ...`` (plus ``ride`` from the vehicle).
 
-Bad input and failures print one line ``mbsim: error: ...`` to stderr and exit with status 2.
-Files named with ``--out`` are written atomically.
+Exit status (:mod:`bushride.cli`): 0 done; 1 a computation failed (a simulation keeps its results
+up to the failure and says where); 2 bad input (one line ``mbsim: error: ...`` naming the file or
+option, the key and the value; nothing written); 130 interrupted (earlier results intact). Output
+paths are checked before any work; results are written atomically.
+
+The solver's modules are imported inside the commands, so that ``--help`` and a bad command line
+answer without loading them.
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import importlib.util
 import sys
 from pathlib import Path
 
-import numpy as np
+from bushride import cli as common
+from bushride.schema import InputError
+from mbsim.modelfile import ATOL_MAX, METHODS, OUTPUTS_MAX, RTOL_MAX, T_END_MAX_S
 
-from bushride.table import TableError
-from mbsim import io
-from mbsim.assembly import AssemblyError, assemble
-from mbsim.dynamics import SingularConstraints, equations
-from mbsim.integrate import Method, simulate
-from mbsim.model import ModelError
-from mbsim.modes import linearize, null_basis
-from mbsim.statics import EquilibriumError, static_equilibrium
-
-ERRORS = (io.ModelFileError, ModelError, AssemblyError, EquilibriumError, SingularConstraints,
-          TableError, OSError, ValueError)
+PROG = "mbsim"
+INPUT_ERRORS = ("bushride.table:TableError", "mbsim.model:ModelError",
+                "mbsim.assembly:AssemblyError", "mbsim.dynamics:SingularConstraints",
+                "mbsim.vehicle.data:VehicleDataError", "mbsim.vehicle.road:RoadError",
+                "mbsim.vehicle.ride:RideError")
+"""Error types (``module:name``) that mean bad input (exit status 2)."""
+FAILURES = ("mbsim.statics:EquilibriumError",)
+"""Error types that mean a computation failed (exit status 1)."""
 
 
-class CommandError(RuntimeError):
-    """A failure reported as one line with exit status 2."""
+def _loaded(refs: tuple[str, ...]) -> tuple[type[BaseException], ...]:
+    """The types named in ``refs`` whose modules are loaded (only those can have been raised)."""
+    found = []
+    for ref in refs:
+        module, name = ref.split(":")
+        if module in sys.modules:
+            found.append(getattr(sys.modules[module], name))
+    return tuple(found)
 
 
 def _vehicle_cli():
@@ -39,126 +48,160 @@ def _vehicle_cli():
     return importlib.import_module("mbsim.vehicle.cli")
 
 
-def summary(path, result) -> dict:
-    """The run summary written to RESULT.json."""
-    s = result.stats
-    final = result.final
-    return {
-        "model": str(path), "success": result.success, "message": result.message,
-        "method": s.method, "t_start": float(result.times[0]), "t_end": float(final.t),
-        "outputs": int(result.times.size), "steps": s.steps, "rejected_steps": s.rejected_steps,
-        "function_evaluations": s.function_evaluations,
-        "jacobian_evaluations": s.jacobian_evaluations, "lu_decompositions": s.lu_decompositions,
-        "wall_time_s": s.wall_time_s,
-        "simulated_per_wall": (final.t - float(result.times[0])) / s.wall_time_s if s.wall_time_s > 0 else None,
-        "max_position_violation": s.max_position_violation,
-        "max_velocity_violation": s.max_velocity_violation,
-        "energy_initial_J": float(result.energy[0]), "energy_final_J": float(result.energy[-1]),
-        "last_state": {"t": final.t, "q": final.q.tolist(), "u": final.u.tolist()},
-    }
+def _assembled(model, settings, model_path: Path):
+    """The consistent initial state of a generic model (errors name the file and the joint).
+
+    REDUNDANT CONSTRAINTS — the one place where ``settings.redundant`` ("remove" | "error", from
+    ``[simulation] redundant``) is to reach the assembly / builder; not passed on yet.
+    """
+    from mbsim.assembly import AssemblyError, assemble
+    try:
+        return assemble(model)
+    except AssemblyError as exc:
+        raise InputError(f"{model_path}: {exc}") from None
+
+
+def _times(args, settings, model_path: Path) -> tuple[float, float]:
+    """End time and output step (s): the options, else ``[simulation]``; bounded together."""
+    t_end = args.t_end if args.t_end is not None else settings.t_end
+    step = args.output_step if args.output_step is not None else settings.output_step
+    for value, key, option in ((t_end, "t_end", "--t-end"), (step, "output_step", "--output-step")):
+        if value is None:
+            raise InputError(f"{model_path}: key 'simulation.{key}' is missing (or give {option})")
+    if step < t_end / OUTPUTS_MAX:
+        option, value = (("--output-step", args.output_step) if args.output_step is not None
+                         else ("--t-end", args.t_end))
+        raise InputError(f"{option} {value!r}: output step {step:g} s must be at least "
+                         f"t_end / {OUTPUTS_MAX:g} = {t_end / OUTPUTS_MAX:g} s")
+    return t_end, step
 
 
 def _simulate(args) -> int:
-    model, settings = io.load_model(args.model)
-    t_end = args.t_end if args.t_end is not None else settings.t_end
-    step = args.output_step if args.output_step is not None else settings.output_step
-    if t_end is None or step is None:
-        raise CommandError(f"{args.model}: [simulation] needs 't_end' and 'output_step' (or --t-end, "
-                           f"--output-step)")
-    state = assemble(model)
-    result = simulate(model, t_end, step, rtol=args.rtol or settings.rtol, atol=args.atol or settings.atol,
-                      method=Method(args.method) if args.method else settings.method,
+    from mbsim import io
+    from mbsim.integrate import Method, simulate
+    model_path = Path(args.model)
+    out = common.output_file(args.out, "--out")
+    summary_path = common.output_file(out.with_suffix(".json"), "--out (its .json summary)")
+    common.distinct_outputs({"the model file": model_path, "--out": out,
+                             "the run summary (--out with suffix .json)": summary_path})
+    model, settings = io.load_model(model_path)
+    t_end, step = _times(args, settings, model_path)
+    rtol = args.rtol if args.rtol is not None else settings.rtol
+    atol = args.atol if args.atol is not None else settings.atol
+    method = Method(args.method) if args.method is not None else settings.method
+    state = _assembled(model, settings, model_path)
+    result = simulate(model, t_end, step, rtol=rtol, atol=atol, method=method,
                       max_step=settings.max_step, state=state, progress=not args.quiet)
-    out = Path(args.out)
     io.write_result_csv(out, model, result)
-    doc = summary(args.model, result)
-    io.write_json(out.with_suffix(".json"), doc)
-    print(f"{args.model}: {'completed' if result.success else 'FAILED'} to t = {doc['t_end']:.6g} s; "
+    doc = io.run_summary(model_path, result, rtol=rtol, atol=atol, max_step=settings.max_step)
+    io.write_json(summary_path, doc)
+    print(f"{model_path}: {'completed' if result.success else 'FAILED'} to t = {doc['t_end']:.6g} s; "
           f"steps {doc['steps']}, rejected {doc['rejected_steps']}, evaluations "
           f"{doc['function_evaluations']}, wall {doc['wall_time_s']:.3f} s, largest violation "
           f"position {doc['max_position_violation']:.3g}, velocity {doc['max_velocity_violation']:.3g}; "
-          f"wrote {out} and {out.with_suffix('.json')}")
+          f"wrote {out} and {summary_path}")
     if not result.success:
-        raise CommandError(f"{args.model}: {result.message}; last good state in "
-                           f"{out.with_suffix('.json')} (key last_state), results up to then in {out}")
-    return 0
+        print(f"{PROG}: error: {model_path}: {result.message}; last good state in {summary_path} "
+              f"(key last_state), results up to then in {out}", file=sys.stderr)
+        return common.EXIT_FAILED
+    return common.EXIT_OK
 
 
-def describe_text(model) -> str:
-    """Bodies, joints, constraint count, degrees of freedom and bushings of a model."""
-    eq = equations(model)
-    lines = [f"bodies ({model.n_bodies}):"]
-    for b in model.bodies:
-        lines.append(f"  {b.name}: mass {b.inertia.mass:g} kg, CoM {np.round(b.position, 6).tolist()} m")
-    lines.append(f"joints ({len(model.joints)}):")
-    for j in model.joints:
-        n_eq = next(s.n_eq for s in model.joint_sets if j.name in s.names)
-        lines.append(f"  {j.name}: {j.kind.value} {j.bodies[0]} -> {j.bodies[1]} ({n_eq} equations)")
-    state = assemble(model)
-    dof = null_basis(eq, state.q, state.t).shape[1]
-    lines.append(f"constraints: {eq.nc}; degrees of freedom: {dof} (6 x {model.n_bodies} - rank)")
-    lines.append(f"bushings ({len(model.bushing_info)}):")
-    for b in model.bushing_info:
-        lines.append(f"  {b.name}: {b.kind.value} {b.bodies[0]} -> {b.bodies[1]}")
-    return "\n".join(lines)
+def _generic(args) -> None:
+    if args.joints is not None:
+        raise InputError(f"--joints {args.joints}: applies to vehicle files only; {args.model} "
+                         f"is a model file")
 
 
 def _describe(args) -> int:
     vehicle = _vehicle_cli()
     if vehicle is not None and vehicle.handles(args.model):
         return vehicle.describe(args)
-    model, _ = io.load_model(args.model)
-    print(describe_text(model))
-    return 0
-
-
-def modes_document(model, equilibrium) -> dict:
-    """Modes about a static equilibrium as a JSON document."""
-    lin = linearize(model, equilibrium.state)
-    modes = []
-    for m in lin.modes:
-        shape = {b: {"translation": m.shape[k, :3].real.tolist(), "rotation": m.shape[k, 3:].real.tolist()}
-                 for k, b in enumerate(model.body_names)}
-        modes.append({"frequency_Hz": m.frequency_Hz, "damping_ratio": m.damping_ratio,
-                      "damped_frequency_Hz": m.damped_frequency_Hz, "shape": shape})
-    return {"degrees_of_freedom": int(lin.basis.shape[1]), "real_eigenvalues": lin.n_real,
-            "equilibrium_residual": equilibrium.residual, "modes": modes}
+    _generic(args)
+    from mbsim import io
+    from mbsim.describe import describe_text
+    model, settings = io.load_model(args.model)
+    print(describe_text(model, _assembled(model, settings, Path(args.model))))
+    return common.EXIT_OK
 
 
 def _modes(args) -> int:
+    common.output_file(args.out, "--out")
     vehicle = _vehicle_cli()
     if vehicle is not None and vehicle.handles(args.model):
         return vehicle.modes(args)
-    model, _ = io.load_model(args.model)
-    doc = modes_document(model, static_equilibrium(model))
+    _generic(args)
+    import numpy as np
+
+    from mbsim import io
+    from mbsim.describe import modes_document, modes_variant
+    from mbsim.state import State
+    from mbsim.statics import static_equilibrium
+    model, settings = io.load_model(args.model)
+    state = _assembled(model, settings, Path(args.model))
+    rest = State(state.t, state.q, np.zeros_like(state.u))
+    doc = modes_document(args.model, [modes_variant(model, static_equilibrium(model, rest))])
     io.write_json(args.out, doc)
-    for m in doc["modes"]:
+    for m in doc["variants"][0]["modes"]:
         print(f"{m['frequency_Hz']:10.4f} Hz  damping ratio {m['damping_ratio']:.4f}")
     print(f"wrote {args.out}")
-    return 0
+    return common.EXIT_OK
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mbsim", description="3-D rigid multibody solver")
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("simulate", help="integrate a model file, write RESULT.csv and RESULT.json")
-    s.add_argument("model")
-    s.add_argument("--out", required=True, help="result CSV (summary goes next to it as .json)")
-    s.add_argument("--t-end", type=float, help="end time (s), overrides [simulation] t_end")
-    s.add_argument("--output-step", type=float, help="output step (s)")
-    s.add_argument("--rtol", type=float)
-    s.add_argument("--atol", type=float)
-    s.add_argument("--method", choices=[m.value for m in Method])
+MODEL_HELP = "model file (TOML; keys in docs/keys/model.md); vehicle files (with [vehicle]) too"
+JOINTS_HELP = "vehicle files only: the variant, ideal or bushing (default: both)"
+
+
+def parser() -> common.ArgumentParser:
+    p = common.ArgumentParser(
+        prog=PROG, description="3-D rigid multibody solver (SI units in files and results)",
+        epilog="example:\n  python -m mbsim simulate model.toml --out results/run.csv\n"
+               "  python -m mbsim simulate --help")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser(
+        "simulate", help="integrate a model file; write RESULT.csv and RESULT.json",
+        description="Assemble the initial state, integrate, and write the outputs (SI units) to "
+                    "RESULT.csv and the run summary (integrator, tolerances, steps, largest "
+                    "constraint violations, last state) to RESULT.json next to it. Options "
+                    "override the model file's [simulation] table.",
+        epilog="example:\n  python -m mbsim simulate chain.toml --out results/chain.csv "
+               "--t-end 2 --rtol 1e-4 --atol 1e-6")
+    s.add_argument("model", help=MODEL_HELP)
+    s.add_argument("--out", required=True, metavar="RESULT.csv",
+                   help="result CSV; the summary goes to the same name with suffix .json")
+    s.add_argument("--t-end", type=common.bounded(float, gt=0, le=T_END_MAX_S, unit="s"), metavar="S",
+                   help=f"end time, s, at most {T_END_MAX_S:g} (default: [simulation] t_end)")
+    s.add_argument("--output-step", type=common.bounded(float, gt=0, le=T_END_MAX_S, unit="s"),
+                   metavar="S", help=f"output step, s, at least t_end / {OUTPUTS_MAX:g} "
+                                     f"(default: [simulation] output_step)")
+    s.add_argument("--rtol", type=common.bounded(float, gt=0, le=RTOL_MAX), metavar="R",
+                   help=f"relative tolerance, in (0, {RTOL_MAX:g}] (default: [simulation] rtol, "
+                        f"else 1e-6)")
+    s.add_argument("--atol", type=common.bounded(float, gt=0, le=ATOL_MAX), metavar="A",
+                   help=f"absolute tolerance, SI units of each state component, in (0, {ATOL_MAX:g}] "
+                        f"(default: [simulation] atol, else 1e-8)")
+    s.add_argument("--method", choices=METHODS,
+                   help="integrator (default: [simulation] method, else radau5)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_simulate)
-    d = sub.add_parser("describe", help="bodies, joints, constraints, DOF, bushings")
-    d.add_argument("model")
-    d.add_argument("--joints", choices=["ideal", "bushing"], help="vehicle variant (vehicle files)")
+    d = sub.add_parser(
+        "describe", help="list bodies, joints, constraints, degrees of freedom, bushings",
+        description="Print the bodies (mass kg, CoM m), joints, number of constraint equations, "
+                    "degrees of freedom and bushings of a model.",
+        epilog="example:\n  python -m mbsim describe chain.toml\n"
+               "  python -m mbsim describe data/vehicle/small_car.toml --joints bushing")
+    d.add_argument("model", help=MODEL_HELP)
+    d.add_argument("--joints", choices=["ideal", "bushing"], help=JOINTS_HELP)
     d.set_defaults(func=_describe)
-    m = sub.add_parser("modes", help="modes about static equilibrium")
-    m.add_argument("model")
-    m.add_argument("--out", required=True)
-    m.add_argument("--joints", choices=["ideal", "bushing"], help="vehicle variant (vehicle files)")
+    m = sub.add_parser(
+        "modes", help="modes about the static equilibrium; write MODES.json",
+        description="Find the static equilibrium, linearise about it and write the modes "
+                    "(natural and damped frequency Hz, damping ratio, shape: translations m "
+                    "global, rotations rad body axes, largest component 1) to MODES.json.",
+        epilog="example:\n  python -m mbsim modes chain.toml --out results/modes.json")
+    m.add_argument("model", help=MODEL_HELP)
+    m.add_argument("--out", required=True, metavar="MODES.json", help="modes JSON file")
+    m.add_argument("--joints", choices=["ideal", "bushing"], help=JOINTS_HELP)
     m.set_defaults(func=_modes)
     vehicle = _vehicle_cli()
     if vehicle is not None:
@@ -166,13 +209,20 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def _command(argv) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except CommandError as exc:
-        print(f"mbsim: error: {exc}", file=sys.stderr)
-    except ERRORS as exc:
+    except Exception as exc:
         text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"mbsim: error: {text}", file=sys.stderr)
-    return 2
+        if isinstance(exc, _loaded(INPUT_ERRORS)):
+            raise InputError(text) from None
+        if isinstance(exc, _loaded(FAILURES)):
+            print(f"{PROG}: error: {text}", file=sys.stderr)
+            return common.EXIT_FAILED
+        raise
+
+
+def main(argv=None) -> int:
+    """Run ``mbsim`` with ``argv`` (default: the process's arguments); return the exit status."""
+    return common.run(PROG, lambda: _command(argv))

@@ -1,151 +1,139 @@
-"""Model files (TOML) in, result files (CSV, JSON) out. The schema: ``docs/mbsim-model.md``.
+"""Model files (TOML) in, result files (CSV, JSON) out. The schema: :mod:`mbsim.modelfile`
+(key table ``docs/keys/model.md``; guide ``docs/mbsim-model.md``).
 
-The loader maps every ``[[body]]``, ``[[joint]]``, ``[[bushing]]`` and ``[[force]]`` table onto the
-builder method of the same name with the same keys, so files and Python models use one
-vocabulary. Unknown keys are errors listing the valid ones; every error is a
+A model file is validated against the schema first (every error one line naming the file, the key
+and the value), then its body names are checked, and then every ``[[body]]``, ``[[joint]]``,
+``[[bushing]]`` and ``[[force]]`` table is handed to the builder method of the same name with the
+same keys, so files and Python models use one vocabulary. Every error is a
 :class:`ModelFileError` whose message starts with the file name.
 """
 
 from __future__ import annotations
 
 import csv
-import inspect
 import io as _io
 import json
-import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import msgspec
 import numpy as np
 
 from bushride.atomic import write_text_atomic
+from bushride.schema import InputError, decode, read_toml
 from mbsim import bushings, rotations
-from mbsim.integrate import DEFAULT_ATOL, DEFAULT_RTOL, Method, SimulationResult
-from mbsim.model import Model, ModelBuilder, ModelError
+from mbsim.integrate import Method, SimulationResult
+from mbsim.model import GROUND, Model, ModelBuilder, ModelError
+from mbsim.modelfile import ModelFile, Simulation
 
-TOP_LEVEL = ("model", "body", "joint", "bushing", "force", "simulation")
-MODEL_KEYS = ("gravity",)
-SIMULATION_KEYS = ("t_end", "output_step", "rtol", "atol", "method", "max_step")
 BODY_COLUMNS = ("x", "y", "z", "e0", "e1", "e2", "e3", "vx", "vy", "vz", "wx", "wy", "wz",
                 "ax", "ay", "az")
 
 
-class ModelFileError(ValueError):
+class ModelFileError(InputError):
     """A model file that cannot be read; the message names the file, the element and the key."""
+
+
+_DEFAULT = Simulation()
 
 
 @dataclass(frozen=True)
 class Settings:
-    """``[simulation]``: end time and output step (s), tolerances, integrator, largest step (s)."""
+    """``[simulation]``: end time and output step (s), tolerances, integrator, largest step (s),
+    and what to do with redundant joint equations (``"remove"`` or ``"error"``)."""
 
     t_end: float | None = None
     output_step: float | None = None
-    rtol: float = DEFAULT_RTOL
-    atol: float = DEFAULT_ATOL
-    method: Method = Method.RADAU5
+    rtol: float = _DEFAULT.rtol
+    atol: float = _DEFAULT.atol
+    method: Method = Method(_DEFAULT.method)
     max_step: float | None = None
-
-
-def _keys(method, exclude=("self",)):
-    return tuple(p for p in inspect.signature(method).parameters if p not in exclude)
-
-
-def _check_keys(path, where, table, valid):
-    if not isinstance(table, dict):
-        raise ModelFileError(f"{path}: {where} must be a table")
-    for key in table:
-        if key not in valid:
-            raise ModelFileError(f"{path}: {where}: key {key!r} unknown; valid: {', '.join(valid)}")
-
-
-def _settings(path, table) -> Settings:
-    _check_keys(path, "[simulation]", table, SIMULATION_KEYS)
-    out = {}
-    for key in ("t_end", "output_step", "rtol", "atol", "max_step"):
-        if key in table:
-            value = table[key]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or not value > 0:
-                raise ModelFileError(f"{path}: [simulation] key {key!r} must be a positive number, "
-                                     f"got {value!r}")
-            out[key] = float(value)
-    if "method" in table:
-        try:
-            out["method"] = Method(table["method"])
-        except ValueError:
-            raise ModelFileError(f"{path}: [simulation] key 'method' = {table['method']!r} unknown; "
-                                 f"valid: {', '.join(m.value for m in Method)}") from None
-    return Settings(**out)
-
-
-def model_from_dict(doc: dict, path: str | os.PathLike = "<model>",
-                    base_dir: str | os.PathLike | None = None) -> tuple[Model, Settings]:
-    """Build the model and settings from a parsed TOML document (see :func:`load_model`)."""
-    path = Path(path)
-    base_dir = path.parent if base_dir is None else Path(base_dir)
-    for key in doc:
-        if key not in TOP_LEVEL:
-            raise ModelFileError(f"{path}: top-level key {key!r} unknown; valid: {', '.join(TOP_LEVEL)}")
-    model_table = doc.get("model", {})
-    _check_keys(path, "[model]", model_table, MODEL_KEYS)
-    if "gravity" not in model_table:
-        raise ModelFileError(f"{path}: [model] needs key 'gravity' (m/s², global)")
-    try:
-        builder = ModelBuilder(model_table["gravity"], base_dir=base_dir)
-        for section, method in (("body", builder.body), ("joint", builder.joint),
-                                ("bushing", None), ("force", None)):
-            tables = doc.get(section, [])
-            if not isinstance(tables, list):
-                raise ModelFileError(f"{path}: {section!r} must be an array of tables [[{section}]]")
-            for k, table in enumerate(tables):
-                where = f"[[{section}]] #{k + 1}"
-                if not isinstance(table, dict) or "name" not in table:
-                    raise ModelFileError(f"{path}: {where} needs key 'name'")
-                where = f"{section} {table['name']!r}"
-                if section in ("body", "joint"):
-                    _check_keys(path, where, table, _keys(method))
-                    method(**table)
-                elif section == "bushing":
-                    _add_bushing(path, where, builder, table)
-                else:
-                    if "type" not in table:
-                        raise ModelFileError(f"{path}: {where} needs key 'type'")
-                    builder.force(**table)
-        model = builder.build()
-    except ModelError as exc:
-        raise ModelFileError(f"{path}: {exc}") from None
-    except TypeError as exc:
-        raise ModelFileError(f"{path}: {exc}") from None
-    return model, _settings(path, doc.get("simulation", {}))
-
-
-def _add_bushing(path, where, builder, table):
-    if "type" not in table:
-        raise ModelFileError(f"{path}: {where} needs key 'type'")
-    try:
-        kind = bushings.BushingType(table["type"])
-    except ValueError:
-        raise ModelFileError(f"{path}: {where}: type {table['type']!r} unknown; valid: "
-                             f"{', '.join(t.value for t in bushings.BushingType)}") from None
-    fixed = tuple(k for k in _keys(builder.bushing) if k != "components")
-    _check_keys(path, where, table, fixed + bushings.COMPONENTS[kind])
-    builder.bushing(**table)
+    redundant: str = _DEFAULT.redundant
 
 
 def load_model(path: str | os.PathLike) -> tuple[Model, Settings]:
     """Read a model file; table paths are relative to its folder. Raises ModelFileError."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ModelFileError(f"{path}: model file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"{path}: cannot read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{path}: not valid TOML ({exc})") from None
-    return model_from_dict(doc, path)
+        doc, _ = read_toml(path)
+        spec = decode(doc, ModelFile, path)
+    except InputError as exc:
+        raise ModelFileError(str(exc)) from None
+    _check_names(spec, path)
+    builder = ModelBuilder(spec.model.gravity, base_dir=path.parent)
+    try:
+        for body in spec.body:
+            builder.body(**_given(body))
+        for joint in spec.joint:
+            builder.joint(**_given(joint))
+        for bushing in spec.bushing:
+            builder.bushing(**_given(bushing))
+        for force in spec.force:
+            builder.force(**_given(force))
+        model = builder.build()
+    except ModelError as exc:
+        raise ModelFileError(f"{path}: {exc}") from None
+    sim = spec.simulation
+    return model, Settings(sim.t_end, sim.output_step, sim.rtol, sim.atol, Method(sim.method),
+                           sim.max_step, sim.redundant)
+
+
+def _given(item):
+    """A validated item as builder keywords: the keys given (None = not given), tables as dicts."""
+    if isinstance(item, msgspec.Struct):
+        return {key: _given(value) for key in item.__struct_fields__
+                if (value := getattr(item, key)) is not None}
+    return item
+
+
+def _check_names(spec: ModelFile, path: Path) -> None:
+    """Names unique; every body named by a joint, bushing or force declared."""
+    seen = {GROUND}
+    for section in ("body", "joint", "bushing", "force"):
+        for k, item in enumerate(getattr(spec, section)):
+            if item.name in seen:
+                raise ModelFileError(f"{path}: key '{section}[#{k + 1}].name' = {item.name!r}: "
+                                     f"used twice (names are unique across bodies, joints, "
+                                     f"bushings and forces; '{GROUND}' is reserved)")
+            seen.add(item.name)
+    valid = (GROUND,) + tuple(b.name for b in spec.body)
+    refs = [(f"{s}[\"{item.name}\"].bodies", item.bodies)
+            for s in ("joint", "bushing", "force") for item in getattr(spec, s)
+            if item.bodies is not None]
+    refs += [(f"force[\"{f.name}\"].body", (f.body,)) for f in spec.force if f.body is not None]
+    for key, names in refs:
+        shown = list(names) if len(names) > 1 else names[0]
+        unknown = [n for n in names if n not in valid]
+        if unknown:
+            raise ModelFileError(f"{path}: key '{key}' = {shown!r}: unknown body {unknown[0]!r}; "
+                                 f"valid: {', '.join(valid)}")
+        if len(names) == 2 and names[0] == names[1]:
+            raise ModelFileError(f"{path}: key '{key}' = {shown!r}: connects body {names[0]!r} "
+                                 f"to itself")
+
+
+def run_summary(model_path: str | os.PathLike, result: SimulationResult, *, rtol: float,
+                atol: float, max_step: float | None) -> dict:
+    """The run summary written next to the result CSV: outcome, integrator and tolerances, work,
+    largest constraint violations, energies (J) and the last state (SI)."""
+    s = result.stats
+    final = result.final
+    t_start = float(result.times[0])
+    return {
+        "model": str(model_path), "success": result.success, "message": result.message,
+        "method": s.method, "rtol": rtol, "atol": atol, "max_step": max_step,
+        "t_start": t_start, "t_end": float(final.t),
+        "outputs": int(result.times.size), "steps": s.steps, "rejected_steps": s.rejected_steps,
+        "function_evaluations": s.function_evaluations,
+        "jacobian_evaluations": s.jacobian_evaluations, "lu_decompositions": s.lu_decompositions,
+        "wall_time_s": s.wall_time_s,
+        "simulated_per_wall": (final.t - t_start) / s.wall_time_s if s.wall_time_s > 0 else None,
+        "max_position_violation": s.max_position_violation,
+        "max_velocity_violation": s.max_velocity_violation,
+        "energy_initial_J": float(result.energy[0]), "energy_final_J": float(result.energy[-1]),
+        "last_state": {"t": final.t, "q": final.q.tolist(), "u": final.u.tolist()},
+    }
 
 
 def result_columns(model: Model) -> list[str]:

@@ -84,6 +84,7 @@ def test_simulate_writes_the_listed_columns_and_summary(model, tmp_path, capsys)
     assert np.allclose(data["energy"][0], 0.5 * 0.25 + 0.5 * 1e-4, atol=1e-12)   # ½mv² + ½J_zω², V = 0
     assert np.all(np.diff(data["energy"]) < 1e-9)                                  # damped, no input
     summary = json.loads(out.with_suffix(".json").read_text())
+    assert (summary["rtol"], summary["atol"], summary["method"], summary["max_step"]) == (1e-6, 1e-8, "radau5", None)
     for key in ("steps", "rejected_steps", "function_evaluations", "wall_time_s",
                 "max_position_violation", "max_velocity_violation"):
         assert key in summary
@@ -98,8 +99,13 @@ def test_describe_and_modes(model, tmp_path, capsys):
     out = tmp_path / "modes.json"
     assert main(["modes", str(model), "--out", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert doc["degrees_of_freedom"] == 3 and len(doc["modes"]) >= 1
-    assert all(m["frequency_Hz"] > 0 and "rod1" in m["shape"] for m in doc["modes"])
+    assert doc["model"] == str(model) and len(doc["variants"]) == 1
+    variant = doc["variants"][0]
+    assert variant["joints"] is None and variant["degrees_of_freedom"] == 3 and len(variant["modes"]) >= 1
+    assert set(variant) == {"joints", "degrees_of_freedom", "real_eigenvalues", "equilibrium_residual", "modes"}
+    for m in variant["modes"]:
+        assert m["frequency_Hz"] > 0 and m["label"] is None and set(m["shape"]) == {"rod1"}
+        assert m["damped_frequency_Hz"] == pytest.approx(m["frequency_Hz"] * (1 - m["damping_ratio"] ** 2) ** 0.5)
 
 
 @pytest.mark.parametrize("text", [MODEL.replace("mass = 1.0", "mass = 0.0"),
@@ -146,7 +152,7 @@ def test_integrator_failure_keeps_results_and_reports_time(tmp_path, capsys):
     path = tmp_path / "fail.toml"
     path.write_text(textwrap.dedent(text))
     out = tmp_path / "fail.csv"
-    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) == 2
+    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) == 1       # a computation failed
     err = capsys.readouterr().err.strip()
     assert re.search(r"integrator failed at t = 0\.(09|1)", err) and "\n" not in err   # rope taut at 0.1 s
     data = read_result_csv(out)
@@ -154,3 +160,50 @@ def test_integrator_failure_keeps_results_and_reports_time(tmp_path, capsys):
     assert np.allclose(data["bob.x"], 5.0 * data["time"], atol=1e-6)
     summary = json.loads(out.with_suffix(".json").read_text())
     assert not summary["success"] and len(summary["last_state"]["q"]) == 1
+
+
+def test_options_override_the_file_and_are_recorded(model, tmp_path, capsys):
+    out = tmp_path / "run"                                        # no suffix: summary run.json
+    assert main(["simulate", str(model), "--out", str(out), "--quiet", "--t-end", "0.02",
+                 "--output-step", "0.005", "--rtol", "1e-4", "--atol", "1e-6", "--method", "sdirk3"]) == 0
+    summary = json.loads((tmp_path / "run.json").read_text())
+    assert (summary["rtol"], summary["atol"], summary["method"]) == (1e-4, 1e-6, "sdirk3")
+    assert summary["t_end"] == pytest.approx(0.02) and summary["outputs"] == 5
+    assert np.allclose(read_result_csv(out)["time"], [0.0, 0.005, 0.01, 0.015, 0.02])
+
+
+def test_interrupt_exits_130_and_keeps_earlier_results(model, tmp_path, capsys, monkeypatch):
+    import mbsim.integrate
+
+    out = tmp_path / "result.csv"
+    assert main(["simulate", str(model), "--out", str(out), "--quiet"]) == 0
+    before = out.read_bytes(), out.with_suffix(".json").read_bytes()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mbsim.integrate, "simulate", interrupted)
+    capsys.readouterr()
+    assert main(["simulate", str(model), "--out", str(out), "--quiet"]) == 130
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "mbsim: interrupted; results written before the interruption are intact"]
+    assert (out.read_bytes(), out.with_suffix(".json").read_bytes()) == before
+
+
+@pytest.mark.parametrize("command, units", [
+    ("simulate", ["end time, s", "output step, s", "relative tolerance", "default: [simulation] rtol, else 1e-6"]),
+    ("describe", ["mass kg, CoM m"]),
+    ("modes", ["Hz", "rotations rad body axes"]),
+])
+def test_help_states_units_defaults_and_an_example(command, units, capsys):
+    with pytest.raises(SystemExit) as done:
+        main([command, "--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: None)" not in text and f"example: python -m mbsim {command} " in text
+    assert all(u in text for u in units), units
+
+
+def test_joints_option_is_refused_for_a_generic_model(model, capsys):
+    assert main(["describe", str(model), "--joints", "ideal"]) == 2
+    assert "--joints ideal: applies to vehicle files only" in capsys.readouterr().err

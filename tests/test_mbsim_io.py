@@ -263,28 +263,47 @@ position = [0.0, 0.0, 0.0]
 
 
 @pytest.mark.parametrize("extra, match", [
-    ("[[joint]]\nname = 'j'\ntype = 'spherical'\nbodies = ['ground', 'zz']\npoint = [0, 0, 0]", "unknown body 'zz'"),
-    ("[[body]]\nname = 'a'\nmass = 1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]", "duplicate name"),
-    ("[[body]]\nname = 'b'\nmass = -1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]", "body 'b': mass must be positive"),
-    ("[[body]]\nname = 'b'\nmass = 1.0\ninertia = [1, -1, 1]\nposition = [0, 0, 0]", "body 'b': inertia not positive definite"),
+    ("[[joint]]\nname = 'j'\ntype = 'spherical'\nbodies = ['ground', 'zz']\npoint = [0, 0, 0]",
+     r'''key 'joint\["j"\].bodies' = \['ground', 'zz'\]: unknown body 'zz'; valid: ground, a'''),
+    ("[[body]]\nname = 'a'\nmass = 1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]",
+     r"key 'body\[#2\].name' = 'a': used twice"),
+    ("[[body]]\nname = 'b'\nmass = -1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]",
+     r'''key 'body\["b"\].mass' = -1.0: must be > 0'''),
+    ("[[body]]\nname = 'b'\nmass = 1.0\ninertia = [[1, 0, 0], [0, -1, 0], [0, 0, 1]]\nposition = [0, 0, 0]",
+     "body 'b': inertia not positive definite"),
+    ("[[body]]\nname = 'b'\nmass = 1.0\ninertia = [1, [1, 0, 0], 1]\nposition = [0, 0, 0]",
+     r'''key 'body\["b"\].inertia' = \[1, \[1, 0, 0\], 1\]: must be 3 numbers or 3 rows'''),
     ("[[body]]\nname = 'b'\nmass = 1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]\norientation = [1, 1, 0, 0]",
      "body 'b': orientation must be unit"),
     ("[[joint]]\nname = 'j'\ntype = 'revolute'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\naxis = [0, 0, 0]",
      "joint 'j': axis has zero length"),
-    ("[[joint]]\nname = 'j'\ntype = 'hinge'\nbodies = ['ground', 'a']", "type 'hinge' unknown; valid: spherical"),
+    ("[[joint]]\nname = 'j'\ntype = 'hinge'\nbodies = ['ground', 'a']",
+     r'''key 'joint\["j"\].type' = 'hinge': is not valid; valid: cylindrical, distance, driver'''),
+    ("[[joint]]\nname = 'j'\ntype = 'universal'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\naxis = [1, 0, 0]",
+     r'''key 'joint\["j"\].axis_j': a universal joint needs this key'''),
     ("[[body]]\nname = 'b'\nmass = 1.0\ninertia = [1, 1, 1]\nposition = [0, 0, 0]\ncolour = 'red'",
-     "key 'colour' unknown; valid: name, mass, inertia"),
+     r'''key 'body\["b"\].colour' = 'red': is not a valid key; valid: name, mass, inertia'''),
     ("[[bushing]]\nname = 'k'\ntype = 'revolute'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\naxis = [0, 0, 0]\n"
      "radial = { stiffness = 1.0 }\naxial = { stiffness = 1.0 }\nangular = { stiffness = 1.0 }", "bushing 'k'.*axis"),
     ("[[bushing]]\nname = 'k'\ntype = 'spherical'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\nradial = { table = 'no.json' }",
      "bushing 'k', key 'radial'.*not found"),
-    ("[[bushing]]\nname = 'k'\ntype = 'spherical'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\naxial = { stiffness = 1.0 }",
-     "key 'axial' unknown"),
+    ("[[bushing]]\nname = 'k'\ntype = 'spherical'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\nradial = { stiffness = 1.0 }\n"
+     "axial = { stiffness = 1.0 }", r'''key 'bushing\["k"\].axial' = \{'stiffness': 1.0\}: is not a component'''),
+    ("[[bushing]]\nname = 'k'\ntype = 'general'\nbodies = ['ground', 'a']\npoint = [0, 0, 0]\naxis = [0, 0, 1]\n"
+     + "\n".join(f"{c} = {{ stiffness = 1.0 }}" for c in ("x", "y", "z", "rx", "ry", "rz")),
+     r'''key 'bushing\["k"\].x_axis': a general bushing needs this key'''),
     ("[[force]]\nname = 's'\ntype = 'spring_damper'\nbodies = ['ground', 'a']\npoint = [0, 0, 1]\npoint_j = [0, 0, 0]\nstiffness = 10.0",
-     "force 's': spring_damper needs key 'free_length'"),
-    ("[simulation]\nmethod = 'euler'", "key 'method' = 'euler' unknown"),
-    ("[simulation]\nt_end = -1.0", "key 't_end' must be a positive number"),
-    ("[output]\nx = 1", "top-level key 'output' unknown; valid: model, body"),
+     r'''key 'force\["s"\].free_length': a spring_damper force needs this key'''),
+    ("[[force]]\nname = 's'\ntype = 'applied_load'\nbody = 'a'\nfree_length = 1.0",
+     r'''key 'force\["s"\].free_length' = 1.0: does not apply to a applied_load force; valid: body, point'''),
+    ("[[force]]\nname = 's'\ntype = 'bump_stop'\nbodies = ['ground', 'a']\npoint = [0, 0, 1]\npoint_j = [0, 0, 0]\n"
+     "contact_length = 0.5\nforce_curve = { x = [0.0, 0.1, 0.05], f = [0.0, 1.0, 2.0] }",
+     r'''key 'force\["s"\].force_curve.x' = \[0.0, 0.1, 0.05\]: must be strictly increasing'''),
+    ("[simulation]\nmethod = 'euler'", r"key 'simulation.method' = 'euler': is not valid; valid: bdf"),
+    ("[simulation]\nt_end = -1.0", r"key 'simulation.t_end' = -1.0: must be > 0"),
+    ("[simulation]\nrtol = '1e-3'", r"key 'simulation.rtol' = '1e-3': expected a number, got a string"),
+    ("[simulation]\nt_end = 10.0\noutput_step = 1e-7", r"key 'simulation.output_step' = 1e-07: must be at least"),
+    ("[output]\nx = 1", r"key 'output' = \{'x': 1\}: is not a valid key; valid: model, body"),
 ])
 def test_bad_input_names_file_element_and_key(tmp_path, extra, match):
     path = _write(tmp_path, BASE + "\n" + extra + "\n")
@@ -296,5 +315,30 @@ def test_bad_input_names_file_element_and_key(tmp_path, extra, match):
 def test_missing_file_and_bad_toml(tmp_path):
     with pytest.raises(ModelFileError, match="not found"):
         load_model(tmp_path / "nope.toml")
-    with pytest.raises(ModelFileError, match="not valid TOML"):
+    with pytest.raises(ModelFileError, match="not a valid TOML file"):
         load_model(_write(tmp_path, "[model\n"))
+
+
+def test_schema_tables_agree_with_the_builder():
+    from bushride.schema import decode
+    from bushride.table import ROTATION_CASES, TRANSLATION_CASES
+    from mbsim import modelfile
+    from mbsim.joints.types import JOINT_KINDS
+    from mbsim.model import _FORCE_KEYS, DEFAULT_BUSHING_DAMPING
+    from mbsim.motion import MOTIONS
+    assert modelfile.JOINT_KEYS == {t.value: (k.required, k.optional) for t, k in JOINT_KINDS.items()}
+    assert modelfile.BUSHING_COMPONENTS == {t.value: c for t, c in bushings.COMPONENTS.items()}
+    assert modelfile.FORCE_KEYS == _FORCE_KEYS
+    assert modelfile.METHODS == tuple(m.value for m in Method)
+    assert set(modelfile.MOTION_KEYS) == set(MOTIONS)
+    assert modelfile.Bushing(name="k", type="spherical", bodies=("ground", "a"), point=(0, 0, 0),
+                             radial=modelfile.Component(stiffness=1.0)).damping == DEFAULT_BUSHING_DAMPING
+    for case in TRANSLATION_CASES + ROTATION_CASES:                 # every load case is accepted
+        assert decode({"table": "t.json", "case": case}, modelfile.Component, "f").case == case
+
+
+@pytest.mark.parametrize("table, expected", [("", "remove"), ("[simulation]\nredundant = 'error'", "error")])
+def test_redundant_setting(tmp_path, table, expected):
+    _, settings = load_model(_write(tmp_path, BASE + "\n" + table + "\n"))
+    assert settings.redundant == expected and settings.method is Method.RADAU5
+    assert (settings.rtol, settings.atol, settings.t_end, settings.max_step) == (1e-6, 1e-8, None, None)

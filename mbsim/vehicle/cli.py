@@ -93,7 +93,7 @@ def _ride(args) -> int:
 
 
 def describe(args) -> int:
-    from mbsim.cli import describe_text
+    from mbsim.describe import describe_text
     from mbsim.vehicle.build import build_vehicle
     from mbsim.vehicle.modes import FLAT
     car = read_vehicle(args.model)
