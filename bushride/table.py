@@ -20,10 +20,10 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from bushride.atomic import write_text_atomic
 
@@ -54,8 +54,6 @@ class StiffnessLaw:
     x: np.ndarray
     f: np.ndarray
     k: np.ndarray
-    _spline: CubicHermiteSpline = field(init=False, repr=False, compare=False)
-    _antiderivative: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         x, f, k = (np.asarray(a, dtype=float) for a in (self.x, self.f, self.k))
@@ -70,12 +68,20 @@ class StiffnessLaw:
         for name, a in (("x", x), ("f", f), ("k", k)):
             a.setflags(write=False)
             object.__setattr__(self, name, a)
-        xs = np.concatenate([-x[:0:-1], x])
-        fs = np.concatenate([-f[:0:-1], f])
-        ks = np.concatenate([k[:0:-1], k])
-        spline = CubicHermiteSpline(xs, fs, ks, extrapolate=False)
-        object.__setattr__(self, "_spline", spline)
-        object.__setattr__(self, "_antiderivative", spline.antiderivative())
+
+    @cached_property
+    def _spline(self):
+        # made on first evaluation in Python: the compiled kernels use the knots, and importing
+        # scipy.interpolate costs a command that evaluates no law ~0.3 s
+        from scipy.interpolate import CubicHermiteSpline
+        xs = np.concatenate([-self.x[:0:-1], self.x])
+        fs = np.concatenate([-self.f[:0:-1], self.f])
+        ks = np.concatenate([self.k[:0:-1], self.k])
+        return CubicHermiteSpline(xs, fs, ks, extrapolate=False)
+
+    @cached_property
+    def _antiderivative(self):
+        return self._spline.antiderivative()
 
     @classmethod
     def linear(cls, stiffness: float, reach: float = 1.0) -> "StiffnessLaw":

@@ -152,7 +152,11 @@ MODEL_HELP = "model file (TOML; keys in docs/keys/model.md); vehicle files (with
 JOINTS_HELP = "vehicle files only: the variant, ideal or bushing (default: both)"
 
 
-def parser() -> common.ArgumentParser:
+GENERIC_COMMANDS = ("simulate", "describe", "modes")
+
+
+def parser(vehicle: bool = True) -> common.ArgumentParser:
+    """The command-line parser; with ``vehicle`` the vehicle's subcommands too (if installed)."""
     p = common.ArgumentParser(
         prog=PROG, description="3-D rigid multibody solver (SI units in files and results)",
         epilog="example:\n  python -m mbsim simulate model.toml --out results/run.csv\n"
@@ -203,14 +207,18 @@ def parser() -> common.ArgumentParser:
     m.add_argument("--out", required=True, metavar="MODES.json", help="modes JSON file")
     m.add_argument("--joints", choices=["ideal", "bushing"], help=JOINTS_HELP)
     m.set_defaults(func=_modes)
-    vehicle = _vehicle_cli()
-    if vehicle is not None:
-        vehicle.register(sub)
+    hook = _vehicle_cli() if vehicle else None
+    if hook is not None:
+        hook.register(sub)
     return p
 
 
 def _command(argv) -> int:
-    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    # The vehicle's subcommands are registered only when the command may be one of them: loading
+    # the vehicle's modules (plots, tyres, compiled kernels) costs a generic command ~1 s.
+    args = parser(vehicle=command not in GENERIC_COMMANDS).parse_args(argv)
     try:
         return args.func(args)
     except Exception as exc:

@@ -24,7 +24,6 @@ import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.integrate
 from tqdm import tqdm
 
 from mbsim import rotations
@@ -49,8 +48,8 @@ class Method(enum.Enum):
     RK45 = "rk45"
 
 
-_SCIPY = {Method.RADAU: scipy.integrate.Radau, Method.BDF: scipy.integrate.BDF,
-          Method.DOP853: scipy.integrate.DOP853, Method.RK45: scipy.integrate.RK45}
+_SCIPY = {Method.RADAU: "Radau", Method.BDF: "BDF", Method.DOP853: "DOP853", Method.RK45: "RK45"}
+"""scipy.integrate's solver classes (scipy.integrate, ~0.3 s to import, is loaded only for these)."""
 
 
 @dataclass(frozen=True)
@@ -137,7 +136,9 @@ def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DE
     max_step = np.inf if max_step is None else max_step
     with blas_single_thread():
         if method in _SCIPY:
-            solver = _SCIPY[method](eq.rhs, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step)
+            import scipy.integrate
+            solver = getattr(scipy.integrate, _SCIPY[method])(eq.rhs, t0, y0, t_end, rtol=rtol,
+                                                              atol=atol, max_step=max_step)
         elif method is Method.RADAU5:
             solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                                   schedule=schedule)

@@ -207,3 +207,17 @@ def test_help_states_units_defaults_and_an_example(command, units, capsys):
 def test_joints_option_is_refused_for_a_generic_model(model, capsys):
     assert main(["describe", str(model), "--joints", "ideal"]) == 2
     assert "--joints ideal: applies to vehicle files only" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("code, absent", [
+    ("from mbsim.cli import main\ntry:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass",
+     ["numpy", "numba", "scipy"]),                         # help and bad options answer at once
+    ("import mbsim.io, mbsim.vehicle.output", ["scipy.interpolate", "scipy.integrate", "matplotlib"]),
+])
+def test_commands_load_only_what_they_use(code, absent):
+    import subprocess
+    import sys
+
+    probe = code + "\nimport sys\nprint('loaded:', *[m for m in %r if m in sys.modules])" % absent
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "loaded:"

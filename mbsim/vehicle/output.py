@@ -16,12 +16,15 @@ import json
 import os
 from pathlib import Path
 
-import matplotlib
+from bushride.atomic import atomic_path, write_text_atomic
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 
-from bushride.atomic import atomic_path, write_text_atomic  # noqa: E402
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend, imported when the first plot is made (~0.5 s)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
 
 
 def write_csv(path: str | os.PathLike, columns: dict) -> Path:
@@ -40,6 +43,7 @@ def write_json(path: str | os.PathLike, doc) -> Path:
 
 
 def _save(fig, path):
+    plt = _pyplot()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
@@ -51,6 +55,7 @@ def _label(summary):
 
 def plot_ride(path, columns: dict, summary: dict) -> Path:
     """Chassis vertical displacement, vertical and roll acceleration against time."""
+    plt = _pyplot()
     t = columns["time"]
     fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     ax[0].plot(t, 1e3 * (columns["chassis.z"] - columns["chassis.z"][0]))
@@ -68,6 +73,7 @@ def plot_ride(path, columns: dict, summary: dict) -> Path:
 
 def plot_rb1(path, columns: dict, summary: dict) -> Path:
     """RB1 (left and right) radial and axial deformation (mm) and misalignment (deg) — paper Fig. 14."""
+    plt = _pyplot()
     import numpy as np
     t = columns["time"]
     fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
@@ -88,6 +94,7 @@ def plot_rb1(path, columns: dict, summary: dict) -> Path:
 
 def plot_overlay(path, runs, column: str, ylabel: str, scale: float = 1.0, relative: bool = False) -> Path:
     """One quantity of several runs (``runs``: list of (columns, summary)) on one axis."""
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for cols, summ in runs:
         y = cols[column] - (cols[column][0] if relative else 0.0)
