@@ -17,10 +17,12 @@ The machine may be shared: compare medians of runs made at the same time, and re
 (printed from ``os.getloadavg``) next to them.
 
     .venv/bin/python benchmarks/latency.py [--repeat N] [--only help,chain16,ride]
-        [--chain16 PATH] [--checkout DIR]
+        [--chain16 PATH] [--checkout DIR] [--against DIR]
 
 ``--checkout DIR`` times another checkout of the project (e.g. an older commit made with
 ``git worktree add``) with the same interpreter: its folder goes first on ``PYTHONPATH``.
+``--against DIR`` times a second checkout too, alternating run by run with the first, so that
+both see the same load (before/after comparisons on a busy machine).
 """
 
 from __future__ import annotations
@@ -69,19 +71,26 @@ def main(argv=None) -> int:
     p.add_argument("--only", default=",".join(TARGETS_S), help="comma list of: " + ", ".join(TARGETS_S))
     p.add_argument("--chain16", type=Path, default=DEFAULT_CHAIN16, help="the 16-body chain model")
     p.add_argument("--checkout", type=Path, default=ROOT, help="project checkout to time")
+    p.add_argument("--against", type=Path, help="a second checkout, timed alternately")
     args = p.parse_args(argv)
     names = [n.strip() for n in args.only.split(",")]
+    checkouts = [args.checkout.resolve()] + ([args.against.resolve()] if args.against else [])
     with tempfile.TemporaryDirectory(prefix="mbsim-latency-") as tmp:
         lines = commands(args.chain16.resolve(), Path(tmp))
-        print(f"checkout {args.checkout.resolve()}; load average {os.getloadavg()[0]:.2f}; "
-              f"{args.repeat} runs after one warm-up")
-        print(f"{'command':<8} {'median':>8} {'min':>8} {'target':>8}")
+        print(f"load average {os.getloadavg()[0]:.2f}; {args.repeat} runs after one warm-up")
+        print(f"{'command':<8} {'median':>8} {'min':>8} {'target':>8}  checkout")
         for name in names:
-            wall_time(lines[name], args.checkout)
-            times = [wall_time(lines[name], args.checkout) for _ in range(args.repeat)]
+            times: dict[Path, list[float]] = {c: [] for c in checkouts}
+            for checkout in checkouts:
+                wall_time(lines[name], checkout)
+            for _ in range(args.repeat):
+                for checkout in checkouts:
+                    times[checkout].append(wall_time(lines[name], checkout))
             target = TARGETS_S[name]
-            verdict = "ok" if statistics.median(times) <= target else "over"
-            print(f"{name:<8} {statistics.median(times):7.3f}s {min(times):7.3f}s {target:7.1f}s  {verdict}")
+            for checkout, t in times.items():
+                verdict = "ok" if statistics.median(t) <= target else "over"
+                print(f"{name:<8} {statistics.median(t):7.3f}s {min(t):7.3f}s {target:7.1f}s  "
+                      f"{checkout} ({verdict})")
         print(f"load average {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -93,6 +93,14 @@ Moment = Annotated[float, Meta(ge=-1e9, le=1e9)]
 Stiffness = Annotated[float, Meta(ge=0, le=1e12)]
 CurveValues = Annotated[list[Annotated[float, Meta(ge=-1e12, le=1e12)]], Meta(min_length=2, max_length=10000)]
 Vector = Annotated[float, Meta(ge=-1e9, le=1e9)]
+Gravity = _array(Annotated[float, Meta(ge=-1e3, le=1e3)], 3,
+                 "gravitational acceleration [gx, gy, gz], m/s², global")
+Orientation = _array(Annotated[float, Meta(ge=-1, le=1)], 4,
+                     "Euler parameters e0..e3, body → global, unit within 1e-6")
+Velocity = _array(Annotated[float, Meta(ge=-1e4, le=1e4)], 3, "CoM velocity, m/s, global")
+AngularVelocity = _array(Annotated[float, Meta(ge=-1e5, le=1e5)], 3, "rad/s, global")
+LoadForce = _array(Vector, 3, "applied_load: N")
+LoadTorque = _array(Vector, 3, "applied_load: N m")
 
 
 def _check_keys(item, table: dict[str, tuple[tuple[str, ...], tuple[str, ...]]], what: str) -> None:
@@ -109,8 +117,7 @@ def _check_keys(item, table: dict[str, tuple[tuple[str, ...], tuple[str, ...]]],
 
 
 class ModelTable(Struct, **_STRUCT):
-    gravity: _array(Annotated[float, Meta(ge=-1e3, le=1e3)], 3,
-                    "gravitational acceleration [gx, gy, gz], m/s², global")
+    gravity: Gravity
 
 
 class Body(Struct, **_STRUCT):
@@ -122,12 +129,9 @@ class Body(Struct, **_STRUCT):
                                         "(> 0) or a 3×3 symmetric matrix; positive definite, "
                                         "triangle inequality")]
     position: Annotated[Point, Meta(description="CoM, m, global")]
-    orientation: _array(Annotated[float, Meta(ge=-1, le=1)], 4,
-                        "Euler parameters e0..e3, body → global, unit within 1e-6") = (1.0, 0.0, 0.0, 0.0)
-    velocity: _array(Annotated[float, Meta(ge=-1e4, le=1e4)], 3,
-                     "CoM velocity, m/s, global") = (0.0, 0.0, 0.0)
-    angular_velocity: _array(Annotated[float, Meta(ge=-1e5, le=1e5)], 3,
-                             "rad/s, global") = (0.0, 0.0, 0.0)
+    orientation: Orientation = (1.0, 0.0, 0.0, 0.0)
+    velocity: Velocity = (0.0, 0.0, 0.0)
+    angular_velocity: AngularVelocity = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
         rows = [isinstance(row, list) for row in self.inertia]
@@ -268,8 +272,8 @@ class Force(Struct, **_STRUCT):
     axis: Annotated[Direction, Meta(description="rotational: axis fixed in body i")] | None = None
     x_axis: Annotated[Direction, Meta(description="rotational: reference direction ⟂ axis")] | None = None
     free_angle: Annotated[float, Meta(ge=-100, le=100, description="rotational: rad")] | None = None
-    force: _array(Vector, 3, "applied_load: N") | None = None
-    torque: _array(Vector, 3, "applied_load: N m") | None = None
+    force: LoadForce | None = None
+    torque: LoadTorque | None = None
     frame: Annotated[Literal["global", "body"],
                      Meta(description="applied_load: axes of force and torque")] | None = None
     motion: Annotated[Motion, Meta(description="applied_load: multiplies force and torque (default 1)")] | None = None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bushride.table import StiffnessLaw, StiffnessTable, write_table
-from mbsim import bushings, rotations
+from mbsim import bushings
 from mbsim.dynamics import equations
 from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, RotationalSpringDamperSet,
                           SpringDamperSet)
