@@ -175,6 +175,8 @@ class Joint(Struct, **_STRUCT):
 
 
 class Component(Struct, **_STRUCT):
+    """One elastic component of a bushing: a linear stiffness or a stiffness-table law."""
+
     stiffness: Annotated[Stiffness, Meta(description="linear, N/m or N m/rad (0: free)")] | None = None
     table: Annotated[str, Meta(min_length=1, description="stiffness table file, relative to the model file")] | None = None
     case: Annotated[Literal["radial", "axial", "torsional", "conical", "spherical"],
@@ -198,15 +200,16 @@ class Bushing(Struct, **_STRUCT):
     axis: Annotated[Direction, Meta(description="bushing axis (not for spherical)")] | None = None
     x_axis: Annotated[Direction, Meta(description="reference direction ⟂ axis (general: required)")] | None = None
     damping: Annotated[float, Meta(ge=0, le=10.0, description="stiffness-proportional damping b, s")] = 0.01
-    radial: Component | None = None
-    axial: Component | None = None
-    angular: Component | None = None
-    x: Component | None = None
-    y: Component | None = None
-    z: Component | None = None
-    rx: Component | None = None
-    ry: Component | None = None
-    rz: Component | None = None
+    radial: Annotated[Component, Meta(description="spherical, cylindrical, revolute: radial, N/m")] | None = None
+    axial: Annotated[Component, Meta(description="revolute: along the axis, N/m")] | None = None
+    angular: Annotated[Component, Meta(description="cylindrical, revolute: tilt of the axis, "
+                                                   "N m/rad")] | None = None
+    x: Annotated[Component, Meta(description="general: along x_axis, N/m")] | None = None
+    y: Annotated[Component, Meta(description="general: along axis × x_axis, N/m")] | None = None
+    z: Annotated[Component, Meta(description="general: along axis, N/m")] | None = None
+    rx: Annotated[Component, Meta(description="general: about x_axis, N m/rad")] | None = None
+    ry: Annotated[Component, Meta(description="general: about axis × x_axis, N m/rad")] | None = None
+    rz: Annotated[Component, Meta(description="general: about axis, N m/rad")] | None = None
 
     def components(self) -> dict[str, Component]:
         """The component tables given, by name."""
@@ -308,9 +311,16 @@ class Simulation(Struct, **_STRUCT):
 
 
 class ModelFile(Struct, **_STRUCT):
-    model: ModelTable
-    body: list[Body] = field(default_factory=list)
-    joint: list[Joint] = field(default_factory=list)
-    bushing: list[Bushing] = field(default_factory=list)
-    force: list[Force] = field(default_factory=list)
-    simulation: Simulation = field(default_factory=Simulation)
+    model: Annotated[ModelTable, Meta(description="[model]: what the whole model shares")]
+    body: Annotated[list[Body], Meta(description="[[body]]: rigid bodies (frame at the CoM)")] = \
+        field(default_factory=list)
+    joint: Annotated[list[Joint], Meta(description="[[joint]]: ideal joints (constraints)")] = \
+        field(default_factory=list)
+    bushing: Annotated[list[Bushing], Meta(description="[[bushing]]: bushing joints (force "
+                                                        "elements between two bodies)")] = \
+        field(default_factory=list)
+    force: Annotated[list[Force], Meta(description="[[force]]: springs, dampers, bump stops, "
+                                                    "applied loads")] = field(default_factory=list)
+    simulation: Annotated[Simulation, Meta(description="[simulation]: run settings of mbsim "
+                                                        "simulate (options override them)")] = \
+        field(default_factory=Simulation)
