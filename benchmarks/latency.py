@@ -14,7 +14,8 @@ ride       ``python -m mbsim ride small_car --road ten_bumps --speed 90``       
 =========  ====================================================================  ========
 
 The machine may be shared: compare medians of runs made at the same time, and read the load
-(printed from ``os.getloadavg``) next to them.
+(printed from ``os.getloadavg``) next to them. The CPU time (user + system) of each process is
+printed too: on a busy machine it is the better estimate of the wall time on an idle one.
 
     .venv/bin/python benchmarks/latency.py [--repeat N] [--only help,chain16,ride]
         [--chain16 PATH] [--checkout DIR] [--against DIR]
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -52,17 +54,20 @@ def commands(chain16: Path, out: Path) -> dict[str, list[str]]:
     }
 
 
-def wall_time(argv: list[str], checkout: Path) -> float:
-    """Wall time (s) of ``python -m mbsim ARGV`` run in ``checkout``; raises on a non-zero exit."""
+def wall_time(argv: list[str], checkout: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of ``python -m mbsim ARGV`` run in ``checkout``; raises on a
+    non-zero exit."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(checkout)] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else [])))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run([sys.executable, "-m", "mbsim", *argv], cwd=checkout, env=env,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise RuntimeError(f"mbsim {' '.join(argv)}: exit {done.returncode}: {done.stderr.strip()}")
-    return wall
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main(argv=None) -> int:
@@ -78,19 +83,21 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="mbsim-latency-") as tmp:
         lines = commands(args.chain16.resolve(), Path(tmp))
         print(f"load average {os.getloadavg()[0]:.2f}; {args.repeat} runs after one warm-up")
-        print(f"{'command':<8} {'median':>8} {'min':>8} {'target':>8}  checkout")
+        print(f"{'command':<8} {'median':>8} {'min':>8} {'cpu med':>8} {'target':>8}  checkout")
         for name in names:
-            times: dict[Path, list[float]] = {c: [] for c in checkouts}
+            times: dict[Path, list[tuple[float, float]]] = {c: [] for c in checkouts}
             for checkout in checkouts:
                 wall_time(lines[name], checkout)
             for _ in range(args.repeat):
                 for checkout in checkouts:
                     times[checkout].append(wall_time(lines[name], checkout))
             target = TARGETS_S[name]
-            for checkout, t in times.items():
-                verdict = "ok" if statistics.median(t) <= target else "over"
-                print(f"{name:<8} {statistics.median(t):7.3f}s {min(t):7.3f}s {target:7.1f}s  "
-                      f"{checkout} ({verdict})")
+            for checkout, runs in times.items():
+                wall = [w for w, _ in runs]
+                cpu = statistics.median(c for _, c in runs)
+                verdict = "ok" if statistics.median(wall) <= target else "over"
+                print(f"{name:<8} {statistics.median(wall):7.3f}s {min(wall):7.3f}s {cpu:7.3f}s "
+                      f"{target:7.1f}s  {checkout} ({verdict})")
         print(f"load average {os.getloadavg()[0]:.2f}")
     return 0
 
