@@ -55,9 +55,10 @@ def _assembled(model, settings, model_path: Path):
     ``[simulation] redundant``) is to reach the assembly / builder; not passed on yet.
     """
     from mbsim.assembly import AssemblyError, assemble
+    from mbsim.dynamics import SingularConstraints
     try:
         return assemble(model)
-    except AssemblyError as exc:
+    except (AssemblyError, SingularConstraints) as exc:
         raise InputError(f"{model_path}: {exc}") from None
 
 
@@ -136,11 +137,15 @@ def _modes(args) -> int:
     from mbsim import io
     from mbsim.describe import modes_document, modes_variant
     from mbsim.state import State
-    from mbsim.statics import static_equilibrium
+    from mbsim.statics import EquilibriumError, static_equilibrium
     model, settings = io.load_model(args.model)
     state = _assembled(model, settings, Path(args.model))
-    rest = State(state.t, state.q, np.zeros_like(state.u))
-    doc = modes_document(args.model, [modes_variant(model, static_equilibrium(model, rest))])
+    try:
+        rest = static_equilibrium(model, State(state.t, state.q, np.zeros_like(state.u)))
+    except EquilibriumError as exc:
+        print(f"{PROG}: error: {args.model}: {exc}", file=sys.stderr)
+        return common.EXIT_FAILED
+    doc = modes_document(args.model, [modes_variant(model, rest)])
     io.write_json(args.out, doc)
     for m in doc["variants"][0]["modes"]:
         print(f"{m['frequency_Hz']:10.4f} Hz  damping ratio {m['damping_ratio']:.4f}")

@@ -221,3 +221,14 @@ def test_commands_load_only_what_they_use(code, absent):
     probe = code + "\nimport sys\nprint('loaded:', *[m for m in %r if m in sys.modules])" % absent
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "loaded:"
+
+
+def test_modes_without_equilibrium_fails_with_status_1(tmp_path, capsys):
+    path = tmp_path / "free.toml"                  # a free body under gravity has no rest state
+    path.write_text("[model]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = 'stone'\nmass = 1.0\n"
+                    "inertia = [0.01, 0.01, 0.01]\nposition = [0.0, 0.0, 1.0]\n")
+    out = tmp_path / "modes.json"
+    assert main(["modes", str(path), "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"mbsim: error: {path}: ") and "force residual 9.81 at body 'stone'" in err
+    assert "\n" not in err and not out.exists()
