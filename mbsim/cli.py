@@ -127,7 +127,8 @@ def _describe(args) -> int:
 
 
 def _modes(args) -> int:
-    common.output_file(args.out, "--out")
+    common.distinct_outputs({"the model file": Path(args.model),
+                             "--out": common.output_file(args.out, "--out")})
     vehicle = _vehicle_cli()
     if vehicle is not None and vehicle.handles(args.model):
         return vehicle.modes(args)

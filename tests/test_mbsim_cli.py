@@ -232,3 +232,12 @@ def test_modes_without_equilibrium_fails_with_status_1(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"mbsim: error: {path}: ") and "force residual 9.81 at body 'stone'" in err
     assert "\n" not in err and not out.exists()
+
+
+@pytest.mark.parametrize("command", ["simulate", "modes"])
+def test_the_model_file_is_never_an_output(model, command, capsys):
+    before = model.read_bytes()
+    assert main([command, str(model), "--out", str(model)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"mbsim: error: --out and the model file would both be written to {model}; give another name"
+    assert model.read_bytes() == before
