@@ -38,6 +38,7 @@ FILE_KINDS: tuple[FileKind, ...] = (
     FileKind("material", "Material file (TOML, data/materials)", "fecharac.config:MaterialFile"),
     FileKind("stiffness-table", "Stiffness table (JSON, fecharac fit output, mbsim input)",
              "bushride.table:TableFile"),
+    FileKind("model", "Model file (TOML, mbsim simulate input)", "mbsim.modelfile:ModelFile"),
 )
 """Every file kind, in the order the docs list them."""
 
