@@ -33,6 +33,8 @@ class FileKind:
 
 
 FILE_KINDS: tuple[FileKind, ...] = (
+    FileKind("vehicle", "Vehicle file", "mbsim.vehicle.schema:VehicleFile"),
+    FileKind("road", "Road file", "mbsim.vehicle.schema:RoadFile"),
 )
 """Every file kind, in the order the docs list them."""
 

@@ -1,9 +1,10 @@
-"""Road surface: profile, gradient (vs finite differences), layout and validation."""
+"""Road surface: profile, gradient (vs finite differences), layout. Bad road files: the corpus
+in test_vehicle_inputs.py."""
 
 import numpy as np
 import pytest
 
-from mbsim.vehicle.road import Bump, Road, RoadError, read_road
+from mbsim.vehicle.road import Bump, Road, read_road
 
 DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "data" / "roads"
 
@@ -65,23 +66,6 @@ def _write(tmp_path, text):
 
 HEAD = '[road]\nname = "r"\nlength = 50.0\nsettling_distance = 5.0\nlateral_ramp = 0.1\n'
 BUMP = "[[bump]]\nx_start = {x}\nlength = {L}\nheight = 0.1\ny_min = 0.2\ny_max = 1.5\n"
-
-
-@pytest.mark.parametrize("text, key", [
-    (HEAD + BUMP.format(x=5.0, L=1.0) + BUMP.format(x=5.5, L=1.0), "bump[1]"),
-    (HEAD + BUMP.format(x=5.0, L=0.0), "bump[0].length"),
-    (HEAD + BUMP.format(x=5.0, L=-1.0), "bump[0].length"),
-    (HEAD + "colour = 3\n", "road.colour"),
-    (HEAD + BUMP.format(x=5.0, L=1.0) + "width = 2.0\n", "bump[0].width"),
-    (HEAD.replace("length = 50.0\n", ""), "road.length"),
-    (HEAD + BUMP.format(x=0.5, L=1.0), "bump[0].x_start"),
-    (HEAD + BUMP.format(x=48.0, L=1.0), "road.length"),
-])
-def test_bad_road_files_name_file_and_key(tmp_path, text, key):
-    path = _write(tmp_path, text)
-    with pytest.raises(RoadError) as err:
-        read_road(path)
-    assert str(path) in str(err.value) and key in str(err.value)
 
 
 def test_bumps_on_different_tracks_may_share_x(tmp_path):

@@ -1,4 +1,5 @@
-"""Vehicle data file: the shipped data set is complete and consistent; bad files name file and key."""
+"""Vehicle data file: the shipped data set is complete and consistent. Bad vehicle files: the
+corpus in test_vehicle_inputs.py."""
 
 import re
 from pathlib import Path
@@ -6,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mbsim.vehicle.data import VehicleDataError, read_vehicle
+from mbsim.vehicle.data import read_vehicle
 
 CAR = Path(__file__).resolve().parents[1] / "data" / "vehicle" / "small_car.toml"
 
@@ -33,24 +34,6 @@ def _variant(tmp_path, old, new):
     return p
 
 
-@pytest.mark.parametrize("old, new, key", [
-    (r"^ball_joint = .*$", "", "front.hardpoints.ball_joint"),
-    (r"^free_length = 0.64695$", "", "front.spring.free_length"),
-    (r"^radial = \{ table = .*rb1.table.json\" \}", 'radial = { table = "nope/rb1.table.json" }', "bushing.RB1.radial.table"),
-    (r"^rate = 20500.0", "rate = -1.0", "front.spring.rate"),
-    (r"^mass = 1042.8", "mass = 1042.8\ncolour = 1", "chassis.colour"),
-    (r"^wheelbase = 2.60", "wheelbase = 2.90", "layout.wheelbase"),
-    (r"^damping = 0.01\n\n\[bushing.RB2\]", "\n[bushing.RB2]", "bushing.RB1.damping"),
-    (r"^angular = \{ table = .*rb1.table.json\" \}", 'angular = { table = "x.json", size = 1 }', "bushing.RB1.angular.size"),
-    (r"^strut_top = \[.*\]", "strut_top = [0.1, 0.5]", "front.hardpoints.strut_top"),
-])
-def test_bad_vehicle_files_name_file_and_key(tmp_path, old, new, key):
-    path = _variant(tmp_path, old, new)
-    with pytest.raises(VehicleDataError) as err:
-        read_vehicle(path)
-    assert str(path) in str(err.value) and key in str(err.value)
-
-
 def test_bushing_tables_are_read_relative_to_the_vehicle_file(tmp_path):
     from bushride.table import StiffnessLaw, StiffnessTable, write_table
     law = StiffnessLaw(np.array([0.0, 1e-3, 3e-3]), np.array([0.0, 1500.0, 6000.0]),
@@ -61,3 +44,27 @@ def test_bushing_tables_are_read_relative_to_the_vehicle_file(tmp_path):
     car = read_vehicle(path)
     got = car.bushings["RB1"].laws["radial"]
     assert np.array_equal(got.f, law.f) and car.bushings["RB1"].sources["radial"].endswith("rb1.table.json:radial")
+
+
+def test_a_table_case_of_the_component_s_motion_is_read(tmp_path):
+    from bushride.table import read_table
+    path = _variant(tmp_path, r"^angular = \{ table = (.*rb1.table.json\") \}",
+                    r'angular = { table = \1, case = "torsional" }')
+    car = read_vehicle(path)
+    torsional = read_table(CAR.parents[1] / "bushings" / "rb1.table.json").law("torsional")
+    assert np.array_equal(car.bushings["RB1"].laws["angular"].k, torsional.k)
+    assert car.bushings["RB1"].sources["angular"].endswith("rb1.table.json:torsional")
+
+
+def test_printing_a_vehicle_or_its_model_gives_a_summary():
+    from mbsim.vehicle.build import build_vehicle
+    from mbsim.vehicle.modes import FLAT
+    car = read_vehicle(CAR)
+    text = str(car)
+    assert "\n" not in text and "array" not in text and len(text) < 300
+    assert "small_car" in text and "1200.0 kg" in text and "4 bushings" in text
+    vm = build_vehicle(car, FLAT, "bushing", 0.0)
+    text = str(vm)
+    assert "\n" not in text and "array" not in text and len(text) < 300
+    assert f"{vm.model.n_bodies} bodies" in text and f"{len(vm.model.joints)} joints" in text
+    assert f"{len(vm.model.bushing_info)} bushings" in text

@@ -92,28 +92,3 @@ def test_cli_ride_writes_the_fixed_interface(tmp_path):
     assert sum(doc["static"]["tire_loads_N"].values()) == pytest.approx(doc["static"]["weight_N"], rel=1e-3)
     assert doc["t_end"] == pytest.approx(0.02) and doc["steps"] > 0
     assert (out / "ride.png").stat().st_size > 0 and (out / "rb1.png").stat().st_size > 0
-
-
-@pytest.mark.parametrize("args, words", [
-    (["--speed", "0"], "--speed"),
-    (["--speed", "-30"], "--speed"),
-    (["--speed", "90", "--road", "missing.toml"], "missing.toml"),
-])
-def test_cli_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, words):
-    argv = ["ride", str(CAR), "--road", str(DATA / "roads" / "single_bump.toml"), "--out", str(tmp_path / "o")]
-    argv += args
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("mbsim: error:") and words in err and len(err.splitlines()) == 1
-    assert not (tmp_path / "o").exists()
-
-
-def test_cli_bad_vehicle_file_names_file_and_key(tmp_path, capsys):
-    text = CAR.read_text().replace('"../bushings/', f'"{DATA / "bushings"}/')
-    bad = tmp_path / "car.toml"
-    bad.write_text(text.replace("free_length = 0.64695", ""))
-    rc = main(["ride", str(bad), "--road", str(DATA / "roads" / "single_bump.toml"), "--speed", "90",
-               "--out", str(tmp_path / "o")])
-    err = capsys.readouterr().err
-    assert rc == 2 and str(bad) in err and "front.spring.free_length" in err
-    assert not (tmp_path / "o").exists()

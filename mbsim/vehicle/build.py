@@ -46,9 +46,10 @@ class SteadyLoads:
     drive_reaction: float
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class VehicleModel:
-    """A built vehicle: the mbsim model plus the rows and elements the ride needs."""
+    """A built vehicle: the mbsim model plus the rows and elements the ride needs
+    (``print(vehicle_model)`` gives a one-line summary)."""
 
     model: Model
     car: Vehicle
@@ -60,6 +61,13 @@ class VehicleModel:
     tire: TireElement
     drive: DriveElement
     bushing_names: tuple[str, ...] = field(default=())
+
+    def __repr__(self) -> str:
+        m = self.model
+        return (f"VehicleModel {self.car.name!r} ({self.joints.value} joints, {self.speed:g} m/s on "
+                f"{self.road.name!r}): {m.n_bodies} bodies, {float(m.masses.sum()):.1f} kg, "
+                f"{len(m.joints)} joints, {len(m.bushing_info)} bushings, "
+                f"{len(m.elements)} force elements")
 
     @property
     def neutral(self) -> tuple[int, ...]:

@@ -5,22 +5,43 @@ km/h (converted once here). One combination writes ``DIR/ride.csv``, ``DIR/ride.
 ``DIR/ride.png`` (and ``DIR/rb1.png`` for the bushing variant). Several write each run to
 ``DIR/<joints>_<speed>kmh/`` plus the overlays ``DIR/vertical_displacement.png`` (paper Fig. 12),
 ``DIR/roll_acceleration.png`` (Fig. 13), ``DIR/vertical_acceleration.png`` and ``DIR/rides.json``.
-All inputs are validated before any work; errors are one line, exit status 2 (by mbsim.cli).
+
+Every input (options, vehicle and road files, the output folder) is checked before any work; bad
+input raises :class:`bushride.schema.InputError` (one line, exit status 2). A ride that cannot be
+computed (no equilibrium at speed, integrator failure) is reported in one line naming the variant
+and speed, the other rides still run, what was computed is kept, and the exit status is 1. A
+bushing deformation beyond its stiffness table's range is one warning line per component.
 ``describe`` and ``modes`` for vehicle files take ``--joints ideal|bushing`` (default: both).
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import sys
 
+from bushride.cli import EXIT_FAILED, EXIT_OK, HelpFormatter, bounded, output_file, output_folder
+from bushride.schema import InputError
 from mbsim.vehicle import output
 from mbsim.vehicle.data import is_vehicle_file, read_vehicle
-from mbsim.vehicle.ride import ATOL, RTOL, RideError, ride, ride_duration
+from mbsim.vehicle.ranges import warning_lines
+from mbsim.vehicle.ride import ATOL, RTOL, RideFailure, ride, ride_duration
 from mbsim.vehicle.road import read_road
 from mbsim.vehicle.suspension import Joints
 
+PROG = "mbsim ride"
 KMH = 1.0 / 3.6
+SPEED_KMH = (1.0, 250.0)
+"""Speeds the command line accepts (km/h); with the longest road (5 km) a ride is at most 5 h."""
+MAX_T_END = 3600.0
+"""s: longest --t-end."""
+EXAMPLE = """\
+example:
+  python -m mbsim ride data/vehicle/small_car.toml --road data/roads/ten_bumps.toml \\
+      --speed 60,90,120 --joints ideal,bushing --out results/rides
+
+Units: speeds in km/h, times in s, tolerances in SI units of the state (m, rad, m/s, rad/s).
+Without --t-end a ride lasts until the road's settling criterion is met, at the latest until the
+rear axle is the road's settling_distance past its last bump (docs/vehicle.md)."""
 
 
 def handles(path) -> bool:
@@ -29,57 +50,67 @@ def handles(path) -> bool:
 
 
 def _speeds(text: str) -> list[float]:
-    out = []
-    for item in str(text).split(","):
-        try:
-            v = float(item)
-        except ValueError:
-            raise RideError(f"--speed: {item!r} is not a number (km/h)") from None
-        if not v > 0 or v != v or v == float("inf"):
-            raise RideError(f"--speed: speed must be > 0 km/h, got {item!r}")
-        out.append(v)
+    """``--speed``: comma-separated speeds in km/h, each within :data:`SPEED_KMH`."""
+    parse = bounded(float, gt=0.0, le=SPEED_KMH[1], unit="km/h")
+    out = [parse(item.strip()) for item in str(text).split(",")]
+    low = [v for v in out if v < SPEED_KMH[0]]
+    if low:
+        raise argparse.ArgumentTypeError(f"{low[0]:g} km/h is below {SPEED_KMH[0]:g} km/h")
     return out
 
 
 def _variants(text) -> list[Joints]:
+    """``--joints``: ideal, bushing or a comma list (None: both)."""
     if text is None:
         return [Joints.IDEAL, Joints.BUSHING]
     try:
         return [Joints.from_name(x.strip()) for x in str(text).split(",")]
     except ValueError as exc:
-        raise RideError(f"--joints: {exc}") from None
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _warn(line: str) -> None:
+    print(f"{PROG}: warning: {line}", file=sys.stderr)
 
 
 def _ride(args) -> int:
+    out = output_folder(args.out, "--out")
     car = read_vehicle(args.vehicle)
     road = read_road(args.road)
-    speeds = _speeds(args.speed)
-    variants = _variants(args.joints)
-    for v in speeds:
-        ride_duration(car, road, v * KMH)           # validates the road length for every speed
-    out = Path(args.out)
-    single = len(speeds) == 1 and len(variants) == 1
+    for v in args.speed:
+        limit = ride_duration(car, road, v * KMH)        # validates the road length for every speed
+        t_end = args.t_end if args.t_end is not None else limit
+        if args.output_step > t_end:
+            raise InputError(f"--output-step: {args.output_step:g} s is longer than the ride "
+                             f"({t_end:g} s at {v:g} km/h)")
+    single = len(args.speed) == 1 and len(args.joints) == 1
     runs, failures = [], []
-    for joints in variants:
-        for v in speeds:
-            res = ride(car, road, v * KMH, joints, rtol=args.rtol, atol=args.atol, t_end=args.t_end,
-                       output_step=args.output_step, progress=not args.quiet)
+    for joints in args.joints:
+        for v in args.speed:
             folder = out if single else out / f"{joints.value}_{v:g}kmh"
-            output.write_csv(folder / "ride.csv", res.columns)
-            output.write_json(folder / "ride.json", res.summary)
-            output.plot_ride(folder / "ride.png", res.columns, res.summary)
-            if joints is Joints.BUSHING:
-                output.plot_rb1(folder / "rb1.png", res.columns, res.summary)
+            try:
+                res = ride(car, road, v * KMH, joints, rtol=args.rtol, atol=args.atol,
+                           t_end=args.t_end, output_step=args.output_step, progress=not args.quiet)
+            except RideFailure as exc:
+                print(f"{PROG}: error: {exc}", file=sys.stderr)
+                failures.append(f"{joints.value} {v:g} km/h")
+                continue
+            _write(folder, joints, res)
             s = res.summary
             print(f"{joints.value} {v:g} km/h: {'completed' if res.success else 'FAILED'} to "
-                  f"t = {s['t_end']:.3f} s, wall {s['wall_time_s']:.1f} s (+{s['wall_time_equilibrium_s']:.1f} s "
-                  f"equilibrium), steps {s['steps']}, largest violation {s['max_position_violation']:.2g} m; "
-                  f"peak z {1e3 * s['peaks']['chassis.z_displacement_m']:.1f} mm, "
-                  f"roll acc {s['peaks']['chassis.roll_acc_radps2']:.2f} rad/s²; wrote {folder}")
-            runs.append((res.columns, res.summary))
+                  f"t = {s['t_end']:.3f} s ({s['end']['reason']}), wall {s['wall_time_s']:.1f} s "
+                  f"(+{s['wall_time_equilibrium_s']:.1f} s equilibrium), steps {s['steps']}, "
+                  f"largest violation {s['max_position_violation']:.2g} m; peak z "
+                  f"{1e3 * s['peaks']['chassis.z_displacement_m']:.1f} mm, roll acc "
+                  f"{s['peaks']['chassis.roll_acc_radps2']:.2f} rad/s²; wrote {folder}")
+            for line in warning_lines(s["deformation_ranges"]):
+                _warn(line)
+            runs.append((res.columns, s))
             if not res.success:
-                failures.append(f"{joints.value} {v:g} km/h: {res.message}")
-    if not single:
+                print(f"{PROG}: error: {joints.value} {v:g} km/h: {res.message}; results up to "
+                      f"then in {folder}", file=sys.stderr)
+                failures.append(f"{joints.value} {v:g} km/h")
+    if not single and runs:
         output.plot_overlay(out / "vertical_displacement.png", runs, "chassis.z",
                             "CoM vertical displacement (mm)", 1e3, relative=True)
         output.plot_overlay(out / "roll_acceleration.png", runs, "chassis.roll_acc",
@@ -87,12 +118,19 @@ def _ride(args) -> int:
         output.plot_overlay(out / "vertical_acceleration.png", runs, "chassis.az",
                             "vertical acceleration (m/s²)")
         output.write_json(out / "rides.json", [s for _, s in runs])
-    if failures:
-        raise RideError("; ".join(failures) + f" (results up to the failure in {out})")
-    return 0
+    return EXIT_FAILED if failures else EXIT_OK
+
+
+def _write(folder, joints: Joints, res) -> None:
+    output.write_csv(folder / "ride.csv", res.columns)
+    output.write_json(folder / "ride.json", res.summary)
+    output.plot_ride(folder / "ride.png", res.columns, res.summary)
+    if joints is Joints.BUSHING:
+        output.plot_rb1(folder / "rb1.png", res.columns, res.summary)
 
 
 def describe(args) -> int:
+    """``describe VEHICLE [--joints ...]``: bodies, joints, DOF, bushings and force elements."""
     from mbsim.cli import describe_text
     from mbsim.vehicle.build import build_vehicle
     from mbsim.vehicle.modes import FLAT
@@ -102,37 +140,46 @@ def describe(args) -> int:
         print(f"== {car.name}: {joints.value} variant ==")
         print(describe_text(vm.model))
         print(f"force elements: {', '.join(n for e in vm.model.elements for n in e.names)}")
-    return 0
+    return EXIT_OK
 
 
 def modes(args) -> int:
-    from mbsim.vehicle.modes import vehicle_modes
+    """``modes VEHICLE [--joints ...] --out FILE``: the modes document of every variant."""
+    from mbsim.vehicle.modes import modes_document
+    out = output_file(args.out, "--out")
     car = read_vehicle(args.model)
-    variants = _variants(args.joints)
-    doc = []
-    for joints in variants:
-        for m in vehicle_modes(car, joints):
-            doc.append(m if len(variants) == 1 else {"joints": joints.value, **m})
-    output.write_json(args.out, doc)
-    for m in doc:
-        print(f"{m.get('joints', variants[0].value):8s} {m['frequency_Hz']:9.3f} Hz  "
-              f"damping ratio {m['damping_ratio']:.3f}  {m['label']}")
-    print(f"wrote {args.out}")
-    return 0
+    doc = modes_document(car, args.model, _variants(args.joints))
+    output.write_json(out, doc)
+    for variant in doc["variants"]:
+        for m in variant["modes"]:
+            print(f"{variant['joints']:8s} {m['frequency_Hz']:9.3f} Hz  "
+                  f"damping ratio {m['damping_ratio']:.3f}  {m['label']}")
+    print(f"wrote {out}")
+    return EXIT_OK
 
 
 def register(subparsers) -> None:
     """Add the ``ride`` subcommand to ``python -m mbsim``."""
-    p = subparsers.add_parser("ride", help="ride a vehicle file over a road file",
-                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("vehicle", help="vehicle TOML (e.g. data/vehicle/small_car.toml)")
-    p.add_argument("--road", required=True, help="road TOML (e.g. data/roads/ten_bumps.toml)")
-    p.add_argument("--speed", required=True, help="forward speed(s), km/h, comma separated")
-    p.add_argument("--joints", default="bushing", help="ideal, bushing or a comma list")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--rtol", type=float, default=RTOL, help="integrator relative tolerance")
-    p.add_argument("--atol", type=float, default=ATOL, help="integrator absolute tolerance (SI)")
-    p.add_argument("--t-end", type=float, default=None, help="stop after this time (s); default: the road's ride")
-    p.add_argument("--output-step", type=float, default=0.002, help="output step (s)")
+    p = subparsers.add_parser(
+        "ride", help="ride a vehicle file over a road file", formatter_class=HelpFormatter,
+        description="Ride a vehicle over a road: equilibrium at speed, then the run; writes "
+                    "ride.csv, ride.json and plots.", epilog=EXAMPLE)
+    p.add_argument("vehicle", help="vehicle TOML file (keys: docs/keys/vehicle.md)")
+    p.add_argument("--road", required=True, help="road TOML file (keys: docs/keys/road.md)")
+    p.add_argument("--speed", required=True, type=_speeds, metavar="KMH[,KMH...]",
+                   help=f"forward speed(s), km/h, comma separated, each in "
+                        f"[{SPEED_KMH[0]:g}, {SPEED_KMH[1]:g}]")
+    p.add_argument("--joints", default="bushing", type=_variants, metavar="VARIANTS",
+                   help="ideal, bushing or a comma list")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--rtol", type=bounded(float, gt=0.0, le=0.1), default=RTOL,
+                   help="integrator relative tolerance, in (0, 0.1]")
+    p.add_argument("--atol", type=bounded(float, gt=0.0, le=1.0), default=ATOL,
+                   help="integrator absolute tolerance, SI units of each state component, in (0, 1]")
+    p.add_argument("--t-end", type=bounded(float, gt=0.0, le=MAX_T_END, unit="s"), default=None,
+                   metavar="S", help=f"stop after this time, s, in (0, {MAX_T_END:g}] "
+                                     f"(default: until settled, see below)")
+    p.add_argument("--output-step", type=bounded(float, gt=0.0, le=1.0, unit="s"), default=0.002,
+                   metavar="S", help="output step, s, in (0, 1], at most the ride's duration")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_ride)

@@ -2,69 +2,40 @@
 
 Units SI; positions in the vehicle frame (ISO 8855: x forward, y left, z up; origin on the ground
 below the centre of the front axle at design ride height); hardpoints of the left side (the
-right side is the mirror image ``y → −y``). The schema is :data:`SCHEMA` (documented in
-``docs/vehicle.md``); every key is required, unknown keys are errors, and every error names the
-file and the key. Bushing laws are ``{ table = "path" [, case = "..."] }`` (path relative to the
-vehicle file; default case from :data:`mbsim.bushings.DEFAULT_TABLE_CASE`) or
-``{ stiffness = k }`` (linear).
+right side is the mirror image ``y → −y``). The file's keys, bounds and units are the schema
+:class:`mbsim.vehicle.schema.VehicleFile` (key table: ``docs/keys/vehicle.md``); every key is
+required, unknown keys are errors, and every error is one line naming the file, the key and the
+value. Bushing laws are ``{ table = "path" [, case = "..."] }`` (path relative to the vehicle
+file; the case's motion must be the component's: translation for radial/axial, rotation for
+angular; default case :data:`mbsim.bushings.DEFAULT_TABLE_CASE`) or ``{ stiffness = k }`` (linear).
 """
 
 from __future__ import annotations
 
 import math
 import os
-import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
+import msgspec
 import numpy as np
 
+from bushride.schema import InputError, decode, read_toml
 from bushride.table import StiffnessLaw, TableError, read_table
 from mbsim.bushings import COMPONENTS, DEFAULT_TABLE_CASE, BushingType
+from mbsim.vehicle import schema
 from mbsim.vehicle.tire import TireParams
 
 
-class VehicleDataError(ValueError):
-    """A vehicle file that cannot be used; the message names the file and the key."""
+class VehicleDataError(InputError):
+    """A vehicle file that cannot be used; the message names the file, the key and the value."""
 
 
-# kinds: "pos" > 0, "nonneg" >= 0, "num" any finite, "vec3" 3 finite numbers, "vec3pos" 3 positive,
-# "str", "int" integer >= 3, "curve" list of finite numbers, "axle" front|rear
-TIRE_SCHEMA = {"radius": "pos", "vertical_stiffness": "pos", "vertical_damping": "nonneg",
-               "damping_ramp": "pos", "envelope_half_length": "pos", "samples": "int",
-               "friction": "pos", "rolling_resistance": "nonneg", "cornering_stiffness": "pos",
-               "slip_stiffness": "pos", "shape_lateral": "pos", "shape_longitudinal": "pos",
-               "low_speed": "pos"}
-PART = {"mass": "pos", "com": "vec3", "inertia": "vec3pos"}
-WHEEL = {"mass": "pos", "spin_inertia": "pos", "tilt_inertia": "pos"}
-SPRING = {"rate": "pos", "free_length": "pos"}
-DAMPER = {"velocity": "curve", "force": "curve"}
-STOP = {"bump_clearance": "pos", "rebound_clearance": "pos", "stiffness": "pos"}
-FRONT_POINTS = ("wheel_centre", "lca_front_pivot", "lca_rear_pivot", "ball_joint", "strut_top",
-                "strut_lower", "tierod_inner", "tierod_outer", "arb_link")
-REAR_POINTS = ("wheel_centre", "pivot", "spring_lower", "spring_upper", "damper_lower",
-               "damper_upper", "pivot_axis")
-SCHEMA = {
-    "vehicle": {"name": "str", "gravity": "pos", "driven_axle": "axle"},
-    "chassis": PART,
-    "layout": {"wheelbase": "pos", "front_track": "pos", "rear_track": "pos"},
-    "front.hardpoints": {k: "vec3" for k in FRONT_POINTS},
-    "front.lower_arm": PART, "front.knuckle": PART, "front.strut_rod": PART,
-    "front.wheel": WHEEL, "front.spring": SPRING, "front.damper": DAMPER, "front.bump_stop": STOP,
-    "front.anti_roll_bar": {"diameter": "pos", "active_length": "pos", "shear_modulus": "pos",
-                            "arm_length": "pos", "damping": "nonneg"},
-    "rear.hardpoints": {k: "vec3" for k in REAR_POINTS},
-    "rear.trailing_arm": PART, "rear.wheel": WHEEL, "rear.spring": SPRING, "rear.damper": DAMPER,
-    "rear.bump_stop": STOP,
-    "rear.beam": {"centre": "vec3", "torsional_stiffness": "pos", "torsional_damping": "nonneg",
-                  "translational_stiffness": "pos", "bending_stiffness": "pos",
-                  "stiffness_damping": "nonneg"},
-    "tire.front": TIRE_SCHEMA, "tire.rear": TIRE_SCHEMA,
-    "drive": {"time_constant": "pos"},
-}
 BUSHING_TYPES = {"RB1": BushingType.REVOLUTE, "RB2": BushingType.REVOLUTE,
                  "RB3": BushingType.REVOLUTE, "SB": BushingType.SPHERICAL}
 """The bushings of the bushing variant (issue §2) and their types; ``<name>_left/_right`` in the model."""
+LAYOUT_TOLERANCE = 2e-3
+"""m: ``layout`` must agree with the wheel centres within this."""
 
 
 @dataclass(frozen=True)
@@ -180,9 +151,9 @@ class BushingSpec:
     sources: dict[str, str]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Vehicle:
-    """A complete vehicle data set."""
+    """A complete vehicle data set (``print(vehicle)`` gives a one-line summary)."""
 
     name: str
     source: str
@@ -206,195 +177,119 @@ class Vehicle:
                   + r.trailing_arm.mass + r.wheel.mass)
         return self.chassis.mass + 2.0 * corner
 
-
-def _value(src, key, value, kind):
-    bad = lambda what: VehicleDataError(f"{src}: key '{key}' must be {what}, got {value!r}")
-    finite = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    if kind == "str":
-        if not isinstance(value, str) or not value:
-            raise bad("a non-empty string")
-        return value
-    if kind == "axle":
-        if value not in ("front", "rear"):
-            raise bad("'front' or 'rear'")
-        return value
-    if kind == "int":
-        if not isinstance(value, int) or isinstance(value, bool) or value < 3:
-            raise bad("an integer >= 3")
-        return value
-    if kind in ("vec3", "vec3pos"):
-        if not isinstance(value, list) or len(value) != 3 or not all(finite(v) for v in value):
-            raise bad("a list of 3 finite numbers (m or SI)")
-        if kind == "vec3pos" and min(value) <= 0:
-            raise bad("3 positive numbers")
-        return np.array(value, dtype=float)
-    if kind == "curve":
-        if not isinstance(value, list) or len(value) < 2 or not all(finite(v) for v in value):
-            raise bad("a list of at least 2 finite numbers")
-        return np.array(value, dtype=float)
-    if not finite(value):
-        raise bad("a finite number (SI units)")
-    if kind == "pos" and not value > 0:
-        raise bad("> 0")
-    if kind == "nonneg" and value < 0:
-        raise bad(">= 0")
-    return float(value)
+    def __repr__(self) -> str:
+        laws = sum(len(b.laws) for b in self.bushings.values())
+        return (f"Vehicle {self.name!r} from {self.source}: {self.total_mass:.1f} kg "
+                f"(chassis {self.chassis.mass:.1f} kg), wheelbase {self.wheelbase:g} m, tracks "
+                f"{self.front_track:g}/{self.rear_track:g} m, {self.driven_axle}-wheel drive, "
+                f"{len(self.bushings)} bushings ({', '.join(self.bushings)}; {laws} laws)")
 
 
-def _section(doc, src, dotted):
-    node = doc
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise VehicleDataError(f"{src}: missing table '[{dotted}]'")
-        node = node[part]
-    if not isinstance(node, dict):
-        raise VehicleDataError(f"{src}: key '{dotted}' must be a table")
-    schema = SCHEMA[dotted]
-    extra = sorted(set(node) - set(schema))
-    if extra:
-        raise VehicleDataError(f"{src}: unknown key '{dotted}.{extra[0]}'; valid keys: "
-                               f"{', '.join(schema)}")
-    out = {}
-    for key, kind in schema.items():
-        if key not in node:
-            raise VehicleDataError(f"{src}: missing key '{dotted}.{key}'")
-        out[key] = _value(src, f"{dotted}.{key}", node[key], kind)
-    return out
+def _array(values) -> np.ndarray:
+    return np.array(values, dtype=float)
 
 
-def _check_tables(doc, src):
-    """Unknown top-level or nested tables are errors, listing the valid ones."""
-    nested = {"front", "rear", "tire"}
-    valid_top = sorted({s.split(".")[0] for s in SCHEMA} | {"bushing"})
-    for key in doc:
-        if key not in valid_top:
-            raise VehicleDataError(f"{src}: unknown key '{key}'; valid keys: {', '.join(valid_top)}")
-    for group in nested:
-        valid = sorted(s.split(".", 1)[1] for s in SCHEMA if s.startswith(group + "."))
-        for key in doc.get(group, {}):
-            if key not in valid:
-                raise VehicleDataError(f"{src}: unknown key '{group}.{key}'; valid keys: "
-                                       f"{', '.join(valid)}")
+def _part(p: schema.Part) -> Part:
+    return Part(p.mass, _array(p.com), _array(p.inertia))
 
 
-def _damper(src, key, d):
-    if d["velocity"].shape != d["force"].shape:
-        raise VehicleDataError(f"{src}: key '{key}.force' must have as many values as '{key}.velocity'")
-    if np.any(np.diff(d["velocity"]) <= 0):
-        raise VehicleDataError(f"{src}: key '{key}.velocity' must be strictly increasing")
-    return Damper(d["velocity"], d["force"])
+def _plain(struct: msgspec.Struct, cls):
+    """A dataclass of the same field names from a decoded table (numbers and strings only)."""
+    return cls(**{f.name: getattr(struct, f.name) for f in fields(cls)})
 
 
-def _law(src, base, key, kind, component, entry):
-    where = f"bushing.{key}.{component}"
-    if not isinstance(entry, dict):
-        raise VehicleDataError(f"{src}: key '{where}' must be {{ stiffness = k }} or {{ table = \"path\" }}")
-    extra = sorted(set(entry) - {"stiffness", "table", "case"})
-    if extra:
-        raise VehicleDataError(f"{src}: unknown key '{where}.{extra[0]}'; valid keys: stiffness, table, case")
-    if ("stiffness" in entry) == ("table" in entry):
-        raise VehicleDataError(f"{src}: key '{where}' needs exactly one of 'stiffness' or 'table'")
-    if "stiffness" in entry:
-        k = _value(src, where + ".stiffness", entry["stiffness"], "pos")
-        return StiffnessLaw.linear(k), f"linear {k:g}"
-    path = base / str(entry["table"])
-    case = entry.get("case", DEFAULT_TABLE_CASE[(kind, component)])
+def _law(src: str, base: Path, name: str, kind: BushingType, component: str, law):
+    """The law of one component and where it came from (``"linear k"`` or ``"path:case"``)."""
+    if law.stiffness is not None:
+        return StiffnessLaw.linear(law.stiffness), f"linear {law.stiffness:g}"
+    key = f"bushing.{name}.{component}"
+    path = base / law.table
+    case = law.case or DEFAULT_TABLE_CASE[(kind, component)]
     try:
-        return read_table(path).law(case), f"{path}:{case}"
+        table = read_table(path)
     except TableError as exc:
-        raise VehicleDataError(f"{src}: key '{where}.table': {exc}") from None
+        raise VehicleDataError(f"{src}: key '{key}.table' = {law.table!r}: {exc}") from None
+    try:
+        return table.law(case), f"{path}:{case}"
     except KeyError as exc:
-        raise VehicleDataError(f"{src}: key '{where}.case': {exc.args[0]}") from None
+        raise VehicleDataError(f"{src}: key '{key}.case' = {case!r}: {exc.args[0]}") from None
 
 
-def _bushings(doc, src, base):
-    table = doc.get("bushing")
-    if not isinstance(table, dict):
-        raise VehicleDataError(f"{src}: missing table '[bushing]' (RB1, RB2, RB3, SB)")
+def _bushings(src: str, base: Path, table: schema.Bushings) -> dict[str, BushingSpec]:
     out = {}
     for name, kind in BUSHING_TYPES.items():
-        if name not in table:
-            raise VehicleDataError(f"{src}: missing table '[bushing.{name}]'")
-        entry = table[name]
-        valid = COMPONENTS[kind] + ("damping",)
-        extra = sorted(set(entry) - set(valid))
-        if extra:
-            raise VehicleDataError(f"{src}: unknown key 'bushing.{name}.{extra[0]}'; valid keys: "
-                                   f"{', '.join(valid)}")
+        entry = getattr(table, name)
         laws, sources = {}, {}
         for component in COMPONENTS[kind]:
-            if component not in entry:
-                raise VehicleDataError(f"{src}: missing key 'bushing.{name}.{component}'")
-            laws[component], sources[component] = _law(src, base, name, kind, component, entry[component])
-        if "damping" not in entry:
-            raise VehicleDataError(f"{src}: missing key 'bushing.{name}.damping'")
-        damping = _value(src, f"bushing.{name}.damping", entry["damping"], "nonneg")
-        out[name] = BushingSpec(name, kind, laws, damping, sources)
-    extra = sorted(set(table) - set(BUSHING_TYPES))
-    if extra:
-        raise VehicleDataError(f"{src}: unknown key 'bushing.{extra[0]}'; valid keys: "
-                               f"{', '.join(BUSHING_TYPES)}")
+            laws[component], sources[component] = _law(src, base, name, kind, component,
+                                                        getattr(entry, component))
+        out[name] = BushingSpec(name, kind, laws, entry.damping, sources)
     return out
+
+
+def _check_layout(src: str, f: schema.VehicleFile) -> None:
+    """The layout table repeats what the wheel centres say; the two must agree."""
+    lay = f.layout
+    checks = (("front_track", lay.front_track, 2.0 * f.front.hardpoints.wheel_centre[1],
+               "2 × front.hardpoints.wheel_centre[1]"),
+              ("rear_track", lay.rear_track, 2.0 * f.rear.hardpoints.wheel_centre[1],
+               "2 × rear.hardpoints.wheel_centre[1]"),
+              ("wheelbase", lay.wheelbase, -f.rear.hardpoints.wheel_centre[0],
+               "−rear.hardpoints.wheel_centre[0]"))
+    for key, given, implied, what in checks:
+        if abs(given - implied) > LAYOUT_TOLERANCE:
+            raise VehicleDataError(f"{src}: key 'layout.{key}' = {given!r}: disagrees with {what} "
+                                   f"= {implied:.6g} m (tolerance {LAYOUT_TOLERANCE * 1e3:g} mm)")
 
 
 def vehicle_from_dict(doc: dict, source: str = "<vehicle>", base: Path | None = None) -> Vehicle:
     """Validate a parsed vehicle document; table paths are relative to ``base``."""
-    src = source
+    src = str(source)
     base = Path(".") if base is None else base
-    _check_tables(doc, src)
-    s = {name: _section(doc, src, name) for name in SCHEMA}
-    part = lambda d: Part(d["mass"], d["com"], d["inertia"])
-    wheel = lambda d: Wheel(d["mass"], d["spin_inertia"], d["tilt_inertia"])
-    stop = lambda d: BumpStop(d["bump_clearance"], d["rebound_clearance"], d["stiffness"])
-    axis = s["rear.hardpoints"]["pivot_axis"]
-    if not np.linalg.norm(axis) > 0:
-        raise VehicleDataError(f"{src}: key 'rear.hardpoints.pivot_axis' must be a non-zero vector")
-    for side, track in (("front", "front_track"), ("rear", "rear_track")):
-        y = s[f"{side}.hardpoints"]["wheel_centre"][1]
-        if not np.isclose(2 * y, s["layout"][track], atol=2e-3):
-            raise VehicleDataError(f"{src}: key 'layout.{track}' = {s['layout'][track]} disagrees with "
-                                   f"2 x {side}.hardpoints.wheel_centre[1] = {2 * y}")
-    x_rear = s["rear.hardpoints"]["wheel_centre"][0]
-    if not np.isclose(-x_rear, s["layout"]["wheelbase"], atol=2e-3):
-        raise VehicleDataError(f"{src}: key 'layout.wheelbase' = {s['layout']['wheelbase']} disagrees "
-                               f"with -rear.hardpoints.wheel_centre[0] = {-x_rear}")
+    try:
+        f = decode(doc, schema.VehicleFile, src)
+    except InputError as exc:
+        raise VehicleDataError(str(exc)) from None
+    _check_layout(src, f)
+    fr, re_ = f.front, f.rear
     front = McPherson(
-        hardpoints=s["front.hardpoints"], lower_arm=part(s["front.lower_arm"]),
-        knuckle=part(s["front.knuckle"]), strut_rod=part(s["front.strut_rod"]),
-        wheel=wheel(s["front.wheel"]), spring=Spring(**s["front.spring"]),
-        damper=_damper(src, "front.damper", s["front.damper"]), bump_stop=stop(s["front.bump_stop"]),
-        anti_roll_bar=AntiRollBar(**s["front.anti_roll_bar"]))
-    hp = dict(s["rear.hardpoints"])
-    hp["pivot_axis"] = axis / np.linalg.norm(axis)
+        hardpoints={k: _array(getattr(fr.hardpoints, k)) for k in fr.hardpoints.__struct_fields__},
+        lower_arm=_part(fr.lower_arm), knuckle=_part(fr.knuckle), strut_rod=_part(fr.strut_rod),
+        wheel=_plain(fr.wheel, Wheel), spring=_plain(fr.spring, Spring),
+        damper=Damper(_array(fr.damper.velocity), _array(fr.damper.force)),
+        bump_stop=_plain(fr.bump_stop, BumpStop), anti_roll_bar=_plain(fr.anti_roll_bar, AntiRollBar))
+    hp = {k: _array(getattr(re_.hardpoints, k)) for k in re_.hardpoints.__struct_fields__}
+    hp["pivot_axis"] = hp["pivot_axis"] / np.linalg.norm(hp["pivot_axis"])
+    beam = Beam(centre=_array(re_.beam.centre), **{k: getattr(re_.beam, k) for k in
+                                                   re_.beam.__struct_fields__ if k != "centre"})
     rear = TorsionBeam(
-        hardpoints=hp, trailing_arm=part(s["rear.trailing_arm"]), wheel=wheel(s["rear.wheel"]),
-        spring=Spring(**s["rear.spring"]), damper=_damper(src, "rear.damper", s["rear.damper"]),
-        bump_stop=stop(s["rear.bump_stop"]), beam=Beam(**s["rear.beam"]))
-    tires = {axle: TireParams(**s[f"tire.{axle}"]) for axle in ("front", "rear")}
-    v = s["vehicle"]
-    return Vehicle(name=v["name"], source=src, gravity=v["gravity"], driven_axle=v["driven_axle"],
-                   chassis=part(s["chassis"]), wheelbase=s["layout"]["wheelbase"],
-                   front_track=s["layout"]["front_track"], rear_track=s["layout"]["rear_track"],
-                   front=front, rear=rear, tires=tires,
-                   drive_time_constant=s["drive"]["time_constant"],
-                   bushings=_bushings(doc, src, base))
+        hardpoints=hp, trailing_arm=_part(re_.trailing_arm), wheel=_plain(re_.wheel, Wheel),
+        spring=_plain(re_.spring, Spring),
+        damper=Damper(_array(re_.damper.velocity), _array(re_.damper.force)),
+        bump_stop=_plain(re_.bump_stop, BumpStop), beam=beam)
+    tires = {axle: _plain(getattr(f.tire, axle), TireParams) for axle in ("front", "rear")}
+    return Vehicle(name=f.vehicle.name, source=src, gravity=f.vehicle.gravity,
+                   driven_axle=f.vehicle.driven_axle, chassis=_part(f.chassis),
+                   wheelbase=f.layout.wheelbase, front_track=f.layout.front_track,
+                   rear_track=f.layout.rear_track, front=front, rear=rear, tires=tires,
+                   drive_time_constant=f.drive.time_constant,
+                   bushings=_bushings(src, base, f.bushing))
 
 
 def is_vehicle_file(path: str | os.PathLike) -> bool:
     """True for a readable TOML file with a top-level ``[vehicle]`` table."""
     try:
-        return isinstance(tomllib.loads(Path(path).read_text()).get("vehicle"), dict)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        doc, _ = read_toml(path)
+    except InputError:
         return False
+    return isinstance(doc.get("vehicle"), dict)
 
 
 def read_vehicle(path: str | os.PathLike) -> Vehicle:
     """Read and validate a vehicle TOML file; raise :class:`VehicleDataError` naming file and key."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise VehicleDataError(f"{path}: vehicle file not found") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise VehicleDataError(f"{path}: not a readable TOML vehicle file ({exc})") from None
+        doc, _ = read_toml(path)
+    except InputError as exc:
+        raise VehicleDataError(str(exc)) from None
     return vehicle_from_dict(doc, str(path), path.parent)

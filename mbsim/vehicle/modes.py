@@ -64,12 +64,28 @@ def label(model, shape) -> str:
     return f"{where} {names[rows[k]].rsplit('_', 1)[0]} {DIRECTIONS[d]}"
 
 
-def vehicle_modes(car: Vehicle, joints: Joints | str) -> list[dict]:
-    """Modes of variant ``joints`` about the static equilibrium at rest, ascending frequency."""
+def vehicle_modes(car: Vehicle, joints: Joints | str) -> dict:
+    """The modes of variant ``joints`` about the static equilibrium at rest (flat road):
+    ``{"joints", "degrees_of_freedom", "real_eigenvalues", "equilibrium_residual", "modes"}``,
+    each mode ``{"frequency_Hz", "damping_ratio", "damped_frequency_Hz", "label", "shape"}``
+    in ascending frequency; ``shape`` is, per body, the real part of the mode's ``translation``
+    (m, global axes) and ``rotation`` (rad, body axes) at the eigenvector's normalisation."""
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
     vm = build_vehicle(car, FLAT, joints, 0.0)
     eq = static_equilibrium(vm.model, rest_equilibrium(car, FLAT), fixed=vm.neutral)
     lin = linearize(vm.model, eq.state)
-    return [{"frequency_Hz": m.frequency_Hz, "damping_ratio": m.damping_ratio,
-             "damped_frequency_Hz": m.damped_frequency_Hz, "label": label(vm.model, m.shape)}
-            for m in lin.modes]
+    names = vm.model.body_names
+    modes = [{"frequency_Hz": m.frequency_Hz, "damping_ratio": m.damping_ratio,
+              "damped_frequency_Hz": m.damped_frequency_Hz, "label": label(vm.model, m.shape),
+              "shape": {b: {"translation": m.shape[k, :3].real.tolist(),
+                            "rotation": m.shape[k, 3:].real.tolist()} for k, b in enumerate(names)}}
+             for m in lin.modes]
+    return {"joints": joints.value, "degrees_of_freedom": int(lin.basis.shape[1]),
+            "real_eigenvalues": int(lin.n_real), "equilibrium_residual": float(eq.residual),
+            "modes": modes}
+
+
+def modes_document(car: Vehicle, model: str, variants) -> dict:
+    """The modes document of ``python -m mbsim modes``: ``{"model": path, "variants": [...]}``
+    with one :func:`vehicle_modes` entry per variant (a generic model has one, joints None)."""
+    return {"model": str(model), "variants": [vehicle_modes(car, j) for j in variants]}

@@ -22,7 +22,10 @@ Equilibrium at speed (no start-up transient)
    At ``t = 0`` every acceleration is then zero to Newton tolerance.
 
 Outputs (issue §3): ride.csv columns :data:`BASE_COLUMNS` plus ``<bushing>.radial/.axial/.angle``;
-the summary holds the run statistics, peaks and the static equilibrium. Angles: Cardan z-y-x
+the summary holds the run statistics, peaks, the static equilibrium, ``end`` (why the ride
+ended: ``t_end``, ``settled``, ``distance limit``, ``schedule`` or ``failed``) and, per bushing
+deformation column, ``deformation_ranges`` with ``outside_table_range`` (the columns whose peak
+lies beyond their table's range, :mod:`mbsim.vehicle.ranges`). Angles: Cardan z-y-x
 (yaw ψ, pitch θ, roll φ; ``A = R_z(ψ) R_y(θ) R_x(φ)``, ISO 8855: roll positive right side down,
 pitch positive nose down); ``roll_rate``/``roll_acc`` are the body-axis x components of ω and ω̇.
 """
@@ -31,19 +34,22 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from bushride.schema import InputError
 from mbsim import rotations
 from mbsim.bushings import OUTPUT_NAMES
-from mbsim.dynamics import equations
-from mbsim.integrate import simulate
+from mbsim.dynamics import SingularConstraints, equations
+from mbsim.integrate import SimulationResult, Statistics, simulate
 from mbsim.state import State, kinematics
-from mbsim.statics import static_equilibrium
+from mbsim.statics import EquilibriumError, static_equilibrium
 from mbsim.vehicle.build import CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle
 from mbsim.vehicle.data import Vehicle
+from mbsim.vehicle.ranges import deformation_ranges, outside
 from mbsim.vehicle.road import Road
+from mbsim.vehicle.settling import CHECK_FRACTION, settled
 from mbsim.vehicle.suspension import Joints
 
 BASE_COLUMNS = ("time", "chassis.x", "chassis.y", "chassis.z", "chassis.vx", "chassis.az",
@@ -59,8 +65,12 @@ deformation, peaks by 0.09 % or less (``benchmarks/ride.py`` prints this compari
 need tighter ones (the pipeline's rides run at 1e-4 / 1e-6)."""
 
 
-class RideError(ValueError):
+class RideError(InputError):
     """A ride that cannot be set up (bad speed, road too short); names the argument or key."""
+
+
+class RideFailure(RuntimeError):
+    """A ride that could not be computed (no equilibrium at speed); names variant and speed."""
 
 
 @dataclass(frozen=True)
@@ -220,13 +230,13 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
 
 
 def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
-    """Time (s) until the rear axle is ``settling_distance`` past the road's last feature."""
+    """Longest ride (s): until the rear axle is ``settling_distance`` past the road's last feature."""
     if not (isinstance(speed, (int, float)) and np.isfinite(speed) and speed > 0):
         raise RideError(f"speed must be > 0 m/s, got {speed!r}")
     end = road.ride_end(car.wheelbase)
     reach = max(t.envelope_half_length for t in car.tires.values())
     if end + reach > road.length:
-        raise RideError(f"{road.source}: key 'road.length' = {road.length} m is shorter than the ride "
+        raise RideError(f"{road.source}: key 'road.length' = {road.length!r}: shorter than the ride "
                         f"({end + reach:.1f} m of front-axle travel)")
     return end / speed
 
@@ -238,18 +248,93 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``
-    (:func:`mbsim.vehicle.build.resolve_scales`; damping b unchanged). ``t_end`` (s) defaults to
-    :func:`ride_duration`. Returns the ride.csv columns and the ride.json summary.
+    (:func:`mbsim.vehicle.build.resolve_scales`; damping b unchanged). The ride ends at ``t_end``
+    (s) if given; else, replaying a ``schedule`` of a settled ride, at its last step; else when
+    the road's settling criterion is met (:mod:`mbsim.vehicle.settling`), at the latest at
+    :func:`ride_duration`. Returns the ride.csv columns and the ride.json summary (with the
+    bushings' ``deformation_ranges``, :mod:`mbsim.vehicle.ranges`).
+
+    Raises
+    ------
+    RideFailure
+        No equilibrium at speed (the message names the variant, the speed and what failed).
     """
-    duration = ride_duration(car, road, speed) if t_end is None else float(t_end)
+    joints = Joints.from_name(joints) if isinstance(joints, str) else joints
+    limit = ride_duration(car, road, speed)
     wall0 = time.perf_counter()
-    model, static = equilibrium_at_speed(car, road, joints, speed, scales=scales)
+    try:
+        model, static = equilibrium_at_speed(car, road, joints, speed, scales=scales)
+    except (EquilibriumError, SingularConstraints, np.linalg.LinAlgError) as exc:
+        raise RideFailure(f"{joints.value} at {speed * 3.6:g} km/h ({speed:g} m/s): no equilibrium "
+                          f"at speed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                          ) from None
     wall_static = time.perf_counter() - wall0
-    res = simulate(model.model, duration, output_step, rtol=rtol, atol=atol, method=method,
-                   state=static.state, schedule=schedule, progress=progress)
+    run = dict(rtol=rtol, atol=atol, method=method, schedule=schedule, progress=progress)
+    if t_end is not None or road.settling is None or schedule is not None:
+        if t_end is not None:
+            duration, reason = float(t_end), "t_end"
+        elif schedule is not None and road.settling is not None:
+            duration, reason = float(schedule[-1]), "schedule"
+        else:
+            duration, reason = limit, "distance limit"
+        res = simulate(model.model, duration, output_step, state=static.state, **run)
+    else:
+        res, reason = _until_settled(model, static, limit, output_step, run)
     cols = _columns(model, res)
     summary = _summary(model, static, res, cols, wall_static, rtol, atol)
+    summary["end"] = {"reason": reason if res.success else "failed", "limit_s": limit,
+                      "settling": None if road.settling is None else asdict(road.settling),
+                      "settled": reason == "settled" and res.success}
+    summary["deformation_ranges"] = deformation_ranges(car, cols)
+    summary["outside_table_range"] = outside(summary["deformation_ranges"])
     return RideResult(cols, summary, res.success, res.message, res.step_times)
+
+
+def settle_start(car: Vehicle, road: Road, speed: float) -> float:
+    """Time (s) at which the rear tyres' enveloping windows have left the road's last bump."""
+    reach = max(t.envelope_half_length for t in car.tires.values())
+    return (road.last_feature_end + car.wheelbase + reach) / speed
+
+
+def _until_settled(vm: VehicleModel, static: Static, limit: float, output_step: float, run):
+    """Integrate in pieces until :func:`mbsim.vehicle.settling.settled` or ``limit`` (s)."""
+    criterion, c = vm.road.settling, vm.chassis
+    t_pass = min(settle_start(vm.car, vm.road, vm.speed), limit)
+    piece = max(output_step, CHECK_FRACTION * criterion.hold)
+    on_grid = lambda t: min(limit, output_step * np.ceil(t / output_step - 1e-9))
+    parts = [simulate(vm.model, on_grid(t_pass + criterion.hold), output_step, state=static.state, **run)]
+    while True:
+        res = join(parts)
+        if not res.success:
+            return res, "failed"
+        if settled(res.times, res.u[:, c, 2], res.u[:, c, 4], res.u[:, c, 3], criterion, t_pass):
+            return res, "settled"
+        t = res.final.t
+        if t >= limit - 1e-9:
+            return res, "distance limit"
+        parts.append(simulate(vm.model, on_grid(t + piece), output_step, state=res.final, **run))
+
+
+def join(parts: list[SimulationResult]) -> SimulationResult:
+    """Runs that continue each other (each starts at the previous one's final state) as one run;
+    the first output of every later run repeats the previous last one and is dropped."""
+    if len(parts) == 1:
+        return parts[0]
+    first, last = parts[0], parts[-1]
+    cat = lambda get: np.concatenate([get(first)] + [get(p)[1:] for p in parts[1:]])
+    stats = [p.stats for p in parts]
+    total = lambda name: sum(getattr(s, name) for s in stats)
+    rejected = None if any(s.rejected_steps is None for s in stats) else total("rejected_steps")
+    joined = Statistics(first.stats.method, total("steps"), rejected, total("function_evaluations"),
+                        total("jacobian_evaluations"), total("lu_decompositions"),
+                        total("wall_time_s"), max(s.max_position_violation for s in stats),
+                        max(s.max_velocity_violation for s in stats))
+    return SimulationResult(
+        times=cat(lambda p: p.times), q=cat(lambda p: p.q), u=cat(lambda p: p.u),
+        udot=cat(lambda p: p.udot), energy=cat(lambda p: p.energy),
+        outputs={k: cat(lambda p, k=k: p.outputs[k]) for k in first.outputs}, stats=joined,
+        success=last.success, message=last.message, final=last.final,
+        step_times=np.concatenate([p.step_times for p in parts]))
 
 
 def _columns(vm: VehicleModel, res) -> dict[str, np.ndarray]:

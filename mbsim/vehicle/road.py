@@ -12,30 +12,38 @@ outside it with a half-cosine (so the surface is C¹ in y as well):
 
     z(x, y) = Σ_b h_b f_b(x) g_b(y)   (m).
 
-File format: ``docs/vehicle.md`` (section "Road files"); examples in ``data/roads/``.
+File format: ``docs/vehicle.md`` (section "Road files") and the key table ``docs/keys/road.md``
+(schema :class:`mbsim.vehicle.schema.RoadFile`); examples in ``data/roads/``.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from numba import njit
 
+from bushride.schema import InputError, decode, read_toml
 from mbsim.kernels.vec3 import JIT
-
-ROAD_KEYS = ("name", "length", "settling_distance", "lateral_ramp")
-BUMP_KEYS = ("x_start", "length", "height", "y_min", "y_max")
-MIN_APPROACH = 1.0
-"""m: the first bump must start at least this far ahead of the front axle's start (flat approach)."""
+from mbsim.vehicle.schema import RoadFile
 
 
-class RoadError(ValueError):
-    """A road file that cannot be used; the message names the file and the key."""
+class RoadError(InputError):
+    """A road file that cannot be used; the message names the file, the key and the value."""
+
+
+@dataclass(frozen=True)
+class Settling:
+    """Settling criterion of a ride (:mod:`mbsim.vehicle.ride`): after the rear axle has left the
+    last bump, the ride ends once ``|v_z|`` of the chassis (m/s, global z), its pitch and roll
+    rates (rad/s, body y and x axes) have stayed below these bounds for ``hold`` s."""
+
+    vertical_velocity: float
+    pitch_rate: float
+    roll_rate: float
+    hold: float
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,8 @@ class Bump:
     height: float
     y_min: float
     y_max: float
+    index: int = field(default=0, compare=False)
+    """Position in the file (1-based, for messages); 0 for a bump not read from a file."""
 
 
 @dataclass(frozen=True)
@@ -57,10 +67,12 @@ class Road:
     ----------
     name : label.
     length : last x of the road (m); the surface is flat beyond the last bump.
-    settling_distance : distance the rear axle travels past the last feature before a ride ends (m).
+    settling_distance : distance the rear axle travels past the last feature before a ride ends
+        (m); with ``settling``, the latest end.
     lateral_ramp : lateral fade-out width of every bump (m, > 0).
     bumps : the bumps, ordered by ``x_start``.
     source : file the road was read from (for messages), or ``""``.
+    settling : criterion that may end a ride earlier (None: ride the whole settling distance).
     """
 
     name: str
@@ -69,6 +81,7 @@ class Road:
     lateral_ramp: float
     bumps: tuple[Bump, ...] = ()
     source: str = ""
+    settling: Settling | None = None
     bump_table: np.ndarray = field(init=False, repr=False, compare=False)
     """The bumps packed for the compiled kernels (:func:`surface`): one row
     ``(x_start, length, height, y_min, y_max)`` per bump (m), (n_bumps, 5)."""
@@ -133,86 +146,52 @@ def _surface_points(x, y, cols, ramp_width, z, zx, zy):
         z[k], zx[k], zy[k] = surface(x[k], y[k], cols, ramp_width)
 
 
-def _number(path, key, value, *, positive=False, nonnegative=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise RoadError(f"{path}: key '{key}' must be a finite number (SI), got {value!r}")
-    if positive and not value > 0:
-        raise RoadError(f"{path}: key '{key}' must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise RoadError(f"{path}: key '{key}' must be >= 0, got {value!r}")
-    return float(value)
-
-
-def _unknown(path, where, table, valid):
-    extra = sorted(set(table) - set(valid))
-    if extra:
-        raise RoadError(f"{path}: unknown key '{where}{extra[0]}'; valid keys: {', '.join(valid)}")
+def _check_layout(source: str, road: Road) -> None:
+    """Bumps of one lateral band must not overlap along x; the road must cover the last one."""
+    ramp, b = road.lateral_ramp, road.bumps
+    for i, later in enumerate(b):
+        for earlier in b[:i]:
+            x_overlap = later.x_start < earlier.x_start + earlier.length
+            y_overlap = (later.y_min - ramp < earlier.y_max + ramp) and \
+                        (earlier.y_min - ramp < later.y_max + ramp)
+            if x_overlap and y_overlap:
+                raise RoadError(
+                    f"{source}: key 'bump[#{later.index}].x_start' = {later.x_start!r}: the bump "
+                    f"overlaps bump[#{earlier.index}] (x {earlier.x_start:g}..."
+                    f"{earlier.x_start + earlier.length:g} m, same lateral band incl. ramps)")
+    need = road.last_feature_end + road.settling_distance
+    if need > road.length:
+        raise RoadError(f"{source}: key 'road.length' = {road.length!r}: shorter than the last "
+                        f"bump's end plus the settling distance ({need:g} m)")
 
 
 def road_from_dict(doc: dict, source: str = "<road>") -> Road:
-    """Validate a parsed road document (``[road]`` table plus ``[[bump]]`` array) into a :class:`Road`."""
-    _unknown(source, "", doc, ("road", "bump"))
-    if "road" not in doc or not isinstance(doc["road"], dict):
-        raise RoadError(f"{source}: missing table '[road]'")
-    r = doc["road"]
-    _unknown(source, "road.", r, ROAD_KEYS)
-    for key in ROAD_KEYS:
-        if key not in r:
-            raise RoadError(f"{source}: missing key 'road.{key}'")
-    if not isinstance(r["name"], str):
-        raise RoadError(f"{source}: key 'road.name' must be a string, got {r['name']!r}")
-    length = _number(source, "road.length", r["length"], positive=True)
-    settle = _number(source, "road.settling_distance", r["settling_distance"], nonnegative=True)
-    ramp = _number(source, "road.lateral_ramp", r["lateral_ramp"], positive=True)
-    raw = doc.get("bump", [])
-    if not isinstance(raw, list):
-        raise RoadError(f"{source}: key 'bump' must be an array of tables [[bump]]")
-    bumps = []
-    for i, b in enumerate(raw):
-        where = f"bump[{i}]."
-        if not isinstance(b, dict):
-            raise RoadError(f"{source}: key 'bump[{i}]' must be a table")
-        _unknown(source, where, b, BUMP_KEYS)
-        for key in BUMP_KEYS:
-            if key not in b:
-                raise RoadError(f"{source}: missing key '{where}{key}'")
-        bump = Bump(x_start=_number(source, where + "x_start", b["x_start"]),
-                    length=_number(source, where + "length", b["length"], positive=True),
-                    height=_number(source, where + "height", b["height"]),
-                    y_min=_number(source, where + "y_min", b["y_min"]),
-                    y_max=_number(source, where + "y_max", b["y_max"]))
-        if not bump.y_max > bump.y_min:
-            raise RoadError(f"{source}: key '{where}y_max' must exceed y_min, got "
-                            f"{bump.y_max!r} <= {bump.y_min!r}")
-        if bump.x_start < MIN_APPROACH:
-            raise RoadError(f"{source}: key '{where}x_start' = {bump.x_start!r}: the flat approach "
-                            f"must be at least {MIN_APPROACH} m (the front axle starts at x = 0)")
-        bumps.append(bump)
-    order = sorted(range(len(bumps)), key=lambda k: bumps[k].x_start)
-    for a_pos, a in enumerate(order):
-        for b in order[a_pos + 1:]:
-            A, B = bumps[a], bumps[b]
-            x_overlap = B.x_start < A.x_start + A.length and A.x_start < B.x_start + B.length
-            y_overlap = (B.y_min - ramp < A.y_max + ramp) and (A.y_min - ramp < B.y_max + ramp)
-            if x_overlap and y_overlap:
-                raise RoadError(f"{source}: key 'bump[{b}]' overlaps 'bump[{a}]' "
-                                f"(x {B.x_start}..{B.x_start + B.length} m vs "
-                                f"{A.x_start}..{A.x_start + A.length} m, same lateral band)")
-    road = Road(name=r["name"], length=length, settling_distance=settle, lateral_ramp=ramp,
-                bumps=tuple(bumps[k] for k in order), source=source)
-    if road.last_feature_end + settle > length:
-        raise RoadError(f"{source}: key 'road.length' = {length} m is shorter than the last bump end "
-                        f"plus the settling distance ({road.last_feature_end + settle} m)")
+    """Validate a parsed road document (``[road]`` table plus ``[[bump]]`` array) into a :class:`Road`.
+
+    Keys, bounds and units: :class:`mbsim.vehicle.schema.RoadFile` (``docs/keys/road.md``).
+    """
+    source = str(source)
+    try:
+        f = decode(doc, RoadFile, source)
+    except InputError as exc:
+        raise RoadError(str(exc)) from None
+    bumps = [Bump(x_start=b.x_start, length=b.length, height=b.height, y_min=b.y_min,
+                  y_max=b.y_max, index=k + 1) for k, b in enumerate(f.bump)]
+    r = f.road
+    road = Road(name=r.name, length=r.length, settling_distance=r.settling_distance,
+                lateral_ramp=r.lateral_ramp, bumps=tuple(sorted(bumps, key=lambda u: u.x_start)),
+                source=source, settling=None if r.settling is None else Settling(
+                    vertical_velocity=r.settling.vertical_velocity,
+                    pitch_rate=r.settling.pitch_rate, roll_rate=r.settling.roll_rate,
+                    hold=r.settling.hold))
+    _check_layout(source, road)
     return road
 
 
 def read_road(path: str | os.PathLike) -> Road:
     """Read and validate a road TOML file; raise :class:`RoadError` naming the file and key."""
-    path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise RoadError(f"{path}: road file not found") from None
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RoadError(f"{path}: not a readable TOML road file ({exc})") from None
+        doc, _ = read_toml(path)
+    except InputError as exc:
+        raise RoadError(str(exc)) from None
     return road_from_dict(doc, str(path))

@@ -1,0 +1,305 @@
+"""The vehicle file and the road file, each described once (types, bounds, units, defaults).
+
+These :class:`msgspec.Struct` trees are the file vocabulary: :func:`bushride.schema.decode`
+validates a parsed TOML document against them strictly (a number given as a string or a boolean
+is an error, unknown keys are errors, every number is bounded so NaN and infinities are refused),
+and ``python -m bushride.formats`` renders them as ``docs/keys/{vehicle,road}.md`` and
+``docs/schemas/{vehicle,road}.schema.json``. :mod:`mbsim.vehicle.data` and
+:mod:`mbsim.vehicle.road` turn a decoded file into the model's frozen dataclasses and make the
+checks that need more than one table (layout against hardpoints, bumps against each other,
+stiffness tables on disk).
+
+Units SI. Positions in the vehicle frame (ISO 8855: x forward, y left, z up; origin on the ground
+below the centre of the front axle at design ride height), left side; the right side is the
+mirror image ``y → −y``. Bounds are physical: a passenger car's parts, not any finite number.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from msgspec import Meta, Struct
+
+from bushride.schema import field_error
+from bushride.table import ROTATION_CASES, TRANSLATION_CASES
+
+
+class _Table(Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A TOML table: unknown keys are errors, every key by name."""
+
+
+def _num(lo: float | None, hi: float, text: str, *, gt: bool = True) -> object:
+    bound = {"gt" if gt else "ge": lo} if lo is not None else {}
+    return Annotated[float, Meta(**bound, le=hi, description=text)]
+
+
+Coordinate = Annotated[float, Meta(ge=-10.0, le=10.0, description="m, vehicle frame")]
+Point = tuple[Coordinate, Coordinate, Coordinate]
+"""3 numbers, m, vehicle frame (x forward, y left, z up), left side, each within ±10 m."""
+Moment = Annotated[float, Meta(gt=0.0, le=1.0e4, description="kg m²")]
+Mass = _num(0.0, 5000.0, "kg")
+Name = Annotated[str, Meta(min_length=1, max_length=100, description="label")]
+
+
+# --- vehicle file --------------------------------------------------------------------------------
+
+class VehicleTable(_Table):
+    name: Name
+    gravity: _num(0.0, 30.0, "m/s², acts along −z")
+    driven_axle: Annotated[Literal["front", "rear"], Meta(description="axle carrying the drive torque")]
+
+
+class Part(_Table):
+    mass: Mass
+    com: Annotated[Point, Meta(description="[x, y, z] of the centre of mass, m, vehicle frame, each within ±10")]
+    inertia: Annotated[tuple[Moment, Moment, Moment],
+                       Meta(description="[I_xx, I_yy, I_zz] principal moments about the CoM, kg m², axes of the vehicle frame, each in (0, 1e4]")]
+
+
+class Layout(_Table):
+    wheelbase: _num(0.5, 6.0, "m; = −rear.hardpoints.wheel_centre[0]")
+    front_track: _num(0.5, 3.0, "m; = 2 × front.hardpoints.wheel_centre[1]")
+    rear_track: _num(0.5, 3.0, "m; = 2 × rear.hardpoints.wheel_centre[1]")
+
+
+class FrontHardpoints(_Table):
+    wheel_centre: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), wheel centre at design ride height")]
+    lca_front_pivot: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), lower-arm front pivot on the body (RB1)")]
+    lca_rear_pivot: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), lower-arm rear pivot on the body (RB2)")]
+    ball_joint: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), lower ball joint arm–knuckle (SB)")]
+    strut_top: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), strut top mount on the body")]
+    strut_lower: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), strut tube base on the knuckle")]
+    tierod_inner: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), rack end (steering held fixed)")]
+    tierod_outer: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), steering arm on the knuckle")]
+    arb_link: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), anti-roll-bar drop link on the strut")]
+
+
+class Wheel(_Table):
+    mass: _num(0.0, 200.0, "kg, wheel + tyre + brake")
+    spin_inertia: _num(0.0, 100.0, "kg m², about the spin axis")
+    tilt_inertia: _num(0.0, 100.0, "kg m², about a diameter")
+
+
+class Spring(_Table):
+    rate: _num(0.0, 1.0e7, "N/m")
+    free_length: _num(0.0, 3.0, "m")
+
+
+Velocity = Annotated[float, Meta(ge=-20.0, le=20.0, description="m/s")]
+Force = Annotated[float, Meta(ge=-1.0e6, le=1.0e6, description="N")]
+
+
+class Damper(_Table):
+    velocity: Annotated[list[Velocity], Meta(min_length=2, max_length=1000, description=(
+        "m/s, extension rate (+ = rebound), strictly increasing"))]
+    force: Annotated[list[Force], Meta(min_length=2, max_length=1000, description=(
+        "N, force at each velocity (piecewise linear), as many values as velocity"))]
+
+    def __post_init__(self):
+        if any(b <= a for a, b in zip(self.velocity, self.velocity[1:])):
+            raise ValueError(field_error("velocity", "must be strictly increasing"))
+        if len(self.force) != len(self.velocity):
+            raise ValueError(field_error("force", f"needs as many values as velocity "
+                                                  f"({len(self.velocity)})"))
+
+
+class BumpStop(_Table):
+    bump_clearance: _num(0.0, 0.5, "m of compression from the design length")
+    rebound_clearance: _num(0.0, 0.5, "m of extension from the design length")
+    stiffness: _num(0.0, 1.0e8, "N/m")
+
+
+class AntiRollBar(_Table):
+    diameter: _num(0.0, 0.1, "m")
+    active_length: _num(0.0, 3.0, "m, length in torsion")
+    shear_modulus: _num(0.0, 1.0e12, "Pa")
+    arm_length: _num(0.0, 1.0, "m")
+    damping: _num(0.0, 1.0e5, "N m s/rad", gt=False)
+
+
+class Front(_Table):
+    hardpoints: FrontHardpoints
+    lower_arm: Part
+    knuckle: Part
+    strut_rod: Part
+    wheel: Wheel
+    spring: Spring
+    damper: Damper
+    bump_stop: BumpStop
+    anti_roll_bar: AntiRollBar
+
+
+class RearHardpoints(_Table):
+    wheel_centre: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), wheel centre at design ride height")]
+    pivot: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), trailing-arm pivot on the body (RB3)")]
+    spring_lower: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), spring seat on the arm")]
+    spring_upper: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), spring seat on the body")]
+    damper_lower: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), damper mount on the arm")]
+    damper_upper: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), damper mount on the body")]
+    pivot_axis: Annotated[tuple[Coordinate, Coordinate, Coordinate],
+                          Meta(description="[x, y, z] direction of the common pivot axis (non-zero, each within ±10; normalised)")]
+
+    def __post_init__(self):
+        if not any(self.pivot_axis):
+            raise ValueError(field_error("pivot_axis", "must be a non-zero vector"))
+
+
+class Beam(_Table):
+    centre: Annotated[Point, Meta(description="[x, y, z], m (each within ±10), on the pivot axis")]
+    torsional_stiffness: _num(0.0, 1.0e7, "N m/rad of relative arm rotation")
+    torsional_damping: _num(0.0, 1.0e5, "N m s/rad", gt=False)
+    translational_stiffness: _num(0.0, 1.0e10, "N/m")
+    bending_stiffness: _num(0.0, 1.0e9, "N m/rad")
+    stiffness_damping: _num(0.0, 1.0, "s, stiffness-proportional damping b", gt=False)
+
+
+class Rear(_Table):
+    hardpoints: RearHardpoints
+    trailing_arm: Part
+    wheel: Wheel
+    spring: Spring
+    damper: Damper
+    bump_stop: BumpStop
+    beam: Beam
+
+
+class Tire(_Table):
+    radius: _num(0.1, 1.0, "m, unloaded")
+    vertical_stiffness: _num(0.0, 1.0e7, "N/m")
+    vertical_damping: _num(0.0, 1.0e5, "N s/m", gt=False)
+    damping_ramp: _num(0.0, 0.05, "m: damping fades in over this deflection")
+    envelope_half_length: _num(0.0, 1.0, "m, half length of the enveloping window")
+    samples: Annotated[int, Meta(ge=3, le=201, description="road samples across the window")]
+    friction: _num(0.0, 3.0, "peak friction coefficient")
+    rolling_resistance: _num(0.0, 0.1, "rolling-resistance coefficient", gt=False)
+    cornering_stiffness: _num(0.0, 100.0, "1/rad, C_alpha / F_z")
+    slip_stiffness: _num(0.0, 200.0, "C_kappa / F_z")
+    shape_lateral: _num(0.0, 3.0, "Magic Formula C_y")
+    shape_longitudinal: _num(0.0, 3.0, "Magic Formula C_x")
+    low_speed: _num(0.0, 10.0, "m/s: slip denominators never below this")
+
+
+class Tires(_Table):
+    front: Tire
+    rear: Tire
+
+
+class Drive(_Table):
+    time_constant: _num(0.0, 100.0, "s, speed-error decay time of the drive loop")
+
+
+TranslationCase = Literal[TRANSLATION_CASES]
+RotationCase = Literal[ROTATION_CASES]
+TABLE = "stiffness table file (path relative to the vehicle file)"
+
+
+class _Law(_Table):
+    def __post_init__(self):
+        if (self.stiffness is None) == (self.table is None):
+            raise ValueError(field_error("stiffness" if self.stiffness is not None else "table",
+                                         "give exactly one of 'stiffness' (linear) or 'table'"))
+        if self.case is not None and self.table is None:
+            raise ValueError(field_error("case", "needs a 'table'"))
+
+
+class TranslationLaw(_Law):
+    """A law of a translation component (radial, axial): deformation in m, force in N."""
+
+    table: Annotated[str, Meta(min_length=1, description=TABLE)] | None = None
+    case: Annotated[TranslationCase, Meta(description=(
+        "load case of the table (a translation, m); default: the component's name, "
+        "spherical for SB"))] | None = None
+    stiffness: _num(0.0, 1.0e10, "N/m, linear law") | None = None
+
+
+class RotationLaw(_Law):
+    """A law of a rotation component (angular): deformation in rad, moment in N m."""
+
+    table: Annotated[str, Meta(min_length=1, description=TABLE)] | None = None
+    case: Annotated[RotationCase, Meta(description=(
+        "load case of the table (a rotation, rad); default: conical"))] | None = None
+    stiffness: _num(0.0, 1.0e8, "N m/rad, linear law") | None = None
+
+
+Damping = _num(0.0, 1.0, "s, stiffness-proportional damping factor b", gt=False)
+
+
+class RevoluteBushing(_Table):
+    radial: TranslationLaw
+    axial: TranslationLaw
+    angular: RotationLaw
+    damping: Damping
+
+
+class SphericalBushing(_Table):
+    radial: TranslationLaw
+    damping: Damping
+
+
+class Bushings(_Table):
+    RB1: Annotated[RevoluteBushing, Meta(description="front lower-arm front pivot")]
+    RB2: Annotated[RevoluteBushing, Meta(description="front lower-arm rear pivot")]
+    RB3: Annotated[RevoluteBushing, Meta(description="torsion-beam trailing-arm pivots")]
+    SB: Annotated[SphericalBushing, Meta(description="front lower ball joint")]
+
+
+class VehicleFile(_Table):
+    """A vehicle file: every key is required (no silent physical defaults)."""
+
+    vehicle: Annotated[VehicleTable, Meta(description="name, gravity, driven axle")]
+    chassis: Annotated[Part, Meta(description="sprung body")]
+    layout: Annotated[Layout, Meta(description="wheelbase and tracks (checked against the wheel centres)")]
+    front: Annotated[Front, Meta(description="McPherson front axle, left side")]
+    rear: Annotated[Rear, Meta(description="torsion-beam rear axle, left side")]
+    tire: Annotated[Tires, Meta(description="tyre parameters per axle")]
+    drive: Annotated[Drive, Meta(description="drive-torque speed loop")]
+    bushing: Annotated[Bushings, Meta(description="bushings of the bushing variant")]
+
+
+# --- road file -----------------------------------------------------------------------------------
+
+MIN_APPROACH = 1.0
+"""m: the first bump starts at least this far ahead of the front axle's start (flat approach)."""
+MAX_ROAD_LENGTH = 5000.0
+"""m: longest road (with the slowest speed, 1 km/h, a ride of at most 5 h of simulated time)."""
+
+
+class Settling(_Table):
+    """When a ride may end before its distance limit: once the rear axle has left the last bump,
+    at the first time the chassis rates have stayed below these thresholds for ``hold`` s."""
+
+    vertical_velocity: _num(0.0, 1.0, "m/s, bound on the chassis vertical velocity (absolute value, global z)")
+    pitch_rate: _num(0.0, 1.0, "rad/s, bound on the chassis pitch rate (absolute value, body y axis)")
+    roll_rate: _num(0.0, 1.0, "rad/s, bound on the chassis roll rate (absolute value, body x axis)")
+    hold: _num(0.0, 10.0, "s the bounds must hold without a break")
+
+
+class RoadTable(_Table):
+    name: Name
+    length: _num(0.0, MAX_ROAD_LENGTH, "m, last x of the road")
+    settling_distance: _num(0.0, MAX_ROAD_LENGTH, (
+        "m the rear axle travels past the last bump before the ride ends (with [road.settling]: "
+        "at the latest)"), gt=False)
+    lateral_ramp: _num(0.0, 1.0, "m, lateral fade-out width of every bump")
+    settling: Annotated[Settling, Meta(description=(
+        "settling criterion that may end the ride earlier; none: run the whole settling "
+        "distance"))] | None = None
+
+
+class BumpTable(_Table):
+    x_start: Annotated[float, Meta(ge=MIN_APPROACH, le=MAX_ROAD_LENGTH, description=(
+        "m, start of the bump (the front axle starts at x = 0; flat approach ≥ 1 m)"))]
+    length: _num(0.0, 100.0, "m, along x")
+    height: Annotated[float, Meta(ge=-0.3, le=0.3, description="m, peak height (negative: a dip)")]
+    y_min: Annotated[float, Meta(ge=-20.0, le=20.0, description="m, full-height band from")]
+    y_max: Annotated[float, Meta(ge=-20.0, le=20.0, description="m, full-height band to")]
+
+    def __post_init__(self):
+        if not self.y_max > self.y_min:
+            raise ValueError(field_error("y_max", f"must exceed y_min = {self.y_min!r}"))
+
+
+class RoadFile(_Table):
+    road: RoadTable
+    bump: Annotated[list[BumpTable], Meta(max_length=10000, description=(
+        "half-cosine bumps z = h/2 (1 − cos 2π(x − x_start)/length)"))] = []
