@@ -14,7 +14,7 @@ CAR = Path(__file__).resolve().parents[1] / "data" / "vehicle" / "small_car.toml
 @pytest.fixture(scope="module", params=["ideal", "bushing"])
 def modes(request):
     car = read_vehicle(CAR)
-    return car, vehicle_modes(car, request.param)
+    return car, vehicle_modes(car, request.param)["modes"]
 
 
 def _first(modes, label):
@@ -51,14 +51,34 @@ def test_wheel_hop_matches_the_unsprung_mass_on_tyre_plus_wheel_rate(modes):
     assert np.mean(rear) == pytest.approx(np.sqrt(k_rear / m_rear) / (2 * np.pi), rel=0.1)
 
 
-def test_cli_modes_writes_labelled_list(tmp_path):
+@pytest.mark.parametrize("joints, expected", [(["--joints", "ideal"], ["ideal"]),
+                                             ([], ["ideal", "bushing"])])
+def test_cli_modes_writes_one_document_per_variant(tmp_path, joints, expected):
+    """The document of every case: {"model", "variants": [{"joints", "degrees_of_freedom",
+    "real_eigenvalues", "equilibrium_residual", "modes": [...]}]}."""
     import json
 
     from mbsim.cli import main
     out = tmp_path / "modes.json"
-    assert main(["modes", str(CAR), "--joints", "ideal", "--out", str(out)]) == 0
+    assert main(["modes", str(CAR), *joints, "--out", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert isinstance(doc, list) and all({"frequency_Hz", "damping_ratio", "label"} <= set(m) for m in doc)
-    labels = [m["label"] for m in doc]
-    assert {"bounce", "pitch", "roll"} <= set(labels) and sum(x.startswith("wheel hop") for x in labels) == 4
-    assert [m["frequency_Hz"] for m in doc] == sorted(m["frequency_Hz"] for m in doc)
+    assert set(doc) == {"model", "variants"} and doc["model"] == str(CAR)
+    assert [v["joints"] for v in doc["variants"]] == expected
+    dof = {"ideal": 14, "bushing": 40}                       # docs/vehicle.md
+    for v in doc["variants"]:
+        assert set(v) == {"joints", "degrees_of_freedom", "real_eigenvalues", "equilibrium_residual",
+                          "modes"}
+        assert v["degrees_of_freedom"] == dof[v["joints"]]
+        # every degree of freedom is an oscillating mode (a complex pair) or a real eigenvalue
+        assert 2 * len(v["modes"]) + v["real_eigenvalues"] == 2 * v["degrees_of_freedom"]
+        assert v["equilibrium_residual"] < 1e-6
+        ms = v["modes"]
+        labels = [m["label"] for m in ms]
+        assert {"bounce", "pitch", "roll"} <= set(labels) and sum(x.startswith("wheel hop") for x in labels) == 4
+        assert [m["frequency_Hz"] for m in ms] == sorted(m["frequency_Hz"] for m in ms)
+        bounce = next(m for m in ms if m["label"] == "bounce")
+        shape = bounce["shape"]
+        assert len(shape) == 13 and all(len(b["translation"]) == len(b["rotation"]) == 3
+                                        for b in shape.values())
+        z = np.abs(shape["chassis"]["translation"])             # bounce: the chassis moves along z
+        assert z[2] == max(z)

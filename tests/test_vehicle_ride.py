@@ -8,7 +8,7 @@ import pytest
 
 from mbsim.cli import main
 from mbsim.vehicle.data import read_vehicle
-from mbsim.vehicle.ride import BASE_COLUMNS, ride
+from mbsim.vehicle.ride import ATOL, BASE_COLUMNS, RTOL, ride
 from mbsim.vehicle.road import read_road
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -92,3 +92,171 @@ def test_cli_ride_writes_the_fixed_interface(tmp_path):
     assert sum(doc["static"]["tire_loads_N"].values()) == pytest.approx(doc["static"]["weight_N"], rel=1e-3)
     assert doc["t_end"] == pytest.approx(0.02) and doc["steps"] > 0
     assert (out / "ride.png").stat().st_size > 0 and (out / "rb1.png").stat().st_size > 0
+
+
+# --- deformation against the tables' ranges ---------------------------------------------------
+
+def _short_rb2_vehicle(tmp_path, reach):
+    """The shipped car with RB2's radial law cut to ``reach`` (m; the rest of its table as shipped)
+    and SB on a linear law."""
+    from bushride.table import StiffnessLaw, StiffnessTable, read_table, write_table
+    shipped = read_table(DATA / "bushings" / "rb2.table.json")
+    k = shipped.law("radial").initial_stiffness
+    laws = dict(shipped.laws, radial=StiffnessLaw(np.array([0.0, reach]), np.array([0.0, k * reach]),
+                                                  np.array([k, k])))
+    write_table(StiffnessTable("rb2-short", laws), tmp_path / "rb2_short.table.json")
+    text = CAR.read_text().replace('"../bushings/', f'"{DATA / "bushings"}/')
+    text = text.replace(f'radial = {{ table = "{DATA / "bushings"}/rb2.table.json" }}',
+                        f'radial = {{ table = "{tmp_path / "rb2_short.table.json"}" }}')
+    text = text.replace(f'radial = {{ table = "{DATA / "bushings"}/sb.table.json" }}',
+                        "radial = { stiffness = 3.0e6 }")
+    path = tmp_path / "car.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_ride_beyond_a_table_s_range_says_so(tmp_path, capsys):
+    """RB2's radial table cut to 10 µm (its static deflection is ~0.1 mm): the ride records both
+    RB2 radial peaks beyond the range, one warning line each, and nothing else."""
+    car = _short_rb2_vehicle(tmp_path, 1e-5)
+    out = tmp_path / "run"
+    rc = main(["ride", str(car), "--road", str(DATA / "roads" / "flat.toml"), "--speed", "90",
+               "--joints", "bushing", "--t-end", "0.02", "--output-step", "0.01", "--quiet",
+               "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 0
+    doc = json.loads((out / "ride.json").read_text())
+    ranges = doc["deformation_ranges"]
+    assert len(ranges) == 2 * (3 * 3 + 1)                       # RB1-3: radial, axial, angle; SB
+    assert sorted(doc["outside_table_range"]) == ["RB2_left.radial", "RB2_right.radial"]
+    header = (out / "ride.csv").read_text().splitlines()[0].split(",")
+    rows = np.loadtxt(out / "ride.csv", delimiter=",", skiprows=1)
+    for key, r in ranges.items():
+        assert r["peak"] == pytest.approx(np.max(np.abs(rows[:, header.index(key)])), rel=1e-8)
+        assert r["unit"] == ("rad" if key.endswith(".angle") else "m")
+        assert r["inside"] == (r["range"] is None or r["peak"] <= r["range"])
+    assert ranges["RB2_left.radial"]["range"] == 1e-5 and ranges["RB2_left.radial"]["peak"] > 1e-5
+    assert ranges["SB_left.radial"]["range"] is None and ranges["SB_left.radial"]["table"] is None
+    assert ranges["RB1_left.angle"]["range"] == pytest.approx(0.0873)        # conical table's last knot
+    assert len(err) == 2 and all(line.startswith("mbsim ride: warning: RB2_") for line in err)
+    assert "beyond its table's range 0.01 mm" in err[0] and "rb2_short.table.json case radial" in err[0]
+
+
+# --- the end of a ride ---------------------------------------------------------------------------
+
+def test_settled_needs_the_bounds_to_hold_for_the_hold_time():
+    """|v| = e^(−t) m/s stays below 0.01 from t₁ = ln 100 on; with hold 0.5 s the first settled
+    output time is the first one ≥ t₁ + 0.5 (and never before t_pass + hold)."""
+    from mbsim.vehicle.road import Settling
+    from mbsim.vehicle.settling import settled
+    crit = Settling(vertical_velocity=0.01, pitch_rate=0.01, roll_rate=0.01, hold=0.5)
+    t = np.arange(0.0, 8.0, 0.01)
+    small = np.zeros_like(t)
+    first = lambda v, p, r, t_pass: next(t[k] for k in range(t.size)
+                                         if settled(t[:k + 1], v[:k + 1], p[:k + 1], r[:k + 1], crit, t_pass))
+    decay = np.exp(-t)
+    expected = t[t > np.log(100.0)][0] + 0.5
+    assert first(decay, small, small, 0.0) == pytest.approx(expected, abs=1e-9)
+    assert first(small, decay, small, 0.0) == pytest.approx(expected, abs=1e-9)
+    assert first(small, small, decay, 0.0) == pytest.approx(expected, abs=1e-9)
+    assert first(small, small, small, 2.0) == pytest.approx(2.5, abs=1e-9)
+
+
+def test_single_bump_ride_ends_once_the_body_has_settled(car):
+    from mbsim.vehicle.ride import ride_duration, settle_start
+    from mbsim.vehicle.settling import CHECK_FRACTION
+    road = read_road(DATA / "roads" / "single_bump.toml")
+    crit = road.settling
+    r = ride(car, road, V, "ideal", output_step=0.005)
+    c, end = r.columns, r.summary["end"]
+    t = c["time"]
+    assert r.success and end["reason"] == "settled" and end["settled"]
+    assert settle_start(car, road, V) + crit.hold <= t[-1] < ride_duration(car, road, V)
+    vz = np.gradient(c["chassis.z"], t)
+    pitch_rate = np.gradient(c["chassis.pitch"], t)
+    ratio = np.maximum.reduce([np.abs(vz) / crit.vertical_velocity,
+                               np.abs(pitch_rate) / crit.pitch_rate,
+                               np.abs(c["chassis.roll_rate"]) / crit.roll_rate])
+    last = t >= t[-1] - crit.hold - 1e-9
+    assert np.max(ratio[last]) < 1.02                   # settled over the last hold (differenced rates)
+    before = (t >= t[-1] - CHECK_FRACTION * crit.hold - crit.hold - 1e-9) & \
+             (t <= t[-1] - CHECK_FRACTION * crit.hold + 1e-9)
+    assert np.max(ratio[before]) > 0.98                 # ... and not yet at the check before
+    assert np.max(np.abs(c["chassis.roll_rate"])) > 20 * crit.roll_rate    # the bump did excite it
+
+
+def _road_file(tmp_path, settling=""):
+    text = ('[road]\nname = "r"\nlength = 20.0\nsettling_distance = 1.0\nlateral_ramp = 0.1\n'
+            + settling + "[[bump]]\nx_start = 3.0\nlength = 1.0\nheight = 0.05\ny_min = 0.2\n"
+                         "y_max = 1.5\n")
+    path = tmp_path / "road.toml"
+    path.write_text(text)
+    return read_road(path)
+
+
+@pytest.mark.parametrize("settling", [
+    "",                                                                           # no criterion
+    "[road.settling]\nvertical_velocity = 1e-9\npitch_rate = 1e-9\nroll_rate = 1e-9\nhold = 0.05\n",
+])
+def test_a_ride_never_runs_past_its_settling_distance(car, tmp_path, settling):
+    from mbsim.vehicle.ride import ride_duration
+    road = _road_file(tmp_path, settling)
+    r = ride(car, road, V, "ideal", output_step=0.004)
+    limit = ride_duration(car, road, V)
+    assert limit == pytest.approx((3.0 + 1.0 + car.wheelbase + 1.0) / V)
+    assert r.success and r.columns["time"][-1] == pytest.approx(limit, abs=0.004)
+    assert r.summary["end"]["reason"] == "distance limit" and not r.summary["end"]["settled"]
+
+
+# --- failures and interruptions keep what was done -------------------------------------------
+
+def _fail_at(monkeypatch, speed_kmh, exc):
+    """Make the equilibrium at ``speed_kmh`` raise ``exc`` (the other speeds run as usual)."""
+    import mbsim.vehicle.ride as ride_module
+    real = ride_module.equilibrium_at_speed
+
+    def patched(car, road, joints, speed, **kw):
+        if speed == pytest.approx(speed_kmh / 3.6):
+            raise exc
+        return real(car, road, joints, speed, **kw)
+    monkeypatch.setattr(ride_module, "equilibrium_at_speed", patched)
+
+
+def _argv(out, speeds):
+    return ["ride", str(CAR), "--road", str(DATA / "roads" / "single_bump.toml"), "--speed", speeds,
+            "--joints", "ideal", "--t-end", "0.01", "--output-step", "0.005", "--quiet",
+            "--out", str(out)]
+
+
+def test_a_ride_without_equilibrium_names_speed_and_cause_and_keeps_the_others(tmp_path, capsys,
+                                                                               monkeypatch):
+    from mbsim.statics import EquilibriumError
+    _fail_at(monkeypatch, 60.0, EquilibriumError("Newton did not converge in 50 iterations"))
+    out = tmp_path / "o"
+    assert main(_argv(out, "60,90")) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["mbsim ride: error: ideal at 60 km/h (16.6667 m/s): no equilibrium at speed: "
+                   "Newton did not converge in 50 iterations"]
+    assert (out / "ideal_90kmh" / "ride.json").exists() and not (out / "ideal_60kmh").exists()
+    assert json.loads((out / "rides.json").read_text())[0]["speed_kmh"] == pytest.approx(90.0)
+
+
+def test_ctrl_c_exits_130_and_keeps_the_completed_speeds(tmp_path, capsys, monkeypatch):
+    from bushride.cli import run
+    _fail_at(monkeypatch, 90.0, KeyboardInterrupt())
+    out = tmp_path / "o"
+    assert run("mbsim", lambda: main(_argv(out, "60,90"))) == 130
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    done = json.loads((out / "ideal_60kmh" / "ride.json").read_text())
+    assert done["success"] and done["speed_kmh"] == pytest.approx(60.0)
+    assert not (out / "ideal_90kmh").exists()
+
+
+def test_ride_help_states_units_defaults_and_an_example(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["ride", "--help"])
+    text = " ".join(capsys.readouterr().out.split())          # help is wrapped to the terminal
+    assert done.value.code == 0
+    assert "(default: None)" not in text and "example:" in text and "km/h" in text
+    assert f"(default: {RTOL})" in text and f"(default: {ATOL})" in text and "(default: bushing)" in text
+    assert "in (0, 0.1]" in text and "in (0, 1]" in text
