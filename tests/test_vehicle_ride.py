@@ -1,6 +1,7 @@
 """Short rides: straight running from the equilibrium at speed, the bump response, the CLI."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -260,3 +261,18 @@ def test_ride_help_states_units_defaults_and_an_example(capsys):
     assert "(default: None)" not in text and "example:" in text and "km/h" in text
     assert f"(default: {RTOL})" in text and f"(default: {ATOL})" in text and "(default: bushing)" in text
     assert "in (0, 0.1]" in text and "in (0, 1]" in text
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"speed": 1e-9}, "speed = 1e-09 m/s"), ({"speed": 1e3}, "speed = 1000.0 m/s"),
+    ({"speed": True}, "speed = True"), ({"t_end": 1e9}, "t_end = 1000000000.0 s"),
+    ({"t_end": -1.0}, "t_end = -1.0 s"), ({"output_step": 0.0}, "output_step = 0.0 s"),
+    ({"t_end": 0.1, "output_step": 0.2}, "output_step = 0.2 s"),
+])
+def test_ride_refuses_an_impossible_ride_before_any_work(car, kw, words):
+    from mbsim.vehicle.ride import RideError
+    road = read_road(DATA / "roads" / "single_bump.toml")
+    args = {"speed": V, **kw}
+    speed = args.pop("speed")
+    with pytest.raises(RideError, match=re.escape(words)):
+        ride(car, road, speed, "ideal", **args)

@@ -24,16 +24,14 @@ from bushride.schema import InputError
 from mbsim.vehicle import output
 from mbsim.vehicle.data import is_vehicle_file, read_vehicle
 from mbsim.vehicle.ranges import warning_lines
-from mbsim.vehicle.ride import ATOL, RTOL, RideFailure, ride, ride_duration
+from mbsim.vehicle.ride import ATOL, MAX_T_END, RTOL, SPEED_RANGE, RideFailure, ride, ride_duration
 from mbsim.vehicle.road import read_road
 from mbsim.vehicle.suspension import Joints
 
 PROG = "mbsim ride"
 KMH = 1.0 / 3.6
-SPEED_KMH = (1.0, 250.0)
-"""Speeds the command line accepts (km/h); with the longest road (5 km) a ride is at most 5 h."""
-MAX_T_END = 3600.0
-"""s: longest --t-end."""
+SPEED_KMH = tuple(round(3.6 * v, 9) for v in SPEED_RANGE)
+"""Speeds the command line accepts (km/h): :data:`mbsim.vehicle.ride.SPEED_RANGE`."""
 EXAMPLE = """\
 example:
   python -m mbsim ride data/vehicle/small_car.toml --road data/roads/ten_bumps.toml \\

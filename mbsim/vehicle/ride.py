@@ -65,6 +65,12 @@ deformation, peaks by 0.09 % or less (``benchmarks/ride.py`` prints this compari
 need tighter ones (the pipeline's rides run at 1e-4 / 1e-6)."""
 
 
+SPEED_RANGE = (1.0 / 3.6, 250.0 / 3.6)
+"""m/s: speeds a ride accepts (1 to 250 km/h); with roads of at most 5 km a ride lasts at most 5 h."""
+MAX_T_END = 3600.0
+"""s: the longest ``t_end`` a ride accepts."""
+
+
 class RideError(InputError):
     """A ride that cannot be set up (bad speed, road too short); names the argument or key."""
 
@@ -231,8 +237,10 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
 
 def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
     """Longest ride (s): until the rear axle is ``settling_distance`` past the road's last feature."""
-    if not (isinstance(speed, (int, float)) and np.isfinite(speed) and speed > 0):
-        raise RideError(f"speed must be > 0 m/s, got {speed!r}")
+    lo, hi = SPEED_RANGE
+    if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not lo <= speed <= hi:
+        raise RideError(f"speed = {speed!r} m/s: must be within [{lo:.4g}, {hi:.4g}] m/s "
+                        f"(1 to 250 km/h)")
     end = road.ride_end(car.wheelbase)
     reach = max(t.envelope_half_length for t in car.tires.values())
     if end + reach > road.length:
@@ -261,6 +269,11 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     """
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
     limit = ride_duration(car, road, speed)
+    if t_end is not None and not 0.0 < t_end <= MAX_T_END:
+        raise RideError(f"t_end = {t_end!r} s: must be within (0, {MAX_T_END:g}] s")
+    if not 0.0 < output_step <= (limit if t_end is None else t_end):
+        raise RideError(f"output_step = {output_step!r} s: must be > 0 and at most the ride's "
+                        f"duration ({limit if t_end is None else t_end:g} s)")
     wall0 = time.perf_counter()
     try:
         model, static = equilibrium_at_speed(car, road, joints, speed, scales=scales)
