@@ -2,7 +2,6 @@
 in test_vehicle_inputs.py."""
 
 import numpy as np
-import pytest
 
 from mbsim.vehicle.road import Bump, Road, read_road
 
