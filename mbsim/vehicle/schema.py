@@ -16,7 +16,7 @@ mirror image ``y → −y``. Bounds are physical: a passenger car's parts, not a
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from msgspec import Meta, Struct
 
@@ -188,36 +188,47 @@ class Drive(_Table):
     time_constant: _num(0.0, 100.0, "s, speed-error decay time of the drive loop")
 
 
-TranslationCase = Literal[TRANSLATION_CASES]
-RotationCase = Literal[ROTATION_CASES]
+Case = Literal[TRANSLATION_CASES + ROTATION_CASES]
 TABLE = "stiffness table file (path relative to the vehicle file)"
 
 
 class _Law(_Table):
+    """A bushing law: ``{ table = "path" [, case = "..."] }`` or ``{ stiffness = k }``; a table
+    case must move as the component does (``MOTION``: its cases, their unit)."""
+
+    MOTION: ClassVar[tuple[str, tuple[str, ...], str]]
+
     def __post_init__(self):
         if (self.stiffness is None) == (self.table is None):
             raise ValueError(field_error("stiffness" if self.stiffness is not None else "table",
                                          "give exactly one of 'stiffness' (linear) or 'table'"))
         if self.case is not None and self.table is None:
             raise ValueError(field_error("case", "needs a 'table'"))
+        motion, cases, unit = self.MOTION
+        if self.case is not None and self.case not in cases:
+            raise ValueError(field_error("case", f"moves the other way: this component is a "
+                                                 f"{motion} ({unit}); valid: {', '.join(cases)}"))
 
 
 class TranslationLaw(_Law):
     """A law of a translation component (radial, axial): deformation in m, force in N."""
 
+    MOTION: ClassVar = ("translation", TRANSLATION_CASES, "m")
     table: Annotated[str, Meta(min_length=1, description=TABLE)] | None = None
-    case: Annotated[TranslationCase, Meta(description=(
-        "load case of the table (a translation, m); default: the component's name, "
-        "spherical for SB"))] | None = None
+    case: Annotated[Case, Meta(description=(
+        f"load case of the table, a translation (m): {', '.join(TRANSLATION_CASES)}; default: "
+        f"the component's name, spherical for SB"))] | None = None
     stiffness: _num(0.0, 1.0e10, "N/m, linear law") | None = None
 
 
 class RotationLaw(_Law):
     """A law of a rotation component (angular): deformation in rad, moment in N m."""
 
+    MOTION: ClassVar = ("rotation", ROTATION_CASES, "rad")
     table: Annotated[str, Meta(min_length=1, description=TABLE)] | None = None
-    case: Annotated[RotationCase, Meta(description=(
-        "load case of the table (a rotation, rad); default: conical"))] | None = None
+    case: Annotated[Case, Meta(description=(
+        f"load case of the table, a rotation (rad): {', '.join(ROTATION_CASES)}; default: "
+        f"conical"))] | None = None
     stiffness: _num(0.0, 1.0e8, "N m/rad, linear law") | None = None
 
 
