@@ -203,7 +203,7 @@ def _law(src: str, base: Path, name: str, kind: BushingType, component: str, law
     if law.stiffness is not None:
         return StiffnessLaw.linear(law.stiffness), f"linear {law.stiffness:g}"
     key = f"bushing.{name}.{component}"
-    path = base / law.table
+    path = Path(os.path.normpath(base / law.table))
     case = law.case or DEFAULT_TABLE_CASE[(kind, component)]
     try:
         table = read_table(path)
