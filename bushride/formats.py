@@ -39,6 +39,8 @@ FILE_KINDS: tuple[FileKind, ...] = (
     FileKind("stiffness-table", "Stiffness table (JSON, fecharac fit output, mbsim input)",
              "bushride.table:TableFile"),
     FileKind("model", "Model file (TOML, mbsim simulate input)", "mbsim.modelfile:ModelFile"),
+    FileKind("vehicle", "Vehicle file (TOML, mbsim ride input)", "mbsim.vehicle.schema:VehicleFile"),
+    FileKind("road", "Road file (TOML, mbsim ride input)", "mbsim.vehicle.schema:RoadFile"),
 )
 """Every file kind, in the order the docs list them."""
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.modes import linearize
+from mbsim import describe
 from mbsim.statics import static_equilibrium
 from mbsim.vehicle.build import CORNERS, build_vehicle
 from mbsim.vehicle.data import Vehicle
@@ -64,12 +64,19 @@ def label(model, shape) -> str:
     return f"{where} {names[rows[k]].rsplit('_', 1)[0]} {DIRECTIONS[d]}"
 
 
-def vehicle_modes(car: Vehicle, joints: Joints | str) -> list[dict]:
-    """Modes of variant ``joints`` about the static equilibrium at rest, ascending frequency."""
+def vehicle_modes(car: Vehicle, joints: Joints | str) -> dict:
+    """The modes of variant ``joints`` about the static equilibrium at rest (flat road):
+    ``{"joints", "degrees_of_freedom", "real_eigenvalues", "equilibrium_residual", "modes"}``,
+    each mode ``{"frequency_Hz", "damping_ratio", "damped_frequency_Hz", "label", "shape"}``
+    in ascending frequency; ``shape`` is, per body, the real part of the mode's ``translation``
+    (m, global axes) and ``rotation`` (rad, body axes) at the eigenvector's normalisation."""
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
     vm = build_vehicle(car, FLAT, joints, 0.0)
     eq = static_equilibrium(vm.model, rest_equilibrium(car, FLAT), fixed=vm.neutral)
-    lin = linearize(vm.model, eq.state)
-    return [{"frequency_Hz": m.frequency_Hz, "damping_ratio": m.damping_ratio,
-             "damped_frequency_Hz": m.damped_frequency_Hz, "label": label(vm.model, m.shape)}
-            for m in lin.modes]
+    return describe.modes_variant(vm.model, eq, joints=joints.value, label=label)
+
+
+def modes_document(car: Vehicle, model: str, variants) -> dict:
+    """The modes document of ``python -m mbsim modes``: ``{"model": path, "variants": [...]}``
+    with one :func:`vehicle_modes` entry per variant (a generic model has one, joints None)."""
+    return describe.modes_document(model, [vehicle_modes(car, j) for j in variants])
