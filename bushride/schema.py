@@ -126,7 +126,9 @@ def _reason(msg: str) -> str:
         return f"expected {_human(got[1])}, got {_human(got[2])}"
     bound = re.match(r"Expected `([^`]+)` (.+)$", msg)
     if bound:
-        return f"must be {bound[2].replace('of length', 'with a length')}"
+        if bound[2].startswith("of length"):           # "Expected `array` of length 3"
+            return f"must be {_human(bound[1])} {bound[2]}"
+        return f"must be {bound[2]}"
     return msg[0].lower() + msg[1:] if msg else "is not valid"
 
 
