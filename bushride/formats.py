@@ -33,6 +33,7 @@ class FileKind:
 
 
 FILE_KINDS: tuple[FileKind, ...] = (
+    FileKind("pipeline", "Pipeline file (data/pipeline.toml)", "pipeline.config:PipelineFile"),
 )
 """Every file kind, in the order the docs list them."""
 

@@ -1,17 +1,22 @@
-"""Content-addressed stage cache.
+"""Content-addressed stage cache, safe under concurrent writers and readers.
 
 Each stage result lives in ``<root>/<stage>/<key>/``, where ``key`` is the SHA-256 of the
-stage's canonical inputs (file contents, parameters, code version). An entry is complete only
-when its ``manifest.json`` exists and every file it lists has the recorded SHA-256; the manifest
-is written last and atomically, so an interrupted stage leaves an entry that is detected as
-partial and recomputed, never used.
+stage's canonical inputs (file contents, parameters, code version). A task writes into a private
+scratch folder (``<root>/<stage>/.tmp-*``); sealing writes the manifest (the SHA-256 of every
+file) and then renames the folder into place in one step, so an entry appears whole or not at
+all. An entry is never changed or removed once in place: when two writers race for one key, the
+loser finds the target taken and discards its own copy. A reader therefore sees a complete entry
+or none, and a lost race, a half-written or a corrupted entry are all cache misses, never errors.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
+import os
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -66,14 +71,10 @@ class CacheEntry:
         """True if the manifest exists and every listed file is present with its recorded hash."""
         try:
             manifest = json.loads(self.manifest_path.read_text())
-            files = manifest["files"]
-        except (OSError, ValueError, KeyError, TypeError):
+            return all(file_digest(self.directory / name) == digest
+                       for name, digest in manifest["files"].items())
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return False
-        for name, digest in files.items():
-            path = self.directory / name
-            if not path.is_file() or file_digest(path) != digest:
-                return False
-        return True
 
     def metadata(self) -> dict:
         """The ``metadata`` the stage recorded when it sealed the entry."""
@@ -95,6 +96,7 @@ class StageCache:
         self.root = Path(root)
 
     def entry(self, stage: str, inputs: Any) -> CacheEntry:
+        """Where the result for these inputs lives (whether or not it is there)."""
         return CacheEntry(self.root / stage / input_key(inputs))
 
     def lookup(self, stage: str, inputs: Any) -> CacheEntry | None:
@@ -102,10 +104,43 @@ class StageCache:
         entry = self.entry(stage, inputs)
         return entry if entry.is_complete() else None
 
-    def fresh(self, stage: str, inputs: Any) -> CacheEntry:
-        """An empty folder for a new result (any previous, partial content is removed)."""
-        entry = self.entry(stage, inputs)
-        if entry.directory.exists():
-            shutil.rmtree(entry.directory)
-        entry.directory.mkdir(parents=True)
-        return entry
+    def scratch(self, stage: str) -> CacheEntry:
+        """A new, private, empty folder for a result being computed (see :meth:`commit`)."""
+        folder = self.root / stage
+        folder.mkdir(parents=True, exist_ok=True)
+        scratch = Path(tempfile.mkdtemp(prefix=".tmp-", dir=folder))
+        scratch.chmod(0o755)          # mkdtemp makes 0700; entries are ordinary readable folders
+        return CacheEntry(scratch)
+
+    def commit(self, scratch: CacheEntry, stage: str, inputs: Any,
+               metadata: dict | None = None) -> CacheEntry:
+        """Seal ``scratch`` and rename it into place as the entry of ``inputs``; return the entry.
+
+        If a complete entry is already there (another writer won), ``scratch`` is discarded and
+        that entry returned. An incomplete one (left by a crash, or corrupted) is first renamed
+        aside, so that no reader ever sees it change under it.
+        """
+        scratch.seal(metadata)
+        target = self.entry(stage, inputs)
+        for _ in range(3):
+            try:
+                os.rename(scratch.directory, target.directory)
+                return target
+            except OSError as exc:
+                if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                    raise
+            if target.is_complete():
+                self.discard(scratch)
+                return target
+            aside = Path(tempfile.mkdtemp(prefix=".stale-", dir=target.directory.parent))
+            try:
+                os.rename(target.directory, aside / "entry")
+            except FileNotFoundError:      # another writer moved it first
+                pass
+            self.discard(CacheEntry(aside))
+        raise OSError(errno.EEXIST, "cache entry keeps being replaced", str(target.directory))
+
+    @staticmethod
+    def discard(scratch: CacheEntry) -> None:
+        """Remove a scratch folder (never an entry in place)."""
+        shutil.rmtree(scratch.directory, ignore_errors=True)

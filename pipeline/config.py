@@ -1,17 +1,24 @@
-"""The pipeline file (``data/pipeline.toml``) as a frozen, validated configuration.
+"""The pipeline file (``data/pipeline.toml``): its schema, and the frozen study it describes.
 
-Everything is checked before any work starts: files that must exist, design variables that must
-name a bushing group and component of the vehicle, positive perturbation and tolerances. Errors
-name the file, the key and the value (:class:`PipelineConfigError`). Format: the commented
-``data/pipeline.toml``; SI units (speeds in m/s).
+The file is described once, as the msgspec structs below (:class:`PipelineFile`); validation
+(strict: a number given as a string or a boolean is an error, every number is bounded), the
+defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` all come from
+them. The ``[quick]`` table uses the very same field types as the settings it replaces, so its
+values are checked exactly like theirs. Files that must exist are checked here too, before any
+work. Every error is one line naming the file, the key and the value
+(:class:`PipelineConfigError`). SI units (speeds in m/s).
 """
 
 from __future__ import annotations
 
 import os
-import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Literal
+
+from msgspec import UNSET, Meta, Struct, UnsetType, field
+
+from bushride.schema import InputError, decode, field_error, read_toml
 
 SCHEMES = ("forward", "central")
 JOINTS = ("ideal", "bushing")
@@ -21,9 +28,114 @@ VEHICLE_BUSHINGS = ("RB1", "RB2", "RB3", "SB")
 RESPONSES = ("chassis.z", "chassis.az", "chassis.roll_acc", "chassis.roll", "chassis.pitch")
 
 
-class PipelineConfigError(ValueError):
+class PipelineConfigError(InputError):
     """A pipeline file that cannot be run; the message names the file, key and value."""
 
+
+# --- field types shared by the main settings and [quick] -------------------------------------
+
+Speeds = Annotated[list[Annotated[float, Meta(gt=0, le=100.0)]], Meta(
+    min_length=1, description="m/s (km/h / 3.6), each > 0 and ≤ 100; the rides' speeds")]
+Rtol = Annotated[float, Meta(gt=0, lt=1, description="relative tolerance of every ride's integrator")]
+Atol = Annotated[float, Meta(gt=0, le=1, description="absolute tolerance of every ride's integrator "
+                                                     "(m, rad, m/s, rad/s)")]
+Schemes = Annotated[list[Literal["forward", "central"]], Meta(
+    min_length=1, description="finite-difference schemes (forward always runs)")]
+ToleranceFactor = Annotated[float, Meta(ge=0, lt=1, description=(
+    "also run the reference and forward rides with rtol, atol × this factor; 0: no tolerance study"))]
+Steps = Annotated[int, Meta(ge=1, le=1000, description="load increments of every FE case")]
+Duration = Annotated[float, Meta(gt=0, le=1000.0, description="s: every ride stops at this time")]
+
+
+class _Table(Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Common options of every table of the file."""
+
+
+class Mesh(_Table):
+    """Element counts replacing each bushing file's ``[mesh]`` (the quick study)."""
+
+    radial: Annotated[int, Meta(ge=1, le=100, description="elements through the rubber thickness")]
+    circumferential: Annotated[int, Meta(ge=4, le=1000, description=(
+        "elements around the circumference (a multiple of 4 for spherical bushings)"))]
+    axial: Annotated[int, Meta(ge=1, le=1000, description=(
+        "elements along the axis (ignored for spherical bushings)"))]
+
+
+class Fe(_Table):
+    """The bushings to characterise by FE."""
+
+    bushings: Annotated[dict[str, Literal["RB1", "RB2", "RB3", "SB"]], Meta(min_length=1, description=(
+        "bushing file <directory>/<name>.toml = the vehicle bushing its table feeds"))]
+    directory: Annotated[str, Meta(description="folder of the bushing files, relative to the "
+                                               "pipeline file")] = "."
+
+
+class Ride(_Table):
+    """The rides over the road."""
+
+    vehicle: Annotated[str, Meta(min_length=1, description="vehicle file, relative to the pipeline file")]
+    road: Annotated[str, Meta(min_length=1, description="road file, relative to the pipeline file")]
+    speeds: Speeds
+    joints: Annotated[list[Literal["ideal", "bushing"]], Meta(
+        min_length=1, description="joint variants: ideal joints, bushing joints")]
+    rtol: Rtol = 1.0e-6
+    atol: Atol = 1.0e-8
+    output_step: Annotated[float, Meta(gt=0, le=1.0, description="s, sampling of the ride outputs")] = 0.002
+
+
+class Sensitivity(_Table):
+    """The finite-difference stiffness sensitivities."""
+
+    speed: Annotated[float, Meta(gt=0, le=100.0, description="m/s, speed of the sensitivity rides")]
+    perturbation: Annotated[float, Meta(gt=0, lt=1, description=(
+        "h: each stiffness function scaled by 1 + h (and 1 − h for central differences); "
+        "damping factor b unchanged"))]
+    responses: Annotated[list[Literal[RESPONSES]], Meta(min_length=1, description="responses ψ")]
+    design_variables: Annotated[
+        dict[str, tuple[Literal["front", "rear", "spherical"], Literal["radial", "axial", "angular"]]],
+        Meta(min_length=1, description="name = [bushing group, component] whose stiffness is scaled")]
+    schemes: Schemes = field(default_factory=lambda: ["forward"])
+    tolerance_factor: ToleranceFactor = 0.0
+
+
+class Coverage(_Table):
+    """Making the FE ranges cover the rides (no stiffness law used beyond its FE range)."""
+
+    margin: Annotated[float, Meta(ge=1.0, le=3.0, description=(
+        "an FE case that falls short of a ride's peak deformation is extended to margin × peak"))] = 1.25
+    rounds: Annotated[int, Meta(ge=0, le=10, description=(
+        "at most this many extend-and-rerun rounds; 0: only check and report"))] = 4
+
+
+class Quick(_Table):
+    """``--quick``: settings replacing the study's, with the same types and bounds as the
+    settings they replace (a key left out keeps the study's value); the whole chain on coarse
+    meshes and short rides, a smoke test."""
+
+    mesh: Annotated[Mesh, Meta(description="replaces every bushing file's [mesh]")] | UnsetType = UNSET
+    steps: Steps | UnsetType = UNSET
+    ride_duration: Duration | UnsetType = UNSET
+    speeds: Speeds | UnsetType = UNSET
+    rtol: Rtol | UnsetType = UNSET
+    atol: Atol | UnsetType = UNSET
+    schemes: Schemes | UnsetType = UNSET
+    tolerance_factor: ToleranceFactor | UnsetType = UNSET
+
+
+class PipelineFile(_Table):
+    """A study: FE curves of the bushings, fitted tables, rides, stiffness sensitivities."""
+
+    fe: Annotated[Fe, Meta(description="FE characterisation of the bushings")]
+    ride: Annotated[Ride, Meta(description="rides over the road, every speed and joint variant")]
+    sensitivity: Annotated[Sensitivity, Meta(description="finite-difference stiffness sensitivities")]
+    coverage: Annotated[Coverage, Meta(description=(
+        "FE ranges made to cover the rides' bushing deformations"))] = field(default_factory=Coverage)
+    quick: Annotated[Quick, Meta(description=(
+        "--quick (a smoke test): each key given replaces the study's; same types and bounds"))] = \
+        field(default_factory=Quick)
+
+
+# --- the study -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class DesignVariable:
@@ -54,6 +166,8 @@ class PipelineConfig:
     tolerance_factor: float               # 0: no tolerance study
     responses: tuple[str, ...]
     design_variables: tuple[DesignVariable, ...]
+    coverage_margin: float = 1.25
+    coverage_rounds: int = 4
     mesh_override: dict | None = None     # --quick: [mesh] table replacing the bushing files' own
     steps_override: int | None = None
     ride_duration: float | None = None    # s; None: the road's full ride
@@ -64,141 +178,62 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
     """Read and validate a pipeline file; ``quick`` applies its ``[quick]`` table."""
     path = Path(path).resolve()
     try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise PipelineConfigError(f"{path}: pipeline file not found") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise PipelineConfigError(f"{path}: cannot read ({exc})") from None
-    check = _Checker(path)
-    check.keys("", doc, required=("fe", "ride", "sensitivity"), optional=("quick",))
-    fe, ride, sens = doc["fe"], doc["ride"], doc["sensitivity"]
-    check.keys("fe.", fe, required=("bushings",), optional=("directory",))
-    check.keys("ride.", ride, required=("vehicle", "road", "speeds", "joints"),
-               optional=("rtol", "atol", "output_step"))
-    check.keys("sensitivity.", sens, required=("speed", "perturbation", "responses",
-                                               "design_variables"),
-               optional=("schemes", "tolerance_factor"))
+        doc, _ = read_toml(path)
+        _check_named_entries(doc, path)
+        study = decode(doc, PipelineFile, path)
+    except InputError as exc:
+        raise PipelineConfigError(str(exc)) from None
     base = path.parent
-    directory = base / str(fe.get("directory", "."))
-    if not isinstance(fe["bushings"], dict) or not fe["bushings"]:
-        check.fail("fe.bushings", fe["bushings"], "must be a non-empty table name = vehicle bushing")
-    bushing_files, targets = {}, {}
-    for name, target in fe["bushings"].items():
-        file = directory / f"{name}.toml"
+    fe, ride, sens = study.fe, study.ride, study.sensitivity
+
+    def existing(key: str, relative: str) -> Path:
+        file = (base / relative).resolve()
         if not file.is_file():
-            check.fail(f"fe.bushings.{name}", str(file), "bushing file does not exist")
-        if target not in VEHICLE_BUSHINGS:
-            check.fail(f"fe.bushings.{name}", target, f"valid: {', '.join(VEHICLE_BUSHINGS)}")
-        bushing_files[name], targets[name] = file, target
-    config = PipelineConfig(
-        source=path, bushing_files=bushing_files, table_targets=targets,
-        vehicle=check.file("ride.vehicle", base, ride["vehicle"]),
-        road=check.file("ride.road", base, ride["road"]),
-        speeds=check.speeds("ride.speeds", ride["speeds"]),
-        joints=check.choices("ride.joints", ride["joints"], JOINTS),
-        rtol=check.positive("ride.rtol", ride.get("rtol", 1e-6)),
-        atol=check.positive("ride.atol", ride.get("atol", 1e-8)),
-        output_step=check.positive("ride.output_step", ride.get("output_step", 0.002)),
-        sensitivity_speed=check.speeds("sensitivity.speed", [sens["speed"]])[0],
-        perturbation=check.positive("sensitivity.perturbation", sens["perturbation"], below=1.0),
-        schemes=check.choices("sensitivity.schemes", sens.get("schemes", ["forward"]), SCHEMES),
-        tolerance_factor=check.fraction("sensitivity.tolerance_factor",
-                                        sens.get("tolerance_factor", 0.0)),
-        responses=check.choices("sensitivity.responses", sens["responses"], RESPONSES),
-        design_variables=check.design_variables(sens["design_variables"]),
-    )
-    if quick:
-        config = _apply_quick(config, doc.get("quick", {}), check)
-    return config
-
-
-def _apply_quick(config: PipelineConfig, quick: dict, check: "_Checker") -> PipelineConfig:
-    check.keys("quick.", quick, required=(),
-               optional=("mesh", "steps", "ride_duration", "speeds", "schemes", "tolerance_factor",
-                         "rtol", "atol"))
-    changes = {"quick": True}
-    if "mesh" in quick:
-        changes["mesh_override"] = dict(quick["mesh"])
-    if "steps" in quick:
-        changes["steps_override"] = int(check.positive("quick.steps", quick["steps"]))
-    if "ride_duration" in quick:
-        changes["ride_duration"] = check.positive("quick.ride_duration", quick["ride_duration"])
-    if "speeds" in quick:
-        changes["speeds"] = check.speeds("quick.speeds", quick["speeds"])
-        changes["sensitivity_speed"] = changes["speeds"][0]
-    if "schemes" in quick:
-        changes["schemes"] = check.choices("quick.schemes", quick["schemes"], SCHEMES)
-    if "tolerance_factor" in quick:
-        changes["tolerance_factor"] = check.fraction("quick.tolerance_factor",
-                                                     quick["tolerance_factor"])
-    for key in ("rtol", "atol"):
-        if key in quick:
-            changes[key] = check.positive(f"quick.{key}", quick[key])
-    return replace(config, **changes)
-
-
-class _Checker:
-    """Validation helpers that raise errors naming the file and the key."""
-
-    def __init__(self, path: Path):
-        self.path = path
-
-    def fail(self, key, value, why):
-        raise PipelineConfigError(f"{self.path}: key '{key}' = {value!r}: {why}")
-
-    def keys(self, prefix, table, required, optional=()):
-        if not isinstance(table, dict):
-            self.fail(prefix.rstrip(".") or "<top>", table, "must be a table")
-        for key in required:
-            if key not in table:
-                raise PipelineConfigError(f"{self.path}: missing key '{prefix}{key}'")
-        valid = tuple(required) + tuple(optional)
-        for key in table:
-            if key not in valid:
-                raise PipelineConfigError(f"{self.path}: unknown key '{prefix}{key}'; "
-                                          f"valid: {', '.join(valid)}")
-
-    def file(self, key, base, value):
-        file = (base / str(value)).resolve()
-        if not file.is_file():
-            self.fail(key, str(value), f"file {file} does not exist")
+            raise PipelineConfigError(f"{path}: key '{key}' = {relative!r}: file {file} does not exist")
         return file
 
-    def positive(self, key, value, below=None):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            self.fail(key, value, "must be a positive number")
-        if below is not None and not value < below:
-            self.fail(key, value, f"must be below {below}")
-        return float(value)
+    directory = base / fe.directory
+    bushing_files = {name: existing(f"fe.bushings.{name}", str(directory / f"{name}.toml"))
+                     for name in fe.bushings}
+    q = study.quick if quick else Quick()
+    speeds = tuple(_pick(q.speeds, ride.speeds))
+    return PipelineConfig(
+        source=path, bushing_files=bushing_files, table_targets=dict(fe.bushings),
+        vehicle=existing("ride.vehicle", ride.vehicle), road=existing("ride.road", ride.road),
+        speeds=speeds, joints=tuple(ride.joints),
+        rtol=_pick(q.rtol, ride.rtol), atol=_pick(q.atol, ride.atol), output_step=ride.output_step,
+        sensitivity_speed=speeds[0] if q.speeds is not UNSET else sens.speed,
+        perturbation=sens.perturbation, schemes=tuple(_pick(q.schemes, sens.schemes)),
+        tolerance_factor=_pick(q.tolerance_factor, sens.tolerance_factor),
+        responses=tuple(sens.responses),
+        design_variables=tuple(DesignVariable(n, g, c) for n, (g, c) in sens.design_variables.items()),
+        coverage_margin=study.coverage.margin, coverage_rounds=study.coverage.rounds,
+        mesh_override=({"radial": q.mesh.radial, "circumferential": q.mesh.circumferential,
+                        "axial": q.mesh.axial} if q.mesh is not UNSET else None),
+        steps_override=_pick(q.steps, None), ride_duration=_pick(q.ride_duration, None),
+        quick=quick)
 
-    def fraction(self, key, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1:
-            self.fail(key, value, "must be a number in [0, 1)")
-        return float(value)
 
-    def speeds(self, key, values):
-        if not isinstance(values, list) or not values:
-            self.fail(key, values, "must be a non-empty list of speeds in m/s")
-        return tuple(self.positive(key, v) for v in values)
+def _check_named_entries(doc: dict, path: Path) -> None:
+    """The entries of the two name = value tables, each blamed by its own key (the schema checks
+    them too, but would name only the table): vehicle bushings and (group, component) pairs."""
+    def table(*keys):
+        node = doc
+        for key in keys:
+            node = node.get(key) if isinstance(node, dict) else None
+        return node if isinstance(node, dict) else {}
 
-    def choices(self, key, values, valid):
-        if not isinstance(values, list) or not values:
-            self.fail(key, values, f"must be a non-empty list; valid entries: {', '.join(valid)}")
-        for v in values:
-            if v not in valid:
-                self.fail(key, v, f"valid entries: {', '.join(valid)}")
-        return tuple(values)
+    for name, target in table("fe", "bushings").items():
+        if target not in VEHICLE_BUSHINGS:
+            raise PipelineConfigError(f"{path}: key 'fe.bushings.{name}' = {target!r}: is not a "
+                                      f"vehicle bushing; valid: {', '.join(VEHICLE_BUSHINGS)}")
+    pairs = [[g, c] for g, cs in GROUP_COMPONENTS.items() for c in cs]
+    for name, pair in table("sensitivity", "design_variables").items():
+        if pair not in pairs:
+            raise PipelineConfigError(
+                f"{path}: key 'sensitivity.design_variables.{name}' = {pair!r}: is not a "
+                f"[group, component] of the vehicle; valid: {', '.join(map(str, pairs))}")
 
-    def design_variables(self, table):
-        if not isinstance(table, dict) or not table:
-            self.fail("sensitivity.design_variables", table,
-                      "must be a non-empty table name = [group, component]")
-        out = []
-        for name, pair in table.items():
-            key = f"sensitivity.design_variables.{name}"
-            if (not isinstance(pair, list) or len(pair) != 2
-                    or pair[0] not in GROUP_COMPONENTS or pair[1] not in GROUP_COMPONENTS[pair[0]]):
-                valid = "; ".join(f"[{g!r}, {c!r}]" for g, cs in GROUP_COMPONENTS.items() for c in cs)
-                self.fail(key, pair, f"valid: {valid}")
-            out.append(DesignVariable(name, pair[0], pair[1]))
-        return tuple(out)
+
+def _pick(override, value):
+    return value if override is UNSET else override

@@ -1,8 +1,10 @@
 """Run independent pipeline tasks in parallel: local processes or a Dask cluster.
 
 A task is a module-level function and its keyword arguments (both picklable). ``run_tasks``
-returns one :class:`TaskOutcome` per task, in order; a task that raises is reported with its
-parameters and error and does not stop the others.
+returns one :class:`TaskOutcome` per task, in order, and hands each to a callback as soon as it
+is done (so that what completed is kept even if the run is interrupted); a task that raises is
+reported with its parameters and error and does not stop the others. On Ctrl-C the tasks not
+started are cancelled, the local workers stopped, and ``KeyboardInterrupt`` propagates.
 """
 
 from __future__ import annotations
@@ -51,23 +53,32 @@ def _call(task: Task) -> TaskOutcome:
 
 
 def run_tasks(tasks: Sequence[Task], jobs: int = 1, scheduler: str | None = None,
-              description: str = "tasks", overall: tqdm | None = None) -> list[TaskOutcome]:
+              description: str = "tasks", overall: tqdm | None = None,
+              on_done: Callable[[int, TaskOutcome], None] | None = None) -> list[TaskOutcome]:
     """Run ``tasks``; ``scheduler`` (a Dask address) wins over ``jobs`` local processes. A stage
-    bar counts the tasks; ``overall`` (the whole run's bar) advances with it."""
+    bar counts the tasks; ``overall`` (the whole run's bar) advances with it. ``on_done(k,
+    outcome)`` is called in this process as soon as task ``k`` is done."""
     if not tasks:
         return []
     bar = _Bars(tqdm(total=len(tasks), desc=description, unit="task", leave=True,
                      position=1 if overall is not None else 0), overall)
+    outcomes: list[TaskOutcome | None] = [None] * len(tasks)
+
+    def done(k: int, outcome: TaskOutcome) -> None:
+        outcomes[k] = outcome
+        bar.update()
+        if on_done is not None:
+            on_done(k, outcome)
+
     try:
         if scheduler:
-            return _run_dask(tasks, scheduler, bar)
-        if jobs <= 1 or len(tasks) == 1:
-            outcomes = []
-            for task in tasks:
-                outcomes.append(_call(task))
-                bar.update()
-            return outcomes
-        return _run_processes(tasks, jobs, bar)
+            _run_dask(tasks, scheduler, done)
+        elif jobs <= 1 or len(tasks) == 1:
+            for k, task in enumerate(tasks):
+                done(k, _call(task))
+        else:
+            _run_processes(tasks, jobs, done)
+        return outcomes
     finally:
         bar.close()
 
@@ -87,26 +98,34 @@ class _Bars:
         self.stage.close()
 
 
-def _run_processes(tasks, jobs, bar):
-    outcomes: list[TaskOutcome | None] = [None] * len(tasks)
+def _run_processes(tasks, jobs, done):
     context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context)
+    try:
         futures = {pool.submit(_call, task): k for k, task in enumerate(tasks)}
         for future in as_completed(futures):
-            outcomes[futures[future]] = future.result()
-            bar.update()
-    return outcomes
+            done(futures[future], future.result())
+    except BaseException:
+        # interrupted: drop the queued tasks and stop the running ones (their scratch folders
+        # are discarded by the caller); ProcessPoolExecutor has no public way to stop workers
+        workers = list((pool._processes or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in workers:
+            process.terminate()
+        raise
+    pool.shutdown(wait=True)
 
 
-def _run_dask(tasks, scheduler, bar):
+def _run_dask(tasks, scheduler, done):
     from dask.distributed import Client, as_completed as dask_completed
 
     with Client(scheduler, set_as_default=False) as client:
         futures = [client.submit(_call, task, key=f"{k}-{task.label}", pure=False)
                    for k, task in enumerate(tasks)]
         index = {f.key: k for k, f in enumerate(futures)}
-        outcomes: list[TaskOutcome | None] = [None] * len(tasks)
-        for future in dask_completed(futures, loop=client.loop):   # no default client is set
-            outcomes[index[future.key]] = future.result()
-            bar.update()
-    return outcomes
+        try:
+            for future in dask_completed(futures, loop=client.loop):   # no default client is set
+                done(index[future.key], future.result())
+        except BaseException:
+            client.cancel(futures)
+            raise

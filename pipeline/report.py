@@ -30,6 +30,10 @@ RESPONSE_LABELS = {"chassis.z": ("CoM vertical position", "m"),
                    "chassis.az": ("CoM vertical acceleration", "m/s²"),
                    "chassis.roll_acc": ("roll acceleration", "rad/s²"),
                    "chassis.roll": ("roll angle", "rad"), "chassis.pitch": ("pitch angle", "rad")}
+SMOKE_TEST = ("Smoke test (--quick): the whole chain on coarse meshes, few load increments and "
+              "shortened rides, to check that every stage runs and hands its results on. Its numbers "
+              "are not results of the study: nothing here is ranked as a finding or compared with the "
+              "paper; run the study without --quick for that.")
 RANKING_CHECKS = {"central": "central differences", "tolerance": "the tightened tolerances"}
 
 
@@ -93,6 +97,12 @@ def render_html(blocks, title: str) -> str:
              "padding:3px 8px;text-align:right}img{max-width:100%}")
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title>"
             f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")
+
+
+def _copy(source: Path, destination: Path) -> None:
+    """Copy a file atomically (a reader never sees half of it)."""
+    with atomic_path(destination) as tmp:
+        shutil.copyfile(source, tmp)
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -159,10 +169,12 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
     figures.mkdir(parents=True, exist_ok=True)
     sens_dir.mkdir(parents=True, exist_ok=True)
     blocks = [Heading("Bushing stiffness and vehicle ride sensitivity", 1),
-              Paragraph(f"Study {config.source.name}{' (quick: coarse meshes, shortened rides)' if config.quick else ''}. "
+              Paragraph(f"Study {config.source.name}. "
                         "FE characterisation of the bushings, fitted stiffness tables, rides over the road "
                         f"{config.road.name} with ideal and bushing joints, and finite-difference sensitivities "
                         f"S = ∂ψ/∂ln k (stiffness × {1 + config.perturbation:g}, damping factor b unchanged).")]
+    if config.quick:
+        blocks.append(Paragraph(SMOKE_TEST))
     facts: dict = {"quick": config.quick, "failures": [list(f) for f in record.failures]}
 
     # Bushings
@@ -180,7 +192,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                          "fit error"), tuple(rows)))
     for bushing, entry in sorted(record.tables.items()):
         name = f"figures/fig5_{bushing}.png"
-        shutil.copyfile(entry.directory / "curves.png", out / name)
+        _copy(entry.directory / "curves.png", out / name)
         blocks.append(Image(name, f"FE curves of {bushing} (paper Fig. 5 equivalent)"))
 
     # Rides
@@ -196,7 +208,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         dest.mkdir(parents=True, exist_ok=True)
         for f in r["directory"].iterdir():
             if f.suffix in (".csv", ".json", ".png") and f.name != "manifest.json":
-                shutil.copyfile(f, dest / f.name)
+                _copy(f, dest / f.name)
     blocks.append(Table(("speed (km/h)", "joints", "peak Δz (mm)", "peak a_z (m/s²)",
                          "peak roll acc. (rad/s²)", "ISO 2631 a_wz (m/s²)", "t_end (s)", "wall (s)"),
                         tuple(rows)))
@@ -220,21 +232,34 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                          f"{1e3 * max(p['RB1_left.axial'], p['RB1_right.axial']):.2f}",
                          f"{np.degrees(max(p['RB1_left.angle'], p['RB1_right.angle'])):.2f}"))
         blocks += [Heading("RB1 peak deformations", 3),
-                   Table(("speed (km/h)", "radial (mm)", "axial (mm)", "angle (deg)"), tuple(rows)),
-                   Paragraph("The paper reports 2.13 mm radial, 1.34 mm tangential and 1.34° at 90 km/h.")]
+                   Table(("speed (km/h)", "radial (mm)", "axial (mm)", "angle (deg)"), tuple(rows))]
+        if not config.quick:
+            blocks.append(Paragraph("The paper reports 2.13 mm radial, 1.34 mm tangential and "
+                                    "1.34° at 90 km/h."))
         ref = RideKey(config.sensitivity_speed, "bushing")
         if ref in record.rides and (record.rides[ref].directory / "rb1.png").is_file():
-            shutil.copyfile(record.rides[ref].directory / "rb1.png", figures / "fig14_rb1.png")
+            _copy(record.rides[ref].directory / "rb1.png", figures / "fig14_rb1.png")
             blocks.append(Image("figures/fig14_rb1.png", "RB1 deformations at "
                                   f"{config.sensitivity_speed * 3.6:.0f} km/h (paper Fig. 14)"))
+
+    blocks += coverage_blocks(record, config)
+    facts["coverage"] = [{"bushing": r.component.bushing, "component": r.component.component,
+                          "fe_bushing": r.component.fe_bushing, "case": r.component.case,
+                          "range": r.reach, "ratio": r.ratio,
+                          "peaks": {key.label: peak for key, peak in r.peaks.items()}}
+                         for r in record.coverage]
+    facts["fe_ranges_extended"] = list(record.extensions)
 
     # Sensitivities
     items = analysis.sensitivities(record, config)
     facts["sensitivity"] = {}
     if items:
         blocks.append(Heading(f"Sensitivities at {config.sensitivity_speed * 3.6:.0f} km/h"))
+        if config.quick:
+            blocks.append(Paragraph("Smoke test: the sensitivities below only show that the "
+                                    "finite differences run; they are not ranked."))
         blocks.append(Paragraph("S = ∂ψ/∂ln k in the unit of the response: a 1 % stiffness increase moves "
-                                "ψ by about 0.01 S. Ranked by the RMS of S over the ride. Reference and "
+                                "ψ by about 0.01 S. Ordered by the RMS of S over the ride. Reference and "
                                 "perturbed rides replay the step sequence of the adaptive reference ride "
                                 f"(rtol {config.rtol:g}, atol {config.atol:g}), so the differences carry no "
                                 "step-size switching noise; the last columns compare forward with central "
@@ -245,9 +270,11 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             ranked = analysis.ranking(items, response)
             _write_sensitivity_csv(sens_dir / f"{response}.csv", ranked)
             _sensitivity_figure(figures / f"fig{number}_sensitivity_{response}.png", ranked, response)
-            rows = tuple((str(k + 1), s.variable, _fmt(s.summary.rms), _fmt(s.summary.peak),
-                          _fmt(analysis.scheme_agreement(s), 2), _fmt(analysis.tolerance_agreement(s), 2))
-                         for k, s in enumerate(ranked))
+            rank = () if config.quick else ("rank",)     # a smoke test ranks nothing
+            rows = tuple(((() if config.quick else (str(k + 1),)) + (
+                s.variable, _fmt(s.summary.rms), _fmt(s.summary.peak),
+                _fmt(analysis.scheme_agreement(s), 2), _fmt(analysis.tolerance_agreement(s), 2)))
+                for k, s in enumerate(ranked))
             order = [s.variable for s in ranked]
             others = analysis.alternative_rankings(items, response)
             same = [name for name, o in others.items() if o == order]
@@ -258,9 +285,9 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                               + " and ".join(RANKING_CHECKS[n] for n in same) + ".")
             checks += [f"With {RANKING_CHECKS[n]} the order is {', '.join(o)}." for n, o in moved.items()]
             blocks += [Heading(f"{label} ({unit})", 3),
-                       Table(("rank", "design variable", f"RMS S ({unit})", f"peak S ({unit})",
+                       Table((*rank, "design variable", f"RMS S ({unit})", f"peak S ({unit})",
                               "forward vs central", "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
-            if checks:
+            if checks and not config.quick:
                 blocks.append(Paragraph(" ".join(checks)))
             blocks.append(Image(f"figures/fig{number}_sensitivity_{response}.png",
                                 f"Sensitivity of the {label} (paper Fig. {number})"))
@@ -274,7 +301,8 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                    Table(("design variable", "∂a_wz/∂ln k (m/s²)"), tuple((k, f"{v:.3g}") for k, v in comfort))]
         facts["comfort_sensitivity"] = dict(comfort)
 
-    blocks += comparison_blocks(facts)
+    if not config.quick:
+        blocks += comparison_blocks(facts)
     if record.failures:
         blocks.append(Heading("Failures"))
         blocks.append(Table(("stage", "task", "error"), tuple(tuple(f) for f in record.failures)))
@@ -291,6 +319,50 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
     write_text_atomic(out / "report.html", render_html(blocks, "Bushing ride sensitivity"))
     write_text_atomic(out / "summary.json", json.dumps(facts, indent=1, default=str))
     return facts
+
+
+def coverage_blocks(record: StudyRecord, config: PipelineConfig) -> list:
+    """The table "peak deformation / FE range" per bushing component and speed, the FE ranges the
+    study extended, and one line per component used beyond its FE range (none, normally)."""
+    if not record.coverage:
+        return []
+    blocks = [Heading("Bushing deformation against the FE range of its law"),
+              Paragraph("Peak deformation of each bushing component (the larger of the left and "
+                        "right bushing) divided by the range of the FE case its stiffness law comes "
+                        "from (the law's last knot). Above 1 a ride used the law beyond its FE range, "
+                        "where it is only extrapolated linearly. Columns: the bushing ride at each "
+                        "speed, and the largest over every bushing ride of the study (sensitivity "
+                        "and tolerance rides included). FE ranges that fall short of a ride are "
+                        f"extended to {config.coverage_margin:g} × its peak and the study is rerun "
+                        f"(at most {config.coverage_rounds} times; this run: {record.rounds} "
+                        f"round{'s' if record.rounds != 1 else ''}).")]
+    speeds = [v for v in config.speeds if any(RideKey(v, "bushing") in r.peaks for r in record.coverage)]
+    rows = []
+    for r in record.coverage:
+        unit, scale = ("deg", 180 / np.pi) if r.component.rotation else ("mm", 1e3)
+        per_speed = [r.peaks.get(RideKey(v, "bushing")) for v in speeds]
+        rows.append((r.component.bushing, r.component.component, f"{r.component.fe_bushing} "
+                     f"{r.component.case}", f"{r.reach * scale:.3g} {unit}",
+                     *("–" if p is None else f"{p / r.reach:.2f}" for p in per_speed),
+                     f"{r.ratio:.2f}"))
+    blocks.append(Table(("bushing", "component", "FE case", "range",
+                         *(f"{v * 3.6:.0f} km/h" for v in speeds), "all rides"), tuple(rows)))
+    if record.extensions:
+        blocks.append(Paragraph("FE ranges extended to cover the rides: "
+                                + "; ".join(record.extensions) + "."))
+    outside = [r for r in record.coverage if not r.covered]
+    for r in outside:
+        unit, scale = ("deg", 180 / np.pi) if r.component.rotation else ("mm", 1e3)
+        ride, peak = r.worst
+        blocks.append(Paragraph(
+            f"OUTSIDE ITS FE RANGE: {r.component.bushing} {r.component.component} deforms by "
+            f"{peak * scale:.3g} {unit} in the ride {ride.label}, beyond the {r.reach * scale:.3g} "
+            f"{unit} of {r.component.fe_bushing} {r.component.case} (ratio {r.ratio:.2f}); results "
+            "of that ride rely on the linear extrapolation of the law."))
+    if not outside:
+        blocks.append(Paragraph("Every bushing component stays within the FE range of its law in "
+                                "every ride."))
+    return blocks
 
 
 def _seconds(value: float | None) -> str:

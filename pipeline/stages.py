@@ -33,10 +33,11 @@ class StageFailure(RuntimeError):
 
 
 def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None,
-            steps: int | None = None) -> dict:
+            steps: int | None = None, maximum: float | None = None) -> dict:
     """One FE load case of one bushing → ``<case>.csv`` and ``<case>.json`` in ``out_dir``.
 
-    ``mesh`` (a ``[mesh]`` table) and ``steps`` override the bushing file's (the quick study).
+    ``mesh`` (a ``[mesh]`` table), ``steps`` and ``maximum`` (the range, m or rad) override the
+    bushing file's (the quick study; a range extended to cover the rides).
     A failed case keeps its converged part in the CSV and raises :class:`StageFailure`.
     """
     spec = load_bushing(bushing_file)
@@ -46,7 +47,7 @@ def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None
     case_spec = next(c for c in spec.cases if c.case is LoadCase(case))
     n_steps = steps or case_spec.steps
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
-    result = run_case(bushing, case_spec.case, case_spec.maximum, n_steps, spec.solver,
+    result = run_case(bushing, case_spec.case, maximum or case_spec.maximum, n_steps, spec.solver,
                       provenance={"bushing": spec.name, "input_hash": spec.sha256})
     out = Path(out_dir)
     write_curve_csv(result.curve, out / f"{case}.csv")

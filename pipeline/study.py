@@ -8,19 +8,24 @@ from the cache.
 
 from __future__ import annotations
 
+import json
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
 
+from bushride.table import read_table
 from fecharac.config import load_bushing
 from mbsim.vehicle.data import read_vehicle
 from mbsim.vehicle.road import read_road
 from pipeline import stages
 from pipeline.cache import CacheEntry, StageCache, code_version, file_digest
 from pipeline.config import PipelineConfig
+from pipeline.coverage import (CoverageRow, deformation_limit, extended_range, table_components,
+                               coverage)
 from pipeline.executor import Task, run_tasks
 
 log = logging.getLogger("pipeline")
@@ -70,6 +75,11 @@ class StudyRecord:
     task_seconds: dict[str, float | None] = field(default_factory=dict)
     """Per stage, the time of every result when it was computed, cached ones included (s; None
     if a cached result did not record it)."""
+    ranges: dict[tuple[str, str], tuple[float, int]] = field(default_factory=dict)
+    """(FE bushing, case) → (range, increments) the FE ran with (m or rad)."""
+    rounds: int = 0                                                      # FE-fit-rides rounds
+    extensions: list[str] = field(default_factory=list)                 # FE ranges extended
+    coverage: list[CoverageRow] = field(default_factory=list)           # over every bushing ride
 
 
 def validate_inputs(config: PipelineConfig) -> None:
@@ -100,74 +110,125 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
 def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str | None = None,
               force: bool = False) -> StudyRecord:
     """Run (or resume) the whole study into ``out``; returns where everything is."""
-    cache = StageCache(out / "cache")
-    record = StudyRecord()
-    fe_code = code_version("fecharac", "bushride", "pipeline.stages")
-    ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages")
-    overall = tqdm(total=planned_task_count(config), desc="study", unit="task", position=0)
+    runner = _Runner(StageCache(out / "cache"), StudyRecord(), jobs, scheduler, force,
+                     tqdm(total=planned_task_count(config), desc="study", unit="task", position=0))
     try:
-        return _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, overall)
+        return _study(config, runner)
     finally:
-        overall.close()
+        runner.overall.close()
 
 
 def planned_task_count(config: PipelineConfig) -> int:
-    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides), cached or not."""
+    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides), cached or not, when no
+    FE range has to be extended."""
     fe = sum(len(load_bushing(f).cases) for f in config.bushing_files.values())
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
     return fe + len(config.bushing_files) + len(rides)
 
 
-def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, overall):
+@dataclass
+class _Runner:
+    """Runs the planned tasks of a stage through the cache, sealing each result as it is done."""
 
-    def stage(name, planned):
-        """Run the planned (label, inputs, function, kwargs) tasks of a stage through the cache."""
+    cache: StageCache
+    record: StudyRecord
+    jobs: int
+    scheduler: str | None
+    force: bool
+    overall: tqdm
+
+    def stage(self, name: str, planned: list) -> dict:
+        """Run the planned ``(key, label, inputs, function, kwargs)`` tasks of stage ``name``;
+        return ``key → entry`` of every complete result (cached or computed now)."""
+        cache, record = self.cache, self.record
         t0 = time.perf_counter()
         entries, tasks, fresh = {}, [], []
         seconds = 0.0
         for key, label, inputs, function, kwargs in planned:
-            hit = None if force else cache.lookup(name, inputs)
+            hit = None if self.force else cache.lookup(name, inputs)
             if hit is not None:
                 entries[key] = hit
                 recorded = hit.metadata().get("seconds")
                 seconds = None if recorded is None or seconds is None else seconds + float(recorded)
                 continue
-            entry = cache.fresh(name, inputs)
-            tasks.append(Task(label, function, {**kwargs, "out_dir": str(entry.directory)}))
-            fresh.append((key, entry, inputs))
+            scratch = cache.scratch(name)
+            tasks.append(Task(label, function, {**kwargs, "out_dir": str(scratch.directory)}))
+            fresh.append((key, scratch, inputs))
         log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
-        overall.update(len(planned) - len(tasks))
-        for (key, entry, inputs), outcome in zip(fresh, run_tasks(tasks, jobs, scheduler, name, overall)):
+        self.overall.update(len(planned) - len(tasks))
+
+        def done(k, outcome):
+            nonlocal seconds
+            key, scratch, inputs = fresh[k]
             seconds = None if seconds is None else seconds + outcome.seconds
             if outcome.ok:
-                entry.seal({"inputs": inputs, "result": outcome.value, "seconds": outcome.seconds})
-                entries[key] = entry
+                entries[key] = cache.commit(scratch, name, inputs, {
+                    "inputs": inputs, "result": outcome.value, "seconds": outcome.seconds})
             else:
+                cache.discard(scratch)
                 log.error("stage %s: %s failed: %s", name, outcome.label, outcome.error)
                 record.failures.append((name, outcome.label, outcome.error))
-        record.stage_seconds[name] = time.perf_counter() - t0
-        record.computed[name] = len(tasks)
+
+        try:
+            run_tasks(tasks, self.jobs, self.scheduler, name, self.overall, on_done=done)
+        finally:                 # interrupted: the scratch folders of unfinished tasks go
+            for _, scratch, _ in fresh:
+                if scratch.directory.exists():
+                    cache.discard(scratch)
+        record.stage_seconds[name] = record.stage_seconds.get(name, 0.0) + time.perf_counter() - t0
+        record.computed[name] = record.computed.get(name, 0) + len(tasks)
         record.planned[name] = len(planned)
         record.task_seconds[name] = seconds
         return entries
 
-    # 1. FE curves, one task per bushing and case.
+
+def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
+    """FE, fit and adaptive rides, extending the FE ranges until they cover the rides (at most
+    ``config.coverage_rounds`` times); then the sensitivity rides and the final coverage check."""
+    record = runner.record
+    fe_code = code_version("fecharac", "bushride", "pipeline.stages")
+    ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages")
+    specs = {name: load_bushing(file) for name, file in config.bushing_files.items()}
+    record.ranges = {(name, c.case.value): (c.maximum, config.steps_override or c.steps)
+                     for name, spec in specs.items() for c in spec.cases}
+    components = table_components(read_vehicle(config.vehicle), config.table_targets)
+    wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
+    adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
+    for round_number in range(config.coverage_rounds + 1):
+        record.rounds = round_number + 1
+        record.fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code))
+        record.tables = runner.stage("fit", _plan_fit(config, specs, record, fe_code))
+        rides = _RidePlan(config, record, ride_code)
+        record.rides = runner.stage("rides", rides.plan(adaptive))
+        short = [row for row in _coverage(components, record) if not row.covered]
+        if record.failures or not short or not _extend(config, specs, record, short, round_number):
+            break
+        runner.overall.total += len(short) + len(adaptive)
+    record.rides.update(runner.stage("sensitivity", rides.plan([k for k in wanted if k.frozen])))
+    record.coverage = _coverage(components, record)
+    return record
+
+
+def _plan_fe(config, specs, ranges, fe_code) -> list:
+    """One task per bushing and case, over the case's current range."""
     planned = []
-    for name, file in config.bushing_files.items():
-        spec = load_bushing(file)
+    for name, spec in specs.items():
         for case_spec in spec.cases:
             case = case_spec.case.value
+            maximum, steps = ranges[(name, case)]
             inputs = {"bushing": spec.sha256, "case": case, "mesh": config.mesh_override,
-                      "steps": config.steps_override, "code": fe_code}
+                      "maximum": maximum, "steps": steps, "code": fe_code}
             planned.append(((name, case), f"{name} {case}", inputs, stages.fe_case,
-                            {"bushing_file": str(file), "case": case,
-                             "mesh": config.mesh_override, "steps": config.steps_override}))
-    record.fe = stage("fe", planned)
+                            {"bushing_file": str(spec.source), "case": case,
+                             "mesh": config.mesh_override, "maximum": maximum, "steps": steps}))
+    return planned
 
-    # 2. Stiffness tables, one per bushing whose every case converged.
+
+def _plan_fit(config, specs, record, fe_code) -> list:
+    """One table per bushing whose every case converged."""
     planned = []
-    for name, file in config.bushing_files.items():
-        cases = [c.case.value for c in load_bushing(file).cases]
+    for name, spec in specs.items():
+        cases = [c.case.value for c in spec.cases]
         if not all((name, c) in record.fe for c in cases):
             record.failures.append(("fit", name, "skipped: an FE case of this bushing failed"))
             continue
@@ -175,22 +236,28 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
         inputs = {"curves": {c: file_digest(p) for c, p in curves.items()}, "code": fe_code}
         planned.append((name, f"fit {name}", inputs, stages.fit_bushing,
                         {"bushing": name, "curve_files": curves}))
-    record.tables = stage("fit", planned)
+    return planned
 
-    # 3-4. Rides: every speed and variant, then the sensitivity rides.
-    tables = {config.table_targets[name]: str(entry.directory / "table.json")
-              for name, entry in record.tables.items()}
-    vehicle_inputs = {"vehicle": file_digest(config.vehicle), "road": file_digest(config.road),
-                      "tables": {k: file_digest(p) for k, p in sorted(tables.items())},
-                      "output_step": config.output_step, "duration": config.ride_duration,
-                      "code": ride_code}
-    complete_tables = len(tables) == len(config.bushing_files)
-    scales = {dv.name: (dv.group, dv.component) for dv in config.design_variables}
 
-    def plan_rides(keys):
+class _RidePlan:
+    """Ride tasks on the study's current tables."""
+
+    def __init__(self, config, record, ride_code):
+        self.config, self.record = config, record
+        self.tables = {config.table_targets[name]: str(entry.directory / "table.json")
+                       for name, entry in record.tables.items()}
+        self.vehicle_inputs = {
+            "vehicle": file_digest(config.vehicle), "road": file_digest(config.road),
+            "tables": {k: file_digest(p) for k, p in sorted(self.tables.items())},
+            "output_step": config.output_step, "duration": config.ride_duration, "code": ride_code}
+        self.complete_tables = len(self.tables) == len(config.bushing_files)
+        self.scales = {dv.name: (dv.group, dv.component) for dv in config.design_variables}
+
+    def plan(self, keys) -> list:
+        config, record = self.config, self.record
         planned = []
         for key in keys:
-            if key.joints == "bushing" and not complete_tables:
+            if key.joints == "bushing" and not self.complete_tables:
                 record.failures.append(("rides", key.label, "skipped: a stiffness table is missing"))
                 continue
             schedule = None
@@ -201,24 +268,62 @@ def _stages(config, cache, record, fe_code, ride_code, jobs, scheduler, force, o
                                             f"reference ({key.schedule_source.label}) failed"))
                     continue
                 schedule = str(source.directory / "steps.csv")
-            scale = [[*scales[key.variable], key.factor]] if key.variable else []
-            inputs = {**vehicle_inputs, "speed": key.speed, "joints": key.joints, "scales": scale,
-                      "rtol": config.rtol * key.tolerance, "atol": config.atol * key.tolerance,
+            scale = [[*self.scales[key.variable], key.factor]] if key.variable else []
+            inputs = {**self.vehicle_inputs, "speed": key.speed, "joints": key.joints,
+                      "scales": scale, "rtol": config.rtol * key.tolerance,
+                      "atol": config.atol * key.tolerance,
                       "schedule": file_digest(schedule) if schedule else None}
             if key.joints == "ideal":
                 inputs.pop("tables")  # the ideal variant has no bushings
             planned.append((key, key.label, inputs, stages.ride,
                             {"vehicle_file": str(config.vehicle), "road_file": str(config.road),
-                             "tables": tables, "speed": key.speed, "joints": key.joints,
+                             "tables": self.tables, "speed": key.speed, "joints": key.joints,
                              "scales": scale, "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
                              "duration": config.ride_duration, "schedule_file": schedule}))
         return planned
 
-    # adaptive rides first (every speed and variant, and the references of the sensitivities),
-    # then the sensitivity rides on their references' frozen steps
-    wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
-    adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
-    record.rides = stage("rides", plan_rides(adaptive))
-    record.rides.update(stage("sensitivity", plan_rides([k for k in wanted if k.frozen])))
-    return record
+
+def _coverage(components, record) -> list[CoverageRow]:
+    """Peak deformation against the reach of its law, per component, over the bushing rides."""
+    reach = {}
+    for name, entry in record.tables.items():
+        table = read_table(entry.directory / "table.json")
+        reach.update({(name, case): law.reach for case, law in table.laws.items()})
+    peaks = {key: json.loads((entry.directory / "ride.json").read_text())["peaks"]
+             for key, entry in record.rides.items() if key.joints == "bushing"}
+    return coverage([c for c in components if c.fe_bushing in record.tables], reach, peaks)
+
+
+def _extend(config, specs, record, short, round_number) -> bool:
+    """Extend the FE cases behind the ``short`` rows; False (and a failure recorded) if no more
+    rounds are allowed or a range would exceed what the rubber can take."""
+    if round_number == config.coverage_rounds:
+        for row in short:
+            record.failures.append(("coverage", f"{row.component.bushing} {row.component.component}",
+                                    f"still beyond its FE range after {config.coverage_rounds} "
+                                    "extension rounds (coverage.rounds)"))
+        return False
+    peaks: dict[tuple[str, str], tuple[float, CoverageRow]] = {}
+    for row in short:
+        case = (row.component.fe_bushing, row.component.case)
+        if case not in peaks or row.worst[1] > peaks[case][0]:
+            peaks[case] = (row.worst[1], row)
+    for (name, case), (peak, row) in sorted(peaks.items()):
+        maximum, steps = record.ranges[(name, case)]
+        new, new_steps = extended_range(peak, config.coverage_margin, maximum, steps,
+                                        row.component.rotation)
+        limit = deformation_limit(specs[name], case)
+        unit, scale = ("deg", 180 / math.pi) if row.component.rotation else ("mm", 1e3)
+        if new > limit:
+            record.failures.append(("coverage", f"{name} {case}", (
+                f"the ride {row.worst[0].label} deforms {row.component.bushing} {row.component.component} "
+                f"by {peak * scale:.3g} {unit}; a range of {new * scale:.3g} {unit} would exceed "
+                f"what the rubber can take ({limit * scale:.3g} {unit}): not extended")))
+            return False
+        text = (f"{name} {case}: {maximum * scale:.3g} -> {new * scale:.3g} {unit} in {new_steps} "
+                f"increments (peak {peak * scale:.3g} {unit}, {row.worst[0].label})")
+        log.info("coverage round %d: extending %s", round_number + 1, text)
+        record.extensions.append(text)
+        record.ranges[(name, case)] = (new, new_steps)
+    return True

@@ -43,6 +43,55 @@ def test_bad_config_names_file_and_key(tmp_path, old, new, key):
     assert str(path) in str(info.value)
 
 
+@pytest.mark.parametrize("old, new, message", [
+    ("perturbation = 0.01", 'perturbation = "0.01"',
+     "key 'sensitivity.perturbation' = '0.01': expected a number, got a string"),
+    ("perturbation = 0.01", "perturbation = true",
+     "key 'sensitivity.perturbation' = True: expected a number, got true or false"),
+    ("steps = 4", 'steps = "4"', "key 'quick.steps' = '4': expected an integer, got a string"),
+    ("steps = 4", "steps = 4.0", "key 'quick.steps' = 4.0: expected an integer, got a number"),
+    ('rb1 = "RB1"', 'rb1 = "RB7"', "key 'fe.bushings.rb1' = 'RB7': is not a vehicle bushing; "
+                                   "valid: RB1, RB2, RB3, SB"),
+    ('spherical = ["spherical", "radial"]', 'spherical = ["spherical", "axial"]',
+     "key 'sensitivity.design_variables.spherical' = ['spherical', 'axial']: is not a "
+     "[group, component] of the vehicle; valid: ['front', 'radial'],"),
+    ("[quick]", "[quick]\ncolour = 1", "key 'quick.colour' = 1: is not a valid key; valid: mesh, "
+                                       "steps, ride_duration, speeds, rtol, atol, schemes,"),
+])
+def test_bad_value_is_one_line_naming_file_key_value(tmp_path, old, new, message):
+    path = copy_config(tmp_path, old, new)
+    with pytest.raises(PipelineConfigError) as info:
+        load_config(path)
+    assert str(info.value).startswith(f"{path}: {message}") and "\n" not in str(info.value)
+
+
+# the [quick] settings are checked exactly like the settings they replace, with or without --quick
+@pytest.mark.parametrize("key, line, bad, reason", [
+    ("rtol", "rtol = 1.0e-4 ", "rtol = 1.5 ", "must be < 1.0"),
+    ("atol", "atol = 1.0e-6 ", "atol = -1.0 ", "must be > 0"),
+    ("atol", "atol = 1.0e-6 ", 'atol = "1e-6" ', "expected a number, got a string"),
+    ("speeds", "speeds = [16.666666666666668, 25.0, 33.333333333333336]", "speeds = []",
+     "must be with a length >= 1"),
+    ("speeds", "speeds = [16.666666666666668, 25.0, 33.333333333333336]", "speeds = [true]",
+     "expected a number, got true or false"),
+    ("schemes", 'schemes = ["forward", "central"]', 'schemes = ["backward"]',
+     "is not valid; valid: central, forward"),
+    ("tolerance_factor", "tolerance_factor = 0.1 ", "tolerance_factor = 1.0 ", "must be < 1.0"),
+])
+@pytest.mark.parametrize("quick", [False, True])
+def test_quick_settings_are_validated_like_the_main_ones(tmp_path, key, line, bad, reason, quick):
+    table = {"rtol": "ride", "atol": "ride", "speeds": "ride"}.get(key, "sensitivity")
+    main_file = copy_config(tmp_path, line, bad)
+    with pytest.raises(PipelineConfigError, match=f"key '{table}\\.{key}(\\[#1\\])?' = .*: "
+                                                  f"{reason.replace('[', '.').replace(']', '.')}"):
+        load_config(main_file, quick=quick)
+    shipped_quick = (DATA / "pipeline.toml").read_text().split("[quick]")[1]
+    quick_file = copy_config(tmp_path, "[quick]" + shipped_quick, f"[quick]\n{bad.strip()}\n")
+    with pytest.raises(PipelineConfigError, match=f"key 'quick\\.{key}(\\[#1\\])?' = .*: "
+                                                  f"{reason.replace('[', '.').replace(']', '.')}"):
+        load_config(quick_file, quick=quick)
+
+
 def test_empty_design_variable_list_is_rejected(tmp_path):
     path = study_file(tmp_path, [design_variables_table({})])
     with pytest.raises(PipelineConfigError, match="design_variables"):
@@ -54,7 +103,8 @@ def test_cli_bad_input_exits_2_before_any_work(tmp_path, capsys):
     out = tmp_path / "results"
     assert main(["run", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and "sensitivity.perturbation" in err and err.count("\n") == 1
+    assert err.startswith("pipeline: error: ") and "sensitivity.perturbation" in err
+    assert err.count("\n") == 1
     assert not out.exists()
 
 
