@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 
 from msgspec import UNSET, Meta, Struct, UnsetType, field
 
-from bushride.schema import InputError, decode, field_error, read_toml
+from bushride.schema import InputError, decode, read_toml
 
 SCHEMES = ("forward", "central")
 JOINTS = ("ideal", "bushing")

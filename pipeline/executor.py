@@ -10,6 +10,7 @@ started are cancelled, the local workers stopped, and ``KeyboardInterrupt`` prop
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -98,9 +99,16 @@ class _Bars:
         self.stage.close()
 
 
+def _ignore_interrupt():
+    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers); a worker
+    interrupted on its own would print a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_processes(tasks, jobs, done):
     context = multiprocessing.get_context("forkserver")
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context,
+                               initializer=_ignore_interrupt)
     try:
         futures = {pool.submit(_call, task): k for k, task in enumerate(tasks)}
         for future in as_completed(futures):
@@ -112,6 +120,8 @@ def _run_processes(tasks, jobs, done):
         pool.shutdown(wait=False, cancel_futures=True)
         for process in workers:
             process.terminate()
+        for process in workers:
+            process.join(timeout=10)
         raise
     pool.shutdown(wait=True)
 

@@ -24,6 +24,6 @@ def design_variables_table(variables: dict) -> tuple[str, str]:
     """An edit replacing the whole design-variable table by ``{name: (group, component)}``."""
     text = (DATA / "pipeline.toml").read_text()
     start = text.index("[sensitivity.design_variables]")
-    old = text[start:text.index("# --quick")]
+    old = text[start:text.index("\n[", start) + 1]          # up to the next table
     table = "".join(f'{name} = ["{g}", "{c}"]\n' for name, (g, c) in variables.items())
     return old, "[sensitivity.design_variables]\n" + table + "\n"

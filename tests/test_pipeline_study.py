@@ -57,7 +57,14 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
                    "fig14_rb1", "fig15_sensitivity_chassis.z"):
         assert (out / "figures" / f"{figure}.png").stat().st_size > 1000
-    assert "Comparison with the paper" in report and "front_axial" in report
+    # a smoke test: said so, no comparison with the paper, nothing ranked
+    assert "Smoke test (--quick)" in report and "front_axial" in report
+    assert "Comparison with the paper" not in report and "| rank |" not in report
+    # every table-fed bushing component (both sides) within its FE range
+    assert len(facts["coverage"]) == 10 and facts["fe_ranges_extended"] == []
+    assert all(0.0 < row["ratio"] <= 1.0 for row in facts["coverage"])
+    assert "| RB2 | radial | rb2 radial | 9 mm |" in report
+    assert "Every bushing component stays within the FE range of its law" in report
     # warm rerun: everything from the cache
     assert main(["run", str(config), "--out", str(out), "--quick"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()
@@ -81,6 +88,34 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
     for stage in ("fe: 13 tasks, 9 cached", "fit: 4 tasks, 3 cached", "rides: 2 tasks, 1 cached"):
         assert any(f"stage {stage}" in line for line in log), (stage, log)
+
+
+@pytest.mark.e2e
+def test_a_short_fe_range_is_extended_until_the_rides_stay_within_it(tmp_path):
+    """RB2's radial case cut to 1 mm: the 90 km/h ride deforms it by about 4 mm, so the study
+    extends the case to 1.25 x that peak (in 0.25 mm increments, as the quick study's 4 over
+    1 mm), refits, reruns the bushing rides, and ends with every component within range."""
+    bushings = tmp_path / "bushings"
+    shutil.copytree(DATA / "bushings", bushings)
+    rb2 = bushings / "rb2.toml"
+    rb2.write_text(rb2.read_text().replace("radial = { max = 0.009, steps = 36 }",
+                                           "radial = { max = 0.001, steps = 4 }"))
+    config = quick_study(tmp_path, {"front_radial": ("front", "radial")})
+    config.write_text(config.read_text().replace(f'directory = "{DATA / "bushings"}"',
+                                                 f'directory = "{bushings}"'))
+    out = tmp_path / "results"
+    assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
+    facts = json.loads((out / "summary.json").read_text())
+    (extension,) = facts["fe_ranges_extended"]
+    assert extension.startswith("rb2 radial: 1 -> ")
+    new_range = float(extension.split("-> ")[1].split(" mm")[0])
+    assert new_range > 1.25 * 3.0 and new_range * 4 == int(extension.split(" in ")[1].split()[0])
+    row = next(r for r in facts["coverage"] if (r["bushing"], r["component"]) == ("RB2", "radial"))
+    assert row["range"] == pytest.approx(new_range * 1e-3) and row["ratio"] <= 1.0
+    assert all(r["ratio"] <= 1.0 for r in facts["coverage"]) and not facts["failures"]
+    log = (out / "pipeline.log").read_text()
+    assert "coverage round 1: extending rb2 radial" in log
+    assert "stage fe: 13 tasks, 12 cached" in log          # round 2: only the extended case
 
 
 @pytest.mark.e2e

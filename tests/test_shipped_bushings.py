@@ -62,3 +62,45 @@ def test_fresh_coarse_run_reproduces_shipped_table(path):
         x, f = result.curve.abscissa[1:], result.curve.values[1:]
         np.testing.assert_allclose(f, table.law(case.case.value).force(x), rtol=TOLERANCE,
                                    err_msg=f"{path.name}: case {case.case.value}")
+
+
+# --- the shipped tables cover the shipped rides ---------------------------------------------
+# Every component of a vehicle bushing fed by a shipped table, and which table and case feeds it
+# (pipeline.coverage); the rides must stay within each law's FE range (its last knot), where the
+# law is FE data and not a linear extrapolation.
+FE_OF = {"RB1": "rb1", "RB2": "rb2", "RB3": "rb3", "SB": "sb"}
+SPEEDS_KMH = (60, 90, 120)
+
+
+def _components():
+    from mbsim.vehicle.data import read_vehicle
+    from pipeline.coverage import table_components
+
+    car = read_vehicle(DATA.parent / "vehicle" / "small_car.toml")
+    return car, table_components(car, {fe: name for name, fe in FE_OF.items()})
+
+
+def _reach(component):
+    return read_table(DATA / f"{component.fe_bushing}.table.json").law(component.case).reach
+
+
+@pytest.mark.slow
+def test_shipped_rides_stay_within_the_fe_range_of_every_law():
+    """The shipped vehicle (its laws from these tables) over the shipped road at 60, 90 and 120
+    km/h: every bushing component's peak deformation below the range of the case feeding it."""
+    from mbsim.vehicle.ride import ride
+    from mbsim.vehicle.road import read_road
+    from pipeline.coverage import coverage
+
+    car, components = _components()
+    road = read_road(DATA.parent / "roads" / "ten_bumps.toml")
+    peaks = {}
+    for kmh in SPEEDS_KMH:
+        result = ride(car, road, kmh / 3.6, "bushing")
+        assert result.success, result.message
+        peaks[kmh] = result.summary["peaks"]
+    rows = coverage(components, {(c.fe_bushing, c.case): _reach(c) for c in components}, peaks)
+    assert len(rows) == len(components) == 10
+    beyond = {(r.component.bushing, r.component.component): round(r.ratio, 2)
+              for r in rows if not r.covered}
+    assert not beyond, f"peak / FE range above 1: {beyond}"
