@@ -84,6 +84,27 @@ def _reach(component):
     return read_table(DATA / f"{component.fe_bushing}.table.json").law(component.case).reach
 
 
+# Largest peak deformation (m, rad) over every bushing ride of the study (`make pipeline`:
+# 60/90/120 km/h at rtol 1e-4, sensitivity and tolerance rides included) on these tables, from
+# the "all rides" column of the report's table "Bushing deformation against the FE range of its
+# law" (results/summary.json, "coverage"). Each range must exceed its peak by at least 1.2: the
+# ranges were set to 1.25 x the peaks, rounded up, and a changed vehicle or law shifts the peaks
+# by some per cent before the rides (the slow test below) would leave the range.
+STUDY_PEAKS = {("RB1", "radial"): 0.802e-3, ("RB1", "axial"): 2.65e-3, ("RB1", "angular"): 0.01944,
+               ("RB2", "radial"): 6.50e-3, ("RB2", "axial"): 2.65e-3, ("RB2", "angular"): 0.01944,
+               ("RB3", "radial"): 1.82e-3, ("RB3", "axial"): 3.09e-3, ("RB3", "angular"): 0.00234,
+               ("SB", "radial"): 2.82e-3}
+MARGIN = 1.2
+
+
+def test_shipped_ranges_exceed_the_study_peaks_with_margin():
+    _, components = _components()
+    assert {(c.bushing, c.component) for c in components} == set(STUDY_PEAKS)
+    short = {(c.bushing, c.component): round(_reach(c) / STUDY_PEAKS[(c.bushing, c.component)], 2)
+             for c in components if _reach(c) < MARGIN * STUDY_PEAKS[(c.bushing, c.component)]}
+    assert not short, f"FE range / study peak below {MARGIN}: {short}"
+
+
 @pytest.mark.slow
 def test_shipped_rides_stay_within_the_fe_range_of_every_law():
     """The shipped vehicle (its laws from these tables) over the shipped road at 60, 90 and 120
