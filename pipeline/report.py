@@ -371,7 +371,7 @@ def _seconds(value: float | None) -> str:
 
 
 def comparison_blocks(facts: dict) -> list:
-    """Point-by-point comparison with the paper's findings (NOTES.md §5), from the numbers, with
+    """Point-by-point comparison with the paper's findings, from the numbers, with
     the likely reason of each disagreement."""
     rows, why = [], []
     rides = facts.get("rides", [])
@@ -446,7 +446,7 @@ def comparison_blocks(facts: dict) -> list:
                      f"{1e3 * radial:.2f} mm radial, {1e3 * axial:.2f} mm axial, {angle:.2f}°"))
     if not rows:
         return []
-    blocks = [Heading("Comparison with the paper (Ambrósio & Verissimo 2009, NOTES.md §5)"),
+    blocks = [Heading("Comparison with the paper (Ambrósio & Verissimo 2009)"),
               Table(("finding", "here", "evidence"), tuple(rows))]
     blocks += [Paragraph(text) for text in why]
     return blocks + [Paragraph("The model is never tuned to agree: the vehicle data come from public "

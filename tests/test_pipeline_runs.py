@@ -38,20 +38,22 @@ def test_second_run_on_a_folder_in_use_is_refused_and_ctrl_c_keeps_results(tmp_p
     out = tmp_path / "results"
     out.mkdir()
     (out / "report.md").write_text(EARLIER)
-    first = subprocess.Popen([sys.executable, "-m", "pipeline", "run", str(config), "--out", str(out),
-                              "--quick", "--jobs", "2"], cwd=ROOT, stderr=subprocess.PIPE,
-                             stdout=subprocess.DEVNULL, text=True, start_new_session=True)
+    stderr = tmp_path / "stderr.txt"
+    with open(stderr, "w") as err_file:
+        first = subprocess.Popen([sys.executable, "-m", "pipeline", "run", str(config), "--out",
+                                  str(out), "--quick", "--jobs", "2"], cwd=ROOT, stderr=err_file,
+                                 stdout=subprocess.DEVNULL, start_new_session=True)
     try:
         lock = out / LOCK_NAME
         while not (lock.is_file() and lock.read_text().startswith("pid")):   # it holds the folder
-            assert first.poll() is None, first.stderr.read()
+            assert first.poll() is None, stderr.read_text()
             time.sleep(0.1)
         assert main(["run", str(config), "--out", str(out), "--quick"]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "folder in use by another pipeline run" in err
         assert f"pid {first.pid}" in err
         while not _complete_entries(out, "fe"):          # some work done, then Ctrl-C
-            assert first.poll() is None, first.stderr.read()
+            assert first.poll() is None, stderr.read_text()
             time.sleep(0.1)
         os.killpg(first.pid, signal.SIGINT)
         assert first.wait(timeout=60) == 130
@@ -59,7 +61,7 @@ def test_second_run_on_a_folder_in_use_is_refused_and_ctrl_c_keeps_results(tmp_p
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
             first.wait()
-    lines = [line for line in first.stderr.read().splitlines() if "|" not in line and line.strip()]
+    lines = [line for line in stderr.read_text().splitlines() if "|" not in line and line.strip()]
     assert lines[-1] == "pipeline: interrupted; results written before the interruption are intact"
     assert "Traceback" not in "\n".join(lines)
     assert (out / "report.md").read_text() == EARLIER
