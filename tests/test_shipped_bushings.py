@@ -5,7 +5,9 @@ The tables in ``data/bushings/<name>.table.json`` come from the default meshes o
 (``make curves`` / ``fecharac curves`` then ``fecharac fit``). The fresh run here uses each mesh
 scaled by 2/3 (e.g. 4 × 17 × 6 instead of 6 × 26 × 9) and 3 increments. Trilinear hexahedra
 converge from above, and at that size the measured discretisation error was −0.2 … +5.5 % of the
-force (radial ≈ +4.6 %, conical ≈ +3.5 %, spherical ≈ +5 %): the stated tolerance is 7 %.
+force over 3 mm (radial ≈ +4.6 %, conical ≈ +3.5 %, spherical ≈ +5 %); it grows with the
+strain, and over the ranges the rides need it reaches +8.9 % (rb2 radial at 9 mm, 45 % of its
+20 mm rubber wall) and +7.3 % (sb spherical at 3.5 mm): the stated tolerance is 10 %.
 """
 
 import hashlib
@@ -21,7 +23,7 @@ from bushride.table import read_table
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "bushings"
 BUSHINGS = sorted(DATA.glob("*.toml"))
-TOLERANCE = 0.07
+TOLERANCE = 0.10
 COARSENING = 2 / 3
 
 # usual ranges for such parts (issue §7), in N/m and N·m/rad
