@@ -4,8 +4,9 @@ Each stage result lives in ``<root>/<stage>/<key>/``, where ``key`` is the SHA-2
 stage's canonical inputs (file contents, parameters, code version). A task writes into a private
 scratch folder (``<root>/<stage>/.tmp-*``); sealing writes the manifest (the SHA-256 of every
 file) and then renames the folder into place in one step, so an entry appears whole or not at
-all. An entry is never changed or removed once in place: when two writers race for one key, the
-loser finds the target taken and discards its own copy. A reader therefore sees a complete entry
+all. An entry is never changed in place, nor removed (except by ``--force``, which renames it
+aside whole before the new one goes in): when two writers race for one key, the loser finds the
+target taken and discards its own copy. A reader therefore sees a complete entry
 or none, and a lost race, a half-written or a corrupted entry are all cache misses, never errors.
 """
 
@@ -113,12 +114,13 @@ class StageCache:
         return CacheEntry(scratch)
 
     def commit(self, scratch: CacheEntry, stage: str, inputs: Any,
-               metadata: dict | None = None) -> CacheEntry:
+               metadata: dict | None = None, replace: bool = False) -> CacheEntry:
         """Seal ``scratch`` and rename it into place as the entry of ``inputs``; return the entry.
 
         If a complete entry is already there (another writer won), ``scratch`` is discarded and
-        that entry returned. An incomplete one (left by a crash, or corrupted) is first renamed
-        aside, so that no reader ever sees it change under it.
+        that entry returned, unless ``replace`` (a forced recomputation). An entry that is
+        replaced, or incomplete (left by a crash, or corrupted), is first renamed aside whole, so
+        that no reader ever sees it change under it (a reader at that moment gets a miss).
         """
         scratch.seal(metadata)
         target = self.entry(stage, inputs)
@@ -129,7 +131,7 @@ class StageCache:
             except OSError as exc:
                 if exc.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                     raise
-            if target.is_complete():
+            if not replace and target.is_complete():
                 self.discard(scratch)
                 return target
             aside = Path(tempfile.mkdtemp(prefix=".stale-", dir=target.directory.parent))

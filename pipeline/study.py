@@ -163,7 +163,8 @@ class _Runner:
             seconds = None if seconds is None else seconds + outcome.seconds
             if outcome.ok:
                 entries[key] = cache.commit(scratch, name, inputs, {
-                    "inputs": inputs, "result": outcome.value, "seconds": outcome.seconds})
+                    "inputs": inputs, "result": outcome.value, "seconds": outcome.seconds},
+                    replace=self.force)
             else:
                 cache.discard(scratch)
                 log.error("stage %s: %s failed: %s", name, outcome.label, outcome.error)

@@ -56,6 +56,16 @@ def test_loser_of_a_race_discards_its_copy_and_gets_the_winner(tmp_path):
     assert sorted(p.name for p in (tmp_path / "fe").iterdir()) == [won.directory.name]
 
 
+def test_a_forced_result_replaces_the_entry_whole(tmp_path):
+    cache = StageCache(tmp_path)
+    make_entry(cache, {"x": 7}, "old")
+    scratch = cache.scratch("fe")
+    (scratch.directory / "radial.csv").write_text("new")
+    entry = cache.commit(scratch, "fe", {"x": 7}, replace=True)
+    assert cache.lookup("fe", {"x": 7}) == entry and (entry.directory / "radial.csv").read_text() == "new"
+    assert sorted(p.name for p in (tmp_path / "fe").iterdir()) == [entry.directory.name]
+
+
 def test_an_incomplete_entry_in_place_is_replaced_whole(tmp_path):
     """What a crash of an older version, or a disk error, may leave: a folder without manifest."""
     cache = StageCache(tmp_path)
