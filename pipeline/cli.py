@@ -37,7 +37,9 @@ Two runs on one output folder are refused (the second exits with status 2 at onc
 
 
 def parser() -> ArgumentParser:
-    p = ArgumentParser(prog="python -m pipeline", description=__doc__.split("\n")[0])
+    p = ArgumentParser(prog="python -m pipeline", epilog=EXAMPLES, description=(
+        "The study: FE curves of the bushings -> stiffness tables -> rides -> stiffness "
+        "sensitivities -> report. `python -m pipeline run --help` lists the options."))
     sub = p.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
     run_ = sub.add_parser("run", help="run the study of a pipeline file",
                           description="Run (or resume from the cache) the study of a pipeline "

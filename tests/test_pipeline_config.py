@@ -129,3 +129,14 @@ def test_study_plans_frozen_step_sensitivity_rides():
     assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
     assert planned_task_count(config) == 13 + 4 + main_rides + 1 + len(frozen)
+
+
+def test_cli_help_states_defaults_and_an_example(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")          # one help line per option
+    with pytest.raises(SystemExit) as info:
+        main(["run", "--help"])
+    text = capsys.readouterr().out
+    assert info.value.code == 0
+    assert "(default: results)" in text and "(default: data/pipeline.toml)" in text
+    assert "(default: None)" not in text and "--scheduler ADDRESS" in text
+    assert "python -m pipeline run data/pipeline.toml --out results/" in text
