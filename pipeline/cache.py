@@ -142,6 +142,15 @@ class StageCache:
             self.discard(CacheEntry(aside))
         raise OSError(errno.EEXIST, "cache entry keeps being replaced", str(target.directory))
 
+    def sweep(self) -> int:
+        """Remove the scratch and set-aside folders a killed run left; return how many. Only
+        for the holder of the output folder's lock (:mod:`pipeline.lock`): another run's
+        scratch folders would go too."""
+        leftovers = [p for pattern in (".tmp-*", ".stale-*") for p in self.root.glob(f"*/{pattern}")]
+        for folder in leftovers:
+            self.discard(CacheEntry(folder))
+        return len(leftovers)
+
     @staticmethod
     def discard(scratch: CacheEntry) -> None:
         """Remove a scratch folder (never an entry in place)."""

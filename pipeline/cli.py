@@ -20,6 +20,7 @@ from bushride.cli import ArgumentParser, bounded, output_folder, run
 from fecharac.config import ConfigError
 from mbsim.vehicle.data import VehicleDataError
 from mbsim.vehicle.road import RoadError
+from pipeline.cache import StageCache
 from pipeline.config import load_config
 from pipeline.lock import study_lock
 from pipeline.report import write_report
@@ -69,6 +70,7 @@ def _run(args) -> int:
     config = load_config(args.config, quick=args.quick)
     validate_inputs(config)
     with study_lock(out):
+        StageCache(out / "cache").sweep()      # what a killed run left (this run holds the lock)
         handler = logging.FileHandler(out / "pipeline.log")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
         logger = logging.getLogger("pipeline")

@@ -66,6 +66,16 @@ def test_a_forced_result_replaces_the_entry_whole(tmp_path):
     assert sorted(p.name for p in (tmp_path / "fe").iterdir()) == [entry.directory.name]
 
 
+def test_sweep_removes_only_what_a_killed_run_left(tmp_path):
+    cache = StageCache(tmp_path)
+    entry = make_entry(cache, {"x": 8})
+    (cache.scratch("fe").directory / "radial.csv").write_text("half")
+    cache.scratch("rides")
+    assert cache.sweep() == 2
+    assert [p.name for p in tmp_path.glob("*/*")] == [entry.directory.name]
+    assert cache.lookup("fe", {"x": 8}) == entry
+
+
 def test_an_incomplete_entry_in_place_is_replaced_whole(tmp_path):
     """What a crash of an older version, or a disk error, may leave: a folder without manifest."""
     cache = StageCache(tmp_path)
