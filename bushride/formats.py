@@ -41,6 +41,7 @@ FILE_KINDS: tuple[FileKind, ...] = (
     FileKind("model", "Model file (TOML, mbsim simulate input)", "mbsim.modelfile:ModelFile"),
     FileKind("vehicle", "Vehicle file (TOML, mbsim ride input)", "mbsim.vehicle.schema:VehicleFile"),
     FileKind("road", "Road file (TOML, mbsim ride input)", "mbsim.vehicle.schema:RoadFile"),
+    FileKind("pipeline", "Pipeline file (TOML, pipeline run input)", "pipeline.config:PipelineFile"),
 )
 """Every file kind, in the order the docs list them."""
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from bushride.atomic import write_text_atomic
+from bushride.table import StiffnessTable, read_table, write_table
 from fecharac.config import load_bushing, mesh_bushing
 from fecharac.curve import read_curve_csv, write_curve_csv
 from fecharac.fit import fit_curve
@@ -20,10 +21,10 @@ from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.mesh import MeshSpec
 from fecharac.plot import plot_curves
 from fecharac.results import case_record
-from bushride.table import StiffnessTable, read_table, write_table
-from mbsim.bushings import DEFAULT_TABLE_CASE
+from mbsim.bushings import DEFAULT_TABLE_CASE, ROTATIONAL
 from mbsim.vehicle import output
 from mbsim.vehicle.data import Vehicle, read_vehicle
+from mbsim.vehicle.ride import RideFailure
 from mbsim.vehicle.ride import ride as ride_vehicle
 from mbsim.vehicle.road import read_road
 
@@ -33,10 +34,11 @@ class StageFailure(RuntimeError):
 
 
 def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None,
-            steps: int | None = None) -> dict:
+            steps: int | None = None, maximum: float | None = None) -> dict:
     """One FE load case of one bushing → ``<case>.csv`` and ``<case>.json`` in ``out_dir``.
 
-    ``mesh`` (a ``[mesh]`` table) and ``steps`` override the bushing file's (the quick study).
+    ``mesh`` (a ``[mesh]`` table), ``steps`` and ``maximum`` (the range, m or rad) override the
+    bushing file's (the quick study; a range extended to cover the rides).
     A failed case keeps its converged part in the CSV and raises :class:`StageFailure`.
     """
     spec = load_bushing(bushing_file)
@@ -46,7 +48,7 @@ def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None
     case_spec = next(c for c in spec.cases if c.case is LoadCase(case))
     n_steps = steps or case_spec.steps
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
-    result = run_case(bushing, case_spec.case, case_spec.maximum, n_steps, spec.solver,
+    result = run_case(bushing, case_spec.case, maximum or case_spec.maximum, n_steps, spec.solver,
                       provenance={"bushing": spec.name, "input_hash": spec.sha256})
     out = Path(out_dir)
     write_curve_csv(result.curve, out / f"{case}.csv")
@@ -78,7 +80,8 @@ def vehicle_with_tables(car: Vehicle, tables: dict[str, str]) -> Vehicle:
     bushings = dict(car.bushings)
     for name, path in tables.items():
         spec, table = bushings[name], read_table(path)
-        laws = {c: table.law(DEFAULT_TABLE_CASE[(spec.kind, c)]) for c in spec.laws}
+        laws = {c: table.component_law(DEFAULT_TABLE_CASE[(spec.kind, c)], rotation=c in ROTATIONAL)
+                for c in spec.laws}
         sources = {c: f"{path}:{DEFAULT_TABLE_CASE[(spec.kind, c)]}" for c in spec.laws}
         bushings[name] = replace(spec, laws=laws, sources=sources)
     return replace(car, bushings=bushings)
@@ -99,9 +102,12 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
     car = vehicle_with_tables(read_vehicle(vehicle_file), tables)
     schedule = (np.loadtxt(schedule_file, delimiter=",", skiprows=1, ndmin=1)
                 if schedule_file else None)
-    result = ride_vehicle(car, read_road(road_file), speed, joints,
-                          scales={(g, c): f for g, c, f in scales}, rtol=rtol, atol=atol,
-                          t_end=duration, output_step=output_step, schedule=schedule)
+    try:
+        result = ride_vehicle(car, read_road(road_file), speed, joints,
+                              scales={(g, c): f for g, c, f in scales}, rtol=rtol, atol=atol,
+                              t_end=duration, output_step=output_step, schedule=schedule)
+    except RideFailure as exc:
+        raise StageFailure(f"ride {joints} at {speed} m/s, scales {scales}: {exc}") from None
     out = Path(out_dir)
     output.write_csv(out / "ride.csv", result.columns)
     output.write_csv(out / "steps.csv", {"time": result.step_times})

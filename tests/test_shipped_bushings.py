@@ -5,7 +5,9 @@ The tables in ``data/bushings/<name>.table.json`` come from the default meshes o
 (``make curves`` / ``fecharac curves`` then ``fecharac fit``). The fresh run here uses each mesh
 scaled by 2/3 (e.g. 4 × 17 × 6 instead of 6 × 26 × 9) and 3 increments. Trilinear hexahedra
 converge from above, and at that size the measured discretisation error was −0.2 … +5.5 % of the
-force (radial ≈ +4.6 %, conical ≈ +3.5 %, spherical ≈ +5 %): the stated tolerance is 7 %.
+force over 3 mm (radial ≈ +4.6 %, conical ≈ +3.5 %, spherical ≈ +5 %); it grows with the
+strain, and over the ranges the rides need it reaches +8.9 % (rb2 radial at 9 mm, 45 % of its
+20 mm rubber wall) and +7.3 % (sb spherical at 3.5 mm): the stated tolerance is 10 %.
 """
 
 import hashlib
@@ -21,7 +23,7 @@ from bushride.table import read_table
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "bushings"
 BUSHINGS = sorted(DATA.glob("*.toml"))
-TOLERANCE = 0.07
+TOLERANCE = 0.10
 COARSENING = 2 / 3
 
 # usual ranges for such parts (issue §7), in N/m and N·m/rad
@@ -62,3 +64,66 @@ def test_fresh_coarse_run_reproduces_shipped_table(path):
         x, f = result.curve.abscissa[1:], result.curve.values[1:]
         np.testing.assert_allclose(f, table.law(case.case.value).force(x), rtol=TOLERANCE,
                                    err_msg=f"{path.name}: case {case.case.value}")
+
+
+# --- the shipped tables cover the shipped rides ---------------------------------------------
+# Every component of a vehicle bushing fed by a shipped table, and which table and case feeds it
+# (pipeline.coverage); the rides must stay within each law's FE range (its last knot), where the
+# law is FE data and not a linear extrapolation.
+FE_OF = {"RB1": "rb1", "RB2": "rb2", "RB3": "rb3", "SB": "sb"}
+SPEEDS_KMH = (60, 90, 120)
+
+
+def _components():
+    from mbsim.vehicle.data import read_vehicle
+    from pipeline.coverage import table_components
+
+    car = read_vehicle(DATA.parent / "vehicle" / "small_car.toml")
+    return car, table_components(car, {fe: name for name, fe in FE_OF.items()})
+
+
+def _reach(component):
+    return read_table(DATA / f"{component.fe_bushing}.table.json").law(component.case).reach
+
+
+# Largest peak deformation (m, rad) over every bushing ride of the study (`make pipeline`:
+# 60/90/120 km/h at rtol 1e-4, sensitivity and tolerance rides included) on these tables, from
+# the "all rides" column of the report's table "Bushing deformation against the FE range of its
+# law" (results/summary.json, "coverage"). Each range must exceed its peak by at least 1.2: the
+# ranges were set to 1.25 x the peaks, rounded up, and a changed vehicle or law shifts the peaks
+# by some per cent before the rides (the slow test below) would leave the range.
+STUDY_PEAKS = {("RB1", "radial"): 0.802e-3, ("RB1", "axial"): 2.65e-3, ("RB1", "angular"): 0.01944,
+               ("RB2", "radial"): 6.50e-3, ("RB2", "axial"): 2.65e-3, ("RB2", "angular"): 0.01944,
+               ("RB3", "radial"): 1.82e-3, ("RB3", "axial"): 3.09e-3, ("RB3", "angular"): 0.00234,
+               ("SB", "radial"): 2.82e-3}
+MARGIN = 1.2
+
+
+def test_shipped_ranges_exceed_the_study_peaks_with_margin():
+    _, components = _components()
+    assert {(c.bushing, c.component) for c in components} == set(STUDY_PEAKS)
+    short = {(c.bushing, c.component): round(_reach(c) / STUDY_PEAKS[(c.bushing, c.component)], 2)
+             for c in components if _reach(c) < MARGIN * STUDY_PEAKS[(c.bushing, c.component)]}
+    assert not short, f"FE range / study peak below {MARGIN}: {short}"
+
+
+@pytest.mark.slow
+def test_shipped_rides_stay_within_the_fe_range_of_every_law():
+    """The shipped vehicle (its laws from these tables) over the shipped road at 60, 90 and 120
+    km/h: every bushing component's peak deformation below the range of the case feeding it."""
+    from mbsim.vehicle.ride import ride
+    from mbsim.vehicle.road import read_road
+    from pipeline.coverage import coverage
+
+    car, components = _components()
+    road = read_road(DATA.parent / "roads" / "ten_bumps.toml")
+    peaks = {}
+    for kmh in SPEEDS_KMH:
+        result = ride(car, road, kmh / 3.6, "bushing")
+        assert result.success, result.message
+        peaks[kmh] = result.summary["peaks"]
+    rows = coverage(components, {(c.fe_bushing, c.case): _reach(c) for c in components}, peaks)
+    assert len(rows) == len(components) == 10
+    beyond = {(r.component.bushing, r.component.component): round(r.ratio, 2)
+              for r in rows if not r.covered}
+    assert not beyond, f"peak / FE range above 1: {beyond}"
