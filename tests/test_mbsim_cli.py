@@ -209,9 +209,15 @@ def test_joints_option_is_refused_for_a_generic_model(model, capsys):
     assert "--joints ideal: applies to vehicle files only" in capsys.readouterr().err
 
 
+HELP_PROBE = "from mbsim.cli import main\ntry:\n    main(%r)\nexcept SystemExit:\n    pass"
+
+
 @pytest.mark.parametrize("code, absent", [
-    ("from mbsim.cli import main\ntry:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass",
-     ["numpy", "numba", "scipy"]),                         # help and bad options answer at once
+    (HELP_PROBE % (["simulate", "--help"],), ["numpy", "numba", "scipy"]),  # help answers at once
+    (HELP_PROBE % (["--help"],), ["numpy", "numba", "scipy", "matplotlib"]),  # vehicle's ride too
+    (HELP_PROBE % (["ride", "--help"],), ["numpy", "numba", "scipy", "matplotlib"]),
+    (HELP_PROBE % (["ride", "car.toml", "--speed", "0"],),  # a bad option too
+     ["numpy", "numba", "scipy", "matplotlib"]),
     ("import mbsim.io, mbsim.vehicle.output", ["scipy.interpolate", "scipy.integrate", "matplotlib"]),
 ])
 def test_commands_load_only_what_they_use(code, absent):

@@ -12,26 +12,28 @@ computed (no equilibrium at speed, integrator failure) is reported in one line n
 and speed, the other rides still run, what was computed is kept, and the exit status is 1. A
 bushing deformation beyond its stiffness table's range is one warning line per component.
 ``describe`` and ``modes`` for vehicle files take ``--joints ideal|bushing`` (default: both).
+
+The vehicle's modules (numba kernels, SciPy, matplotlib) are imported inside the commands, so that
+``mbsim --help`` and ``mbsim ride --help`` answer without loading them.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from bushride.cli import EXIT_FAILED, EXIT_OK, HelpFormatter, bounded, output_file, output_folder
 from bushride.schema import InputError
-from mbsim.vehicle import output
-from mbsim.vehicle.data import is_vehicle_file, read_vehicle
-from mbsim.vehicle.ranges import warning_lines
-from mbsim.vehicle.ride import ATOL, MAX_T_END, RTOL, SPEED_RANGE, RideFailure, ride, ride_duration
-from mbsim.vehicle.road import read_road
-from mbsim.vehicle.suspension import Joints
+from mbsim.vehicle.limits import ATOL, MAX_T_END, RTOL, SPEED_RANGE
+
+if TYPE_CHECKING:
+    from mbsim.vehicle.suspension import Joints
 
 PROG = "mbsim ride"
 KMH = 1.0 / 3.6
 SPEED_KMH = tuple(round(3.6 * v, 9) for v in SPEED_RANGE)
-"""Speeds the command line accepts (km/h): :data:`mbsim.vehicle.ride.SPEED_RANGE`."""
+"""Speeds the command line accepts (km/h): :data:`mbsim.vehicle.limits.SPEED_RANGE`."""
 EXAMPLE = """\
 example:
   python -m mbsim ride data/vehicle/small_car.toml --road data/roads/ten_bumps.toml \\
@@ -44,6 +46,7 @@ rear axle is the road's settling_distance past its last bump (docs/vehicle.md)."
 
 def handles(path) -> bool:
     """True for a vehicle file (a TOML with a top-level ``[vehicle]`` table)."""
+    from mbsim.vehicle.data import is_vehicle_file
     return is_vehicle_file(path)
 
 
@@ -59,6 +62,7 @@ def _speeds(text: str) -> list[float]:
 
 def _variants(text) -> list[Joints]:
     """``--joints``: ideal, bushing or a comma list (None: both)."""
+    from mbsim.vehicle.suspension import Joints
     if text is None:
         return [Joints.IDEAL, Joints.BUSHING]
     try:
@@ -72,6 +76,11 @@ def _warn(line: str) -> None:
 
 
 def _ride(args) -> int:
+    from mbsim.vehicle import output
+    from mbsim.vehicle.data import read_vehicle
+    from mbsim.vehicle.ranges import warning_lines
+    from mbsim.vehicle.ride import RideFailure, ride, ride_duration
+    from mbsim.vehicle.road import read_road
     out = output_folder(args.out, "--out")
     car = read_vehicle(args.vehicle)
     road = read_road(args.road)
@@ -120,6 +129,8 @@ def _ride(args) -> int:
 
 
 def _write(folder, joints: Joints, res) -> None:
+    from mbsim.vehicle import output
+    from mbsim.vehicle.suspension import Joints
     output.write_csv(folder / "ride.csv", res.columns)
     output.write_json(folder / "ride.json", res.summary)
     output.plot_ride(folder / "ride.png", res.columns, res.summary)
@@ -131,6 +142,7 @@ def describe(args) -> int:
     """``describe VEHICLE [--joints ...]``: bodies, joints, DOF, bushings and force elements."""
     from mbsim.describe import describe_text
     from mbsim.vehicle.build import build_vehicle
+    from mbsim.vehicle.data import read_vehicle
     from mbsim.vehicle.modes import FLAT
     car = read_vehicle(args.model)
     for joints in _variants(args.joints):
@@ -143,6 +155,8 @@ def describe(args) -> int:
 
 def modes(args) -> int:
     """``modes VEHICLE [--joints ...] --out FILE``: the modes document of every variant."""
+    from mbsim.vehicle import output
+    from mbsim.vehicle.data import read_vehicle
     from mbsim.vehicle.modes import modes_document
     out = output_file(args.out, "--out")
     car = read_vehicle(args.model)
