@@ -249,16 +249,21 @@ class SpringDamperSet:
         return length.reshape(shape), tension.reshape(shape)
 
     def energy(self, kin, t):
-        length = self._tension(kin, t)[0]
-        return float(np.sum(self.spring.energy(length - self.free_length)))
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
+        return self.report(kin, t)[1]
+
+    def report(self, kin, t):
+        """Spring energy (J) and outputs ``length`` (m), ``force`` (N) from one kernel
+        evaluation, at a state or a batch (then arrays per state)."""
         length, tension = self._tension(kin, t)
+        energy = np.sum(self.spring.energy(length - self.free_length), axis=-1)
         out = {}
         for m, name in enumerate(self.names):
-            out[f"{name}.length"] = length[m]
-            out[f"{name}.force"] = tension[m]
-        return out
+            out[f"{name}.length"] = length[..., m]
+            out[f"{name}.force"] = tension[..., m]
+        return (energy if kin.batch else float(energy)), out
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,16 +307,21 @@ class BumpStopSet:
         return pen.reshape(shape), push.reshape(shape)
 
     def energy(self, kin, t):
-        pen = self._push(kin)[0]
-        return float(np.sum(np.where(pen > 0, self.spring.energy(np.maximum(pen, 0.0)), 0.0)))
+        return self.report(kin, t)[0]
 
     def outputs(self, kin, t):
+        return self.report(kin, t)[1]
+
+    def report(self, kin, t):
+        """Stop energy (J) and outputs ``penetration`` (m, 0 when clear), ``force`` (N) from one
+        kernel evaluation, at a state or a batch (then arrays per state)."""
         pen, push = self._push(kin)
+        energy = np.sum(np.where(pen > 0, self.spring.energy(np.maximum(pen, 0.0)), 0.0), axis=-1)
         out = {}
         for m, name in enumerate(self.names):
-            out[f"{name}.penetration"] = max(pen[m], 0.0)
-            out[f"{name}.force"] = push[m]
-        return out
+            out[f"{name}.penetration"] = np.maximum(pen[..., m], 0.0)
+            out[f"{name}.force"] = push[..., m]
+        return (energy if kin.batch else float(energy)), out
 
 
 @dataclass(frozen=True, eq=False)
