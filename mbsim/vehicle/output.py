@@ -18,23 +18,22 @@ from pathlib import Path
 
 from bushride.atomic import atomic_path, write_text_atomic
 
-
-def _pyplot():
-    """matplotlib's pyplot on the Agg backend, imported when the first plot is made (~0.5 s)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+DPI = 110
+"""Resolution of the PNG plots (dots per inch)."""
+PNG = {"compress_level": 1}
+"""PNG encoder options (Pillow): fast compression; the files are ~1.5× larger than at the default
+level 6 and written ~30 ms faster each."""
 
 
 def write_csv(path: str | os.PathLike, columns: dict) -> Path:
     """All columns (equal length) as CSV, ``%.10g``."""
+    import numpy as np
     buf = _io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
     names = list(columns)
-    w.writerow(names)
-    for row in zip(*(columns[n] for n in names)):
-        w.writerow([f"{v:.10g}" for v in row])
+    csv.writer(buf, lineterminator="\n").writerow(names)
+    table = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    row = ",".join(["%.10g"] * len(names)) + "\n"            # one format per row
+    buf.writelines(row % tuple(values) for values in table.tolist())
     return write_text_atomic(path, buf.getvalue())
 
 
@@ -42,11 +41,27 @@ def write_json(path: str | os.PathLike, doc) -> Path:
     return write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
 
+def _figure(width: float, height: float, margins: dict):
+    """An empty figure (inches) on its own Agg canvas, with fixed ``margins`` (figure fractions,
+    :meth:`matplotlib.figure.Figure.subplots_adjust`) instead of a layout pass per save.
+    matplotlib's object API without pyplot: no global figure state, and ~0.4 s less to import."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(**margins)
+    return fig
+
+
+STACKED = dict(left=0.11, right=0.97, bottom=0.07, top=0.94, hspace=0.12)
+"""Margins of the three stacked panels of ``ride.png`` and ``rb1.png`` (8 × 8 in)."""
+OVERLAY = dict(left=0.09, right=0.98, bottom=0.12, top=0.97)
+"""Margins of the one-panel overlays (9 × 4.5 in)."""
+
+
 def _save(fig, path):
-    plt = _pyplot()
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+        fig.savefig(tmp, dpi=DPI, pil_kwargs=PNG)
 
 
 def _label(summary):
@@ -55,9 +70,9 @@ def _label(summary):
 
 def plot_ride(path, columns: dict, summary: dict) -> Path:
     """Chassis vertical displacement, vertical and roll acceleration against time."""
-    plt = _pyplot()
     t = columns["time"]
-    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig = _figure(8, 8, STACKED)
+    ax = fig.subplots(3, 1, sharex=True)
     ax[0].plot(t, 1e3 * (columns["chassis.z"] - columns["chassis.z"][0]))
     ax[0].set_ylabel("CoM vertical displacement (mm)")
     ax[1].plot(t, columns["chassis.az"])
@@ -66,17 +81,16 @@ def plot_ride(path, columns: dict, summary: dict) -> Path:
     ax[2].set_ylabel("roll acceleration (rad/s²)")
     ax[2].set_xlabel("time (s)")
     fig.suptitle(f"{summary['vehicle']} on {summary['road']}: {_label(summary)}")
-    fig.tight_layout()
     _save(fig, path)
     return Path(path)
 
 
 def plot_rb1(path, columns: dict, summary: dict) -> Path:
     """RB1 (left and right) radial and axial deformation (mm) and misalignment (deg) — paper Fig. 14."""
-    plt = _pyplot()
     import numpy as np
     t = columns["time"]
-    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig = _figure(8, 8, STACKED)
+    ax = fig.subplots(3, 1, sharex=True)
     for side in ("left", "right"):
         ax[0].plot(t, 1e3 * columns[f"RB1_{side}.radial"], label=f"RB1_{side}")
         ax[1].plot(t, 1e3 * columns[f"RB1_{side}.axial"], label=f"RB1_{side}")
@@ -85,24 +99,22 @@ def plot_rb1(path, columns: dict, summary: dict) -> Path:
     ax[1].set_ylabel("(b) axial / tangential (mm)")
     ax[2].set_ylabel("(c) angular (deg)")
     ax[2].set_xlabel("time (s)")
-    ax[0].legend()
+    ax[0].legend(loc="upper right")
     fig.suptitle(f"RB1 deformation: {_label(summary)}")
-    fig.tight_layout()
     _save(fig, path)
     return Path(path)
 
 
 def plot_overlay(path, runs, column: str, ylabel: str, scale: float = 1.0, relative: bool = False) -> Path:
     """One quantity of several runs (``runs``: list of (columns, summary)) on one axis."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig = _figure(9, 4.5, OVERLAY)
+    ax = fig.subplots()
     for cols, summ in runs:
         y = cols[column] - (cols[column][0] if relative else 0.0)
         ax.plot(cols["time"], scale * y, label=_label(summ),
                 linestyle="-" if summ["joints"] == "bushing" else "--")
     ax.set_xlabel("time (s)")
     ax.set_ylabel(ylabel)
-    ax.legend()
-    fig.tight_layout()
+    ax.legend(loc="upper right")
     _save(fig, path)
     return Path(path)

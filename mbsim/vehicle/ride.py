@@ -165,22 +165,25 @@ def _steady_round(car, road, joints, speed, scales, state, spin, torque):
     return model, eq.state, eq
 
 
-def _balance(car, road, joints, speed, scales, state, spin, torque, h=1e-3):
+def _balance(vm, car, road, joints, speed, scales, state, spin, torque, h=1e-3):
     """Wheel spins and drive torque that zero the wheels' spin and the car's forward accelerations
-    (one Newton step, derivatives by differences; the positions stay)."""
-    def residual(spin_, torque_):
-        vm = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque_)
-        udot, _ = equations(vm.model).accelerations(state.q, _speed_velocities(state.u, vm, speed, spin_), 0.0)
-        total_x = float(vm.model.masses @ udot[:, 0]) / float(vm.model.masses.sum())
-        return np.append(udot[vm.wheels, 4], total_x)
+    (one Newton step, derivatives by differences; the positions stay). ``vm`` is the model with
+    drive torque ``torque``; only the torque's difference needs another one."""
+    def residual(model, spin_):
+        udot, _ = equations(model.model).accelerations(
+            state.q, _speed_velocities(state.u, model, speed, spin_), 0.0)
+        total_x = float(model.model.masses @ udot[:, 0]) / float(model.model.masses.sum())
+        return np.append(udot[model.wheels, 4], total_x)
     x = np.append(spin, torque)
-    r0 = residual(spin, torque)
+    r0 = residual(vm, spin)
     jac = np.empty((5, 5))
     for k in range(5):
         dx = np.zeros(5)
         dx[k] = h * max(1.0, abs(x[k]))
         y = x + dx
-        jac[:, k] = (residual(y[:4], float(y[4])) - r0) / dx[k]
+        model = vm if k < 4 else build_vehicle(car, road, joints, speed, scales=scales,
+                                               drive_torque=float(y[4]))
+        jac[:, k] = (residual(model, y[:4]) - r0) / dx[k]
     x = x - np.linalg.solve(jac, r0)
     return x[:4], float(x[4])
 
@@ -208,7 +211,7 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     torque = steady.drive_reaction
     for _ in range(STEADY_ROUNDS):
         model, state, eq = _steady_round(car, road, joints, speed, scales, state, spin, torque)
-        spin, torque = _balance(car, road, joints, speed, scales, state, spin, torque)
+        spin, torque = _balance(model, car, road, joints, speed, scales, state, spin, torque)
     model = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque)
     u = _speed_velocities(state.u, model, speed, spin)
     out = _contact(model, State(0.0, state.q, u))
