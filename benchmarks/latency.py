@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_CHAIN16 = ROOT.parent.parent / "shared" / "benchmarks" / "chain16.toml"
+DEFAULT_CHAIN16 = ROOT / "benchmarks" / "chain16.toml"
 TARGETS_S = {"help": 0.3, "chain16": 0.9, "ride": 2.4}
 
 
@@ -70,6 +70,11 @@ def wall_time(argv: list[str], checkout: Path) -> tuple[float, float]:
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def _load() -> str:
+    """The 1, 5 and 15 minute load averages (as ``uptime`` prints them)."""
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=5, help="timed runs per command after the warm-up")
@@ -82,8 +87,9 @@ def main(argv=None) -> int:
     checkouts = [args.checkout.resolve()] + ([args.against.resolve()] if args.against else [])
     with tempfile.TemporaryDirectory(prefix="mbsim-latency-") as tmp:
         lines = commands(args.chain16.resolve(), Path(tmp))
-        print(f"load average {os.getloadavg()[0]:.2f}; {args.repeat} runs after one warm-up")
-        print(f"{'command':<8} {'median':>8} {'min':>8} {'cpu med':>8} {'target':>8}  checkout")
+        print(f"load average {_load()}; {args.repeat} runs after one warm-up")
+        print(f"{'command':<8} {'median':>8} {'min':>8} {'cpu med':>8} {'cpu min':>8} {'target':>8}  "
+              f"checkout")
         for name in names:
             times: dict[Path, list[tuple[float, float]]] = {c: [] for c in checkouts}
             for checkout in checkouts:
@@ -94,11 +100,12 @@ def main(argv=None) -> int:
             target = TARGETS_S[name]
             for checkout, runs in times.items():
                 wall = [w for w, _ in runs]
-                cpu = statistics.median(c for _, c in runs)
+                cpu = [c for _, c in runs]
                 verdict = "ok" if statistics.median(wall) <= target else "over"
-                print(f"{name:<8} {statistics.median(wall):7.3f}s {min(wall):7.3f}s {cpu:7.3f}s "
-                      f"{target:7.1f}s  {checkout} ({verdict})")
-        print(f"load average {os.getloadavg()[0]:.2f}")
+                print(f"{name:<8} {statistics.median(wall):7.3f}s {min(wall):7.3f}s "
+                      f"{statistics.median(cpu):7.3f}s {min(cpu):7.3f}s {target:7.1f}s  {checkout} "
+                      f"({verdict})")
+        print(f"load average {_load()}")
     return 0
 
 
