@@ -21,8 +21,8 @@ from bushride.atomic import atomic_path, write_text_atomic
 DPI = 110
 """Resolution of the PNG plots (dots per inch)."""
 PNG = {"compress_level": 1}
-"""PNG encoder options (Pillow): fast compression; the files are ~1.5× larger than at the default
-level 6 and written ~30 ms faster each."""
+"""PNG encoder options (Pillow): fast compression; a ride plot is ~1.2× larger than at the
+default level 6 and written ~10 ms faster."""
 
 
 def write_csv(path: str | os.PathLike, columns: dict) -> Path:
@@ -42,9 +42,9 @@ def write_json(path: str | os.PathLike, doc) -> Path:
 
 
 def _figure(width: float, height: float, margins: dict):
-    """An empty figure (inches) on its own Agg canvas, with fixed ``margins`` (figure fractions,
-    :meth:`matplotlib.figure.Figure.subplots_adjust`) instead of a layout pass per save.
-    matplotlib's object API without pyplot: no global figure state, and ~0.4 s less to import."""
+    """An empty figure (inches) on its own Agg canvas (matplotlib's object API: no pyplot state),
+    with fixed ``margins`` (figure fractions, :meth:`matplotlib.figure.Figure.subplots_adjust`)
+    instead of a layout pass (``tight_layout`` measured ~40 ms a figure)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=(width, height))
