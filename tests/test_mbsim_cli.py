@@ -209,15 +209,9 @@ def test_joints_option_is_refused_for_a_generic_model(model, capsys):
     assert "--joints ideal: applies to vehicle files only" in capsys.readouterr().err
 
 
-HELP_PROBE = "from mbsim.cli import main\ntry:\n    main(%r)\nexcept SystemExit:\n    pass"
-
-
 @pytest.mark.parametrize("code, absent", [
-    (HELP_PROBE % (["simulate", "--help"],), ["numpy", "numba", "scipy"]),  # help answers at once
-    (HELP_PROBE % (["--help"],), ["numpy", "numba", "scipy", "matplotlib"]),  # vehicle's ride too
-    (HELP_PROBE % (["ride", "--help"],), ["numpy", "numba", "scipy", "matplotlib"]),
-    (HELP_PROBE % (["ride", "car.toml", "--speed", "0"],),  # a bad option too
-     ["numpy", "numba", "scipy", "matplotlib"]),
+    ("from mbsim.cli import main\ntry:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass",
+     ["numpy", "numba", "scipy"]),                         # help and bad options answer at once
     ("import mbsim.io, mbsim.vehicle.output", ["scipy.interpolate", "scipy.integrate", "matplotlib"]),
 ])
 def test_commands_load_only_what_they_use(code, absent):
@@ -226,6 +220,26 @@ def test_commands_load_only_what_they_use(code, absent):
 
     probe = code + "\nimport sys\nprint('loaded:', *[m for m in %r if m in sys.modules])" % absent
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "loaded:"
+
+
+@pytest.mark.parametrize("argv, shown", [
+    (["--help"], "ride      ride a vehicle file over a road file"),   # the vehicle's command listed
+    (["ride", "--help"], "--speed KMH[,KMH...]"),
+    (["ride", "car.toml", "--road", "road.toml", "--speed", "0", "--out", "out"],
+     "argument --speed: '0' must be > 0 km/h"),
+])
+def test_help_and_bad_options_answer_without_the_solver(argv, shown):
+    """``mbsim --help``, ``mbsim ride --help`` and a bad ride option load neither the compiled
+    kernels nor SciPy nor matplotlib (the vehicle's modules are imported inside its commands)."""
+    import subprocess
+    import sys
+
+    absent = ["numpy", "numba", "scipy", "matplotlib", "mbsim.vehicle.ride"]
+    probe = (f"import sys\nfrom mbsim.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n"
+             f"    pass\nprint('loaded:', *[m for m in {absent!r} if m in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert shown in done.stdout + done.stderr
     assert done.stdout.strip().splitlines()[-1] == "loaded:"
 
 
