@@ -223,6 +223,26 @@ def test_commands_load_only_what_they_use(code, absent):
     assert done.stdout.strip().splitlines()[-1] == "loaded:"
 
 
+@pytest.mark.parametrize("argv, shown", [
+    (["--help"], "ride      ride a vehicle file over a road file"),   # the vehicle's command listed
+    (["ride", "--help"], "--speed KMH[,KMH...]"),
+    (["ride", "car.toml", "--road", "road.toml", "--speed", "0", "--out", "out"],
+     "argument --speed: '0' must be > 0 km/h"),
+])
+def test_help_and_bad_options_answer_without_the_solver(argv, shown):
+    """``mbsim --help``, ``mbsim ride --help`` and a bad ride option load neither the compiled
+    kernels nor SciPy nor matplotlib (the vehicle's modules are imported inside its commands)."""
+    import subprocess
+    import sys
+
+    absent = ["numpy", "numba", "scipy", "matplotlib", "mbsim.vehicle.ride"]
+    probe = (f"import sys\nfrom mbsim.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n"
+             f"    pass\nprint('loaded:', *[m for m in {absent!r} if m in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert shown in done.stdout + done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "loaded:"
+
+
 def test_modes_without_equilibrium_fails_with_status_1(tmp_path, capsys):
     path = tmp_path / "free.toml"                  # a free body under gravity has no rest state
     path.write_text("[model]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = 'stone'\nmass = 1.0\n"

@@ -47,6 +47,7 @@ from mbsim.state import State, kinematics
 from mbsim.statics import EquilibriumError, static_equilibrium
 from mbsim.vehicle.build import CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle
 from mbsim.vehicle.data import Vehicle
+from mbsim.vehicle.limits import ATOL, MAX_T_END, RTOL, SPEED_RANGE
 from mbsim.vehicle.ranges import deformation_ranges, outside
 from mbsim.vehicle.road import Road
 from mbsim.vehicle.settling import CHECK_FRACTION, settled
@@ -56,19 +57,6 @@ BASE_COLUMNS = ("time", "chassis.x", "chassis.y", "chassis.z", "chassis.vx", "ch
                 "chassis.roll", "chassis.roll_rate", "chassis.roll_acc", "chassis.pitch",
                 "chassis.yaw", "tire.FL.fz", "tire.FR.fz", "tire.RL.fz", "tire.RR.fz")
 DEFORMATIONS = ("radial", "axial", "angular")
-RTOL = 1e-3
-ATOL = 1e-5
-"""Default integrator tolerances of a ride (atol in SI units of each state component). Against a
-run at tolerances 100× tighter, the 90 km/h ten-bump bushing ride at these differs by 0.03 % RMS
-in chassis z, 0.06 % in vertical and 0.04 % in roll acceleration and 0.13 % in RB1 radial
-deformation, peaks by 0.09 % or less (``benchmarks/ride.py`` prints this comparison). Finite-difference sensitivities
-need tighter ones (the pipeline's rides run at 1e-4 / 1e-6)."""
-
-
-SPEED_RANGE = (1.0 / 3.6, 250.0 / 3.6)
-"""m/s: speeds a ride accepts (1 to 250 km/h); with roads of at most 5 km a ride lasts at most 5 h."""
-MAX_T_END = 3600.0
-"""s: the longest ``t_end`` a ride accepts."""
 
 
 class RideError(InputError):
@@ -177,22 +165,25 @@ def _steady_round(car, road, joints, speed, scales, state, spin, torque):
     return model, eq.state, eq
 
 
-def _balance(car, road, joints, speed, scales, state, spin, torque, h=1e-3):
+def _balance(vm, car, road, joints, speed, scales, state, spin, torque, h=1e-3):
     """Wheel spins and drive torque that zero the wheels' spin and the car's forward accelerations
-    (one Newton step, derivatives by differences; the positions stay)."""
-    def residual(spin_, torque_):
-        vm = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque_)
-        udot, _ = equations(vm.model).accelerations(state.q, _speed_velocities(state.u, vm, speed, spin_), 0.0)
-        total_x = float(vm.model.masses @ udot[:, 0]) / float(vm.model.masses.sum())
-        return np.append(udot[vm.wheels, 4], total_x)
+    (one Newton step, derivatives by differences; the positions stay). ``vm`` is the model with
+    drive torque ``torque``; only the torque's difference needs another one."""
+    def residual(model, spin_):
+        udot, _ = equations(model.model).accelerations(
+            state.q, _speed_velocities(state.u, model, speed, spin_), 0.0)
+        total_x = float(model.model.masses @ udot[:, 0]) / float(model.model.masses.sum())
+        return np.append(udot[model.wheels, 4], total_x)
     x = np.append(spin, torque)
-    r0 = residual(spin, torque)
+    r0 = residual(vm, spin)
     jac = np.empty((5, 5))
     for k in range(5):
         dx = np.zeros(5)
         dx[k] = h * max(1.0, abs(x[k]))
         y = x + dx
-        jac[:, k] = (residual(y[:4], float(y[4])) - r0) / dx[k]
+        model = vm if k < 4 else build_vehicle(car, road, joints, speed, scales=scales,
+                                               drive_torque=float(y[4]))
+        jac[:, k] = (residual(model, y[:4]) - r0) / dx[k]
     x = x - np.linalg.solve(jac, r0)
     return x[:4], float(x[4])
 
@@ -220,7 +211,7 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     torque = steady.drive_reaction
     for _ in range(STEADY_ROUNDS):
         model, state, eq = _steady_round(car, road, joints, speed, scales, state, spin, torque)
-        spin, torque = _balance(car, road, joints, speed, scales, state, spin, torque)
+        spin, torque = _balance(model, car, road, joints, speed, scales, state, spin, torque)
     model = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque)
     u = _speed_velocities(state.u, model, speed, spin)
     out = _contact(model, State(0.0, state.q, u))
