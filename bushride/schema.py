@@ -52,17 +52,24 @@ def field_error(field: str, reason: str) -> str:
     return f"@{field}: {reason}"
 
 
-def read_toml(path: str | Path) -> tuple[dict, bytes]:
-    """Parse a TOML file; return the document and the file's bytes. Errors are InputError."""
+def read_bytes(path: str | Path, what: str = "file",
+               error: type[ValueError] = InputError) -> bytes:
+    """The bytes of an input file; a missing, unreadable or folder path is one ``error`` line
+    naming the path and ``what`` was expected (e.g. ``"stiffness table"``)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except FileNotFoundError:
-        raise InputError(f"{path}: file not found") from None
+        raise error(f"{path}: {what} not found") from None
     except IsADirectoryError:
-        raise InputError(f"{path}: is a folder, not a file") from None
+        raise error(f"{path}: is a folder, not a {what}") from None
     except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+        raise error(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def read_toml(path: str | Path) -> tuple[dict, bytes]:
+    """Parse a TOML file; return the document and the file's bytes. Errors are InputError."""
+    raw = read_bytes(path)
     try:
         return tomllib.loads(raw.decode("utf-8")), raw
     except UnicodeDecodeError:

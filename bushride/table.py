@@ -30,7 +30,7 @@ import numpy as np
 from msgspec import Meta
 
 from bushride.atomic import write_text_atomic
-from bushride.schema import InputError, decode, field_error
+from bushride.schema import InputError, decode, field_error, read_bytes
 
 TRANSLATION_CASES = ("radial", "axial", "spherical")
 """Load cases whose motion is a translation: x in m, F in N."""
@@ -41,7 +41,7 @@ FORMAT = "fecharac.stiffness-table"
 VERSION = 1
 
 
-class TableError(ValueError):
+class TableError(InputError):
     """A stiffness table that cannot be read or is not a valid law (names file and key)."""
 
 
@@ -314,14 +314,7 @@ def read_table(path: str | os.PathLike) -> StiffnessTable:
         arrays of unequal length, the unit of a case wrong for its motion.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise TableError(f"{path}: stiffness table not found") from None
-    except IsADirectoryError:
-        raise TableError(f"{path}: is a folder, not a stiffness table") from None
-    except OSError as exc:
-        raise TableError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_bytes(path, "stiffness table", TableError)
     try:
         doc = json.loads(raw)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:

@@ -33,6 +33,7 @@ from mbsim.forces import (AppliedLoadSet, BumpStopSet, BushingForces, ForceEleme
 from mbsim.inertia import Inertia
 from mbsim.joints import JointSpec, JointType, build_joint_sets
 from mbsim.joints.types import JOINT_KINDS, DriverCoordinate
+from mbsim.modelfile import FORCE_KEYS
 from mbsim.motion import Motion, motion_from_table
 from mbsim.redundancy import ConstraintRow, Redundant, constraint_rows, listing, redundant_rows, summary
 
@@ -397,9 +398,9 @@ class ModelBuilder:
         ``applied_load`` (keys in ``docs/mbsim-model.md``)."""
         where = f"force {name!r}"
         self._claim(name, "force")
-        if type not in _FORCE_KEYS:
-            raise ModelError(f"{where}: type {type!r} unknown; valid: {', '.join(_FORCE_KEYS)}")
-        required, optional = _FORCE_KEYS[type]
+        if type not in FORCE_KEYS:
+            raise ModelError(f"{where}: type {type!r} unknown; valid: {', '.join(FORCE_KEYS)}")
+        required, optional = FORCE_KEYS[type]
         for k in keys:
             if k not in required + optional:
                 raise ModelError(f"{where}: key {k!r} unknown for type {type!r}; valid: "
@@ -593,15 +594,5 @@ def _build_applied(group, index, r0, a0):
                           np.array(frames), tuple(_motion(f.get("motion"), f["where"]) for f in group))
 
 
-_FORCE_KEYS = {
-    "spring_damper": (("bodies", "point", "point_j", "free_length"),
-                      ("stiffness", "force_curve", "damping", "damping_curve", "actuator")),
-    "bump_stop": (("bodies", "point", "point_j", "contact_length"),
-                  ("side", "stiffness", "force_curve", "damping")),
-    "rotational_spring_damper": (("bodies", "axis"),
-                                 ("x_axis", "stiffness", "torque_curve", "damping", "damping_curve",
-                                  "free_angle")),
-    "applied_load": (("body",), ("point", "force", "torque", "frame", "motion")),
-}
 _FORCE_BUILDERS = {"spring_damper": _build_springs, "bump_stop": _build_bump_stops,
                    "rotational_spring_damper": _build_rotational, "applied_load": _build_applied}

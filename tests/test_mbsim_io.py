@@ -324,11 +324,11 @@ def test_schema_tables_agree_with_the_builder():
     from bushride.table import ROTATION_CASES, TRANSLATION_CASES
     from mbsim import modelfile
     from mbsim.joints.types import JOINT_KINDS
-    from mbsim.model import _FORCE_KEYS, DEFAULT_BUSHING_DAMPING
+    from mbsim.model import _FORCE_BUILDERS, DEFAULT_BUSHING_DAMPING
     from mbsim.motion import MOTIONS
     assert modelfile.JOINT_KEYS == {t.value: (k.required, k.optional) for t, k in JOINT_KINDS.items()}
     assert modelfile.BUSHING_COMPONENTS == {t.value: c for t, c in bushings.COMPONENTS.items()}
-    assert modelfile.FORCE_KEYS == _FORCE_KEYS
+    assert set(modelfile.FORCE_KEYS) == set(_FORCE_BUILDERS)     # every force type has a builder
     assert modelfile.METHODS == tuple(m.value for m in Method)
     assert set(modelfile.MOTION_KEYS) == set(MOTIONS)
     assert modelfile.Bushing(name="k", type="spherical", bodies=("ground", "a"), point=(0, 0, 0),
