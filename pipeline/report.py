@@ -328,8 +328,8 @@ def coverage_blocks(record: StudyRecord, config: PipelineConfig) -> list:
         return []
     blocks = [Heading("Bushing deformation against the FE range of its law"),
               Paragraph("Peak deformation of each bushing component (the larger of the left and "
-                        "right bushing) divided by the range of the FE case its stiffness law comes "
-                        "from (the law's last knot). Above 1 a ride used the law beyond its FE range, "
+                        "right bushing), and in brackets that peak divided by the range of the FE "
+                        "case its stiffness law comes from (the law's last knot). Above 1 a ride used the law beyond its FE range, "
                         "where it is only extrapolated linearly. Columns: the bushing ride at each "
                         "speed, and the largest over every bushing ride of the study (sensitivity "
                         "and tolerance rides included). FE ranges that fall short of a ride are "
@@ -343,8 +343,9 @@ def coverage_blocks(record: StudyRecord, config: PipelineConfig) -> list:
         per_speed = [r.peaks.get(RideKey(v, "bushing")) for v in speeds]
         rows.append((r.component.bushing, r.component.component, f"{r.component.fe_bushing} "
                      f"{r.component.case}", f"{r.reach * scale:.3g} {unit}",
-                     *("–" if p is None else f"{p / r.reach:.2f}" for p in per_speed),
-                     f"{r.ratio:.2f}"))
+                     *("–" if p is None else f"{p * scale:.3g} {unit} ({p / r.reach:.2f})"
+                       for p in per_speed),
+                     f"{r.worst[1] * scale:.3g} {unit} ({r.ratio:.2f})"))
     blocks.append(Table(("bushing", "component", "FE case", "range",
                          *(f"{v * 3.6:.0f} km/h" for v in speeds), "all rides"), tuple(rows)))
     if record.extensions:
