@@ -39,7 +39,10 @@ from scipy.spatial.transform import Rotation
 
 from fecharac.assembly import PartitionedAssembler
 from fecharac.curve import Curve
+from fecharac.curve_derivatives import CurveDerivatives
+from fecharac.derivatives import ReactionDerivatives
 from fecharac.geometry import GeometryKind
+from fecharac.material_parameters import MaterialParameter
 from fecharac.materials import NearlyIncompressible
 from fecharac.mesh import BushingMesh
 from fecharac.mixed import MixedHex
@@ -149,6 +152,20 @@ class BondedBushing:
         values[self._outer_slots] = sleeve_displacement(self.outer_reference, self.centre, R, t)
         return values
 
+    def reaction_weights(self, motion: SleeveMotion, amplitude: float) -> np.ndarray:
+        """``w`` over the prescribed dofs with ``motion.component(F, M) = w · r_p`` (r_p the
+        prescribed-dof forces, N): ``n`` on every sleeve node for a translation, ``n × R(X − c)``
+        for a rotation (the sleeve node's arm ``x − c − t = R(X − c)``), zero on the inner part.
+        """
+        R, _ = motion.rigid(amplitude)
+        n = np.asarray(motion.direction, dtype=float)
+        w = np.zeros(self.assembler.prescribed.size)
+        if motion.rotation:
+            w[self._outer_slots] = np.cross(n, (self.outer_reference - self.centre) @ R.T)
+        else:
+            w[self._outer_slots] = n
+        return w
+
     def reaction(self, motion: SleeveMotion, amplitude: float, u: np.ndarray,
                  r: np.ndarray) -> np.ndarray:
         """``[F, M]`` (6,) on the sleeve (N, N·m) at displacement ``u`` and residual ``r``."""
@@ -170,6 +187,7 @@ class CaseResult:
     reactions : ``[F, M]`` on the sleeve at every converged increment, (n, 6) (N, N·m).
     path : the Newton/load-stepping record (success, message, iterations, residuals, ...).
     wall_time : seconds for the case.
+    derivatives : ∂(curve value)/∂θ on the curve's abscissa, if parameters were asked for.
     """
 
     case: LoadCase
@@ -178,6 +196,7 @@ class CaseResult:
     reactions: np.ndarray
     path: PathResult
     wall_time: float
+    derivatives: CurveDerivatives | None = None
 
     @property
     def success(self) -> bool:
@@ -187,21 +206,31 @@ class CaseResult:
 def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: int,
              options: NewtonOptions = NewtonOptions(),
              on_increment: Callable[[float, int, float], None] | None = None,
-             provenance: dict | None = None) -> CaseResult:
+             provenance: dict | None = None,
+             parameters: tuple[MaterialParameter, ...] = ()) -> CaseResult:
     """Move the sleeve from 0 to ``amplitude`` in ``steps`` increments; return the curve.
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
     and its values the reaction component along the motion (N or N·m). A failed path keeps its
     converged part (``result.success`` is False and ``result.path.message`` says where).
+    With ``parameters``, also the curve's derivatives with respect to them at every converged
+    increment (:mod:`fecharac.derivatives`).
     """
     motion = MOTIONS[case]
     t0 = time.perf_counter()
+    differentiate = (ReactionDerivatives(bushing, motion, amplitude, tuple(parameters))
+                     if parameters else None)
     path = solve_path(
         bushing.model, bushing.assembler,
         lambda lam: bushing.prescribed_values(motion, lam * amplitude), steps,
-        lambda lam, u, r: bushing.reaction(motion, lam * amplitude, u, r), options, on_increment)
+        lambda lam, u, r: bushing.reaction(motion, lam * amplitude, u, r), options, on_increment,
+        differentiate)
     reactions = path.observations
     abscissa = path.load_factors * amplitude
     curve = Curve(case.value, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),
                   dict(provenance or {}))
-    return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0)
+    derivatives = None if differentiate is None else CurveDerivatives(
+        case.value, abscissa, tuple(p.name for p in parameters),
+        tuple(p.unit for p in parameters), path.derivatives)
+    return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0,
+                      derivatives)

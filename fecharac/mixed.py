@@ -184,13 +184,39 @@ class MixedHex:
         g = g.reshape(n_el, 8, 3)
         return spatial, g
 
+    def parameter_forces(self, u: np.ndarray, partials) -> np.ndarray:
+        """∂r/∂θ at fixed ``u`` for material constants θ (N per unit of θ), (n_θ, n_nodes, 3).
+
+        ``partials``: per θ a pair ``(dstress, dpressure)`` (see
+        :class:`fecharac.material_parameters.MaterialParameter`), ``dstress(F)`` = ∂P̄/∂θ on F
+        in the materials' layout, ``dpressure(J̄)`` = ∂U'(J̄)/∂θ, either ``None`` if zero. From
+        the residual above, with ``J̄_e = v_e(u)/V_e`` independent of θ,
+
+        ``∂r/∂θ·δu = Σ_e ∫ ∂P̄/∂θ : Grad δu dV + (∂U'(J̄_e)/∂θ) g_e·δu``.
+        """
+        s = self.state(u)
+        _, g = self._spatial_gradients(s)
+        out = np.zeros((len(partials), self.n_nodes, 3))
+        for k, (dstress, dpressure) in enumerate(partials):
+            forces = np.zeros_like(g)
+            if dstress is not None:
+                forces += self._stress_forces(dstress(s.F_material))
+            if dpressure is not None:
+                forces += dpressure(s.J_bar)[:, None, None] * g
+            out[k] = self._scatter(forces)
+        return out
+
     def _element_forces(self, s: ElementState, g: np.ndarray) -> np.ndarray:
         """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``."""
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
+        return self._stress_forces(P) + s.pressure[:, None, None] * g
+
+    def _stress_forces(self, P: np.ndarray) -> np.ndarray:
+        """``Σ_q P_{iJ} ∂N_a/∂X_J dV`` (e, a, i) for a stress field P (3, 3, q, e)."""
         n_el, n_qp = self.dV.shape
         per_point = np.matmul(self.grad, P.transpose(3, 2, 1, 0))       # (e, q, a, i)
         forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
-        return forces.reshape(n_el, 8, 3) + s.pressure[:, None, None] * g
+        return forces.reshape(n_el, 8, 3)
 
     def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray) -> np.ndarray:
         n_el, n_qp = self.dV.shape

@@ -92,6 +92,8 @@ class PathResult:
         (element matrices and sparse scatter) and linear solves (factorisations; the predictor's
         triangular solves are not counted).
     t_residual, t_assembly, t_solve : their total wall times (s).
+    derivatives : ``differentiate(λ, u, r, solve)`` at each converged state, (n_inc + 1, ...),
+        if :func:`solve_path` was given ``differentiate``; else ``None``.
     """
 
     success: bool
@@ -108,6 +110,7 @@ class PathResult:
     t_residual: float
     t_assembly: float
     t_solve: float
+    derivatives: np.ndarray | None = None
 
 
 class _IncrementFailed(Exception):
@@ -140,7 +143,8 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
                prescribed: Callable[[float], np.ndarray], steps: int,
                observe: Callable[[float, np.ndarray, np.ndarray], np.ndarray],
                options: NewtonOptions = NewtonOptions(),
-               on_increment: Callable[[float, int, float], None] | None = None) -> PathResult:
+               on_increment: Callable[[float, int, float], None] | None = None,
+               differentiate: Callable | None = None) -> PathResult:
     """Follow ``u_p = prescribed(λ)`` from ``λ = 0`` to 1 in ``steps`` nominal increments.
 
     Parameters
@@ -153,6 +157,11 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
         ``r`` nodal residual forces (n_nodes, 3) in N, whose prescribed entries are reactions).
     options : tolerances and limits.
     on_increment : called after each converged increment with ``(λ, iterations, ‖r_f‖)``.
+    differentiate : ``(λ, u, r, solve) ↦`` quantity recorded at each converged state, with
+        ``u``, ``r`` as for ``observe`` and ``solve`` the K_ff⁻¹ of the last factorised tangent
+        (at the converged state for λ = 0, else at the Newton iterate before it; a
+        preconditioner for the converged state's own tangent, see
+        :mod:`fecharac.derivatives`).
     """
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
@@ -165,6 +174,8 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
     step, halvings, cutbacks = nominal, 0, 0
     load_factors, iterations, residuals = [0.0], [], []
     observations = [observe(0.0, u.reshape(-1, 3), r.reshape(-1, 3))]
+    derivatives = [] if differentiate is None else [
+        differentiate(0.0, u.reshape(-1, 3), r.reshape(-1, 3), state.solve)]
     message = "converged to the full load"
     while lam < 1.0:
         next_level = min(1.0, (np.floor(lam / nominal + 1e-9) + 1.0) * nominal)
@@ -191,13 +202,17 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
         iterations.append(len(history) - 1)
         residuals.append(tuple(history))
         observations.append(observe(lam, state.u.reshape(-1, 3), state.r.reshape(-1, 3)))
+        if differentiate is not None:
+            derivatives.append(differentiate(lam, state.u.reshape(-1, 3),
+                                             state.r.reshape(-1, 3), state.solve))
         if on_increment is not None:
             on_increment(lam, len(history) - 1, history[-1])
     return PathResult(bool(lam >= 1.0), message, np.array(load_factors),
                       np.array(iterations, dtype=int), tuple(residuals), np.array(observations),
                       state.u.reshape(-1, 3).copy(), cutbacks, counters.n_residuals,
                       counters.n_assemblies, counters.n_solves, counters.t_residual,
-                      counters.t_assembly, counters.t_solve)
+                      counters.t_assembly, counters.t_solve,
+                      None if differentiate is None else np.array(derivatives))
 
 
 def _residual(model, u, counters):

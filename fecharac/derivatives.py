@@ -1,0 +1,110 @@
+r"""Design derivatives of a load case's reaction, by the direct method at each converged state.
+
+At a converged state of a load case the free dofs satisfy ``r_f(u_f, u_p; θ) = 0`` at the
+prescribed sleeve motion ``u_p``, and the curve value is a linear functional of the
+prescribed-dof forces, ``R = w · r_p`` (:meth:`fecharac.loadcases.BondedBushing.reaction_weights`:
+``w = n`` on every sleeve node for a force, ``w = n × R(X − c)`` for a moment about the axis
+``n``). For a material constant θ neither ``u_p`` nor ``w`` depends on θ, and
+
+.. math::
+
+    \frac{dR}{dθ} = w·\Big(\frac{∂r_p}{∂θ} + K_{pf}\frac{du_f}{dθ}\Big), \qquad
+    K_{ff}\frac{du_f}{dθ} = −\frac{∂r_f}{∂θ},
+
+with ``K = ∂r/∂u`` the condensed tangent of :mod:`fecharac.mixed` at the converged state.
+The element pressure and volume ratio were condensed out exactly (``J̄_e = v_e(u)/V_e``,
+``p_e = U'(J̄_e; θ)``), so the condensed residual is an ordinary function of ``(u, θ)``:
+``∂r/∂θ`` holds ``J̄_e`` fixed and varies ``P̄`` and ``p_e`` only
+(:meth:`fecharac.mixed.MixedHex.parameter_forces`), and the element fields' own derivatives
+(``dJ̄_e/dθ = g_e·du/dθ / V_e``, ``dp_e/dθ = U'' dJ̄_e/dθ + ∂U'/∂θ``) are carried by ``K``'s
+rank-one term. ``K`` is symmetric (a Hessian), so with the adjoint ``K_ff λ = K_fp w``
+
+.. math::
+
+    \frac{dR}{dθ} = w·\frac{∂r_p}{∂θ} − λ·\frac{∂r_f}{∂θ}
+
+for all θ at the cost of one linear solve per converged state. The solution of a hyperelastic
+path depends on the final sleeve motion only, so these are the exact derivatives of the
+discrete curve at every point (to the Newton tolerance of the state; no re-solve of the path).
+
+The linear solve. The Newton iteration factorised ``K_ff`` at the iterate *before* the
+converged one (``M``); the converged state's tangent ``K_ff`` is assembled (one assembly, no
+factorisation) and ``K_ff λ = b`` is solved by iterative refinement preconditioned with ``M``,
+``λ ← λ + M⁻¹(b − K_ff λ)``, until the update is below :data:`REFINE_TOL` of ``λ``. ``M``
+differs from ``K_ff`` by the last Newton correction, so this takes one or two sweeps; if it
+does not converge in :data:`MAX_REFINE` sweeps (a state reached by the predictor alone, whose
+``M`` is an increment old, may be slow) ``K_ff`` is factorised instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from fecharac.material_parameters import MaterialParameter
+
+if TYPE_CHECKING:
+    from fecharac.loadcases import BondedBushing, SleeveMotion
+
+REFINE_TOL = 1e-10
+"""Iterative refinement stops when ``‖Δλ‖ ≤ REFINE_TOL ‖λ‖``."""
+MAX_REFINE = 20
+"""Refinement sweeps before the converged tangent is factorised instead."""
+
+
+@dataclass
+class ReactionDerivatives:
+    """``(λ, u, r, solve) ↦ dR/dθ`` for one load case: the ``differentiate`` of
+    :func:`fecharac.newton.solve_path`.
+
+    Parameters
+    ----------
+    bushing : the bonded bushing.
+    motion : the case's sleeve motion; ``amplitude`` its largest value (m or rad), so that the
+        state at load factor λ has the motion ``λ · amplitude``.
+    parameters : the material constants θ.
+
+    Attributes
+    ----------
+    sweeps : refinement sweeps of each state's adjoint solve (0 at λ = 0; −1 where ``K_ff``
+        was factorised instead).
+    """
+
+    bushing: BondedBushing
+    motion: SleeveMotion
+    amplitude: float
+    parameters: tuple[MaterialParameter, ...]
+    sweeps: list = field(default_factory=list)
+
+    def __call__(self, lam: float, u: np.ndarray, r: np.ndarray, solve) -> np.ndarray:
+        """``dR/dθ`` (N or N·m per unit of θ), (n_θ,), at the converged state ``u`` (n_nodes, 3).
+
+        At ``u = 0`` the residual vanishes for every θ and stays the solution: the
+        derivatives are zero.
+        """
+        if not np.any(u):
+            self.sweeps.append(0)
+            return np.zeros(len(self.parameters))
+        model, assembler = self.bushing.model, self.bushing.assembler
+        w = self.bushing.reaction_weights(self.motion, lam * self.amplitude)
+        kff, kfp = assembler.matrices(model.stiffness(u))
+        adjoint = self._adjoint(kff, solve, kfp @ w)
+        partial = model.parameter_forces(
+            u, [(p.dstress, p.dpressure) for p in self.parameters]).reshape(
+            len(self.parameters), -1)
+        return partial[:, assembler.prescribed] @ w - partial[:, assembler.free] @ adjoint
+
+    def _adjoint(self, kff, precondition, b: np.ndarray) -> np.ndarray:
+        x = precondition(b)
+        for sweep in range(1, MAX_REFINE + 1):
+            dx = precondition(b - kff @ x)
+            x += dx
+            if np.linalg.norm(dx) <= REFINE_TOL * np.linalg.norm(x):
+                self.sweeps.append(sweep)
+                return x
+        self.sweeps.append(-1)
+        return spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                         options={"SymmetricMode": True}).solve(b)
