@@ -2,13 +2,15 @@
 
 Subcommands::
 
-    fecharac curves BUSHING.toml --out DIR [--plot] [--vtu] [--cases a,b]
+    fecharac curves BUSHING.toml --out DIR [--plot] [--vtu] [--cases a,b] [--derivatives C10,D1]
     fecharac fit DIR --out TABLE.json
 
 ``curves`` writes the folder ``DIR`` whole: ``<case>.csv`` (``displacement_m,force_N`` or
 ``angle_rad,moment_Nm``, one row per converged increment from zero), ``run.json`` (see
 :mod:`fecharac.results`), with ``--plot`` ``curves.png`` and with ``--vtu`` ``<case>.vtu`` (last
-converged increment). The run is written into a temporary sibling folder that replaces ``DIR``
+converged increment), with ``--derivatives`` ``<case>.derivatives.csv``
+(:mod:`fecharac.curve_derivatives`: the curve's derivatives with respect to the named material
+constants). The run is written into a temporary sibling folder that replaces ``DIR``
 at the end, so ``DIR`` holds exactly one run. ``fit`` writes the stiffness table
 (docs/stiffness-table.md) of the converged cases of such a folder.
 
@@ -31,11 +33,13 @@ from bushride.schema import InputError
 from bushride.table import write_table
 from fecharac.config import BushingSpec, load_bushing, mesh_bushing
 from fecharac.curve import write_curve_csv
+from fecharac.curve_derivatives import write_derivatives_csv
 from fecharac.fit import FitError, fit_curve, fit_directory
 from fecharac.loadcases import MOTIONS, BondedBushing, run_case
+from fecharac.material_parameters import material_parameters
 from fecharac.plot import plot_curves
 from fecharac.results import case_record, run_record, write_run_json, write_vtu
-from fecharac.runindex import RUN_FILE, is_curves_output
+from fecharac.runindex import DERIVATIVES_SUFFIX, RUN_FILE, is_curves_output
 
 PROG = "fecharac"
 
@@ -81,6 +85,10 @@ def _parser() -> ArgumentParser:
                         "Mises stress in Pa, at the last converged increment)")
     curves.add_argument("--cases", metavar="A,B",
                         help="comma-separated subset of the file's cases (default: all of them)")
+    curves.add_argument("--derivatives", metavar="NAME,NAME",
+                        help="also write DIR/<case>.derivatives.csv: the curve's derivatives "
+                        "(SI) with respect to these constants of the file's law (C10, C01, ..., "
+                        "mu_1, alpha_1, ..., D1, ...)")
     fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table",
                          description="Fit the converged curves of a 'fecharac curves' folder "
                          "into one stiffness table (odd, monotone, C1 laws).", epilog=FIT_EPILOG)
@@ -115,6 +123,20 @@ def _selected(spec: BushingSpec, cases: str | None):
     return tuple(chosen)
 
 
+def _parameters(spec: BushingSpec, names: str | None):
+    if names is None:
+        return ()
+    available = material_parameters(spec.material)
+    chosen = []
+    for name in names.split(","):
+        if name not in available:
+            raise InputError(f"--derivatives: {name!r} is not a constant of the law of "
+                             f"{spec.source}; valid: {', '.join(available)}")
+        if available[name] not in chosen:
+            chosen.append(available[name])
+    return tuple(chosen)
+
+
 def _replaceable(out: Path, bushing: Path) -> Path:
     """``out`` may be replaced whole: it is absent, empty, or an earlier curves output that does
     not hold the bushing file."""
@@ -132,6 +154,7 @@ def _replaceable(out: Path, bushing: Path) -> Path:
 def _curves(args) -> int:
     spec = load_bushing(args.bushing)
     cases = _selected(spec, args.cases)
+    parameters = _parameters(spec, args.derivatives)
     out = _replaceable(args.out, args.bushing)
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
     t0 = time.perf_counter()
@@ -139,11 +162,13 @@ def _curves(args) -> int:
     results, records = [], {}
     with atomic_folder(out) as tmp:
         for case_spec in cases:
-            result = _run(bushing, spec, case_spec, provenance)
+            result = _run(bushing, spec, case_spec, provenance, parameters)
             name = case_spec.case.value
             results.append(result)
             csv = write_curve_csv(result.curve, tmp / f"{name}.csv")
-            records[name] = case_record(result, case_spec.steps, csv)
+            derivatives = None if result.derivatives is None else write_derivatives_csv(
+                result.derivatives, tmp / f"{name}{DERIVATIVES_SUFFIX}")
+            records[name] = case_record(result, case_spec.steps, csv, derivatives)
             if args.vtu:
                 write_vtu(bushing, result.path.u, tmp / f"{name}.vtu")
             if not result.success:
@@ -163,7 +188,7 @@ def _curves(args) -> int:
     return 1 if failed else 0
 
 
-def _run(bushing, spec, case_spec, provenance):
+def _run(bushing, spec, case_spec, provenance, parameters):
     name = case_spec.case.value
     with tqdm(total=case_spec.steps, desc=f"{spec.name} {name}", unit="inc", file=sys.stderr,
               bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}] {postfix}") as bar:
@@ -171,7 +196,7 @@ def _run(bushing, spec, case_spec, provenance):
             bar.update(lam * steps - bar.n)
             bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
         return run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
-                        spec.solver, progress, provenance)
+                        spec.solver, progress, provenance, parameters)
 
 
 def _laws(results):

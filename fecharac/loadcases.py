@@ -188,6 +188,8 @@ class CaseResult:
     path : the Newton/load-stepping record (success, message, iterations, residuals, ...).
     wall_time : seconds for the case.
     derivatives : ∂(curve value)/∂θ on the curve's abscissa, if parameters were asked for.
+    adjoint_sweeps : refinement sweeps of each converged state's adjoint solve (see
+        :class:`fecharac.derivatives.ReactionDerivatives`), if parameters were asked for.
     """
 
     case: LoadCase
@@ -197,6 +199,7 @@ class CaseResult:
     path: PathResult
     wall_time: float
     derivatives: CurveDerivatives | None = None
+    adjoint_sweeps: tuple[int, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -233,4 +236,4 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
         case.value, abscissa, tuple(p.name for p in parameters),
         tuple(p.unit for p in parameters), path.derivatives)
     return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0,
-                      derivatives)
+                      derivatives, () if differentiate is None else tuple(differentiate.sweeps))

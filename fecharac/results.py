@@ -7,7 +7,9 @@ sha256, parsed document), ``mesh`` (kind, counts, elements, nodes, dofs), ``mate
 ``versions`` (Python and packages), ``cases`` (per case: success, message, max, steps,
 load factors, Newton iterations and residual norms per increment, cut-backs, residual
 evaluations, tangent assemblies, factorisations and their wall times, reactions, and ``csv``:
-the curve file's name and sha256), ``success`` (every case converged), ``partial`` (its
+the curve file's name and sha256; with ``--derivatives`` also ``derivatives``: the
+derivatives file's name and sha256, the parameters, and the refinement sweeps of each state's
+adjoint solve, −1 where the tangent was factorised instead), ``success`` (every case converged), ``partial`` (its
 negation: some case stopped early) and ``wall_time_s``. ``fecharac fit`` reads the cases
 listed as converged and checks every curve file against its recorded sha256.
 
@@ -46,8 +48,10 @@ def versions() -> dict[str, str]:
     return found
 
 
-def case_record(result: CaseResult, steps: int, csv: Path | None = None) -> dict:
-    """The JSON record of one case; ``csv``: its curve file, recorded by name and sha256."""
+def case_record(result: CaseResult, steps: int, csv: Path | None = None,
+                derivatives: Path | None = None) -> dict:
+    """The JSON record of one case; ``csv`` its curve file and ``derivatives`` its derivatives
+    file (with the refinement sweeps of each state's adjoint solve), by name and sha256."""
     path = result.path
     record = {
         "success": path.success,
@@ -71,6 +75,10 @@ def case_record(result: CaseResult, steps: int, csv: Path | None = None) -> dict
     }
     if csv is not None:
         record["csv"] = {"file": csv.name, "sha256": sha256_of(csv)}
+    if derivatives is not None:
+        record["derivatives"] = {"file": derivatives.name, "sha256": sha256_of(derivatives),
+                                 "parameters": list(result.derivatives.names),
+                                 "adjoint_sweeps": list(result.adjoint_sweeps)}
     return record
 
 

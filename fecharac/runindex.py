@@ -1,8 +1,9 @@
 """A curves folder as one run: what ``run.json`` says about the curve files beside it.
 
 ``fecharac curves`` writes a folder holding exactly one run: ``<case>.csv`` per computed case,
-``run.json`` (written last), and optionally ``curves.png`` and ``<case>.vtu``. ``run.json``
-lists each case with its ``success`` and its curve file's name and sha256. :func:`converged_curves`
+``run.json`` (written last), and optionally ``curves.png``, ``<case>.vtu`` and
+``<case>.derivatives.csv``. ``run.json`` lists each case with its ``success`` and its curve
+file's (and derivatives file's) name and sha256. :func:`converged_curves`
 is what a reader of the folder (``fecharac fit``) uses: it refuses a folder whose files are not
 the ones its ``run.json`` lists (a curve file missing, extra or changed since the run, or a
 record without the bushing file's hash) and returns the curve files of the converged cases.
@@ -25,6 +26,8 @@ from fecharac.curve import CASES
 RUN_FILE = "run.json"
 RUN_FORMAT = "fecharac.curves"
 RUN_VERSION = 1
+DERIVATIVES_SUFFIX = ".derivatives.csv"
+"""File name of a case's derivatives: ``<case>.derivatives.csv``."""
 
 Sha256 = Annotated[str, Meta(pattern="^[0-9a-f]{64}$", description="hex sha256")]
 
@@ -34,9 +37,15 @@ class CurveFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     sha256: Sha256
 
 
+class DerivativesFile(msgspec.Struct, frozen=True):
+    file: Annotated[str, Meta(pattern=r"^[a-z]+\.derivatives\.csv$")]
+    sha256: Sha256
+
+
 class CaseIndex(msgspec.Struct, frozen=True):
     success: bool
     csv: CurveFile
+    derivatives: DerivativesFile | None = None
 
 
 class RunIndex(msgspec.Struct, frozen=True):
@@ -102,22 +111,32 @@ def converged_curves(folder: str | os.PathLike) -> tuple[RunIndex, dict, dict[st
     index, doc = read_run(folder)
     run_path = folder / RUN_FILE
     listed = {entry.csv.file: case for case, entry in index.cases.items()}
+    listed.update({entry.derivatives.file: case for case, entry in index.cases.items()
+                   if entry.derivatives is not None})
     for case, entry in index.cases.items():
         if entry.csv.file != f"{case}.csv":
             raise RunMismatch(f"{run_path}: key 'cases.{case}.csv.file' = {entry.csv.file!r}: "
                               f"must be {case + '.csv'!r}")
+        if entry.derivatives is not None and entry.derivatives.file != case + DERIVATIVES_SUFFIX:
+            raise RunMismatch(f"{run_path}: key 'cases.{case}.derivatives.file' = "
+                              f"{entry.derivatives.file!r}: must be "
+                              f"{case + DERIVATIVES_SUFFIX!r}")
     extra = sorted(p.name for p in folder.glob("*.csv") if p.name not in listed)
     if extra:
         raise RunMismatch(f"{folder / extra[0]}: not listed in {run_path}; the folder mixes runs "
                           f"(run 'fecharac curves' again)")
     for case, entry in index.cases.items():
-        path = folder / entry.csv.file
-        if not path.is_file():
-            raise RunMismatch(f"{path}: listed in {run_path} but missing")
-        actual = sha256_of(path)
-        if actual != entry.csv.sha256:
-            raise RunMismatch(f"{path}: sha256 {actual[:12]}… differs from {entry.csv.sha256[:12]}… "
-                              f"recorded in {run_path}; the file changed after the run")
+        for listed_file in (entry.csv, entry.derivatives):
+            if listed_file is None:
+                continue
+            path = folder / listed_file.file
+            if not path.is_file():
+                raise RunMismatch(f"{path}: listed in {run_path} but missing")
+            actual = sha256_of(path)
+            if actual != listed_file.sha256:
+                raise RunMismatch(f"{path}: sha256 {actual[:12]}… differs from "
+                                  f"{listed_file.sha256[:12]}… recorded in {run_path}; the file "
+                                  f"changed after the run")
     converged = {c: folder / index.cases[c].csv.file for c in CASES
                  if c in index.cases and index.cases[c].success}
     if not converged:
