@@ -27,6 +27,16 @@ for all θ at the cost of one linear solve per converged state. The solution of 
 path depends on the final sleeve motion only, so these are the exact derivatives of the
 discrete curve at every point (to the Newton tolerance of the state; no re-solve of the path).
 
+Dimensions. For a dimension θ of the bushing the mesh nodes move with the design velocity
+``V = dX/dθ`` (:mod:`fecharac.geometry_parameters`), and three more things depend on θ: the
+element integrals at fixed nodal ``u`` (``∂r/∂X·V``, :meth:`fecharac.mixed.MixedHex.shape_forces`),
+the prescribed sleeve displacement ``u_p = R(X − c) + c + t − X`` (``u_p' = (R − I) V``) and the
+moment arm in ``w`` (``w' = n × R V``). With ``s = ∂r/∂X·V + K [0; u_p']``,
+
+.. math::
+
+    \frac{dR}{dθ} = w·s_p − λ·s_f + w'·r_p .
+
 The linear solve. The Newton iteration factorised ``K_ff`` at the iterate *before* the
 converged one (``M``); the converged state's tangent ``K_ff`` is assembled (one assembly, no
 factorisation) and ``K_ff λ = b`` is solved by iterative refinement preconditioned with ``M``,
@@ -44,6 +54,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from fecharac.geometry_parameters import GeometryParameter
 from fecharac.material_parameters import MaterialParameter
 
 if TYPE_CHECKING:
@@ -65,7 +76,7 @@ class ReactionDerivatives:
     bushing : the bonded bushing.
     motion : the case's sleeve motion; ``amplitude`` its largest value (m or rad), so that the
         state at load factor λ has the motion ``λ · amplitude``.
-    parameters : the material constants θ.
+    parameters : the design parameters θ: material constants and dimensions.
 
     Attributes
     ----------
@@ -76,7 +87,7 @@ class ReactionDerivatives:
     bushing: BondedBushing
     motion: SleeveMotion
     amplitude: float
-    parameters: tuple[MaterialParameter, ...]
+    parameters: tuple[MaterialParameter | GeometryParameter, ...]
     sweeps: list = field(default_factory=list)
 
     def __call__(self, lam: float, u: np.ndarray, r: np.ndarray, solve) -> np.ndarray:
@@ -89,13 +100,31 @@ class ReactionDerivatives:
             self.sweeps.append(0)
             return np.zeros(len(self.parameters))
         model, assembler = self.bushing.model, self.bushing.assembler
-        w = self.bushing.reaction_weights(self.motion, lam * self.amplitude)
-        kff, kfp = assembler.matrices(model.stiffness(u))
+        amplitude = lam * self.amplitude
+        w = self.bushing.reaction_weights(self.motion, amplitude)
+        element_matrices = model.stiffness(u)
+        kff, kfp = assembler.matrices(element_matrices)
         adjoint = self._adjoint(kff, solve, kfp @ w)
-        partial = model.parameter_forces(
-            u, [(p.dstress, p.dpressure) for p in self.parameters]).reshape(
-            len(self.parameters), -1)
-        return partial[:, assembler.prescribed] @ w - partial[:, assembler.free] @ adjoint
+        partial = np.zeros((len(self.parameters), model.n_dofs))
+        explicit = np.zeros(len(self.parameters))
+        material = [k for k, p in enumerate(self.parameters) if isinstance(p, MaterialParameter)]
+        if material:
+            partial[material] = model.parameter_forces(u, [
+                (self.parameters[k].dstress, self.parameters[k].dpressure)
+                for k in material]).reshape(len(material), -1)
+        geometric = [k for k, p in enumerate(self.parameters) if isinstance(p, GeometryParameter)]
+        if geometric:
+            velocities = np.stack([self.parameters[k].velocity for k in geometric])
+            partial[geometric] = model.shape_forces(u, velocities).reshape(len(geometric), -1)
+            for k in geometric:
+                du, dw = self.bushing.design_velocity_terms(self.motion, amplitude,
+                                                            self.parameters[k].velocity)
+                motion = np.zeros(model.n_dofs)
+                motion[assembler.prescribed] = du
+                partial[k] += _element_product(element_matrices, model.dofs, motion)
+                explicit[k] = dw @ r.ravel()[assembler.prescribed]
+        return (partial[:, assembler.prescribed] @ w - partial[:, assembler.free] @ adjoint
+                + explicit)
 
     def _adjoint(self, kff, precondition, b: np.ndarray) -> np.ndarray:
         x = precondition(b)
@@ -108,3 +137,9 @@ class ReactionDerivatives:
         self.sweeps.append(-1)
         return spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                          options={"SymmetricMode": True}).solve(b)
+
+
+def _element_product(element_matrices: np.ndarray, dofs: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``K v`` (n_dofs,) from the element matrices (n_el, 24, 24) and dof table (n_el, 24)."""
+    products = np.einsum("eab,eb->ea", element_matrices, v[dofs])
+    return np.bincount(dofs.ravel(), weights=products.ravel(), minlength=v.size)

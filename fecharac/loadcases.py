@@ -42,6 +42,7 @@ from fecharac.curve import Curve
 from fecharac.curve_derivatives import CurveDerivatives
 from fecharac.derivatives import ReactionDerivatives
 from fecharac.geometry import GeometryKind
+from fecharac.geometry_parameters import GeometryParameter
 from fecharac.material_parameters import MaterialParameter
 from fecharac.materials import NearlyIncompressible
 from fecharac.mesh import BushingMesh
@@ -166,6 +167,21 @@ class BondedBushing:
             w[self._outer_slots] = n
         return w
 
+    def design_velocity_terms(self, motion: SleeveMotion, amplitude: float,
+                              velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Derivatives of :meth:`prescribed_values` and :meth:`reaction_weights` when the
+        reference nodes move with ``velocity`` = dX/dθ (n_nodes, 3): ``(R − I) V`` and, for a
+        rotation, ``n × R V`` on the sleeve nodes (zero on the inner part, whose ``u = 0``),
+        each over the prescribed dofs."""
+        R, _ = motion.rigid(amplitude)
+        V = velocity[self.mesh.outer]
+        du = np.zeros(self.assembler.prescribed.size)
+        du[self._outer_slots] = V @ R.T - V
+        dw = np.zeros(self.assembler.prescribed.size)
+        if motion.rotation:
+            dw[self._outer_slots] = np.cross(np.asarray(motion.direction, dtype=float), V @ R.T)
+        return du, dw
+
     def reaction(self, motion: SleeveMotion, amplitude: float, u: np.ndarray,
                  r: np.ndarray) -> np.ndarray:
         """``[F, M]`` (6,) on the sleeve (N, N·m) at displacement ``u`` and residual ``r``."""
@@ -210,14 +226,14 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
              options: NewtonOptions = NewtonOptions(),
              on_increment: Callable[[float, int, float], None] | None = None,
              provenance: dict | None = None,
-             parameters: tuple[MaterialParameter, ...] = ()) -> CaseResult:
+             parameters: tuple[MaterialParameter | GeometryParameter, ...] = ()) -> CaseResult:
     """Move the sleeve from 0 to ``amplitude`` in ``steps`` increments; return the curve.
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
     and its values the reaction component along the motion (N or N·m). A failed path keeps its
     converged part (``result.success`` is False and ``result.path.message`` says where).
-    With ``parameters``, also the curve's derivatives with respect to them at every converged
-    increment (:mod:`fecharac.derivatives`).
+    With ``parameters`` (material constants, dimensions), also the curve's derivatives with
+    respect to them at every converged increment (:mod:`fecharac.derivatives`).
     """
     motion = MOTIONS[case]
     t0 = time.perf_counter()

@@ -206,6 +206,54 @@ class MixedHex:
             out[k] = self._scatter(forces)
         return out
 
+    def shape_forces(self, u: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        r"""∂r/∂X · V at fixed nodal ``u``: the shape derivative of the residual (N/m),
+        (n_θ, n_nodes, 3), for design velocities ``V`` = dX/dθ (n_θ, n_nodes, 3) (m/m).
+
+        Moving the reference nodes by ``ε V`` with the nodal displacements held, at each
+        quadrature point ``L = Σ_a V_a ⊗ ∇_X N_a`` (the gradient of the velocity field) and
+
+        .. math::
+
+            (∇_X N_a)' = −L^T ∇_X N_a, \quad dV' = \operatorname{tr} L\,dV, \quad
+            F' = −(F − I) L, \quad \bar P' = \bar A : F', \quad
+            (J F^{-T})' = J\,[(G : F') G − G F'^T G],\; G = F^{-T},
+
+        ``v_e' = Σ_q (J G : F' + J tr L) dV``, ``V_e' = Σ_q tr L dV``,
+        ``J̄_e' = (v_e' − J̄_e V_e')/V_e``, ``p_e' = U''(J̄_e) J̄_e'``; then the derivative of
+        ``r_e = Σ_q P̄ ∇_X N dV + p_e g_e`` follows term by term. Exact (no differences).
+        """
+        s = self.state(u)
+        _, g = self._spatial_gradients(s)
+        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)     # (e, q, i, J)
+        A = self.material.isochoric.tangent(s.F_material)                          # (i,J,k,L,q,e)
+        G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
+        cof = s.J[:, :, None, None] * G
+        H = s.F - np.eye(3)
+        d2U = self.material.volumetric.d2U(s.J_bar)
+        out = np.zeros((len(velocities), self.n_nodes, 3))
+        for k, V in enumerate(velocities):
+            L = np.einsum("eaK,eqaJ->eqKJ", V[self.elements], self.grad)
+            tr = np.trace(L, axis1=2, axis2=3)
+            grad_d = -np.einsum("eqaK,eqKJ->eqaJ", self.grad, L)
+            F_d = -np.matmul(H, L)
+            P_d = np.einsum("iJkLqe,eqkL->eqiJ", A, F_d)
+            GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
+            cof_d = s.J[:, :, None, None] * (GF[:, :, None, None] * G
+                                             - G @ F_d.transpose(0, 1, 3, 2) @ G)
+            forces = np.einsum("eqiJ,eqaJ,eq->eai", P_d, self.grad, self.dV) \
+                + np.einsum("eqiJ,eqaJ,eq->eai", P, grad_d, self.dV) \
+                + np.einsum("eqiJ,eqaJ,eq->eai", P, self.grad, self.dV * tr)
+            g_d = np.einsum("eqiJ,eqaJ,eq->eai", cof_d, self.grad, self.dV) \
+                + np.einsum("eqiJ,eqaJ,eq->eai", cof, grad_d, self.dV) \
+                + np.einsum("eqiJ,eqaJ,eq->eai", cof, self.grad, self.dV * tr)
+            v_d = np.einsum("eq,eq->e", GF * s.J + s.J * tr, self.dV)
+            V_d = np.einsum("eq,eq->e", tr, self.dV)
+            J_bar_d = (v_d - s.J_bar * V_d) / self.volume
+            forces += (d2U * J_bar_d)[:, None, None] * g + s.pressure[:, None, None] * g_d
+            out[k] = self._scatter(forces)
+        return out
+
     def _element_forces(self, s: ElementState, g: np.ndarray) -> np.ndarray:
         """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``."""
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
