@@ -10,7 +10,7 @@ Subcommands::
 :mod:`fecharac.results`), with ``--plot`` ``curves.png`` and with ``--vtu`` ``<case>.vtu`` (last
 converged increment), with ``--derivatives`` ``<case>.derivatives.csv``
 (:mod:`fecharac.curve_derivatives`: the curve's derivatives with respect to the named material
-constants). The run is written into a temporary sibling folder that replaces ``DIR``
+constants and dimensions). The run is written into a temporary sibling folder that replaces ``DIR``
 at the end, so ``DIR`` holds exactly one run. ``fit`` writes the stiffness table
 (docs/stiffness-table.md) of the converged cases of such a folder.
 
@@ -35,6 +35,7 @@ from fecharac.config import BushingSpec, load_bushing, mesh_bushing
 from fecharac.curve import write_curve_csv
 from fecharac.curve_derivatives import write_derivatives_csv
 from fecharac.fit import FitError, fit_curve, fit_directory
+from fecharac.geometry_parameters import geometry_names, geometry_parameter
 from fecharac.loadcases import MOTIONS, BondedBushing, run_case
 from fecharac.material_parameters import material_parameters
 from fecharac.plot import plot_curves
@@ -88,7 +89,8 @@ def _parser() -> ArgumentParser:
     curves.add_argument("--derivatives", metavar="NAME,NAME",
                         help="also write DIR/<case>.derivatives.csv: the curve's derivatives "
                         "(SI) with respect to these constants of the file's law (C10, C01, ..., "
-                        "mu_1, alpha_1, ..., D1, ...)")
+                        "mu_1, alpha_1, ..., D1, ...) or dimensions (inner_radius, "
+                        "outer_radius, length)")
     fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table",
                          description="Fit the converged curves of a 'fecharac curves' folder "
                          "into one stiffness table (odd, monotone, C1 laws).", epilog=FIT_EPILOG)
@@ -126,15 +128,17 @@ def _selected(spec: BushingSpec, cases: str | None):
 def _parameters(spec: BushingSpec, names: str | None):
     if names is None:
         return ()
-    available = material_parameters(spec.material)
+    material = material_parameters(spec.material)
+    valid = tuple(material) + geometry_names(spec.geometry)
     chosen = []
     for name in names.split(","):
-        if name not in available:
-            raise InputError(f"--derivatives: {name!r} is not a constant of the law of "
-                             f"{spec.source}; valid: {', '.join(available)}")
-        if available[name] not in chosen:
-            chosen.append(available[name])
-    return tuple(chosen)
+        if name not in valid:
+            raise InputError(f"--derivatives: {name!r} is not a constant of the law or a "
+                             f"dimension of {spec.source}; valid: {', '.join(valid)}")
+        if name not in chosen:
+            chosen.append(name)
+    return tuple(material[n] if n in material else
+                 geometry_parameter(spec.geometry, spec.mesh, n) for n in chosen)
 
 
 def _replaceable(out: Path, bushing: Path) -> Path:

@@ -1,17 +1,23 @@
-"""FE design derivatives: partial stresses, adjoint curve derivatives against central differences of
-full FE runs, the exact torsional stiffness of an annulus, and the CLI's derivatives files."""
+"""FE design derivatives: partial stresses, shape derivatives, adjoint curve derivatives against
+central differences of full FE runs (material constants and dimensions), the exact torsional
+stiffness of an annulus, and the CLI's derivatives files."""
+
+import dataclasses
 
 import numpy as np
 import pytest
+from skfem import MeshHex
 
 from fecharac.cli import main
 from fecharac.curve_derivatives import read_derivatives_csv
 from fecharac.geometry import CylindricalGeometry, SphericalGeometry
+from fecharac.geometry_parameters import geometry_names, geometry_parameter
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.material_parameters import material_parameters, with_value
 from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
                                 ReducedPolynomial, Volumetric)
 from fecharac.mesh import MeshSpec, build_mesh
+from fecharac.mixed import MixedHex
 from fecharac.newton import NewtonOptions
 
 LAWS = {
@@ -119,6 +125,91 @@ def test_torsional_stiffness_derivative_of_a_neo_hookean_annulus():
     assert np.log2(errors[1] / errors[2]) > 1.8, errors
 
 
+@pytest.mark.parametrize("geometry,spec", [(CYLINDER, MeshSpec(2, 12, 2)),
+                                           (SPHERE, MeshSpec(2, 8))], ids=["annulus", "shell"])
+def test_mesh_nodes_are_linear_in_the_dimensions(geometry, spec):
+    """The design velocity does not depend on the difference step, and a mesh at θ + δ is the
+    mesh at θ moved by δ V (same topology): the meshers' maps are linear in each dimension."""
+    mesh = build_mesh(geometry, spec)
+    for name in geometry_names(geometry):
+        p = geometry_parameter(geometry, spec, name)
+        np.testing.assert_allclose(geometry_parameter(geometry, spec, name, step=0.05).velocity,
+                                   p.velocity, rtol=0, atol=1e-9)
+        delta = 0.1 * p.value
+        moved = build_mesh(dataclasses.replace(geometry, **{name: p.value + delta}), spec)
+        assert np.array_equal(moved.mesh.t, mesh.mesh.t)
+        np.testing.assert_allclose(moved.mesh.p.T, mesh.mesh.p.T + delta * p.velocity, rtol=0,
+                                   atol=1e-15)
+
+
+@pytest.mark.parametrize("law", [LAWS["mooney-rivlin"], LAWS["ogden"]], ids=["mr", "ogden"])
+def test_shape_forces_are_the_derivative_of_the_residual_in_the_nodes(law):
+    """∂r/∂X·V at fixed nodal u against central differences of the residual of moved meshes."""
+    rng = np.random.default_rng(4)
+    base = build_mesh(CylindricalGeometry(0.012, 0.030, 0.020), MeshSpec(2, 8, 2))
+    model = MixedHex.from_mesh(base, law)
+    u = 1e-3 * rng.standard_normal((model.n_nodes, 3))
+    V = 1e-2 * rng.standard_normal((model.n_nodes, 3))
+
+    def moved(h):
+        mesh = MeshHex(base.mesh.p + h * V.T, base.mesh.t, validate=False)
+        return MixedHex.from_mesh(dataclasses.replace(base, mesh=mesh), law)
+
+    fd = (moved(1e-6).residual(u) - moved(-1e-6).residual(u)) / 2e-6
+    np.testing.assert_allclose(model.shape_forces(u, V[None])[0], fd, rtol=0,
+                               atol=1e-7 * np.abs(fd).max())
+
+
+GEOMETRY_CASES = [(case, name) for case in CASES for name in geometry_names(
+    SPHERE if case is LoadCase.SPHERICAL else CYLINDER)]
+
+
+@pytest.mark.parametrize("case,name", GEOMETRY_CASES,
+                         ids=[f"{c.value}-{n}" for c, n in GEOMETRY_CASES])
+def test_dimension_derivatives_match_central_differences_of_remeshed_runs(case, name):
+    """dR/dθ for a dimension against full runs on meshes of θ(1 ± h) (same counts); asserted
+    1e-4 of the largest |dR/dθ| (measured ≤ 1e-7)."""
+    geometry = SPHERE if case is LoadCase.SPHERICAL else CYLINDER
+    spec = MeshSpec(2, 8) if case is LoadCase.SPHERICAL else MeshSpec(2, 12, 2)
+    law, amplitude = LAWS["mooney-rivlin"], CASES[case]
+    p = geometry_parameter(geometry, spec, name)
+    result = run_case(BondedBushing.build(build_mesh(geometry, spec), law), case, amplitude, 3,
+                      TIGHT, parameters=(p,))
+    h = 1e-4
+    curves = [run_case(BondedBushing.build(build_mesh(dataclasses.replace(
+        geometry, **{name: p.value * f}), spec), law), case, amplitude, 3, TIGHT).curve.values
+        for f in (1 + h, 1 - h)]
+    fd = (curves[0] - curves[1]) / (2 * h * p.value)
+    np.testing.assert_allclose(result.derivatives.column(name), fd, rtol=0,
+                               atol=1e-4 * np.abs(fd).max())
+
+
+def test_torsional_stiffness_dimension_derivatives_of_a_neo_hookean_annulus():
+    """∂K_t/∂a = K_t (2/a + 2a/(b² − a²)), ∂K_t/∂b = K_t (2/b − 2b/(b² − a²)), ∂K_t/∂L = K_t/L.
+    Mesh errors (measured, 2 × 32 × 1, 4 × 64 × 1, 8 × 128 × 1): a 0.39 %, 0.19 %, 0.057 %;
+    b 13 %, 4.3 %, 1.2 % (its two terms nearly cancel: −12 vs +67 and −79 per m); L as K_t,
+    2.0 %, 0.59 %, 0.15 %."""
+    a, b, length, C10 = 0.012, 0.030, 0.020, 0.5e6
+    law = NearlyIncompressible(NeoHooke(C10), Volumetric((2e-9,)))
+    stiffness = 8 * np.pi * C10 * length * a**2 * b**2 / (b**2 - a**2)
+    exact = stiffness * np.array([2 / a + 2 * a / (b**2 - a**2), 2 / b - 2 * b / (b**2 - a**2),
+                                  1 / length])
+    geometry = CylindricalGeometry(a, b, length)
+    errors = []
+    for n in (2, 4, 8):
+        spec = MeshSpec(n, 16 * n, 1)
+        parameters = tuple(geometry_parameter(geometry, spec, name)
+                           for name in ("inner_radius", "outer_radius", "length"))
+        result = run_case(BondedBushing.build(build_mesh(geometry, spec), law),
+                          LoadCase.TORSIONAL, 1e-4, 1, NewtonOptions(rtol=1e-10),
+                          parameters=parameters)
+        errors.append(np.abs(result.derivatives.values[1] / 1e-4 / exact - 1.0))
+    errors = np.array(errors)                                    # (mesh, parameter)
+    assert np.all(errors[0] > errors[1]) and np.all(errors[1] > errors[2]), errors
+    assert np.all(np.log2(errors[1] / errors[2]) > 1.5), errors
+    assert np.all(errors[2] < [0.001, 0.015, 0.002]), errors
+
+
 COARSE = """\
 name = "coarse"
 [geometry]
@@ -150,18 +241,20 @@ def bushing(tmp_path):
 
 def test_cli_writes_derivatives_and_fit_accepts_the_folder(bushing, tmp_path):
     out = tmp_path / "out"
-    assert main(["curves", str(bushing), "--out", str(out), "--derivatives", "D1,C10"]) == 0
+    assert main(["curves", str(bushing), "--out", str(out), "--derivatives",
+                 "D1,C10,length"]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "radial.csv", "radial.derivatives.csv", "run.json", "torsional.csv",
         "torsional.derivatives.csv"]
     header = (out / "torsional.derivatives.csv").read_text().splitlines()[0]
-    assert header == "angle_rad,dmoment_Nm/dD1_Pa^-1,dmoment_Nm/dC10_Pa"
+    assert header == "angle_rad,dmoment_Nm/dD1_Pa^-1,dmoment_Nm/dC10_Pa,dmoment_Nm/dlength_m"
     radial = read_derivatives_csv(out / "radial.derivatives.csv")
-    assert radial.names == ("D1", "C10") and radial.units == ("Pa^-1", "Pa")
+    assert radial.names == ("D1", "C10", "length") and radial.units == ("Pa^-1", "Pa", "m")
     curve = np.loadtxt(out / "radial.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(radial.abscissa, curve[:, 0])
-    # stiffer rubber, larger force; stiffer bulk (smaller D1), larger force
+    # stiffer rubber, stiffer bulk (smaller D1) or a longer bushing: a larger force
     assert np.all(radial.column("C10")[1:] > 0) and np.all(radial.column("D1")[1:] < 0)
+    assert np.all(radial.column("length")[1:] > 0)
     assert main(["fit", str(out), "--out", str(tmp_path / "t.json")]) == 0
     (out / "radial.derivatives.csv").write_text(header + "\n")
     assert main(["fit", str(out), "--out", str(tmp_path / "t2.json")]) == 2
@@ -172,5 +265,6 @@ def test_cli_refuses_an_unknown_parameter_and_writes_nothing(bushing, tmp_path, 
     out = tmp_path / "out"
     assert main(["curves", str(bushing), "--out", str(out), "--derivatives", "C10,mu_1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--derivatives: 'mu_1'" in err[0] and "C10, C01, D1" in err[0]
+    assert len(err) == 1 and "--derivatives: 'mu_1'" in err[0]
+    assert "valid: C10, C01, D1, inner_radius, outer_radius, length" in err[0]
     assert not out.exists()
