@@ -1,4 +1,4 @@
-"""Wall time of a shipped bushing's curves with and without their material design derivatives.
+"""Wall time of a shipped bushing's curves with and without their design derivatives.
 
 Usage::
 
@@ -7,6 +7,8 @@ Usage::
 For every case of the bushing file (its own mesh, steps and solver tolerances) the curve is run
 without and with the derivatives with respect to every constant of the file's law, the two
 runs alternating ``--repeat`` times; the fastest of each is kept (the machine may be shared).
+The derivatives are with respect to every constant of the file's law and every dimension
+(``--material-only``: the constants alone).
 Prints per case both wall times, their ratio, the adjoint refinement sweeps per increment and
 the derivatives at the last increment, then the totals and the load average before and after.
 """
@@ -18,6 +20,7 @@ import os
 import sys
 
 from fecharac.config import load_bushing, mesh_bushing
+from fecharac.geometry_parameters import geometry_names, geometry_parameter
 from fecharac.loadcases import BondedBushing, run_case
 from fecharac.material_parameters import material_parameters
 
@@ -26,11 +29,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bushing", default="data/bushings/rb1.toml")
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--material-only", action="store_true")
     args = parser.parse_args(argv)
     load_before = os.getloadavg()
     spec = load_bushing(args.bushing)
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
     parameters = tuple(material_parameters(spec.material).values())
+    if not args.material_only:
+        parameters += tuple(geometry_parameter(spec.geometry, spec.mesh, name)
+                            for name in geometry_names(spec.geometry))
     names = ", ".join(p.name for p in parameters)
     print(f"{spec.name}: {bushing.mesh.n_elements} hexahedra, {bushing.model.n_dofs} dofs; "
           f"parameters {names}")

@@ -102,20 +102,23 @@ class ReactionDerivatives:
         model, assembler = self.bushing.model, self.bushing.assembler
         amplitude = lam * self.amplitude
         w = self.bushing.reaction_weights(self.motion, amplitude)
-        element_matrices = model.stiffness(u)
+        geometric = [k for k, p in enumerate(self.parameters) if isinstance(p, GeometryParameter)]
+        partial = np.zeros((len(self.parameters), model.n_dofs))
+        if geometric:
+            element_matrices, shape = model.stiffness_and_shape_forces(
+                u, np.stack([self.parameters[k].velocity for k in geometric]))
+            partial[geometric] = shape.reshape(len(geometric), -1)
+        else:
+            element_matrices = model.stiffness(u)
         kff, kfp = assembler.matrices(element_matrices)
         adjoint = self._adjoint(kff, solve, kfp @ w)
-        partial = np.zeros((len(self.parameters), model.n_dofs))
         explicit = np.zeros(len(self.parameters))
         material = [k for k, p in enumerate(self.parameters) if isinstance(p, MaterialParameter)]
         if material:
             partial[material] = model.parameter_forces(u, [
                 (self.parameters[k].dstress, self.parameters[k].dpressure)
                 for k in material]).reshape(len(material), -1)
-        geometric = [k for k, p in enumerate(self.parameters) if isinstance(p, GeometryParameter)]
         if geometric:
-            velocities = np.stack([self.parameters[k].velocity for k in geometric])
-            partial[geometric] = model.shape_forces(u, velocities).reshape(len(geometric), -1)
             for k in geometric:
                 du, dw = self.bushing.design_velocity_terms(self.motion, amplitude,
                                                             self.parameters[k].velocity)

@@ -225,32 +225,43 @@ class MixedHex:
         """
         s = self.state(u)
         _, g = self._spatial_gradients(s)
+        return self._shape_forces(s, g, self.material.isochoric.tangent(s.F_material),
+                                  velocities)
+
+    def stiffness_and_shape_forces(self, u: np.ndarray,
+                                   velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the material tangent."""
+        s = self.state(u)
+        spatial, g = self._spatial_gradients(s)
+        A = self.material.isochoric.tangent(s.F_material)
+        return self._stiffness(s, spatial, g, A), self._shape_forces(s, g, A, velocities)
+
+    def _shape_forces(self, s: ElementState, g: np.ndarray, A: np.ndarray,
+                      velocities: np.ndarray) -> np.ndarray:
+        """With ``T = P̄ + p_e J G`` (the integrand of ``r``), the integrand's derivative is
+        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``."""
+        n_el, n_qp = self.dV.shape
         P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)     # (e, q, i, J)
-        A = self.material.isochoric.tangent(s.F_material)                          # (i,J,k,L,q,e)
+        A = np.ascontiguousarray(A.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
         G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
-        cof = s.J[:, :, None, None] * G
+        J = s.J[:, :, None, None]
+        T = P + s.pressure[:, None, None, None] * J * G
         H = s.F - np.eye(3)
         d2U = self.material.volumetric.d2U(s.J_bar)
         out = np.zeros((len(velocities), self.n_nodes, 3))
         for k, V in enumerate(velocities):
-            L = np.einsum("eaK,eqaJ->eqKJ", V[self.elements], self.grad)
+            L = np.matmul(V[self.elements].transpose(0, 2, 1)[:, None], self.grad)   # (e, q, K, J)
             tr = np.trace(L, axis1=2, axis2=3)
-            grad_d = -np.einsum("eqaK,eqKJ->eqaJ", self.grad, L)
             F_d = -np.matmul(H, L)
-            P_d = np.einsum("iJkLqe,eqkL->eqiJ", A, F_d)
+            P_d = np.matmul(A, F_d.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
             GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
-            cof_d = s.J[:, :, None, None] * (GF[:, :, None, None] * G
-                                             - G @ F_d.transpose(0, 1, 3, 2) @ G)
-            forces = np.einsum("eqiJ,eqaJ,eq->eai", P_d, self.grad, self.dV) \
-                + np.einsum("eqiJ,eqaJ,eq->eai", P, grad_d, self.dV) \
-                + np.einsum("eqiJ,eqaJ,eq->eai", P, self.grad, self.dV * tr)
-            g_d = np.einsum("eqiJ,eqaJ,eq->eai", cof_d, self.grad, self.dV) \
-                + np.einsum("eqiJ,eqaJ,eq->eai", cof, grad_d, self.dV) \
-                + np.einsum("eqiJ,eqaJ,eq->eai", cof, self.grad, self.dV * tr)
-            v_d = np.einsum("eq,eq->e", GF * s.J + s.J * tr, self.dV)
+            cof_d = J * (GF[:, :, None, None] * G - G @ F_d.transpose(0, 1, 3, 2) @ G)
+            T_d = (P_d + s.pressure[:, None, None, None] * cof_d + T * tr[:, :, None, None]
+                   - T @ L.transpose(0, 1, 3, 2))
+            v_d = np.einsum("eq,eq->e", s.J * (GF + tr), self.dV)
             V_d = np.einsum("eq,eq->e", tr, self.dV)
             J_bar_d = (v_d - s.J_bar * V_d) / self.volume
-            forces += (d2U * J_bar_d)[:, None, None] * g + s.pressure[:, None, None] * g_d
+            forces = self._point_forces(T_d) + (d2U * J_bar_d)[:, None, None] * g
             out[k] = self._scatter(forces)
         return out
 
@@ -261,15 +272,23 @@ class MixedHex:
 
     def _stress_forces(self, P: np.ndarray) -> np.ndarray:
         """``Σ_q P_{iJ} ∂N_a/∂X_J dV`` (e, a, i) for a stress field P (3, 3, q, e)."""
+        return self._point_forces(P.transpose(3, 2, 0, 1))
+
+    def _point_forces(self, T: np.ndarray) -> np.ndarray:
+        """``Σ_q T_{iJ} ∂N_a/∂X_J dV`` (e, a, i) for a field T (e, q, i, J)."""
         n_el, n_qp = self.dV.shape
-        per_point = np.matmul(self.grad, P.transpose(3, 2, 1, 0))       # (e, q, a, i)
+        per_point = np.matmul(self.grad, T.transpose(0, 1, 3, 2))       # (e, q, a, i)
         forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
         return forces.reshape(n_el, 8, 3)
 
-    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray,
+                   A: np.ndarray | None = None) -> np.ndarray:
+        """Condensed element matrices; ``A`` the isochoric tangent at ``s`` if already known."""
         n_el, n_qp = self.dV.shape
+        if A is None:
+            A = self.material.isochoric.tangent(s.F_material)
         # isochoric material tangent as (e, q, J, i, k, L), weighted by dV
-        A = self.material.isochoric.tangent(s.F_material).transpose(5, 4, 1, 0, 2, 3)
+        A = A.transpose(5, 4, 1, 0, 2, 3)
         A = A * self.dV[:, :, None, None, None, None]
         # T[e, q, J, i, k, b] = Σ_L A[e, q, J, i, k, L] ∂N_b/∂X_L
         T = np.matmul(A.reshape(n_el, n_qp, 27, 3), self.grad.transpose(0, 1, 3, 2))
