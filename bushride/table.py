@@ -141,8 +141,26 @@ class StiffnessLaw:
 
 
 @dataclass(frozen=True)
+class KnotDerivative:
+    """The derivative of a law's knot values with respect to one design parameter θ.
+
+    Parameters
+    ----------
+    unit : SI unit of θ (``Pa``, ``Pa^-1``, ``m``, ``1`` for dimensionless).
+    df : ``∂f_i/∂θ`` at the law's knots (N or N·m per unit of θ), ``df[0] = 0``.
+    """
+
+    unit: str
+    df: np.ndarray
+
+
+@dataclass(frozen=True)
 class StiffnessTable:
-    """The laws of one bushing, by load case, with provenance."""
+    """The laws of one bushing, by load case, with provenance.
+
+    ``derivatives``: by case, by design parameter, the derivatives of the law's knot values
+    (optional; from ``fecharac curves --derivatives``).
+    """
 
     bushing: str
     laws: dict[str, StiffnessLaw]
@@ -150,6 +168,7 @@ class StiffnessTable:
     fit_errors: dict[str, float] = field(default_factory=dict)
     source: str = ""
     """The file the table was read from ("" for a table made in memory)."""
+    derivatives: dict[str, dict[str, KnotDerivative]] = field(default_factory=dict)
 
     def law(self, case: str) -> StiffnessLaw:
         """The law of ``case``; KeyError (listing the cases there are) if the table has none."""
@@ -210,6 +229,21 @@ def _knots(description: str, item):
                                       description=description)]
 
 
+class DerivativeEntry(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The derivatives of the knot values f with respect to one design parameter."""
+
+    unit: Annotated[Literal["Pa", "Pa^-1", "m", "1"], Meta(description=(
+        "SI unit of the parameter (1: dimensionless); df is in unit_f per this unit"))]
+    df: _knots("df_i/dparameter at the knots, df[0] = 0", Annotated[float, Meta(
+        ge=-1e30, le=1e30, description="derivative of f at a knot")])
+
+
+Derivatives = Annotated[dict[Annotated[str, Meta(pattern="^[A-Za-z][A-Za-z0-9_]*$")],
+                             DerivativeEntry], Meta(description=(
+    "optional; by design parameter (C10, mu_1, D1, inner_radius, ...), the derivatives of f "
+    "at the same knots (fecharac curves --derivatives)"))]
+
+
 class _Law(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """Checks shared by both kinds of case: a monotone law through zero."""
 
@@ -229,6 +263,14 @@ class _Law(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True
                     raise ValueError(field_error(name, (
                         f"{what} must increase strictly; {name}[#{i + 1}] = {values[i]!r} "
                         f"after {values[i - 1]!r}")))
+        for name, entry in (self.derivatives or {}).items():
+            if len(entry.df) != len(x):
+                raise ValueError(field_error(f"derivatives.{name}.df", (
+                    f"has {len(entry.df)} values, x has {len(x)}")))
+            if entry.df[0] != 0.0:
+                raise ValueError(field_error(f"derivatives.{name}.df", (
+                    f"must start at 0 (F(0) = 0 for every parameter), starts at "
+                    f"{entry.df[0]!r}")))
 
 
 class TranslationLaw(_Law):
@@ -240,6 +282,7 @@ class TranslationLaw(_Law):
     f: _knots("forces at the knots, F(0) = 0, increasing (N)", Newtons)
     k: _knots("slopes dF/dx at the knots, > 0 (N/m)", NewtonsPerMetre)
     max_fit_error: FitDeviation | None = None
+    derivatives: Derivatives | None = None
 
 
 class RotationLaw(_Law):
@@ -251,6 +294,7 @@ class RotationLaw(_Law):
     f: _knots("moments at the knots, M(0) = 0, increasing (N m)", NewtonMetres)
     k: _knots("slopes dM/dx at the knots, > 0 (N m/rad)", NewtonMetresPerRadian)
     max_fit_error: FitDeviation | None = None
+    derivatives: Derivatives | None = None
 
 
 class TableCases(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
@@ -295,6 +339,9 @@ def write_table(table: StiffnessTable, path: str | os.PathLike) -> Path:
             "x": law.x.tolist(), "f": law.f.tolist(), "k": law.k.tolist(),
             "max_fit_error": table.fit_errors.get(case),
         }
+        if table.derivatives.get(case):
+            cases[case]["derivatives"] = {name: {"unit": d.unit, "df": d.df.tolist()}
+                                          for name, d in table.derivatives[case].items()}
     doc = {"format": FORMAT, "version": VERSION, "bushing": table.bushing,
            "law": "odd cubic Hermite on knots x >= 0, linear beyond the last knot",
            "provenance": table.provenance, "cases": cases}
@@ -330,7 +377,7 @@ def read_table(path: str | os.PathLike) -> StiffnessTable:
         checked = decode(doc, TableFile, path)
     except InputError as exc:
         raise TableError(str(exc)) from None
-    laws, errors = {}, {}
+    laws, errors, derivatives = {}, {}, {}
     for case in TRANSLATION_CASES + ROTATION_CASES:
         entry = getattr(checked.cases, case)
         if entry is None:
@@ -338,4 +385,8 @@ def read_table(path: str | os.PathLike) -> StiffnessTable:
         laws[case] = StiffnessLaw(np.array(entry.x), np.array(entry.f), np.array(entry.k))
         if entry.max_fit_error is not None:
             errors[case] = entry.max_fit_error
-    return StiffnessTable(checked.bushing, laws, checked.provenance, errors, str(path))
+        if entry.derivatives:
+            derivatives[case] = {name: KnotDerivative(d.unit, np.array(d.df))
+                                 for name, d in entry.derivatives.items()}
+    return StiffnessTable(checked.bushing, laws, checked.provenance, errors, str(path),
+                          derivatives)

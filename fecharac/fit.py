@@ -26,8 +26,9 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from bushride.schema import InputError
-from bushride.table import StiffnessLaw, StiffnessTable
+from bushride.table import KnotDerivative, StiffnessLaw, StiffnessTable
 from fecharac.curve import Curve, read_curve_csv
+from fecharac.curve_derivatives import read_derivatives_csv
 from fecharac.runindex import RunMismatch, converged_curves
 
 START_TOLERANCE = 1e-9
@@ -111,7 +112,9 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None)
 
     The table's provenance records the folder, each fitted curve file's sha256 and number of
     points, a combined ``curves_hash``, the bushing file's ``input_hash`` and the cases left
-    out because they failed.
+    out because they failed. A case with a derivatives file (``curves --derivatives``) carries
+    its derivatives into the table on the same knots (the law's knots are the curve's points),
+    and the provenance records that file's sha256.
 
     Raises
     ------
@@ -127,7 +130,7 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None)
         index, _, paths = converged_curves(curve_dir)
     except RunMismatch as exc:
         raise FitError(str(exc)) from None
-    laws, errors, curves = {}, {}, {}
+    laws, errors, curves, derivatives = {}, {}, {}, {}
     for case, path in paths.items():
         try:
             curve = read_curve_csv(path, case)
@@ -138,9 +141,28 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None)
         laws[case], errors[case] = fit_curve(curve)
         curves[case] = {"file": path.name, "sha256": index.cases[case].csv.sha256,
                         "points": int(curve.abscissa.size)}
+        listed = index.cases[case].derivatives
+        if listed is not None:
+            derivatives[case] = _knot_derivatives(curve_dir / listed.file, curve, case)
+            curves[case]["derivatives"] = {"file": listed.file, "sha256": listed.sha256}
     combined = hashlib.sha256("".join(f"{c}:{v['sha256']}\n" for c, v in curves.items()).encode())
     provenance = {"curve_dir": str(curve_dir), "curves": curves,
                   "curves_hash": combined.hexdigest(), "fit": FIT_METHOD,
                   "input_hash": index.input_hash,
                   "failed_cases": sorted(c for c, e in index.cases.items() if not e.success)}
-    return StiffnessTable(bushing_name or index.bushing, laws, provenance, errors)
+    return StiffnessTable(bushing_name or index.bushing, laws, provenance, errors,
+                          derivatives=derivatives)
+
+
+def _knot_derivatives(path: Path, curve: Curve, case: str) -> dict[str, KnotDerivative]:
+    """The derivatives file of ``case`` as knot derivatives of its law (same abscissa)."""
+    try:
+        found = read_derivatives_csv(path, case)
+    except ValueError as exc:
+        message = str(exc)
+        raise FitError(message if message.startswith(str(path)) else f"{path}: {message}") \
+            from None
+    if not np.array_equal(found.abscissa, curve.abscissa):
+        raise FitError(f"{path}: its abscissa is not that of the curve {case}.csv")
+    return {name: KnotDerivative(unit, found.column(name))
+            for name, unit in zip(found.names, found.units)}

@@ -3,11 +3,14 @@ central differences of full FE runs (material constants and dimensions), the exa
 stiffness of an annulus, and the CLI's derivatives files."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 from skfem import MeshHex
 
+from bushride.table import (KnotDerivative, StiffnessLaw, StiffnessTable, TableError, read_table,
+                            write_table)
 from fecharac.cli import main
 from fecharac.curve_derivatives import read_derivatives_csv
 from fecharac.geometry import CylindricalGeometry, SphericalGeometry
@@ -256,6 +259,12 @@ def test_cli_writes_derivatives_and_fit_accepts_the_folder(bushing, tmp_path):
     assert np.all(radial.column("C10")[1:] > 0) and np.all(radial.column("D1")[1:] < 0)
     assert np.all(radial.column("length")[1:] > 0)
     assert main(["fit", str(out), "--out", str(tmp_path / "t.json")]) == 0
+    table = read_table(tmp_path / "t.json")
+    np.testing.assert_array_equal(table.law("radial").x, radial.abscissa)
+    for name, unit in zip(radial.names, radial.units):
+        assert table.derivatives["radial"][name].unit == unit
+        np.testing.assert_array_equal(table.derivatives["radial"][name].df, radial.column(name))
+    assert set(table.derivatives) == {"radial", "torsional"}
     (out / "radial.derivatives.csv").write_text(header + "\n")
     assert main(["fit", str(out), "--out", str(tmp_path / "t2.json")]) == 2
     assert not (tmp_path / "t2.json").exists()
@@ -268,3 +277,21 @@ def test_cli_refuses_an_unknown_parameter_and_writes_nothing(bushing, tmp_path, 
     assert len(err) == 1 and "--derivatives: 'mu_1'" in err[0]
     assert "valid: C10, C01, D1, inner_radius, outer_radius, length" in err[0]
     assert not out.exists()
+
+
+def test_table_without_derivatives_reads_as_before_and_bad_ones_are_refused(tmp_path):
+    x = np.array([0.0, 1e-3, 2e-3])
+    law = StiffnessLaw(x, 1e6 * x, np.full(3, 1e6))
+    plain = read_table(write_table(StiffnessTable("b", {"radial": law}), tmp_path / "p.json"))
+    assert plain.derivatives == {}
+    assert "derivatives" not in json.loads((tmp_path / "p.json").read_text())["cases"]["radial"]
+    table = StiffnessTable("b", {"radial": law}, derivatives={
+        "radial": {"C10": KnotDerivative("Pa", np.array([0.0, 2e-3, 4e-3]))}})
+    path = write_table(table, tmp_path / "d.json")
+    np.testing.assert_array_equal(read_table(path).derivatives["radial"]["C10"].df,
+                                  [0.0, 2e-3, 4e-3])
+    doc = json.loads(path.read_text())
+    doc["cases"]["radial"]["derivatives"]["C10"]["df"] = [0.0, 1.0]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(TableError, match=r"cases\.radial.*derivatives\.C10\.df.*has 2 values"):
+        read_table(path)
