@@ -9,8 +9,8 @@ load factors, Newton iterations and residual norms per increment, cut-backs, res
 evaluations, tangent assemblies, factorisations and their wall times, reactions, and ``csv``:
 the curve file's name and sha256; with ``--derivatives`` also ``derivatives``: the
 derivatives file's name and sha256, the parameters, and the refinement sweeps of each state's
-adjoint solve, −1 where the tangent was factorised instead), ``success`` (every case converged), ``partial`` (its
-negation: some case stopped early) and ``wall_time_s``. ``fecharac fit`` reads the cases
+adjoint solve, −1 where the tangent was factorised instead), ``success`` (every case
+converged), ``partial`` (its negation: some case stopped early) and ``wall_time_s``. ``fecharac fit`` reads the cases
 listed as converged and checks every curve file against its recorded sha256.
 
 VTU (ParaView): the mesh with point data ``displacement`` (m) and cell data ``pressure``
