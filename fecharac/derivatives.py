@@ -17,11 +17,11 @@ The element pressure and volume ratio were condensed out exactly (``J̄_e = v_e(
 ``∂r/∂θ`` holds ``J̄_e`` fixed and varies ``P̄`` and ``p_e`` only
 (:meth:`fecharac.mixed.MixedHex.parameter_forces`), and the element fields' own derivatives
 (``dJ̄_e/dθ = g_e·du/dθ / V_e``, ``dp_e/dθ = U'' dJ̄_e/dθ + ∂U'/∂θ``) are carried by ``K``'s
-rank-one term. ``K`` is symmetric (a Hessian), so with the adjoint ``K_ff λ = K_fp w``
+rank-one term. ``K`` is symmetric (a Hessian), so with the adjoint ``K_ff ψ = K_fp w``
 
 .. math::
 
-    \frac{dR}{dθ} = w·\frac{∂r_p}{∂θ} − λ·\frac{∂r_f}{∂θ}
+    \frac{dR}{dθ} = w·\frac{∂r_p}{∂θ} − ψ·\frac{∂r_f}{∂θ}
 
 for all θ at the cost of one linear solve per converged state. The solution of a hyperelastic
 path depends on the final sleeve motion only, so these are the exact derivatives of the
@@ -35,13 +35,14 @@ moment arm in ``w`` (``w' = n × R V``). With ``s = ∂r/∂X·V + K [0; u_p']``
 
 .. math::
 
-    \frac{dR}{dθ} = w·s_p − λ·s_f + w'·r_p .
+    \frac{dR}{dθ} = w·s_p − ψ·s_f + w'·r_p .
 
 The linear solve. The Newton iteration factorised ``K_ff`` at the iterate *before* the
 converged one (``M``); the converged state's tangent ``K_ff`` is assembled (one assembly, no
-factorisation) and ``K_ff λ = b`` is solved by iterative refinement preconditioned with ``M``,
-``λ ← λ + M⁻¹(b − K_ff λ)``, until the update is below :data:`REFINE_TOL` of ``λ``. ``M``
-differs from ``K_ff`` by the last Newton correction, so this takes one or two sweeps; if it
+factorisation) and ``K_ff ψ = b`` is solved by iterative refinement preconditioned with ``M``,
+``ψ ← ψ + M⁻¹(b − K_ff ψ)``, until the update is below :data:`REFINE_TOL` of ``ψ``. ``M``
+differs from ``K_ff`` by the last Newton correction, so this takes few sweeps (two to four per
+increment on data/bushings/rb1.toml at its default tolerance, measured); if it
 does not converge in :data:`MAX_REFINE` sweeps (a state reached by the predictor alone, whose
 ``M`` is an increment old, may be slow) ``K_ff`` is factorised instead.
 """
@@ -61,7 +62,7 @@ if TYPE_CHECKING:
     from fecharac.loadcases import BondedBushing, SleeveMotion
 
 REFINE_TOL = 1e-10
-"""Iterative refinement stops when ``‖Δλ‖ ≤ REFINE_TOL ‖λ‖``."""
+"""Iterative refinement stops when ``‖Δψ‖ ≤ REFINE_TOL ‖ψ‖``."""
 MAX_REFINE = 20
 """Refinement sweeps before the converged tangent is factorised instead."""
 

@@ -11,6 +11,7 @@ from skfem import MeshHex
 
 from bushride.table import (KnotDerivative, StiffnessLaw, StiffnessTable, TableError, read_table,
                             write_table)
+from fecharac import derivatives
 from fecharac.cli import main
 from fecharac.curve_derivatives import read_derivatives_csv
 from fecharac.geometry import CylindricalGeometry, SphericalGeometry
@@ -101,6 +102,21 @@ def test_curve_derivatives_match_central_differences_of_full_runs(case, law_name
         assert exact[0] == 0.0
         np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-4 * np.abs(fd).max(),
                                    err_msg=f"{case.value} d/d{p.name}")
+
+
+def test_adjoint_by_factorisation_gives_the_refined_derivatives(monkeypatch):
+    """With no refinement sweeps allowed the converged tangent is factorised: same result."""
+    law, mesh = LAWS["mooney-rivlin"], _mesh(LoadCase.RADIAL)
+    parameters = tuple(material_parameters(law).values())
+    refined = run_case(BondedBushing.build(mesh, law), LoadCase.RADIAL, 0.004, 3,
+                       parameters=parameters)
+    monkeypatch.setattr(derivatives, "MAX_REFINE", 0)
+    factorised = run_case(BondedBushing.build(mesh, law), LoadCase.RADIAL, 0.004, 3,
+                          parameters=parameters)
+    assert refined.adjoint_sweeps[0] == 0 and min(refined.adjoint_sweeps[1:]) >= 1
+    assert factorised.adjoint_sweeps == (0, -1, -1, -1)
+    np.testing.assert_allclose(factorised.derivatives.values, refined.derivatives.values,
+                               rtol=1e-8, atol=0)
 
 
 def test_torsional_stiffness_derivative_of_a_neo_hookean_annulus():
