@@ -184,18 +184,111 @@ class MixedHex:
         g = g.reshape(n_el, 8, 3)
         return spatial, g
 
+    def parameter_forces(self, u: np.ndarray, partials) -> np.ndarray:
+        """∂r/∂θ at fixed ``u`` for material constants θ (N per unit of θ), (n_θ, n_nodes, 3).
+
+        ``partials``: per θ a pair ``(dstress, dpressure)`` (see
+        :class:`fecharac.material_parameters.MaterialParameter`), ``dstress(F)`` = ∂P̄/∂θ on F
+        in the materials' layout, ``dpressure(J̄)`` = ∂U'(J̄)/∂θ, either ``None`` if zero. From
+        the residual above, with ``J̄_e = v_e(u)/V_e`` independent of θ,
+
+        ``∂r/∂θ·δu = Σ_e ∫ ∂P̄/∂θ : Grad δu dV + (∂U'(J̄_e)/∂θ) g_e·δu``.
+        """
+        s = self.state(u)
+        _, g = self._spatial_gradients(s)
+        out = np.zeros((len(partials), self.n_nodes, 3))
+        for k, (dstress, dpressure) in enumerate(partials):
+            forces = np.zeros_like(g)
+            if dstress is not None:
+                forces += self._stress_forces(dstress(s.F_material))
+            if dpressure is not None:
+                forces += dpressure(s.J_bar)[:, None, None] * g
+            out[k] = self._scatter(forces)
+        return out
+
+    def shape_forces(self, u: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        r"""∂r/∂X · V at fixed nodal ``u``: the shape derivative of the residual (N/m),
+        (n_θ, n_nodes, 3), for design velocities ``V`` = dX/dθ (n_θ, n_nodes, 3) (m/m).
+
+        Moving the reference nodes by ``ε V`` with the nodal displacements held, at each
+        quadrature point ``L = Σ_a V_a ⊗ ∇_X N_a`` (the gradient of the velocity field) and
+
+        .. math::
+
+            (∇_X N_a)' = −L^T ∇_X N_a, \quad dV' = \operatorname{tr} L\,dV, \quad
+            F' = −(F − I) L, \quad \bar P' = \bar A : F', \quad
+            (J F^{-T})' = J\,[(G : F') G − G F'^T G],\; G = F^{-T},
+
+        ``v_e' = Σ_q (J G : F' + J tr L) dV``, ``V_e' = Σ_q tr L dV``,
+        ``J̄_e' = (v_e' − J̄_e V_e')/V_e``, ``p_e' = U''(J̄_e) J̄_e'``; then the derivative of
+        ``r_e = Σ_q P̄ ∇_X N dV + p_e g_e`` follows term by term. Exact (no differences).
+        """
+        s = self.state(u)
+        _, g = self._spatial_gradients(s)
+        return self._shape_forces(s, g, self.material.isochoric.tangent(s.F_material),
+                                  velocities)
+
+    def stiffness_and_shape_forces(self, u: np.ndarray,
+                                   velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the material tangent."""
+        s = self.state(u)
+        spatial, g = self._spatial_gradients(s)
+        A = self.material.isochoric.tangent(s.F_material)
+        return self._stiffness(s, spatial, g, A), self._shape_forces(s, g, A, velocities)
+
+    def _shape_forces(self, s: ElementState, g: np.ndarray, A: np.ndarray,
+                      velocities: np.ndarray) -> np.ndarray:
+        """With ``T = P̄ + p_e J G`` (the integrand of ``r``), the integrand's derivative is
+        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``."""
+        n_el, n_qp = self.dV.shape
+        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)     # (e, q, i, J)
+        A = np.ascontiguousarray(A.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
+        G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
+        J = s.J[:, :, None, None]
+        T = P + s.pressure[:, None, None, None] * J * G
+        H = s.F - np.eye(3)
+        d2U = self.material.volumetric.d2U(s.J_bar)
+        out = np.zeros((len(velocities), self.n_nodes, 3))
+        for k, V in enumerate(velocities):
+            L = np.matmul(V[self.elements].transpose(0, 2, 1)[:, None], self.grad)   # (e, q, K, J)
+            tr = np.trace(L, axis1=2, axis2=3)
+            F_d = -np.matmul(H, L)
+            P_d = np.matmul(A, F_d.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
+            GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
+            cof_d = J * (GF[:, :, None, None] * G - G @ F_d.transpose(0, 1, 3, 2) @ G)
+            T_d = (P_d + s.pressure[:, None, None, None] * cof_d + T * tr[:, :, None, None]
+                   - T @ L.transpose(0, 1, 3, 2))
+            v_d = np.einsum("eq,eq->e", s.J * (GF + tr), self.dV)
+            V_d = np.einsum("eq,eq->e", tr, self.dV)
+            J_bar_d = (v_d - s.J_bar * V_d) / self.volume
+            forces = self._point_forces(T_d) + (d2U * J_bar_d)[:, None, None] * g
+            out[k] = self._scatter(forces)
+        return out
+
     def _element_forces(self, s: ElementState, g: np.ndarray) -> np.ndarray:
         """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``."""
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
-        n_el, n_qp = self.dV.shape
-        per_point = np.matmul(self.grad, P.transpose(3, 2, 1, 0))       # (e, q, a, i)
-        forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
-        return forces.reshape(n_el, 8, 3) + s.pressure[:, None, None] * g
+        return self._stress_forces(P) + s.pressure[:, None, None] * g
 
-    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _stress_forces(self, P: np.ndarray) -> np.ndarray:
+        """``Σ_q P_{iJ} ∂N_a/∂X_J dV`` (e, a, i) for a stress field P (3, 3, q, e)."""
+        return self._point_forces(P.transpose(3, 2, 0, 1))
+
+    def _point_forces(self, T: np.ndarray) -> np.ndarray:
+        """``Σ_q T_{iJ} ∂N_a/∂X_J dV`` (e, a, i) for a field T (e, q, i, J)."""
         n_el, n_qp = self.dV.shape
+        per_point = np.matmul(self.grad, T.transpose(0, 1, 3, 2))       # (e, q, a, i)
+        forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
+        return forces.reshape(n_el, 8, 3)
+
+    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray,
+                   A: np.ndarray | None = None) -> np.ndarray:
+        """Condensed element matrices; ``A`` the isochoric tangent at ``s`` if already known."""
+        n_el, n_qp = self.dV.shape
+        if A is None:
+            A = self.material.isochoric.tangent(s.F_material)
         # isochoric material tangent as (e, q, J, i, k, L), weighted by dV
-        A = self.material.isochoric.tangent(s.F_material).transpose(5, 4, 1, 0, 2, 3)
+        A = A.transpose(5, 4, 1, 0, 2, 3)
         A = A * self.dV[:, :, None, None, None, None]
         # T[e, q, J, i, k, b] = Σ_L A[e, q, J, i, k, L] ∂N_b/∂X_L
         T = np.matmul(A.reshape(n_el, n_qp, 27, 3), self.grad.transpose(0, 1, 3, 2))
