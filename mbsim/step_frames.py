@@ -35,8 +35,11 @@ def _rotate(p, x, transpose):
 
 @njit(**JIT)
 def _rotate_rows(q, u, out, transpose):
-    for k in range(q.shape[0]):
-        r = _rotate(q[k, 3:], u[k, 3:], transpose)
+    """Rows of ``u`` rotated by the rows of ``q``, repeated cyclically (one set of bodies for a
+    batch of states, or one row per state)."""
+    nq = q.shape[0]
+    for k in range(u.shape[0]):
+        r = _rotate(q[k % nq, 3:], u[k, 3:], transpose)
         out[k, 0], out[k, 1], out[k, 2] = u[k, 0], u[k, 1], u[k, 2]
         out[k, 3], out[k, 4], out[k, 5] = r[0], r[1], r[2]
 
@@ -47,7 +50,6 @@ def _rows(a, width):
 
 def to_global(q: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Body-frame ``(ṙ, ω')`` (or ``(r̈, ω̇')``) → global ``(ṙ, A ω')``; q (..., n, 7), u (..., n, 6)."""
-    q = np.broadcast_to(q, u.shape[:-1] + (7,))
     out = np.empty(u.shape)
     _rotate_rows(_rows(q, 7), _rows(u, 6), out.reshape(-1, 6), False)
     return out
@@ -55,7 +57,6 @@ def to_global(q: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Global ``(ṙ, ω)`` → body-frame ``(ṙ, Aᵀ ω)``; q (..., n, 7), v (..., n, 6)."""
-    q = np.broadcast_to(q, v.shape[:-1] + (7,))
     out = np.empty(v.shape)
     _rotate_rows(_rows(q, 7), _rows(v, 6), out.reshape(-1, 6), True)
     return out

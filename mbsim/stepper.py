@@ -93,6 +93,18 @@ def dexp_inv(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
     return w - 0.5 * tw + c[..., None] * rotations.cross(theta, tw)
 
 
+def _coloring(colors):
+    """Index arrays of the coloured differences of :meth:`LocalStepper._jacobian`, from
+    :attr:`mbsim.dynamics.Equations.colors`: the number of colours; each perturbed body with its
+    colour; and each Jacobian block (row body, column body) that a colour fills, with the colour
+    of its column body."""
+    member = np.concatenate([m for m, _ in colors])
+    member_color = np.concatenate([np.full(len(m), c) for c, (m, _) in enumerate(colors)])
+    blocks = [(r, b, c) for c, (members, rows) in enumerate(colors) for b in members for r in rows[b]]
+    row, col, col_color = (np.array(x, dtype=np.int64) for x in zip(*blocks))
+    return len(colors), member, member_color, row, col, col_color
+
+
 class LocalStepper:
     """Shared machinery of the one-step methods in local coordinates, with the interface of
     ``scipy.integrate.OdeSolver`` (``step``, ``t``, ``y``, ``status``, ``dense_output``,
@@ -122,6 +134,7 @@ class LocalStepper:
         self._lu_h = None
         self._jac_current = False
         self._eta = 1.0
+        self._coloring = _coloring(eq.colors)
         self.a0, self.violation = self._acc_checked()
         self.h = self._initial_step() if first_step is None else float(first_step)
         self._dense = None
@@ -196,25 +209,20 @@ class LocalStepper:
         colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies' dof k together
         (12 states per colour); all colours go through the model as one batch."""
         n, t = self.n, self.t
-        colors = self.eq.colors
-        nc = len(colors)
+        nc, member, member_color, row, col, col_color = self._coloring
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
         step_v = 1e-7 * (1.0 + np.abs(self.v))
+        k = np.arange(6)
         dx = np.zeros((nc, 6, n, 6))
         dv = np.repeat(np.repeat(self.v[None, None], nc, axis=0), 6, axis=1)
-        for c, (members, _) in enumerate(colors):
-            for k in range(6):
-                dx[c, k, members, k] = step_x[members, k]
-                dv[c, k, members, k] += step_v[members, k]
+        dx[member_color[:, None], k, member[:, None], k] = step_x[member]
+        dv[member_color[:, None], k, member[:, None], k] += step_v[member]
         q = np.concatenate([self._positions(dx.reshape(-1, n, 6)), np.repeat(self.q[None], 6 * nc, axis=0)])
         v = np.concatenate([np.repeat(self.v[None], 6 * nc, axis=0), dv.reshape(-1, n, 6)])
         diff = (self._acc(q, v, t) - self.a0).reshape(2, nc, 6, n, 6)
         jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
-        for c, (members, rows) in enumerate(colors):
-            for b in members:
-                r = rows[b]
-                jac[r, :, 0, b, :] = np.moveaxis(diff[0, c][:, r], 0, -1) / step_x[b]
-                jac[r, :, 1, b, :] = np.moveaxis(diff[1, c][:, r], 0, -1) / step_v[b]
+        jac[row, :, 0, col, :] = np.swapaxes(diff[0][col_color, :, row, :], 1, 2) / step_x[col][:, None]
+        jac[row, :, 1, col, :] = np.swapaxes(diff[1][col_color, :, row, :], 1, 2) / step_v[col][:, None]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
         self._jac = (np.ascontiguousarray(jac[:, : 6 * n]), np.ascontiguousarray(jac[:, 6 * n:]))
