@@ -50,8 +50,15 @@ T, TI, GAMMA, ALPHA_BETA = _transformation()
 """``A⁻¹ T = T Λ``: with ``T = [v_γ, Re v, Im v]`` for ``A⁻¹ v = (α + iβ) v``, ``Λ`` has the
 block ``[[α, β], [−β, α]]``, so the complex system uses ``μ = (α − iβ)/h``."""
 _VANDER_INV = np.linalg.inv(np.column_stack([C, C**2, C**3]))
+_E_ROW = E[None, :]
 FROZEN_KAPPA = 1e-4
 """Newton stopping constant on a frozen step sequence (κ = 0.05 with error control)."""
+
+
+def _combine(m, w):
+    """``Σ_j m_ij W_j`` for the stage arrays ``W`` (3, n, 12) and a matrix ``m`` (k, 3): one
+    matrix product (what ``np.tensordot(m, w, axes=1)`` computes, without its set-up)."""
+    return np.dot(m, w.reshape(3, -1)).reshape((m.shape[0],) + w.shape[1:])
 
 
 class RadauStepper(LocalStepper):
@@ -84,7 +91,8 @@ class RadauStepper(LocalStepper):
         self._lu_h = h
 
     def _norm(self, w, scale):
-        return float(np.sqrt(np.mean((w / scale) ** 2)))
+        r = w / scale
+        return float(np.sqrt(np.sum(r * r) / r.size))
 
     def _scale(self):
         sx, su = self._scales()
@@ -113,7 +121,7 @@ class RadauStepper(LocalStepper):
         The model is evaluated at the three stages in one batch; the rest of an iteration is one
         compiled pass (:func:`mbsim.kernels.newton.radau_newton_update`)."""
         w = np.ascontiguousarray(self._prediction(h))
-        z = np.tensordot(TI, w, axes=1)
+        z = _combine(TI, w)
         mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
         (lu_r, piv_r), kx, b_r = self._lu
         (lu_c, piv_c), _, b_c = self._lu_c
@@ -159,7 +167,7 @@ class RadauStepper(LocalStepper):
             if self._schedule is not None:
                 return self._advance(h, w, iters)
             f0 = np.concatenate([self.v, self.a0], axis=1)
-            ze = np.tensordot(E, w, axes=1) / h
+            ze = _combine(_E_ROW, w)[0] / h
             mu_r = GAMMA / h
             rhs = f0 + ze
             ex, eu = self._reduced_solve(mu_r, self._lu, rhs[:, :6], rhs[:, 6:])
@@ -191,7 +199,7 @@ class RadauStepper(LocalStepper):
     def _advance(self, h, w, iters):
         """Accept the step of size ``h`` with stage increments ``w``; on a frozen sequence, aim
         the next step at the next schedule time."""
-        coeff = np.tensordot(_VANDER_INV, w, axes=1)
+        coeff = _combine(_VANDER_INV, w)
         t0, q0, v0 = self.t, self.q, self.v
         self.t = t0 + h
         if self._schedule is not None:

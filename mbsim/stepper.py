@@ -38,7 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+from scipy.linalg import lapack
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
@@ -168,7 +168,9 @@ class LocalStepper:
         matrix = np.empty((6 * n, 6 * n), dtype=dtype)
         velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(self.v[:, 3:]), b, matrix)
         self.nlu += 1
-        return scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False), kx, b
+        getrf = lapack.zgetrf if dtype.kind == "c" else lapack.dgetrf
+        lu, piv, _ = getrf(matrix, overwrite_a=True)    # a zero pivot: non-finite Newton updates
+        return (lu, piv), kx, b
 
     # -- model evaluations ---------------------------------------------------------------------
     @property
