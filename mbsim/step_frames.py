@@ -120,3 +120,32 @@ def local(q0: np.ndarray, q: np.ndarray) -> np.ndarray:
     out = np.empty(q.shape[:-1] + (6,))
     _local(_rows(q0, 7), _rows(q, 7), out.reshape(-1, 6))
     return out
+
+
+@njit(**JIT)
+def _displace(q, dx, out):
+    for k in range(q.shape[0]):
+        out[k, 0] = q[k, 0] + dx[k, 0]
+        out[k, 1] = q[k, 1] + dx[k, 1]
+        out[k, 2] = q[k, 2] + dx[k, 2]
+        t1, t2, t3 = dx[k, 3], dx[k, 4], dx[k, 5]
+        angle = math.sqrt(t1 * t1 + t2 * t2 + t3 * t3)
+        half = 0.5 * angle
+        s = 0.5 - angle * angle / 48.0 if angle < 1e-8 else math.sin(half) / angle
+        b0, b1, b2, b3 = math.cos(half), s * t1, s * t2, s * t3      # exp(δπ')
+        a0, a1, a2, a3 = q[k, 3], q[k, 4], q[k, 5], q[k, 6]
+        p0 = a0 * b0 - (a1 * b1 + a2 * b2 + a3 * b3)
+        p1 = a0 * b1 + b0 * a1 + (a2 * b3 - a3 * b2)
+        p2 = a0 * b2 + b0 * a2 + (a3 * b1 - a1 * b3)
+        p3 = a0 * b3 + b0 * a3 + (a1 * b2 - a2 * b1)
+        norm = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3)
+        out[k, 3], out[k, 4], out[k, 5], out[k, 6] = p0 / norm, p1 / norm, p2 / norm, p3 / norm
+
+
+def displace(q: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """Positions ``q`` (n, 7) moved by ``dx`` (n, 6) = ``(δr, δπ')`` with the rotation in body
+    axes: ``(r + δr, p ⊗ exp(δπ'))`` (renormalised), the operations of
+    :func:`mbsim.rotations.rotate_body` in the same order."""
+    out = np.empty(q.shape)
+    _displace(_rows(q, 7), _rows(dx, 6), out)
+    return out

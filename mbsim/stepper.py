@@ -43,7 +43,7 @@ from scipy.linalg import lapack
 from mbsim import rotations
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import reduced_solve, velocity_matrix
-from mbsim.step_frames import compose, local, to_body, to_global
+from mbsim.step_frames import compose, displace, local, to_body, to_global
 
 
 @dataclass(frozen=True)
@@ -251,10 +251,7 @@ class LocalStepper:
         least-kinetic-energy velocity correction (body-frame ``u``;
         :meth:`mbsim.dynamics.Equations.projection`)."""
         dx, u = self.eq.projection(q, u, t)
-        qp = q.copy()
-        qp[:, :3] += dx[:, :3]
-        qp[:, 3:] = rotations.rotate_body(q[:, 3:], dx[:, 3:])
-        return qp, u
+        return displace(q, dx), u
 
     def _trial_step(self) -> tuple[float, str | None]:
         """The next trial step ``h`` (s) with its iteration matrix factorised, or a failure
