@@ -216,22 +216,26 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
             msg = solver.step()
             if solver.status == "failed":
                 raise RuntimeError(msg or "step failed")
-            if not np.all(np.isfinite(solver.y)):
+            y = solver.y
+            if not np.all(np.isfinite(y)):
                 raise RuntimeError("state became non-finite")
             steps += 1
             step_times.append(solver.t)
             violation = getattr(solver, "violation", None)
             if violation is None:
-                violation = eq.violations(solver.y[: 7 * n].reshape(n, 7), solver.y[7 * n:].reshape(n, 6), solver.t)
+                violation = eq.violations(y[: 7 * n].reshape(n, 7), y[7 * n:].reshape(n, 6), solver.t)
             max_pos, max_vel = max(max_pos, violation[0]), max(max_vel, violation[1])
-            if k_next < n_out and t_out[k_next] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
-                dense = solver.dense_output()
-                while k_next < n_out and t_out[k_next] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
-                    tk = min(t_out[k_next], solver.t)
-                    rows.append(dense(tk) if tk < solver.t else solver.y.copy())
-                    k_next += 1
+            k_end = int(np.searchsorted(t_out, solver.t + 1e-12 * max(1.0, abs(solver.t)), side="right"))
+            if k_end > k_next:
+                tk = t_out[k_next:k_end]
+                inner = tk[tk < solver.t]                    # the others are the step's end
+                if inner.size:
+                    ys = solver.dense_output()(inner)
+                    rows.extend(ys.T if method in _SCIPY else ys)
+                rows.extend(y.copy() for _ in range(tk.size - inner.size))
+                k_next = k_end
             bar.update(solver.t - last_t)
-            last_t, last_y = solver.t, solver.y.copy()
+            last_t, last_y = solver.t, y.copy()
     except (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError) as exc:
         success = False
         message = f"integrator failed at t = {last_t:.9g} s: {exc}"

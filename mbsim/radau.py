@@ -26,7 +26,7 @@ import numpy as np
 
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import radau_newton_update
-from mbsim.step_frames import compose, to_body
+from mbsim.step_frames import compose, local, to_body, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
@@ -102,19 +102,17 @@ class RadauStepper(LocalStepper):
         """Initial stage increments from the previous collocation polynomial (else zero)."""
         if self._poly is None:
             return np.zeros((3, self.n, 12))
-        t_prev, h_prev, q_prev, v_prev, coeff = self._poly
-        x, v = self._local(self._poly_state(t_prev, h_prev, q_prev, v_prev, coeff, self.t + C * h))
-        return np.concatenate([x, v - self.v], axis=-1)
+        q, u = self._poly_bodies(*self._poly, self.t + C * h)
+        return np.concatenate([local(self.q, q), to_global(q, u) - self.v], axis=-1)
 
     @staticmethod
-    def _poly_state(t0, h, q0, v0, coeff, t):
-        """Flat state ``y`` (body-frame velocities) on the collocation polynomial at ``t`` (a
-        scalar, or an array of times: then one state per time)."""
+    def _poly_bodies(t0, h, q0, v0, coeff, t):
+        """Positions (..., n, 7) and body-frame velocities (..., n, 6) on the collocation
+        polynomial at ``t`` (a scalar, or an array of times: then one state per time)."""
         s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
         w = s * coeff[0] + s * s * coeff[1] + s**3 * coeff[2]
         q = compose(q0, w[..., :6])
-        u = to_body(q, v0 + w[..., 6:])
-        return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
+        return q, to_body(q, v0 + w[..., 6:])
 
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations.
@@ -216,6 +214,11 @@ class RadauStepper(LocalStepper):
         return None
 
     def dense_output(self):
-        """The collocation polynomial of the last step, ``t → y``."""
-        t0, h, q0, v0, coeff = self._poly
-        return lambda t: self._poly_state(t0, h, q0, v0, coeff, t)
+        """The collocation polynomial of the last step, ``t → y`` (flat states, body-frame
+        velocities; for an array of k times, (k, 13 n))."""
+        poly = self._poly
+
+        def dense(t):
+            q, u = self._poly_bodies(*poly, t)
+            return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
+        return dense

@@ -379,13 +379,14 @@ class ImplicitStepper(LocalStepper):
 
     def _dense_at(self, t):
         t0, h, q0, x1, v0, v1, fx0, a0, fx1, fv1 = self._dense
-        s = (t - t0) / h
+        s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
         q = compose(q0, _hermite(s, h, 0.0, fx0, x1, fx1))
-        v = _hermite(s, h, v0, a0, v1, fv1)
-        return np.concatenate([q.ravel(), to_body(q, v).ravel()])
+        u = to_body(q, _hermite(s, h, v0, a0, v1, fv1))
+        return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
 
     def dense_output(self):
-        """Cubic Hermite interpolant over the last step, ``t → y`` (local coordinates)."""
+        """Cubic Hermite interpolant over the last step, ``t → y`` (local coordinates; for an
+        array of k times, (k, 13 n))."""
         return self._dense_at
 
 
