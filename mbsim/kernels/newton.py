@@ -184,11 +184,13 @@ def velocity_matrix(mu, kx, ku, omega, blocks, out):
         blocks[b, 5, 3] = c02 / det
         blocks[b, 5, 4] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det
         blocks[b, 5, 5] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det
-    for i in range(m):
+    for i in range(m):           # B_c is zero outside diag(I/μ) and its rotation block
         for c in range(n):
-            for j in range(6):
+            for j in range(3):
+                out[i, 6 * c + j] = (-ku[i, 6 * c + j] + 0.0 * mu) - kx[i, 6 * c + j] * blocks[c, j, j]
+            for j in range(3, 6):
                 s = -ku[i, 6 * c + j] + 0.0 * mu
-                for k in range(6):
+                for k in range(3, 6):
                     s -= kx[i, 6 * c + k] * blocks[c, k, j]
                 out[i, 6 * c + j] = s
         out[i, i] += mu
