@@ -21,8 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from mbsim import rotations
 from mbsim.joints.types import JointTable
@@ -317,11 +315,44 @@ def _envelope_order(row_cols):
     blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
     coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
                        dtype=bool).reshape(nc, nc)
-    order = (reverse_cuthill_mckee(csr_matrix(coupled), symmetric_mode=True).astype(np.int64)
-             if nc else np.zeros(0, dtype=np.int64))
+    order = _reverse_cuthill_mckee(coupled)
     permuted = coupled[np.ix_(order, order)]
     first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
     return order, first
+
+
+def _reverse_cuthill_mckee(coupled):
+    """Reverse Cuthill–McKee numbering (int64) of the graph of a symmetric boolean matrix, the
+    one ``scipy.sparse.csgraph.reverse_cuthill_mckee`` gives (same seeds and tie-breaks: each
+    component from its lowest-degree row in ``argsort`` order, a self-coupling counting twice
+    in the degree, every row's new neighbours by rising degree, stably), without importing
+    SciPy's sparse modules at start-up. Set-up only; the loop is over constraint rows once."""
+    nc = coupled.shape[0]
+    neighbours = [np.flatnonzero(row) for row in coupled]
+    degree = (coupled.sum(axis=1) + np.diagonal(coupled)).astype(np.int32)
+    seeds = np.argsort(degree)
+    rank = np.argsort(seeds)
+    order = np.zeros(nc, dtype=np.int64)
+    done = 0
+    for z in range(nc):
+        if seeds[z] < 0:
+            continue
+        order[done] = seeds[z]
+        seeds[rank[seeds[z]]] = -1
+        head, done = done, done + 1
+        while head < done:
+            found = done
+            for j in neighbours[order[head]]:
+                if seeds[rank[j]] >= 0:
+                    seeds[rank[j]] = -1
+                    order[done] = j
+                    done += 1
+            new = order[found:done]
+            order[found:done] = new[np.argsort(degree[new], kind="stable")]
+            head += 1
+        if done == nc:
+            break
+    return order[::-1].copy()
 
 
 @njit(**JIT)

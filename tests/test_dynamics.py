@@ -244,3 +244,21 @@ def test_batched_accelerations_equal_one_by_one():
         single, lam_k = eq.accelerations(q[k], u[k], times[k])
         assert np.allclose(batched[k], single, rtol=1e-12, atol=1e-10)
         assert np.allclose(lam[k], lam_k, rtol=1e-12, atol=1e-10)
+
+
+def test_reverse_cuthill_mckee_numbering_is_scipys():
+    """The Schur complement's row order is SciPy's reverse Cuthill–McKee numbering (same seeds
+    and tie-breaks), on random symmetric patterns with and without self-couplings and with
+    several components, so the factorisation and its round-off are those of SciPy's order."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    from mbsim.dynamics import _reverse_cuthill_mckee
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(1, 60))
+        pattern = rng.random((n, n)) < rng.uniform(0.02, 0.4)
+        pattern |= pattern.T
+        np.fill_diagonal(pattern, rng.random(n) < 0.9)
+        expected = reverse_cuthill_mckee(csr_matrix(pattern), symmetric_mode=True)
+        assert np.array_equal(_reverse_cuthill_mckee(pattern), expected)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from mbsim import rotations as R
-from mbsim.step_frames import compose, local, to_body, to_global
+from mbsim.step_frames import compose, displace, local, to_body, to_global
 
 RNG = np.random.default_rng(7)
 
@@ -37,3 +37,14 @@ def test_compose_is_a_left_rotation_and_local_inverts_it():
     tiny = np.zeros((4, 6))
     tiny[:, 3:] = 1e-10 * RNG.standard_normal((4, 3))          # series branches near identity
     assert np.allclose(local(q0, compose(q0, tiny)), tiny, rtol=0, atol=1e-15)   # round-off of p
+
+
+def test_displace_is_rotate_body_exactly():
+    """The compiled projection update does rotate_body's arithmetic in the same order: equal bit
+    for bit, from round-off sized corrections (the series branch) to finite rotations."""
+    for size in (1e-13, 1e-9, 1e-4, 1.0):
+        q = _positions((50,))
+        dx = size * RNG.standard_normal((50, 6))
+        out = displace(q, dx)
+        assert np.array_equal(out[:, :3], q[:, :3] + dx[:, :3])
+        assert np.array_equal(out[:, 3:], R.rotate_body(q[:, 3:], dx[:, 3:]))
