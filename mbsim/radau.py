@@ -26,7 +26,7 @@ import numpy as np
 
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import radau_newton_update
-from mbsim.step_frames import compose, local, to_body, to_global
+from mbsim.step_frames import compose, local, stage_bodies, to_body, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
@@ -114,6 +114,12 @@ class RadauStepper(LocalStepper):
         q = compose(q0, w[..., :6])
         return q, to_body(q, v0 + w[..., 6:])
 
+    def _stage_acc(self, w, times):
+        """Global accelerations (3, n, 6) at the stages ``Z_0 + W_i`` (one batch of three)."""
+        q, u = stage_bodies(self.q, self.v, w)
+        self.nfev += 3
+        return to_global(q, self.eq.accelerations(q, u, times)[0])
+
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations.
         The model is evaluated at the three stages in one batch; the rest of an iteration is one
@@ -127,7 +133,7 @@ class RadauStepper(LocalStepper):
         prev = None
         eta = max(self._eta, 1e-3) ** 0.8
         for it in range(self.newton_max):
-            acc = self._acc(self._positions(w[..., :6]), self.v + w[..., 6:], times)
+            acc = self._stage_acc(w, times)
             norm = radau_newton_update(acc, self.v, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
                                        piv_c, b_c, kx, T, TI, scale)
             if not np.isfinite(norm):

@@ -90,6 +90,30 @@ def _compose(q0, x, out):
         out[k, 3], out[k, 4], out[k, 5], out[k, 6] = p0 / norm, p1 / norm, p2 / norm, p3 / norm
 
 
+@njit(**JIT)
+def _stage_bodies(q0, v0, w, q_out, u_out):
+    _compose(q0, w[:, :6], q_out)
+    n = q0.shape[0]
+    v = np.empty(6)
+    for k in range(w.shape[0]):
+        b = k % n
+        for c in range(6):
+            v[c] = v0[b, c] + w[k, 6 + c]
+        r = _rotate(q_out[k, 3:], v[3:], True)
+        u_out[k, 0], u_out[k, 1], u_out[k, 2] = v[0], v[1], v[2]
+        u_out[k, 3], u_out[k, 4], u_out[k, 5] = r[0], r[1], r[2]
+
+
+def stage_bodies(q0: np.ndarray, v0: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions ``q_0 ⊕ X`` (..., n, 7) and body-frame velocities ``to_body(q, v_0 + ΔV)``
+    (..., n, 6) of stage increments ``w = (X, ΔV)`` (..., n, 12) about ``(q_0, v_0)`` (n, 7),
+    (n, 6): :func:`compose` and :func:`to_body` in one compiled pass."""
+    q = np.empty(w.shape[:-1] + (7,))
+    u = np.empty(w.shape[:-1] + (6,))
+    _stage_bodies(_rows(q0, 7), _rows(v0, 6), _rows(w, 12), q.reshape(-1, 7), u.reshape(-1, 6))
+    return q, u
+
+
 def compose(q0: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Positions ``q_0 ⊕ X``: ``r_0 + Δr`` and ``exp(Θ) ⊗ p_0`` (renormalised), X (..., n, 6)."""
     out = np.empty(x.shape[:-1] + (7,))

@@ -3,7 +3,7 @@
 import numpy as np
 
 from mbsim import rotations as R
-from mbsim.step_frames import compose, displace, local, to_body, to_global
+from mbsim.step_frames import compose, displace, local, stage_bodies, to_body, to_global
 
 RNG = np.random.default_rng(7)
 
@@ -48,3 +48,13 @@ def test_displace_is_rotate_body_exactly():
         out = displace(q, dx)
         assert np.array_equal(out[:, :3], q[:, :3] + dx[:, :3])
         assert np.array_equal(out[:, 3:], R.rotate_body(q[:, 3:], dx[:, 3:]))
+
+
+def test_stage_bodies_is_compose_then_to_body_exactly():
+    q0 = _positions((4,))
+    v0 = RNG.standard_normal((4, 6))
+    w = RNG.standard_normal((3, 4, 12)) * 0.5
+    q, u = stage_bodies(q0, v0, w)
+    expected_q = compose(q0, w[..., :6])
+    assert np.array_equal(q, expected_q)
+    assert np.array_equal(u, to_body(expected_q, v0 + w[..., 6:]))
