@@ -134,6 +134,15 @@ def _add_pair(loads, b, i, j, s_i, s_j, f):
 
 
 @njit(**JIT)
+def _add_forces(force, loads):
+    """``loads[b, k, 0] += force[k]`` for every state b and body k of ``force`` (n, 3)."""
+    for b in range(loads.shape[0]):
+        for k in range(force.shape[0]):
+            for c in range(3):
+                loads[b, k, 0, c] += force[k, c]
+
+
+@njit(**JIT)
 def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring, damper, actuation,
                           r, a, v, w, loads, length_out, tension_out):
     """Spring–damper–actuators of all states b: ``T = F_s(L − L0) + F_d(L̇) + F_a``
@@ -192,7 +201,7 @@ class Gravity:
 
     def add_loads(self, kin, t, loads):
         """Add ``m g`` to the forces of the moving bodies of ``loads`` (B, n + 1, 2, 3)."""
-        loads[:, :-1, 0, :] += self._force
+        _add_forces(self._force, loads)
 
     def energy(self, kin, t):
         return float(-np.sum(self._force * kin.r[:-1]))
