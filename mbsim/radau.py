@@ -26,7 +26,7 @@ import numpy as np
 
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import radau_newton_update
-from mbsim.step_frames import compose, local, stage_bodies, to_body, to_global
+from mbsim.step_frames import local, polynomial_bodies, stage_bodies, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
@@ -109,10 +109,7 @@ class RadauStepper(LocalStepper):
     def _poly_bodies(t0, h, q0, v0, coeff, t):
         """Positions (..., n, 7) and body-frame velocities (..., n, 6) on the collocation
         polynomial at ``t`` (a scalar, or an array of times: then one state per time)."""
-        s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
-        w = s * coeff[0] + s * s * coeff[1] + s**3 * coeff[2]
-        q = compose(q0, w[..., :6])
-        return q, to_body(q, v0 + w[..., 6:])
+        return polynomial_bodies(q0, v0, coeff, (np.asarray(t) - t0) / h)
 
     def _stage_acc(self, w, times):
         """Global accelerations (3, n, 6) at the stages ``Z_0 + W_i`` (one batch of three)."""

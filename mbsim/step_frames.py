@@ -114,6 +114,31 @@ def stage_bodies(q0: np.ndarray, v0: np.ndarray, w: np.ndarray) -> tuple[np.ndar
     return q, u
 
 
+@njit(**JIT)
+def _polynomial_bodies(q0, v0, coeff, s1, s2, s3, q_out, u_out):
+    n = q0.shape[0]
+    w = np.empty((s1.shape[0] * n, 12))
+    for t in range(s1.shape[0]):
+        for b in range(n):
+            for c in range(12):
+                w[t * n + b, c] = s1[t] * coeff[0, b, c] + s2[t] * coeff[1, b, c] + s3[t] * coeff[2, b, c]
+    _stage_bodies(q0, v0, w, q_out, u_out)
+
+
+def polynomial_bodies(q0: np.ndarray, v0: np.ndarray, coeff: np.ndarray, s) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`stage_bodies` of the increments ``w(s) = s c_1 + s² c_2 + s³ c_3`` of a cubic
+    without constant term (``coeff`` (3, n, 12)) at ``s`` (a scalar or (k,): then (k, n, ·)), in
+    one compiled pass; ``s²`` and ``s³`` are formed as ``s * s`` and ``s ** 3`` by NumPy, so the
+    values are those of the same NumPy expression."""
+    s1 = np.atleast_1d(np.asarray(s, dtype=float))
+    shape = np.shape(s) + coeff.shape[1:2]
+    q = np.empty(shape + (7,))
+    u = np.empty(shape + (6,))
+    _polynomial_bodies(_rows(q0, 7), _rows(v0, 6), np.ascontiguousarray(coeff, dtype=float), s1,
+                       s1 * s1, s1**3, q.reshape(-1, 7), u.reshape(-1, 6))
+    return q, u
+
+
 def compose(q0: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Positions ``q_0 ⊕ X``: ``r_0 + Δr`` and ``exp(Θ) ⊗ p_0`` (renormalised), X (..., n, 6)."""
     out = np.empty(x.shape[:-1] + (7,))

@@ -3,7 +3,8 @@
 import numpy as np
 
 from mbsim import rotations as R
-from mbsim.step_frames import compose, displace, local, stage_bodies, to_body, to_global
+from mbsim.step_frames import (compose, displace, local, polynomial_bodies, stage_bodies, to_body,
+                               to_global)
 
 RNG = np.random.default_rng(7)
 
@@ -58,3 +59,16 @@ def test_stage_bodies_is_compose_then_to_body_exactly():
     expected_q = compose(q0, w[..., :6])
     assert np.array_equal(q, expected_q)
     assert np.array_equal(u, to_body(expected_q, v0 + w[..., 6:]))
+
+
+def test_polynomial_bodies_is_the_numpy_cubic_then_stage_bodies_exactly():
+    q0 = _positions((4,))
+    v0 = RNG.standard_normal((4, 6))
+    coeff = RNG.standard_normal((3, 4, 12)) * 0.3
+    for s in (0.37, np.array([0.1, 0.5, 1.0, 1.7])):
+        sr = np.reshape(np.asarray(s), np.shape(s) + (1, 1))
+        w = sr * coeff[0] + sr * sr * coeff[1] + sr**3 * coeff[2]
+        q, u = polynomial_bodies(q0, v0, coeff, s)
+        expected_q, expected_u = stage_bodies(q0, v0, w)
+        assert q.shape == np.shape(s) + (4, 7)
+        assert np.array_equal(q, expected_q) and np.array_equal(u, expected_u)
