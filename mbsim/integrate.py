@@ -137,10 +137,12 @@ class SimulationResult:
                                 columns=list(self.column_names))
 
 
-def _outputs(model, eq, times, ys, chunk=32):
+def _outputs(model, eq, times, ys):
     """Output arrays for the saved states: q (k, n, 7), u, u̇, energy (k,), element outputs; the
-    accelerations and reports are evaluated in batches of ``chunk`` states."""
+    accelerations and reports are evaluated in batches of 32 to 256 states, as many as keep the
+    batch's constraint Jacobians (nc × 6n each) within :data:`OUTPUT_BATCH_ENTRIES`."""
     n = model.n_bodies
+    chunk = int(np.clip(OUTPUT_BATCH_ENTRIES // max(1, eq.nc * 6 * n), 32, 256))
     y = np.array(ys).reshape(len(ys), -1)
     q = y[:, : 7 * n].reshape(-1, n, 7).copy()
     q[:, :, 3:] = rotations.normalize(q[:, :, 3:])
@@ -156,6 +158,10 @@ def _outputs(model, eq, times, ys, chunk=32):
         for key, values in o.items():
             outputs.setdefault(key, np.empty(len(ys)))[sl] = values
     return q, u, udot, energy, outputs
+
+
+OUTPUT_BATCH_ENTRIES = 2**19
+"""Constraint-Jacobian entries (4 MB) of one batch of output states in :func:`_outputs`."""
 
 
 def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
