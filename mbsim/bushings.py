@@ -309,9 +309,9 @@ def add_loads(bset: BushingSet, body_i, body_j, r, A, v, w, loads):
     and moment about the CoM per body), for the kinematics ``r, v, w`` (B, rows, 3) and ``A``
     (B, rows, 3, 3) of B states (compiled, :func:`_loads`). Returns the deformations and rates
     (components, B·n), the elastic energy and the damping power (B·n), entry ``b n + m``."""
-    total = r.shape[0] * len(bset)
-    q, q_rate = np.empty((len(bset.laws), total)), np.empty((len(bset.laws), total))
-    energy, power = np.empty(total), np.empty(total)
+    nl = len(bset.laws)
+    out = np.empty((2 * nl + 2, r.shape[0] * len(bset)))      # q, q̇, energy, power rows
+    q, q_rate, energy, power = out[:nl], out[nl:2 * nl], out[2 * nl], out[2 * nl + 1]
     kind, *data = bset.kernel_arguments
     _loads(kind, body_i, body_j, *data, r, A, v, w, loads, q, q_rate, energy, power)
     return q, q_rate, energy, power

@@ -208,7 +208,7 @@ class RadauStepper(LocalStepper):
                 self.t = self._schedule[self._next]          # exactly on the schedule
                 self._next = min(self._next + 1, len(self._schedule) - 1)
             self.h = self._schedule[self._next] - self.t
-        self._accept(w[2, :, :6], self.v + w[2, :, 6:])
+        self._accept(*stage_bodies(self.q, self.v, w[2]))
         if iters >= self.refresh_after:     # slow contraction: a fresh Jacobian for the next step
             self._jacobian()
         self._poly = (t0, h, q0, v0, coeff)

@@ -237,11 +237,10 @@ class LocalStepper:
         sx[:, 3:] = self.atol + self.rtol
         return sx, self.atol + self.rtol * np.abs(self.v)
 
-    def _accept(self, x1, v1):
-        """Move to the step end ``q_n ⊕ X_1`` with velocities ``V_1``, projected onto the
-        constraints; refresh the accelerations there."""
-        q1 = self._positions(x1)
-        q, u = self._project(q1, to_body(q1, v1), self.t)
+    def _accept(self, q1, u1):
+        """Move to the step end: positions ``q_1`` (n, 7) and body-frame velocities ``u_1``
+        (n, 6), projected onto the constraints; refresh the accelerations there."""
+        q, u = self._project(q1, u1, self.t)
         self.q, self.v = q, to_global(q, u)
         self.a0, self.violation = self._acc_checked()
         self._jac_current = False
@@ -368,7 +367,8 @@ class ImplicitStepper(LocalStepper):
         x1, v1, fx1, fv1 = stages[-1]
         t0, q0, v0, a0 = self.t, self.q, self.v, self.a0
         self.t = t0 + h
-        self._accept(x1, v1)
+        q1 = self._positions(x1)
+        self._accept(q1, to_body(q1, v1))
         self._dense = (t0, h, q0, x1, v0, v1, v0, a0, fx1, fv1)
         ratio = min(5.0, factor)
         if not 1.0 <= ratio <= 1.3:
