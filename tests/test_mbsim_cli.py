@@ -3,6 +3,7 @@
 import json
 import re
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,6 +222,20 @@ def test_commands_load_only_what_they_use(code, absent):
     probe = code + "\nimport sys\nprint('loaded:', *[m for m in %r if m in sys.modules])" % absent
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "loaded:"
+
+
+def test_simulating_a_constrained_model_needs_no_sparse_scipy():
+    """The Schur complement's row order is computed without scipy.sparse (its import is about a
+    tenth of the start-up of a short simulation)."""
+    import subprocess
+    import sys
+
+    chain = Path(__file__).resolve().parents[1] / "benchmarks" / "chain16.toml"
+    probe = (f"import sys\nfrom mbsim.io import load_model\nfrom mbsim.integrate import simulate\n"
+             f"model, _ = load_model({str(chain)!r})\nres = simulate(model, 0.01, 0.01)\n"
+             f"print(res.success, model.n_constraints > 0, 'scipy.sparse' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "True True False"
 
 
 @pytest.mark.parametrize("argv, shown", [
