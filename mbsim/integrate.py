@@ -137,10 +137,12 @@ class SimulationResult:
                                 columns=list(self.column_names))
 
 
-def _outputs(model, eq, times, ys, chunk=32):
+def _outputs(model, eq, times, ys):
     """Output arrays for the saved states: q (k, n, 7), u, u̇, energy (k,), element outputs; the
-    accelerations and reports are evaluated in batches of ``chunk`` states."""
+    accelerations and reports are evaluated in batches of 32 to 256 states, as many as keep the
+    batch's constraint Jacobians (nc × 6n each) within :data:`OUTPUT_BATCH_ENTRIES`."""
     n = model.n_bodies
+    chunk = int(np.clip(OUTPUT_BATCH_ENTRIES // max(1, eq.nc * 6 * n), 32, 256))
     y = np.array(ys).reshape(len(ys), -1)
     q = y[:, : 7 * n].reshape(-1, n, 7).copy()
     q[:, :, 3:] = rotations.normalize(q[:, :, 3:])
@@ -156,6 +158,10 @@ def _outputs(model, eq, times, ys, chunk=32):
         for key, values in o.items():
             outputs.setdefault(key, np.empty(len(ys)))[sl] = values
     return q, u, udot, energy, outputs
+
+
+OUTPUT_BATCH_ENTRIES = 2**19
+"""Constraint-Jacobian entries (4 MB) of one batch of output states in :func:`_outputs`."""
 
 
 def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
@@ -216,22 +222,26 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
             msg = solver.step()
             if solver.status == "failed":
                 raise RuntimeError(msg or "step failed")
-            if not np.all(np.isfinite(solver.y)):
+            y = solver.y
+            if not np.all(np.isfinite(y)):
                 raise RuntimeError("state became non-finite")
             steps += 1
             step_times.append(solver.t)
             violation = getattr(solver, "violation", None)
             if violation is None:
-                violation = eq.violations(solver.y[: 7 * n].reshape(n, 7), solver.y[7 * n:].reshape(n, 6), solver.t)
+                violation = eq.violations(y[: 7 * n].reshape(n, 7), y[7 * n:].reshape(n, 6), solver.t)
             max_pos, max_vel = max(max_pos, violation[0]), max(max_vel, violation[1])
-            if k_next < n_out and t_out[k_next] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
-                dense = solver.dense_output()
-                while k_next < n_out and t_out[k_next] <= solver.t + 1e-12 * max(1.0, abs(solver.t)):
-                    tk = min(t_out[k_next], solver.t)
-                    rows.append(dense(tk) if tk < solver.t else solver.y.copy())
-                    k_next += 1
+            k_end = int(np.searchsorted(t_out, solver.t + 1e-12 * max(1.0, abs(solver.t)), side="right"))
+            if k_end > k_next:
+                tk = t_out[k_next:k_end]
+                inner = tk[tk < solver.t]                    # the others are the step's end
+                if inner.size:
+                    ys = solver.dense_output()(inner)
+                    rows.extend(ys.T if method in _SCIPY else ys)
+                rows.extend(y.copy() for _ in range(tk.size - inner.size))
+                k_next = k_end
             bar.update(solver.t - last_t)
-            last_t, last_y = solver.t, solver.y.copy()
+            last_t, last_y = solver.t, y.copy()
     except (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError) as exc:
         success = False
         message = f"integrator failed at t = {last_t:.9g} s: {exc}"

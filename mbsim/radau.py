@@ -26,7 +26,7 @@ import numpy as np
 
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import radau_newton_update
-from mbsim.step_frames import compose, to_body
+from mbsim.step_frames import local, polynomial_bodies, stage_bodies, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
@@ -50,8 +50,15 @@ T, TI, GAMMA, ALPHA_BETA = _transformation()
 """``A⁻¹ T = T Λ``: with ``T = [v_γ, Re v, Im v]`` for ``A⁻¹ v = (α + iβ) v``, ``Λ`` has the
 block ``[[α, β], [−β, α]]``, so the complex system uses ``μ = (α − iβ)/h``."""
 _VANDER_INV = np.linalg.inv(np.column_stack([C, C**2, C**3]))
+_E_ROW = E[None, :]
 FROZEN_KAPPA = 1e-4
 """Newton stopping constant on a frozen step sequence (κ = 0.05 with error control)."""
+
+
+def _combine(m, w):
+    """``Σ_j m_ij W_j`` for the stage arrays ``W`` (3, n, 12) and a matrix ``m`` (k, 3): one
+    matrix product (what ``np.tensordot(m, w, axes=1)`` computes, without its set-up)."""
+    return np.dot(m, w.reshape(3, -1)).reshape((m.shape[0],) + w.shape[1:])
 
 
 class RadauStepper(LocalStepper):
@@ -84,7 +91,8 @@ class RadauStepper(LocalStepper):
         self._lu_h = h
 
     def _norm(self, w, scale):
-        return float(np.sqrt(np.mean((w / scale) ** 2)))
+        r = w / scale
+        return float(np.sqrt(np.sum(r * r) / r.size))
 
     def _scale(self):
         sx, su = self._scales()
@@ -94,26 +102,27 @@ class RadauStepper(LocalStepper):
         """Initial stage increments from the previous collocation polynomial (else zero)."""
         if self._poly is None:
             return np.zeros((3, self.n, 12))
-        t_prev, h_prev, q_prev, v_prev, coeff = self._poly
-        x, v = self._local(self._poly_state(t_prev, h_prev, q_prev, v_prev, coeff, self.t + C * h))
-        return np.concatenate([x, v - self.v], axis=-1)
+        q, u = self._poly_bodies(*self._poly, self.t + C * h)
+        return np.concatenate([local(self.q, q), to_global(q, u) - self.v], axis=-1)
 
     @staticmethod
-    def _poly_state(t0, h, q0, v0, coeff, t):
-        """Flat state ``y`` (body-frame velocities) on the collocation polynomial at ``t`` (a
-        scalar, or an array of times: then one state per time)."""
-        s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
-        w = s * coeff[0] + s * s * coeff[1] + s**3 * coeff[2]
-        q = compose(q0, w[..., :6])
-        u = to_body(q, v0 + w[..., 6:])
-        return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
+    def _poly_bodies(t0, h, q0, v0, coeff, t):
+        """Positions (..., n, 7) and body-frame velocities (..., n, 6) on the collocation
+        polynomial at ``t`` (a scalar, or an array of times: then one state per time)."""
+        return polynomial_bodies(q0, v0, coeff, (np.asarray(t) - t0) / h)
+
+    def _stage_acc(self, w, times):
+        """Global accelerations (3, n, 6) at the stages ``Z_0 + W_i`` (one batch of three)."""
+        q, u = stage_bodies(self.q, self.v, w)
+        self.nfev += 3
+        return to_global(q, self.eq.accelerations(q, u, times)[0])
 
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations.
         The model is evaluated at the three stages in one batch; the rest of an iteration is one
         compiled pass (:func:`mbsim.kernels.newton.radau_newton_update`)."""
         w = np.ascontiguousarray(self._prediction(h))
-        z = np.tensordot(TI, w, axes=1)
+        z = _combine(TI, w)
         mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
         (lu_r, piv_r), kx, b_r = self._lu
         (lu_c, piv_c), _, b_c = self._lu_c
@@ -121,7 +130,7 @@ class RadauStepper(LocalStepper):
         prev = None
         eta = max(self._eta, 1e-3) ** 0.8
         for it in range(self.newton_max):
-            acc = self._acc(self._positions(w[..., :6]), self.v + w[..., 6:], times)
+            acc = self._stage_acc(w, times)
             norm = radau_newton_update(acc, self.v, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
                                        piv_c, b_c, kx, T, TI, scale)
             if not np.isfinite(norm):
@@ -159,7 +168,7 @@ class RadauStepper(LocalStepper):
             if self._schedule is not None:
                 return self._advance(h, w, iters)
             f0 = np.concatenate([self.v, self.a0], axis=1)
-            ze = np.tensordot(E, w, axes=1) / h
+            ze = _combine(_E_ROW, w)[0] / h
             mu_r = GAMMA / h
             rhs = f0 + ze
             ex, eu = self._reduced_solve(mu_r, self._lu, rhs[:, :6], rhs[:, 6:])
@@ -191,7 +200,7 @@ class RadauStepper(LocalStepper):
     def _advance(self, h, w, iters):
         """Accept the step of size ``h`` with stage increments ``w``; on a frozen sequence, aim
         the next step at the next schedule time."""
-        coeff = np.tensordot(_VANDER_INV, w, axes=1)
+        coeff = _combine(_VANDER_INV, w)
         t0, q0, v0 = self.t, self.q, self.v
         self.t = t0 + h
         if self._schedule is not None:
@@ -199,7 +208,7 @@ class RadauStepper(LocalStepper):
                 self.t = self._schedule[self._next]          # exactly on the schedule
                 self._next = min(self._next + 1, len(self._schedule) - 1)
             self.h = self._schedule[self._next] - self.t
-        self._accept(w[2, :, :6], self.v + w[2, :, 6:])
+        self._accept(*stage_bodies(self.q, self.v, w[2]))
         if iters >= self.refresh_after:     # slow contraction: a fresh Jacobian for the next step
             self._jacobian()
         self._poly = (t0, h, q0, v0, coeff)
@@ -208,6 +217,11 @@ class RadauStepper(LocalStepper):
         return None
 
     def dense_output(self):
-        """The collocation polynomial of the last step, ``t → y``."""
-        t0, h, q0, v0, coeff = self._poly
-        return lambda t: self._poly_state(t0, h, q0, v0, coeff, t)
+        """The collocation polynomial of the last step, ``t → y`` (flat states, body-frame
+        velocities; for an array of k times, (k, 13 n))."""
+        poly = self._poly
+
+        def dense(t):
+            q, u = self._poly_bodies(*poly, t)
+            return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
+        return dense

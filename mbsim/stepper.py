@@ -38,12 +38,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+from scipy.linalg import lapack
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import reduced_solve, velocity_matrix
-from mbsim.step_frames import compose, local, to_body, to_global
+from mbsim.step_frames import compose, displace, local, to_body, to_global
 
 
 @dataclass(frozen=True)
@@ -93,6 +93,18 @@ def dexp_inv(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
     return w - 0.5 * tw + c[..., None] * rotations.cross(theta, tw)
 
 
+def _coloring(colors):
+    """Index arrays of the coloured differences of :meth:`LocalStepper._jacobian`, from
+    :attr:`mbsim.dynamics.Equations.colors`: the number of colours; each perturbed body with its
+    colour; and each Jacobian block (row body, column body) that a colour fills, with the colour
+    of its column body."""
+    member = np.concatenate([m for m, _ in colors])
+    member_color = np.concatenate([np.full(len(m), c) for c, (m, _) in enumerate(colors)])
+    blocks = [(r, b, c) for c, (members, rows) in enumerate(colors) for b in members for r in rows[b]]
+    row, col, col_color = (np.array(x, dtype=np.int64) for x in zip(*blocks))
+    return len(colors), member, member_color, row, col, col_color
+
+
 class LocalStepper:
     """Shared machinery of the one-step methods in local coordinates, with the interface of
     ``scipy.integrate.OdeSolver`` (``step``, ``t``, ``y``, ``status``, ``dense_output``,
@@ -122,6 +134,7 @@ class LocalStepper:
         self._lu_h = None
         self._jac_current = False
         self._eta = 1.0
+        self._coloring = _coloring(eq.colors)
         self.a0, self.violation = self._acc_checked()
         self.h = self._initial_step() if first_step is None else float(first_step)
         self._dense = None
@@ -155,7 +168,9 @@ class LocalStepper:
         matrix = np.empty((6 * n, 6 * n), dtype=dtype)
         velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(self.v[:, 3:]), b, matrix)
         self.nlu += 1
-        return scipy.linalg.lu_factor(matrix, overwrite_a=True, check_finite=False), kx, b
+        getrf = lapack.zgetrf if dtype.kind == "c" else lapack.dgetrf
+        lu, piv, _ = getrf(matrix, overwrite_a=True)    # a zero pivot: non-finite Newton updates
+        return (lu, piv), kx, b
 
     # -- model evaluations ---------------------------------------------------------------------
     @property
@@ -196,25 +211,20 @@ class LocalStepper:
         colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies' dof k together
         (12 states per colour); all colours go through the model as one batch."""
         n, t = self.n, self.t
-        colors = self.eq.colors
-        nc = len(colors)
+        nc, member, member_color, row, col, col_color = self._coloring
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
         step_v = 1e-7 * (1.0 + np.abs(self.v))
+        k = np.arange(6)
         dx = np.zeros((nc, 6, n, 6))
         dv = np.repeat(np.repeat(self.v[None, None], nc, axis=0), 6, axis=1)
-        for c, (members, _) in enumerate(colors):
-            for k in range(6):
-                dx[c, k, members, k] = step_x[members, k]
-                dv[c, k, members, k] += step_v[members, k]
+        dx[member_color[:, None], k, member[:, None], k] = step_x[member]
+        dv[member_color[:, None], k, member[:, None], k] += step_v[member]
         q = np.concatenate([self._positions(dx.reshape(-1, n, 6)), np.repeat(self.q[None], 6 * nc, axis=0)])
         v = np.concatenate([np.repeat(self.v[None], 6 * nc, axis=0), dv.reshape(-1, n, 6)])
         diff = (self._acc(q, v, t) - self.a0).reshape(2, nc, 6, n, 6)
         jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
-        for c, (members, rows) in enumerate(colors):
-            for b in members:
-                r = rows[b]
-                jac[r, :, 0, b, :] = np.moveaxis(diff[0, c][:, r], 0, -1) / step_x[b]
-                jac[r, :, 1, b, :] = np.moveaxis(diff[1, c][:, r], 0, -1) / step_v[b]
+        jac[row, :, 0, col, :] = np.swapaxes(diff[0][col_color, :, row, :], 1, 2) / step_x[col][:, None]
+        jac[row, :, 1, col, :] = np.swapaxes(diff[1][col_color, :, row, :], 1, 2) / step_v[col][:, None]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
         self._jac = (np.ascontiguousarray(jac[:, : 6 * n]), np.ascontiguousarray(jac[:, 6 * n:]))
@@ -227,11 +237,10 @@ class LocalStepper:
         sx[:, 3:] = self.atol + self.rtol
         return sx, self.atol + self.rtol * np.abs(self.v)
 
-    def _accept(self, x1, v1):
-        """Move to the step end ``q_n ⊕ X_1`` with velocities ``V_1``, projected onto the
-        constraints; refresh the accelerations there."""
-        q1 = self._positions(x1)
-        q, u = self._project(q1, to_body(q1, v1), self.t)
+    def _accept(self, q1, u1):
+        """Move to the step end: positions ``q_1`` (n, 7) and body-frame velocities ``u_1``
+        (n, 6), projected onto the constraints; refresh the accelerations there."""
+        q, u = self._project(q1, u1, self.t)
         self.q, self.v = q, to_global(q, u)
         self.a0, self.violation = self._acc_checked()
         self._jac_current = False
@@ -241,10 +250,7 @@ class LocalStepper:
         least-kinetic-energy velocity correction (body-frame ``u``;
         :meth:`mbsim.dynamics.Equations.projection`)."""
         dx, u = self.eq.projection(q, u, t)
-        qp = q.copy()
-        qp[:, :3] += dx[:, :3]
-        qp[:, 3:] = rotations.rotate_body(q[:, 3:], dx[:, 3:])
-        return qp, u
+        return displace(q, dx), u
 
     def _trial_step(self) -> tuple[float, str | None]:
         """The next trial step ``h`` (s) with its iteration matrix factorised, or a failure
@@ -361,7 +367,8 @@ class ImplicitStepper(LocalStepper):
         x1, v1, fx1, fv1 = stages[-1]
         t0, q0, v0, a0 = self.t, self.q, self.v, self.a0
         self.t = t0 + h
-        self._accept(x1, v1)
+        q1 = self._positions(x1)
+        self._accept(q1, to_body(q1, v1))
         self._dense = (t0, h, q0, x1, v0, v1, v0, a0, fx1, fv1)
         ratio = min(5.0, factor)
         if not 1.0 <= ratio <= 1.3:
@@ -372,13 +379,14 @@ class ImplicitStepper(LocalStepper):
 
     def _dense_at(self, t):
         t0, h, q0, x1, v0, v1, fx0, a0, fx1, fv1 = self._dense
-        s = (t - t0) / h
+        s = np.reshape((np.asarray(t) - t0) / h, np.shape(t) + (1, 1))
         q = compose(q0, _hermite(s, h, 0.0, fx0, x1, fx1))
-        v = _hermite(s, h, v0, a0, v1, fv1)
-        return np.concatenate([q.ravel(), to_body(q, v).ravel()])
+        u = to_body(q, _hermite(s, h, v0, a0, v1, fv1))
+        return np.concatenate([q.reshape(q.shape[:-2] + (-1,)), u.reshape(u.shape[:-2] + (-1,))], axis=-1)
 
     def dense_output(self):
-        """Cubic Hermite interpolant over the last step, ``t → y`` (local coordinates)."""
+        """Cubic Hermite interpolant over the last step, ``t → y`` (local coordinates; for an
+        array of k times, (k, 13 n))."""
         return self._dense_at
 
 
