@@ -23,6 +23,7 @@ from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Og
 from fecharac.mesh import MeshSpec, build_mesh
 from fecharac.mixed import MixedHex
 from fecharac.newton import NewtonOptions
+from bushing_files import coarse_bushing
 
 LAWS = {
     "mooney-rivlin": NearlyIncompressible(MooneyRivlin(0.4e6, 0.1e6), Volumetric((2.0e-9,))),
@@ -229,26 +230,7 @@ def test_torsional_stiffness_dimension_derivatives_of_a_neo_hookean_annulus():
     assert np.all(errors[2] < [0.001, 0.015, 0.002]), errors
 
 
-COARSE = """\
-name = "coarse"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.050
-[mesh]
-radial = 2
-circumferential = 10
-axial = 2
-[material]
-model = "mooney-rivlin"
-C10 = 0.5e6
-C01 = 0.125e6
-D1 = 2.0e-9
-[cases]
-radial = { max = 0.003, steps = 2 }
-torsional = { max = 0.1745, steps = 2 }
-"""
+COARSE = coarse_bushing(axial_elements=2, steps=2, cases=("radial", "torsional"))
 
 
 @pytest.fixture

@@ -14,29 +14,9 @@ from fecharac.cli import main
 from fecharac.mesh import MeshError
 from fecharac.loadcases import MOTIONS, LoadCase
 from bushride.table import read_table
+from bushing_files import coarse_bushing
 
-COARSE = """\
-name = "coarse"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.050
-[mesh]
-radial = 2
-circumferential = 10
-axial = 3
-[material]
-model = "mooney-rivlin"
-C10 = 0.5e6
-C01 = 0.125e6
-D1 = 2.0e-9
-[cases]
-radial = { max = 0.003, steps = 3 }
-axial = { max = 0.003, steps = 3 }
-torsional = { max = 0.1745, steps = 3 }
-conical = { max = 0.0873, steps = 3 }
-"""
+COARSE = coarse_bushing()
 
 
 @pytest.fixture

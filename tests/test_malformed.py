@@ -15,27 +15,9 @@ import pytest
 from bushride.cli import run
 from bushride.table import TableError, read_table
 from fecharac.cli import main
+from bushing_files import coarse_bushing
 
-CYLINDRICAL = """\
-name = "corpus"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.050
-[mesh]
-radial = 2
-circumferential = 10
-axial = 3
-[material]
-model = "mooney-rivlin"
-C10 = 0.5e6
-C01 = 0.125e6
-D1 = 2.0e-9
-[cases]
-radial = { max = 0.003, steps = 3 }
-torsional = { max = 0.1745, steps = 3 }
-"""
+CYLINDRICAL = coarse_bushing("corpus", cases=("radial", "torsional"))
 
 SPHERICAL = """\
 name = "ball"

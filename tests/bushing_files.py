@@ -1,0 +1,27 @@
+"""Small bushing files for the fecharac tests: the shipped layout on a coarse mesh."""
+
+
+def coarse_bushing(name: str = "coarse", *, axial_elements: int = 3, steps: int = 3,
+                   cases: tuple[str, ...] = ("radial", "axial", "torsional", "conical")) -> str:
+    """A cylindrical Mooney–Rivlin bushing file (SI units) of 2 × 10 × ``axial_elements``
+    hexahedra with the given load cases in ``steps`` increments each."""
+    maxima = {"radial": 0.003, "axial": 0.003, "torsional": 0.1745, "conical": 0.0873}
+    lines = "".join(f"{case} = {{ max = {maxima[case]}, steps = {steps} }}\n" for case in cases)
+    return f"""\
+name = "{name}"
+[geometry]
+kind = "cylindrical"
+inner_radius = 0.012
+outer_radius = 0.030
+length = 0.050
+[mesh]
+radial = 2
+circumferential = 10
+axial = {axial_elements}
+[material]
+model = "mooney-rivlin"
+C10 = 0.5e6
+C01 = 0.125e6
+D1 = 2.0e-9
+[cases]
+{lines}"""
