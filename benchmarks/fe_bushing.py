@@ -3,6 +3,11 @@
 Usage::
 
     .venv/bin/python benchmarks/fe_bushing.py [--bushing data/bushings/rb1.toml]
+        [--mesh RADIAL CIRCUMFERENTIAL AXIAL] [--cases radial ...]
+
+``--mesh`` replaces the element counts (e.g. ``9 39 13``: 4563 hexahedra; ``12 50 17``:
+10 200), ``--cases`` keeps only the named cases. The solver line names the sparse
+factorisation used (:mod:`fecharac.linsolve`).
 
 Without ``--bushing`` the bushing is the issue §6 example (a = 12 mm, b = 30 mm, L = 50 mm,
 Mooney–Rivlin C10 = 0.5 MPa, C01 = 0.125 MPa, D1 = 2e-9 1/Pa) on the default 6 × 26 × 9 mesh,
@@ -22,6 +27,9 @@ import time
 
 import numpy as np
 
+from dataclasses import replace
+
+from fecharac import linsolve
 from fecharac.config import CaseSpec, load_bushing, material_from_config, mesh_bushing
 from fecharac.geometry import CylindricalGeometry
 from fecharac.loadcases import MOTIONS, BondedBushing, LoadCase, run_case
@@ -44,21 +52,32 @@ def example_bushing(spec: MeshSpec = MeshSpec(6, 26, 9)) -> BondedBushing:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bushing", help="a bushing TOML instead of the issue example")
+    parser.add_argument("--mesh", type=int, nargs=3, metavar=("RADIAL", "CIRC", "AXIAL"),
+                        help="element counts instead of the bushing's [mesh] (cylindrical)")
+    parser.add_argument("--cases", nargs="+", choices=[c.value for c in LoadCase],
+                        help="run only these cases")
     args = parser.parse_args(argv)
     load_before = os.getloadavg()
     if args.bushing:
         spec = load_bushing(args.bushing)
+        if args.mesh:
+            spec = replace(spec, mesh=MeshSpec(*args.mesh))
         t0 = time.perf_counter()
         bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
         cases, options, name = spec.cases, spec.solver, spec.name
     else:
         t0 = time.perf_counter()
-        bushing = example_bushing()
+        bushing = example_bushing(MeshSpec(*args.mesh) if args.mesh else MeshSpec(6, 26, 9))
         cases, options, name = EXAMPLE_CASES, NewtonOptions(), "issue §6 example"
+    if args.cases:
+        cases = [c for c in cases if c.case.value in args.cases]
     t_build = time.perf_counter() - t0
     mesh = bushing.mesh
     print(f"{name}: {mesh.n_elements} hexahedra, {bushing.model.n_dofs} dofs "
-          f"({bushing.assembler.free.size} free); setup {t_build:.2f} s")
+          f"({bushing.assembler.free.size} free); setup {t_build:.2f} s; factorisation: "
+          f"{linsolve.backend()}")
+    kff, _ = bushing.assembler.matrices(bushing.model.stiffness(np.zeros((mesh.mesh.p.shape[1], 3))))
+    print(f"initial tangent: {kff.nnz} entries, its factors {linsolve.factor_entries(kff)}")
     print(f"{'case':<10} {'wall s':>7} {'incr':>5} {'newton':>6} {'resid':>6} {'asm':>5} "
           f"{'s/res':>7} {'s/asm':>7} {'s/fact':>7} {'s/iter':>7}  first-increment stiffness")
     total, cpu0 = 0.0, time.process_time()

@@ -53,9 +53,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from fecharac.geometry_parameters import GeometryParameter
+from fecharac.linsolve import factorise
 from fecharac.material_parameters import MaterialParameter
 
 if TYPE_CHECKING:
@@ -139,8 +139,7 @@ class ReactionDerivatives:
                 self.sweeps.append(sweep)
                 return x
         self.sweeps.append(-1)
-        return spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                         options={"SymmetricMode": True}).solve(b)
+        return factorise(kff)(b)
 
 
 def _element_product(element_matrices: np.ndarray, dofs: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -18,9 +18,8 @@ Increment ``λ_n → λ_{n+1}``:
    ``‖r_f‖₂ ≤ max(rtol ‖r_p‖₂, atol)`` (``r_p`` the reactions, N); else assemble the
    consistent tangent, factorise ``K_ff`` and solve ``K_ff Δu_f = −r_f``.
 
-``K_ff`` is factorised by SuperLU (``scipy.sparse.linalg.splu``) in its symmetric mode
-(diagonal pivots, minimum-degree ordering of ``K + Kᵀ``): that measured fastest of SciPy's
-options on these matrices (see benchmarks/fe_bushing.py).
+``K_ff`` is factorised by :func:`fecharac.linsolve.factorise` (MKL PARDISO where installed,
+else SuperLU).
 
 Cut-back: an increment that does not converge in ``max_iterations`` corrections, meets an
 inverted element or a non-finite residual, or whose tangent cannot be factorised, restarts from
@@ -37,9 +36,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as spla
-
 from fecharac.assembly import PartitionedAssembler
+from fecharac.linsolve import SingularTangent, factorise
 from fecharac.mixed import InvertedElementError, MixedHex
 
 
@@ -235,14 +233,12 @@ def _tangent(model, assembler, u, counters):
 def _factorise(kff, counters, residual_norm):
     t0 = time.perf_counter()
     try:
-        lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-    except RuntimeError as exc:            # singular factor
+        return factorise(kff)
+    except SingularTangent as exc:
         raise _IncrementFailed(f"tangent not factorisable ({exc})", residual_norm) from None
     finally:
         counters.n_solves += 1
         counters.t_solve += time.perf_counter() - t0
-    return lu.solve
 
 
 def _increment(model, assembler, state: _Converged, up_old, up_new, options, counters):
