@@ -1,7 +1,7 @@
 r"""Sparse direct factorisation of the condensed free–free tangent ``K_ff``.
 
 ``K_ff`` of the condensed mixed u–p–J̄ formulation is symmetric (‖K − Kᵀ‖/‖K‖ ~ 1e-16,
-measured) and, away from instabilities, positive definite. :func:`factorise` returns
+measured) and, away from instabilities, positive definite. :class:`Factoriser` returns
 ``b ↦ K_ff⁻¹ b``:
 
 * with ``pypardiso`` installed (MKL PARDISO, a dependency on x86-64): a symmetric-indefinite
@@ -15,7 +15,8 @@ measured) and, away from instabilities, positive definite. :func:`factorise` ret
   hexahedra).
 
 A factor that cannot be computed, or (PARDISO) has pivots below 1e-8 ‖K_ff‖, raises
-:class:`SingularTangent`.
+:class:`SingularTangent`. PARDISO is called through pypardiso's solver object with explicit
+phases (analysis 11 once per pattern, numerical factorisation 22, solve 33).
 """
 
 from __future__ import annotations
@@ -38,55 +39,97 @@ class SingularTangent(RuntimeError):
 
 
 def backend() -> str:
-    """Name of the factorisation :func:`factorise` tries first."""
+    """Name of the factorisation :class:`Factoriser` tries first."""
     if pypardiso is None:
         return "SuperLU (scipy.sparse.linalg.splu, symmetric mode)"
     return "MKL PARDISO LDLᵀ (pypardiso), SuperLU as fallback"
 
 
-def factor_entries(kff: sp.csc_matrix) -> int:
-    """Stored entries of the factors :func:`factorise` computes for ``K_ff`` (one extra
-    factorisation; for benchmarks): PARDISO's ``L`` of LDLᵀ, or SuperLU's ``L + U``."""
-    if pypardiso is not None:
-        solver = pypardiso.PyPardisoSolver(mtype=-2)
-        solver.factorize(sp.triu(kff, format="csr"))
-        entries = int(solver.get_iparm(18))
-        solver.free_memory(everything=True)
-        return entries
-    lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                   options={"SymmetricMode": True})
-    return lu.L.nnz + lu.U.nnz
+class Factoriser:
+    """Factorise a sequence of tangents ``K_ff`` (n, n) that share one sparsity pattern.
+
+    With PARDISO the pattern's ordering and symbolic analysis are done once (at the first call,
+    or again when the pattern changes) and each call only factorises numerically; the factors
+    of successive calls share one PARDISO handle, so a solve whose factor was replaced by a
+    later call factorises its own matrix again first (after a Newton cut-back, say).
+    """
+
+    def __init__(self):
+        self._handle = None
+
+    def __call__(self, kff: sp.csc_matrix) -> Callable[[np.ndarray], np.ndarray]:
+        """``b ↦ K_ff⁻¹ b``; ``b`` (n,) in the units of forces (N), the result in those of
+        the dofs (m)."""
+        if pypardiso is not None:
+            try:
+                return self._pardiso(sp.triu(kff, format="csr"))
+            except (pypardiso.PyPardisoError, OSError, ImportError, AttributeError):
+                self._handle = None    # MKL missing or failing here: SuperLU below
+        try:
+            lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                           options={"SymmetricMode": True})
+        except RuntimeError as exc:   # exactly singular factor
+            raise SingularTangent(str(exc)) from None
+        return lu.solve
+
+    def _pardiso(self, upper: sp.csr_matrix) -> Callable[[np.ndarray], np.ndarray]:
+        upper.sort_indices()
+        if self._handle is None or not self._handle.analysed_for(upper):
+            self._handle = _PardisoHandle(upper)
+        handle, token = self._handle, object()
+        handle.factorise(upper, token)
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            if handle.owner is not token:
+                handle.factorise(upper, token)
+            return handle.solve(upper, b)
+
+        return solve
+
+
+class _PardisoHandle:
+    """One PARDISO instance: the analysis of a pattern and the factor of one matrix."""
+
+    def __init__(self, upper: sp.csr_matrix):
+        self.solver = pypardiso.PyPardisoSolver(mtype=-2)      # real symmetric indefinite
+        weakref.finalize(self, self.solver.free_memory, True)
+        self.indptr, self.indices = upper.indptr.copy(), upper.indices.copy()
+        self.owner = None
+        self._call(11, upper, np.zeros(upper.shape[0]))
+
+    def analysed_for(self, upper: sp.csr_matrix) -> bool:
+        return (np.array_equal(upper.indptr, self.indptr)
+                and np.array_equal(upper.indices, self.indices))
+
+    def factorise(self, upper: sp.csr_matrix, owner) -> None:
+        self.owner = None
+        self._call(22, upper, np.zeros(upper.shape[0]))
+        perturbed = self.solver.get_iparm(14)   # pivots below 1e-8 ‖K‖ that PARDISO replaced
+        if perturbed:
+            raise SingularTangent(f"{perturbed} (near-)zero pivots")
+        self.owner = owner
+
+    def solve(self, upper: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+        return self._call(33, upper, np.asarray(b, dtype=float))
+
+    def _call(self, phase: int, upper: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+        self.solver.set_phase(phase)
+        return self.solver._call_pardiso(upper, b)
 
 
 def factorise(kff: sp.csc_matrix) -> Callable[[np.ndarray], np.ndarray]:
-    """``b ↦ K_ff⁻¹ b`` for the symmetric ``K_ff`` (n, n); ``b`` (n,) in the units of forces
-    (N), the result in those of the dofs (m)."""
+    """``b ↦ K_ff⁻¹ b`` for one symmetric ``K_ff`` (see :class:`Factoriser`)."""
+    return Factoriser()(kff)
+
+
+def factor_entries(kff: sp.csc_matrix) -> int:
+    """Stored entries of the factors :class:`Factoriser` computes for ``K_ff`` (one extra
+    factorisation; for benchmarks): PARDISO's ``L`` of LDLᵀ, or SuperLU's ``L + U``."""
     if pypardiso is not None:
-        try:
-            return _pardiso(kff)
-        except (pypardiso.PyPardisoError, OSError, ImportError):
-            pass                       # MKL missing or failing here: SuperLU below
-    try:
-        lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-    except RuntimeError as exc:       # exactly singular factor
-        raise SingularTangent(str(exc)) from None
-    return lu.solve
-
-
-def _pardiso(kff: sp.csc_matrix) -> Callable[[np.ndarray], np.ndarray]:
-    """PARDISO's LDLᵀ of ``K_ff``'s upper triangle; its memory is released with the solve."""
-    upper = sp.triu(kff, format="csr")
-    upper.sort_indices()
-    solver = pypardiso.PyPardisoSolver(mtype=-2)
-    solver.factorize(upper)
-    perturbed = solver.get_iparm(14)   # pivots below 1e-8 ‖K‖ that PARDISO replaced
-    if perturbed:
-        solver.free_memory(everything=True)
-        raise SingularTangent(f"{perturbed} (near-)zero pivots")
-
-    def solve(b: np.ndarray) -> np.ndarray:
-        return solver.solve(upper, b)
-
-    weakref.finalize(solve, solver.free_memory, True)
-    return solve
+        upper = sp.triu(kff, format="csr")
+        upper.sort_indices()
+        handle = _PardisoHandle(upper)
+        return int(handle.solver.get_iparm(18))
+    lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                   options={"SymmetricMode": True})
+    return lu.L.nnz + lu.U.nnz

@@ -18,8 +18,8 @@ Increment ``λ_n → λ_{n+1}``:
    ``‖r_f‖₂ ≤ max(rtol ‖r_p‖₂, atol)`` (``r_p`` the reactions, N); else assemble the
    consistent tangent, factorise ``K_ff`` and solve ``K_ff Δu_f = −r_f``.
 
-``K_ff`` is factorised by :func:`fecharac.linsolve.factorise` (MKL PARDISO where installed,
-else SuperLU).
+``K_ff`` is factorised by one :class:`fecharac.linsolve.Factoriser` per path (MKL PARDISO where
+installed, analysing the fixed sparsity pattern once; else SuperLU).
 
 Cut-back: an increment that does not converge in ``max_iterations`` corrections, meets an
 inverted element or a non-finite residual, or whose tangent cannot be factorised, restarts from
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from fecharac.assembly import PartitionedAssembler
-from fecharac.linsolve import SingularTangent, factorise
+from fecharac.linsolve import Factoriser, SingularTangent
 from fecharac.mixed import InvertedElementError, MixedHex
 
 
@@ -164,10 +164,11 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
     if not (isinstance(steps, int) and steps >= 1):
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
     counters = _Counters()
+    factorise = Factoriser()
     u = np.zeros(model.n_dofs)
     r = _residual(model, u, counters)
     kff, kfp = _tangent(model, assembler, u, counters)
-    state = _Converged(u, r, _factorise(kff, counters, 0.0), kfp)
+    state = _Converged(u, r, _factorise(factorise, kff, counters, 0.0), kfp)
     lam, nominal = 0.0, 1.0 / steps
     step, halvings, cutbacks = nominal, 0, 0
     load_factors, iterations, residuals = [0.0], [], []
@@ -182,7 +183,7 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
             target = next_level
         try:
             state_new, history = _increment(model, assembler, state, prescribed(lam),
-                                            prescribed(target), options, counters)
+                                            prescribed(target), options, counters, factorise)
         except _IncrementFailed as fail:
             if halvings >= options.max_cutbacks:
                 message = (f"increment {len(load_factors)} from load factor {lam:.6g} to "
@@ -230,7 +231,7 @@ def _tangent(model, assembler, u, counters):
     return kff, kfp
 
 
-def _factorise(kff, counters, residual_norm):
+def _factorise(factorise, kff, counters, residual_norm):
     t0 = time.perf_counter()
     try:
         return factorise(kff)
@@ -241,7 +242,8 @@ def _factorise(kff, counters, residual_norm):
         counters.t_solve += time.perf_counter() - t0
 
 
-def _increment(model, assembler, state: _Converged, up_old, up_new, options, counters):
+def _increment(model, assembler, state: _Converged, up_old, up_new, options, counters,
+               factorise):
     """One increment from a converged state; return the new one and ``‖r_f‖`` history."""
     free, presc = assembler.free, assembler.prescribed
     u = state.u.copy()
@@ -268,6 +270,6 @@ def _increment(model, assembler, state: _Converged, up_old, up_new, options, cou
         if len(history) > options.max_iterations:
             break
         kff, kfp = _tangent(model, assembler, u, counters)
-        solve = _factorise(kff, counters, norm)
+        solve = _factorise(factorise, kff, counters, norm)
         rhs = -r[free]
     raise _IncrementFailed(f"no convergence in {options.max_iterations} iterations", norm)
