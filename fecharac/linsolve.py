@@ -30,6 +30,7 @@ import scipy.sparse.linalg as spla
 
 try:
     import pypardiso
+    from pypardiso.pardiso_wrapper import PyPardisoError
 except ImportError:                     # not installed, or MKL not loadable here
     pypardiso = None
 
@@ -63,7 +64,7 @@ class Factoriser:
         if pypardiso is not None:
             try:
                 return self._pardiso(sp.triu(kff, format="csr"))
-            except (pypardiso.PyPardisoError, OSError, ImportError, AttributeError):
+            except (PyPardisoError, OSError, ImportError, AttributeError):
                 self._handle = None    # MKL missing or failing here: SuperLU below
         try:
             lu = spla.splu(kff, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
