@@ -3,11 +3,12 @@
 Usage::
 
     .venv/bin/python benchmarks/fe_bushing.py [--bushing data/bushings/rb1.toml]
-        [--mesh RADIAL CIRCUMFERENTIAL AXIAL] [--cases radial ...]
+        [--mesh RADIAL CIRCUMFERENTIAL AXIAL] [--cases radial ...] [--superlu]
 
 ``--mesh`` replaces the element counts (e.g. ``9 39 13``: 4563 hexahedra; ``12 50 17``:
-10 200), ``--cases`` keeps only the named cases. The solver line names the sparse
-factorisation used (:mod:`fecharac.linsolve`).
+10 200), ``--cases`` keeps only the named cases, ``--superlu`` uses SciPy's SuperLU even where
+PARDISO is installed. The header names the sparse factorisation (:mod:`fecharac.linsolve`) and
+the entries of the initial tangent ``K_ff`` and of its factors.
 
 Without ``--bushing`` the bushing is the issue §6 example (a = 12 mm, b = 30 mm, L = 50 mm,
 Mooney–Rivlin C10 = 0.5 MPa, C01 = 0.125 MPa, D1 = 2e-9 1/Pa) on the default 6 × 26 × 9 mesh,
@@ -24,10 +25,9 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
-
-from dataclasses import replace
 
 from fecharac import linsolve
 from fecharac.config import CaseSpec, load_bushing, material_from_config, mesh_bushing
@@ -56,7 +56,11 @@ def main(argv=None) -> int:
                         help="element counts instead of the bushing's [mesh] (cylindrical)")
     parser.add_argument("--cases", nargs="+", choices=[c.value for c in LoadCase],
                         help="run only these cases")
+    parser.add_argument("--superlu", action="store_true",
+                        help="factorise with SuperLU (the fallback) even if PARDISO is installed")
     args = parser.parse_args(argv)
+    if args.superlu:
+        linsolve.pypardiso = None      # what fecharac.linsolve does when pypardiso is absent
     load_before = os.getloadavg()
     if args.bushing:
         spec = load_bushing(args.bushing)
@@ -76,7 +80,8 @@ def main(argv=None) -> int:
     print(f"{name}: {mesh.n_elements} hexahedra, {bushing.model.n_dofs} dofs "
           f"({bushing.assembler.free.size} free); setup {t_build:.2f} s; factorisation: "
           f"{linsolve.backend()}")
-    kff, _ = bushing.assembler.matrices(bushing.model.stiffness(np.zeros((mesh.mesh.p.shape[1], 3))))
+    at_rest = np.zeros((mesh.mesh.p.shape[1], 3))
+    kff, _ = bushing.assembler.matrices(bushing.model.stiffness(at_rest))
     print(f"initial tangent: {kff.nnz} entries, its factors {linsolve.factor_entries(kff)}")
     print(f"{'case':<10} {'wall s':>7} {'incr':>5} {'newton':>6} {'resid':>6} {'asm':>5} "
           f"{'s/res':>7} {'s/asm':>7} {'s/fact':>7} {'s/iter':>7}  first-increment stiffness")

@@ -1,14 +1,18 @@
 r"""Sparse direct factorisation of the condensed free–free tangent ``K_ff``.
 
 ``K_ff`` of the condensed mixed u–p–J̄ formulation is symmetric (‖K − Kᵀ‖/‖K‖ ~ 1e-16,
-measured) and, away from instabilities, positive definite. :class:`Factoriser` returns
-``b ↦ K_ff⁻¹ b``:
+measured) but not always positive definite (PARDISO counted 235 negative pivots of 3900 with
+the sleeve moved and the rubber not yet relaxed), so Cholesky (CHOLMOD) is no option; nor is a
+Krylov solver (conjugate gradients with smoothed-aggregation AMG from pyamg took 988
+iterations at 1404 hexahedra and did not converge in 2000 at 10 200: near-incompressibility).
+:class:`Factoriser` returns ``b ↦ K_ff⁻¹ b``:
 
 * with ``pypardiso`` installed (MKL PARDISO, a dependency on x86-64): a symmetric-indefinite
   LDLᵀ (``mtype = −2``, Bunch–Kaufman pivoting, METIS nested-dissection ordering) of the upper
-  triangle. On the issue §6 bushing its factor holds 0.5, 0.5 and 0.35 times the entries of
-  SuperLU's below, and it factorises 2.7, 4.8 and 15 times faster at 1404, 4563 and 10 200
-  hexahedra (benchmarks/fe_bushing.py);
+  triangle, the ordering and symbolic analysis done once per sparsity pattern. On the issue §6
+  bushing its factor holds 0.50, 0.49 and 0.35 times the entries of SuperLU's below, and a
+  Newton factorisation takes 0.020, 0.084 and 0.32 s against 0.074, 0.70 and 7.4 s at 1404,
+  4563 and 10 200 hexahedra (benchmarks/fe_bushing.py, radial case);
 * otherwise, or if PARDISO fails: SuperLU (``scipy.sparse.linalg.splu``) in its symmetric mode
   (diagonal pivots, minimum-degree ordering of ``K + Kᵀ``), the fastest of SciPy's options on
   these matrices (COLAMD and reverse Cuthill–McKee fill 2.7 and 1.9 times more at 10 200
@@ -21,6 +25,7 @@ phases (analysis 11 once per pattern, numerical factorisation 22, solve 33).
 
 from __future__ import annotations
 
+import os
 import weakref
 from collections.abc import Callable
 
@@ -28,6 +33,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+# Intel OpenMP threads otherwise spin 200 ms after each PARDISO call, burning a core while
+# Python assembles the next tangent (same wall time, twice the CPU time, measured)
+os.environ.setdefault("KMP_BLOCKTIME", "0")
 try:
     import pypardiso
     from pypardiso.pardiso_wrapper import PyPardisoError
