@@ -2,8 +2,8 @@
 
 Checked in every tracked text file (``git ls-files``) except this one:
 
-* no mention of the project's private notes or shared folder (``NOTES.md``, ``shared/reference``,
-  ``../shared``, ``/work/shared``) or of the paper's text file (``paper.txt``);
+* no mention of files outside the repository: the project's private notes, the shared folder
+  beside the repository, or the paper's text file (:data:`FORBIDDEN`);
 * every path that names a ``vehicle-data.md``, every ``docs/<name>.md`` path and every relative
   Markdown link to a ``.md`` file resolves to a tracked file, from the repository root or from the
   citing file's folder;
@@ -21,7 +21,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SELF = PurePosixPath(Path(__file__).resolve().relative_to(ROOT).as_posix())
-FORBIDDEN = ("NOTES.md", "shared/reference", "../shared", "/work/shared", "paper.txt")
+FORBIDDEN = tuple("".join(parts) for parts in (
+    ("NOTES", ".md"), ("shared", "/reference"), ("..", "/shared"), ("/work", "/shared"),
+    ("paper", ".txt")))
+"""Names of files outside the repository, spelled in pieces so that this file cites none of them."""
 ALIASES = {"VD": "docs/vehicle-data.md"}
 
 _LABEL = r"§\s?([A-Z]?\d+(?:\.\d+)*|[A-Z](?![\w-]))"
