@@ -135,9 +135,7 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None)
         try:
             curve = read_curve_csv(path, case)
         except ValueError as exc:
-            message = str(exc)
-            raise FitError(message if message.startswith(str(path)) else f"{path}: {message}") \
-                from None
+            raise _file_error(path, exc) from None
         laws[case], errors[case] = fit_curve(curve)
         curves[case] = {"file": path.name, "sha256": index.cases[case].csv.sha256,
                         "points": int(curve.abscissa.size)}
@@ -154,14 +152,18 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None)
                           derivatives=derivatives)
 
 
+def _file_error(path: Path, exc: ValueError) -> FitError:
+    """A reader's error as a :class:`FitError` whose message starts with the file's path."""
+    message = str(exc)
+    return FitError(message if message.startswith(str(path)) else f"{path}: {message}")
+
+
 def _knot_derivatives(path: Path, curve: Curve, case: str) -> dict[str, KnotDerivative]:
     """The derivatives file of ``case`` as knot derivatives of its law (same abscissa)."""
     try:
         found = read_derivatives_csv(path, case)
     except ValueError as exc:
-        message = str(exc)
-        raise FitError(message if message.startswith(str(path)) else f"{path}: {message}") \
-            from None
+        raise _file_error(path, exc) from None
     if not np.array_equal(found.abscissa, curve.abscissa):
         raise FitError(f"{path}: its abscissa is not that of the curve {case}.csv")
     return {name: KnotDerivative(unit, found.column(name))
