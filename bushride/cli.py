@@ -134,6 +134,23 @@ def run(prog: str, body: Callable[[], int], errors: tuple[type[BaseException], .
         return EXIT_INPUT
 
 
+def exit_process(status: int) -> None:
+    """End a command-line process with ``status`` without the interpreter's teardown.
+
+    Tearing down the interpreter after a command (finalising every module of numpy, numba,
+    scipy and matplotlib, and collecting their objects) takes about 0.1 s that the user waits
+    for and that does nothing: every result has been written atomically and closed by then, and
+    the commands start no processes or threads that outlive them. Standard output and error are
+    flushed first (a closed pipe is not an error here); atexit handlers do not run.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(status)
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc)
     return text.splitlines()[0] if text else type(exc).__name__

@@ -1,5 +1,6 @@
 """``python -m fecharac``: see :mod:`fecharac.cli`."""
 
+from bushride.cli import exit_process
 from fecharac.cli import main
 
-raise SystemExit(main())
+exit_process(main())

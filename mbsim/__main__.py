@@ -1,7 +1,6 @@
 """``python -m mbsim``: see :mod:`mbsim.cli`."""
 
-import sys
-
+from bushride.cli import exit_process
 from mbsim.cli import main
 
-sys.exit(main())
+exit_process(main())
