@@ -26,7 +26,7 @@ from mbsim import rotations
 from mbsim.joints.types import JointTable
 from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
 from mbsim.model import Model
-from mbsim.state import Kinematics, State, kinematics
+from mbsim.state import Kinematics, State, displaced, kinematics
 
 BAUMGARTE = 10.0
 """Default Baumgarte coefficients α = β (1/s)."""
@@ -227,6 +227,41 @@ class Equations:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")
         return out[0].reshape(self.n, 6), out[1].reshape(self.n, 6)
+
+    def projection_derivative(self, q, u, t, dx, du):
+        """First-order changes of :meth:`projection`'s corrected state for changes ``dx``
+        (k, n, 6) = ``(δr, δπ')`` (rotation in body axes) of the positions ``q`` (n, 7) and ``du``
+        (k, n, 6) of the body-frame velocities ``u`` (n, 6), at a state on the constraints: the
+        mass-orthogonal projections onto the linearised constraints
+
+            dx − M⁻¹ Φ_qᵀ S⁻¹ Φ_q dx,      du − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q du + ∂(Φ_q u − ν)/∂q · dx),
+
+        (terms proportional to the constraint violation dropped); the directional derivative
+        ``∂(Φ_q u − ν)/∂q · dx`` is a difference quotient (relative step 1e-7). One batched
+        Schur-complement solve for all 2k columns."""
+        k = dx.shape[0]
+        if self.nc == 0 or k == 0:
+            return dx, du
+        m = 6 * self.n
+        size = np.max(np.abs(dx).reshape(k, -1), axis=1)
+        sigma = 1e-7 / np.where(size > 0, size, 1.0)
+        moved = displaced(np.broadcast_to(q, (k,) + q.shape), sigma[:, None, None] * dx)
+        ub = np.broadcast_to(u, (k + 1,) + u.shape)
+        c = self.constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
+        residual = np.einsum("kij,j->ki", c.jac, u.ravel()) - c.nu
+        rate = (residual[1:] - residual[:1]) / sigma[:, None]
+        jac = np.ascontiguousarray(np.broadcast_to(c.jac[:1], (2 * k, self.nc, m)))
+        a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])
+        gamma = np.concatenate([np.zeros((k, self.nc)), -rate])
+        zeros = np.zeros((2 * k, self.nc))
+        out = np.empty((2 * k, m))
+        ok = _schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2 * k, m)), self._row_cols,
+                          *self._order, self._inv_mass, self._inv_inertia, 0.0, 0.0, out,
+                          np.empty((2 * k, self.nc)), np.zeros(2))
+        if not ok:
+            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                      "configuration of the joints)")
+        return out[:k].reshape(dx.shape), out[k:].reshape(du.shape)
 
     # -- diagnostics ------------------------------------------------------------------------------
     def violations(self, q, u, t) -> tuple[float, float]:

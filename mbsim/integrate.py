@@ -25,6 +25,7 @@ import time as _time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -36,6 +37,9 @@ from mbsim.state import State
 from mbsim.radau import RadauStepper
 from mbsim.stepper import ImplicitStepper
 from mbsim.threads import blas_single_thread
+
+if TYPE_CHECKING:
+    from mbsim.sensitivity import ParameterRates, Sensitivities
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-8
@@ -95,6 +99,9 @@ class SimulationResult:
     """End times of the accepted steps (s): a ``schedule`` that replays this run's steps."""
     column_names: tuple[str, ...] = field(repr=False, default=())
     """Names of the result columns (:func:`mbsim.results.result_columns` of the model)."""
+    sensitivities: "Sensitivities | None" = field(repr=False, default=None)
+    """``∂(column)/∂ln p`` of the columns for the parameters of ``simulate(sensitivity=…)``
+    (:class:`mbsim.sensitivity.Sensitivities`), else None."""
 
     @functools.cached_property
     def table(self) -> np.ndarray:
@@ -142,7 +149,7 @@ def _outputs(model, eq, times, ys):
     accelerations and reports are evaluated in batches of 32 to 256 states, as many as keep the
     batch's constraint Jacobians (nc × 6n each) within :data:`OUTPUT_BATCH_ENTRIES`."""
     n = model.n_bodies
-    chunk = int(np.clip(OUTPUT_BATCH_ENTRIES // max(1, eq.nc * 6 * n), 32, 256))
+    chunk = _batch_states(eq)
     y = np.array(ys).reshape(len(ys), -1)
     q = y[:, : 7 * n].reshape(-1, n, 7).copy()
     q[:, :, 3:] = rotations.normalize(q[:, :, 3:])
@@ -164,20 +171,34 @@ OUTPUT_BATCH_ENTRIES = 2**19
 """Constraint-Jacobian entries (4 MB) of one batch of output states in :func:`_outputs`."""
 
 
+def _batch_states(eq) -> int:
+    """States per batch of output evaluations: 32 to 256, as many as keep the batch's
+    constraint Jacobians within :data:`OUTPUT_BATCH_ENTRIES`."""
+    return int(np.clip(OUTPUT_BATCH_ENTRIES // max(1, eq.nc * 6 * eq.n), 32, 256))
+
+
 def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
              atol: float = DEFAULT_ATOL, method: Method | str = Method.RADAU5,
              state: State | None = None, max_step: float | None = None,
-             schedule: np.ndarray | None = None, progress: bool = False) -> SimulationResult:
+             schedule: np.ndarray | None = None, progress: bool = False,
+             sensitivity: "ParameterRates | None" = None,
+             initial_sensitivity: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
     """Integrate from ``state`` (default: the model's initial state at t = 0) to ``t_end``.
 
     Outputs at ``t0, t0 + output_step, ...`` up to ``t_end`` (s) from the solvers' dense output.
     ``rtol``/``atol`` are the local error tolerances (atol in SI units of each state component).
     ``schedule``: step end times (s) to replay without error control (radau5 only; e.g. the
     ``step_times`` of a reference run, for finite-difference sensitivities — :mod:`mbsim.radau`).
+    ``sensitivity``: the parameters' :class:`mbsim.sensitivity.ParameterRates`; the run then
+    also integrates ``∂y/∂ln p`` by direct differentiation (radau5 only; :mod:`mbsim.sensitivity`)
+    from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default zero), and the result
+    carries :attr:`SimulationResult.sensitivities`.
     """
     method = Method(method)
     if schedule is not None and method is not Method.RADAU5:
         raise ValueError(f"a step schedule needs method 'radau5', got {method.value!r}")
+    if sensitivity is not None and method is not Method.RADAU5:
+        raise ValueError(f"sensitivities need method 'radau5', got {method.value!r}")
     eq = equations(model)
     n = model.n_bodies
     if state is None:
@@ -195,16 +216,21 @@ def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DE
             import scipy.integrate
             solver = getattr(scipy.integrate, _SCIPY[method])(eq.rhs, t0, y0, t_end, rtol=rtol,
                                                               atol=atol, max_step=max_step)
+        elif sensitivity is not None:
+            from mbsim.sensitivity import SensitiveRadauStepper
+            xi0, eta0 = (None, None) if initial_sensitivity is None else initial_sensitivity
+            solver = SensitiveRadauStepper(eq, t0, y0, t_end, sensitivity, xi0, eta0, rtol=rtol,
+                                           atol=atol, max_step=max_step, schedule=schedule)
         elif method is Method.RADAU5:
             solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                                   schedule=schedule)
         else:
             solver = ImplicitStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                                      scheme=method.value)
-        return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress)
+        return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity)
 
 
-def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
+def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=None):
     n, n_out = model.n_bodies, t_out.size
     rows = []
     max_pos = max_vel = 0.0
@@ -215,8 +241,11 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     last_t, last_y = t0, y0.copy()
     step_times = []
+    sens_rows = []                     # (ξ, η), each (k, n, 6), per output row
     try:
         rows.append(y0.copy())
+        if sensitivity is not None:
+            sens_rows.append((solver.xi.copy(), solver.eta.copy()))
         k_next = 1
         while solver.status == "running" and k_next < n_out:
             msg = solver.step()
@@ -238,7 +267,13 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
                 if inner.size:
                     ys = solver.dense_output()(inner)
                     rows.extend(ys.T if method in _SCIPY else ys)
+                    if sensitivity is not None:
+                        xi, eta = solver.dense_sensitivity(inner)
+                        sens_rows.extend(zip(np.moveaxis(xi, 1, 0), np.moveaxis(eta, 1, 0)))
                 rows.extend(y.copy() for _ in range(tk.size - inner.size))
+                if sensitivity is not None:
+                    sens_rows.extend((solver.xi.copy(), solver.eta.copy())
+                                     for _ in range(tk.size - inner.size))
                 k_next = k_end
             bar.update(solver.t - last_t)
             last_t, last_y = solver.t, y.copy()
@@ -249,6 +284,14 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
         bar.close()
     times = t_out[: len(rows)]
     q, u, udot, energy, outputs = _outputs(model, eq, times, rows)
+    sens = None
+    if sensitivity is not None:
+        from mbsim.sensitivity import column_sensitivities
+        n_rows = len(rows)
+        xi = np.stack([s[0] for s in sens_rows[:n_rows]], axis=1)
+        eta = np.stack([s[1] for s in sens_rows[:n_rows]], axis=1)
+        sens = column_sensitivities(eq, sensitivity, tuple(results.result_columns(model)), times,
+                                    q, u, xi, eta, _batch_states(eq))
     wall = _time.perf_counter() - start
     stats = Statistics(method.value, steps, getattr(solver, "rejected", None), int(solver.nfev),
                        int(getattr(solver, "njev", 0)), int(getattr(solver, "nlu", 0)), wall,
@@ -256,4 +299,4 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress):
     final = State.from_flat(last_t, last_y, n)
     final.q[:, 3:] = rotations.normalize(final.q[:, 3:])
     return SimulationResult(times, q, u, udot, energy, outputs, stats, success, message, final,
-                            np.array(step_times), tuple(results.result_columns(model)))
+                            np.array(step_times), tuple(results.result_columns(model)), sens)

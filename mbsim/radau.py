@@ -49,7 +49,7 @@ def _transformation():
 T, TI, GAMMA, ALPHA_BETA = _transformation()
 """``A⁻¹ T = T Λ``: with ``T = [v_γ, Re v, Im v]`` for ``A⁻¹ v = (α + iβ) v``, ``Λ`` has the
 block ``[[α, β], [−β, α]]``, so the complex system uses ``μ = (α − iβ)/h``."""
-_VANDER_INV = np.linalg.inv(np.column_stack([C, C**2, C**3]))
+VANDER_INV = np.linalg.inv(np.column_stack([C, C**2, C**3]))
 _E_ROW = E[None, :]
 FROZEN_KAPPA = 1e-4
 """Newton stopping constant on a frozen step sequence (κ = 0.05 with error control)."""
@@ -200,7 +200,7 @@ class RadauStepper(LocalStepper):
     def _advance(self, h, w, iters):
         """Accept the step of size ``h`` with stage increments ``w``; on a frozen sequence, aim
         the next step at the next schedule time."""
-        coeff = _combine(_VANDER_INV, w)
+        coeff = _combine(VANDER_INV, w)
         t0, q0, v0 = self.t, self.q, self.v
         self.t = t0 + h
         if self._schedule is not None:

@@ -1,0 +1,171 @@
+"""Direct differentiation in radau5 (mbsim.sensitivity): closed forms, an initial-state
+sensitivity, and a constrained system against central differences on the frozen step sequence."""
+
+import numpy as np
+import pytest
+
+from mbsim.dynamics import equations
+from mbsim.integrate import simulate
+from mbsim.model import ModelBuilder
+from mbsim.sensitivity import ModelDifferenceRates, left_jacobian
+from mbsim.state import State
+from mbsim.step_frames import compose, local
+
+COMPLEX_STEP = 1e-30
+
+
+def _complex_step(f, x):
+    """df/dx of an analytic closed form, exact to round-off."""
+    return f(x + 1j * COMPLEX_STEP).imag / COMPLEX_STEP
+
+
+def _rates(build, name, h=1e-3):
+    return ModelDifferenceRates((name,), (equations(build(1 + h)),), (equations(build(1 - h)),), h)
+
+
+# -- a mass on a linear spring–damper bushing ---------------------------------------------------
+M, K, B, V0 = 2.5, 1.0e4, 0.002, 0.1
+
+
+def _mass(factor=1.0):
+    b = ModelBuilder(gravity=(0.0, 0.0, 0.0))
+    b.body("mass", mass=M, inertia=(0.01, 0.01, 0.01), position=(0.0, 0.0, 0.0))
+    b.bushing("mount", type="spherical", bodies=("ground", "mass"), point=(0.0, 0.0, 0.0),
+              radial={"stiffness": K * factor}, damping=B)
+    return b.build()
+
+
+def _mass_x(t, ln_k, ln_v0=np.log(V0), velocity=False):
+    """``m ẍ + b k ẋ + k x = 0``, ``x(0) = 0``, ``ẋ(0) = v0`` (damping b × stiffness): x, or ẋ."""
+    k, v0 = np.exp(ln_k), np.exp(ln_v0)
+    wn = np.sqrt(k / M)
+    zeta = B * k / (2.0 * np.sqrt(k * M))
+    wd = wn * np.sqrt(1.0 - zeta**2)
+    decay = np.exp(-zeta * wn * t)
+    if velocity:
+        return v0 * decay * (np.cos(wd * t) - zeta * wn / wd * np.sin(wd * t))
+    return v0 / wd * decay * np.sin(wd * t)
+
+
+def _mass_state(model):
+    return State(0.0, model.q0, np.array([[V0, 0.0, 0.0, 0.0, 0.0, 0.0]]))
+
+
+def test_stiffness_sensitivity_of_a_mass_on_a_bushing_is_the_closed_form():
+    model = _mass()
+    res = simulate(model, 0.5, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
+                   sensitivity=_rates(_mass, "mount.radial.scale"))
+    assert res.success
+    exact = _complex_step(lambda lk: _mass_x(res.times, lk), np.log(K))
+    got = res.sensitivities["mass.x", "mount.radial.scale"]
+    assert np.max(np.abs(exact)) > 3e-3                   # the sensitivity is far from trivial
+    assert np.max(np.abs(got - exact)) < 1e-7 * np.max(np.abs(exact))
+    velocity = _complex_step(lambda lk: _mass_x(res.times, lk, velocity=True), np.log(K))
+    assert np.max(np.abs(res.sensitivities["mass.vx", "mount.radial.scale"] - velocity)) \
+        < 1e-6 * np.max(np.abs(velocity))
+    assert np.all(res.sensitivities["mass.y", "mount.radial.scale"] == 0.0)
+
+
+class _NoRates:
+    """A parameter that changes the initial state only."""
+
+    names = ("v0",)
+
+    def __call__(self, q, u, t):
+        return np.zeros((1,) + np.shape(u))
+
+
+def test_initial_state_sensitivity_is_the_closed_form():
+    model = _mass()
+    eta0 = np.zeros((1, 1, 6))
+    eta0[0, 0, 0] = V0                                     # ∂v(0)/∂ln v0
+    res = simulate(model, 0.3, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
+                   sensitivity=_NoRates(), initial_sensitivity=(np.zeros((1, 1, 6)), eta0))
+    exact = _complex_step(lambda lv: _mass_x(res.times, np.log(K), lv), np.log(V0))
+    assert np.max(np.abs(res.sensitivities["mass.x", "v0"] - exact)) < 1e-7 * np.max(np.abs(exact))
+
+
+# -- a pendulum on an ideal hinge with a torsional bushing: period sensitivity -----------------
+KT, W0 = 2.0, 1e-3                      # N m/rad; initial angular velocity, rad/s (small swing)
+ROD_M, ROD_I, HALF = 1.0, 0.02, 0.25    # kg, kg m² about the CoM, m (hinge to CoM)
+
+
+def _pendulum(factor=1.0):
+    b = ModelBuilder(gravity=(0.0, 0.0, -9.81))
+    b.body("rod", mass=ROD_M, inertia=(ROD_I, ROD_I, 1e-3), position=(0.0, 0.0, -HALF),
+           velocity=(-W0 * HALF, 0.0, 0.0), angular_velocity=(0.0, W0, 0.0))
+    b.joint("hinge", type="revolute", bodies=("ground", "rod"), point=(0, 0, 0), axis=(0, 1, 0))
+    stiff = {"stiffness": 1e4}
+    b.bushing("spring", type="general", bodies=("ground", "rod"), point=(0, 0, 0), axis=(0, 1, 0),
+              x_axis=(1, 0, 0), x=stiff, y=stiff, z=stiff, rx=stiff, ry=stiff,
+              rz={"stiffness": KT * factor}, damping=0.0)        # rz: about the hinge axis
+    return b.build()
+
+
+def _swing(t, ln_k):
+    """Small swing ``θ = (w0/ω) sin ωt``, ``ω² = (k + m g l) / I_O`` about the hinge."""
+    i_o = ROD_I + ROD_M * HALF**2
+    omega = np.sqrt((np.exp(ln_k) + ROD_M * 9.81 * HALF) / i_o)
+    return W0 / omega * np.sin(omega * t)
+
+
+def test_pendulum_period_sensitivity_on_a_constrained_system():
+    model = _pendulum()
+    res = simulate(model, 3.0, 0.01, rtol=1e-9, atol=1e-12, sensitivity=_rates(_pendulum, "k"))
+    assert res.success
+    exact = _complex_step(lambda lk: _swing(res.times, lk), np.log(KT))   # ∂θ/∂ln k
+    got = 2.0 * res.sensitivities["rod.e2", "k"]                          # e2 = sin(θ/2)
+    assert np.max(np.abs(exact)) > 1e-4 * W0 * 10          # grows with t: the period moves
+    assert np.max(np.abs(got - exact)) < 1e-6 * np.max(np.abs(exact))
+
+
+# -- direct differentiation against central differences on the frozen step sequence -------------
+def _double(factor=1.0):
+    """A rod on a hinge carrying a bob on a spherical bushing, swinging in 3-D."""
+    b = ModelBuilder(gravity=(0.0, 0.0, -9.81))
+    b.body("rod", mass=1.0, inertia=(0.02, 0.02, 1e-3), position=(0.0, 0.0, -0.25),
+           velocity=(-0.5, 0.0, 0.0), angular_velocity=(0.0, 2.0, 0.0))
+    b.body("bob", mass=0.5, inertia=(0.01, 0.012, 2e-3), position=(0.1, 0.0, -0.5),
+           velocity=(-1.0, 0.3, 0.0), angular_velocity=(0.5, 2.0, -1.0))
+    b.joint("hinge", type="revolute", bodies=("ground", "rod"), point=(0, 0, 0), axis=(0, 1, 0))
+    b.bushing("tip", type="spherical", bodies=("rod", "bob"), point=(0.0, 0.0, -0.5),
+              radial={"stiffness": 2e3 * factor}, damping=2e-3)
+    return b.build()
+
+
+def test_direct_sensitivities_equal_central_differences_on_the_frozen_steps():
+    model = _double()
+    opts = dict(rtol=1e-6, atol=1e-9)
+    res = simulate(model, 1.0, 0.01, sensitivity=_rates(_double, "tip.radial.scale"), **opts)
+    base = simulate(model, 1.0, 0.01, **opts)
+    np.testing.assert_array_equal(res.table, base.table)          # the run itself is unchanged
+    h = 1e-4
+    plus = simulate(_double(1 + h), 1.0, 0.01, schedule=base.step_times, **opts)
+    minus = simulate(_double(1 - h), 1.0, 0.01, schedule=base.step_times, **opts)
+    checked = 0
+    for column in res.sensitivities.columns:
+        central = (plus[column] - minus[column]) / (np.log1p(h) - np.log1p(-h))
+        scale = np.max(np.abs(central))
+        if scale < 1e-9:
+            continue
+        direct = res.sensitivities[column, "tip.radial.scale"]
+        assert np.max(np.abs(direct - central)) < 2e-4 * scale, column
+        checked += 1
+    assert checked >= 20
+
+
+def test_left_jacobian_is_the_derivative_of_the_exponential():
+    rng = np.random.default_rng(3)
+    q0 = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+    for _ in range(5):
+        theta, d = rng.normal(size=3), rng.normal(size=3)
+        x = np.concatenate([np.zeros(3), theta])[None]
+        step = 1e-6
+        moved = compose(compose(q0, x), np.concatenate([np.zeros(3), step * left_jacobian(theta, d)])[None])
+        direct = compose(q0, x + np.concatenate([np.zeros(3), step * d])[None])
+        assert np.max(np.abs(local(direct, moved))) < 1e-11
+
+
+def test_sensitivities_need_radau5():
+    with pytest.raises(ValueError, match="radau5"):
+        simulate(_mass(), 0.1, 0.01, method="sdirk3", sensitivity=_rates(_mass, "k"))
