@@ -1,31 +1,29 @@
 """Direct differentiation of a radau5 run with respect to model parameters (staggered direct
-method).
+method, as CVODES's).
 
-What is differentiated. The *discrete* solution of :class:`mbsim.radau.RadauStepper`: for each
-parameter ``p`` the derivative ``S = ∂y/∂ln p`` of the states it accepts, step by step, on the
-step sequence of the run itself (the sensitivities take no part in the error control, so the
-run and its steps are exactly those without them). Within a step the derivative of the
-converged collocation equations ``W = h (A ⊗ I) F(Z_0 + W)`` is
+What is computed. For each parameter ``p`` the sensitivity ``S = ∂y/∂ln p`` of the continuous
+solution, to within the integration tolerance: the variational equations
 
-    dW = h (A ⊗ I) [J_F(Z_i) (dZ_0 + dW_i) + ∂F/∂ln p (Z_i)],
+    ξ̇ = (η_r, η_ω + ω × ξ_φ),   η̇ = ∂V̇/∂(q, v) · (ξ, η) + ∂V̇/∂ln p,
 
-a linear system at the step's own three stage states ``Z_i``. It is iterated against the
-step's Newton iteration matrix (the two factorised systems of the radau5 step, real and
-complex) until the increment is below 1e-7 of the sensitivity, or stalls below 1e-5 of it at the
-difference quotients' round-off (as CVODES's staggered method iterates), starting from the
-previous step's polynomial; the products ``J_F(Z_i) d`` are difference quotients of the compiled model along ``d``
-(relative step 1e-7, all parameters and stages in one batch), and ``∂F/∂ln p`` comes from a
-:class:`ParameterRates`. After the step, the position and velocity sensitivities are mapped
-through the derivative of the constraint projection
-(:meth:`mbsim.dynamics.Equations.projection_derivative`), so they satisfy the linearised position
-and velocity constraints. Between steps, sensitivities follow the derivative of the collocation
-polynomial (the dense output). On the constraint manifold the result is the derivative of the
-continuous solution to within the integration error, and of the discrete map to within the
-difference-quotient error (about 1e-7 relative).
+(``ξ = (δr, δφ)``: global position change and global rotation vector, ``p → exp(δφ) ⊗ p``;
+``η = (δṙ, δω)``: global velocities; each (k, n, 6) for k parameters) are collocated with the
+same Radau IIA formula on the run's own steps and stage states. The sensitivities take no part
+in the error control: the run, its steps and its results are exactly those without them, and S
+carries the discretisation error of those steps (order 5 like the states; measured against
+central differences on the frozen step sequence in the tests).
 
-Coordinates. A sensitivity is carried as ``ξ = (δr, δφ)`` (global position change and global
-rotation vector, ``p → exp(δφ) ⊗ p``) and ``η = (δṙ, δω)`` (global velocities) per body, both
-(k, n, 6) for k parameters: the stepper's local coordinates, in which ``dZ_0 = (ξ, η)``.
+Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + b_j)`` are iterated
+against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
+sensitivities' own difference Jacobian, re-evaluated after a slow step) until the increment is
+below ``1e-2 rtol`` of S (as the states' Newton iteration, :data:`TOLERANCE_FACTOR`), starting
+from the previous step's polynomial. The kinematic rows are exact; ``∂V̇/∂(q, v) · (ξ, η)`` are
+difference quotients of the compiled model along each sensitivity (relative step 1e-7, all
+parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`ParameterRates`. After
+the step the sensitivities are mapped through the derivative of the constraint projection
+(:meth:`mbsim.dynamics.Equations.projection_derivative`), so they satisfy the linearised
+position and velocity constraints. Between steps they follow the collocation polynomial (the
+dense output).
 """
 
 from __future__ import annotations
@@ -39,17 +37,25 @@ from mbsim import rotations
 from mbsim.dynamics import Equations
 from mbsim.results import column_table
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
+from mbsim.kernels.newton import reduced_solve_many
 from mbsim.step_frames import compose, to_body, to_global
-from mbsim.stepper import dexp_inv
 
 JVP_STEP = 1e-7
-"""Relative step of the difference quotients ``J_F d`` (states of unit size move by this)."""
-SOLVE_TOLERANCE = 1e-7
-"""Stage sensitivities are converged when the last increment is below this fraction of them, """
+"""Relative step of the difference quotients of the accelerations (states of unit size move by
+this)."""
+SOLVE_TOLERANCE = 1e-9
+TOLERANCE_FACTOR = 1e-2
+"""Stage sensitivities are converged when the last increment is below the larger of
+``SOLVE_TOLERANCE`` and ``TOLERANCE_FACTOR × rtol`` of them (like the states' Newton iteration,
+to the integration tolerance), """
 NOISE_FLOOR = 1e-5
-"""or below this fraction and no longer halving: the iteration has reached the round-off of the
-difference quotients (about 1e-7 of the sensitivity where fast spinning wheels set the step)."""
+"""or below this fraction and no longer halving: the residual has reached the round-off of the
+difference quotients (about 1e-6 of the sensitivity in the vehicle, whose spinning wheels
+set the step)."""
 SOLVE_ITERATIONS = 30
+REFRESH_AFTER = 5
+"""Iterations of a step's sensitivity solve after which the next step re-evaluates the
+sensitivities' Jacobian."""
 
 
 class ParameterRates(Protocol):
@@ -79,19 +85,6 @@ class ModelDifferenceRates:
                          for ep, em in zip(self.plus, self.minus)])
 
 
-def left_jacobian(theta: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``dexp(Θ) x`` (..., 3): ``exp(Θ + δΘ) = exp(dexp(Θ) δΘ) exp(Θ)`` to first order, for
-    global rotation vectors; ``dexp(Θ) x = x + a Θ × x + b Θ × (Θ × x)``, ``a = (1 − cos θ)/θ²``,
-    ``b = (θ − sin θ)/θ³`` (series below θ = 1e-4)."""
-    ang = np.sqrt(np.sum(theta * theta, axis=-1))
-    small = ang < 1e-4
-    safe = np.where(small, 1.0, ang)
-    a = np.where(small, 0.5 - ang**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    b = np.where(small, 1.0 / 6.0 - ang**2 / 120.0, (safe - np.sin(safe)) / safe**3)
-    tx = rotations.cross(theta, x)
-    return x + a[..., None] * tx + b[..., None] * rotations.cross(theta, tx)
-
-
 class SensitiveRadauStepper(RadauStepper):
     """:class:`mbsim.radau.RadauStepper` that also carries ``∂y/∂ln p`` for the parameters of
     ``rates`` (module docstring). ``xi0``, ``eta0`` (k, n, 6): the initial sensitivities in the
@@ -106,73 +99,90 @@ class SensitiveRadauStepper(RadauStepper):
         self.eta = np.zeros((k, n, 6)) if eta0 is None else np.array(eta0, dtype=float).reshape(k, n, 6)
         self.sensitivity_iterations = 0
         self._sens_poly = None
+        self._sens_jac = None
+        self._sens_factors = None
+        self._slow = False
+        self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
 
-    # -- the model in local coordinates, batched -----------------------------------------------
-    def _stage_f(self, q0, v0, w, times):
-        """``F(Z_0 + W)`` (..., n, 12) for stage increments ``w`` (..., n, 12) about ``(q0, v0)``
-        and one time per state ``times`` (...)."""
-        x = w[..., :6]
-        v = v0 + w[..., 6:]
-        q = compose(q0, x)
-        shape = w.shape[:-2]
-        times = np.broadcast_to(times, shape).ravel()
-        u = to_body(q, v)
-        n = self.n
-        udot = self.eq.accelerations(q.reshape(-1, n, 7), u.reshape(-1, n, 6), times)[0]
-        self.nfev += times.size
-        acc = to_global(q, udot.reshape(shape + (n, 6)))
-        return np.concatenate([v[..., :3], dexp_inv(x[..., 3:], v[..., 3:]), acc], axis=-1)
-
-    def _jvp(self, q0, v0, w, f, d, times):
-        """``J_F(Z_0 + W) d`` (k, 3, n, 12) by difference quotients along each direction ``d``
-        (k, 3, n, 12) from the stage values ``f = F(Z_0 + W)`` (3, n, 12)."""
-        k = d.shape[0]
-        size = np.max(np.abs(d).reshape(k, 3, -1), axis=2)
-        z = np.concatenate([w[..., :6], v0 + w[..., 6:]], axis=-1)
-        scale = 1.0 + np.max(np.abs(z).reshape(3, -1), axis=1)
-        sigma = JVP_STEP * scale[None, :] / np.where(size > 0, size, 1.0)
-        moved = self._stage_f(q0, v0, w[None] + sigma[..., None, None] * d,
-                              np.broadcast_to(times, (k, 3)))
-        return (moved - f[None]) / sigma[..., None, None]
+    # -- the variational equations at the stages ------------------------------------------------
+    def _variational(self, qs, vs, acc, s, times):
+        """``Ṡ = 𝒜(t) S`` (k, 3, n, 12) at the stage states ``qs`` (3, n, 7), ``vs`` (3, n, 6) with
+        accelerations ``acc`` (3, n, 6), for sensitivities ``s = (ξ, η)`` (k, 3, n, 12):
+        ``ξ̇ = (η_r, η_ω + ω × ξ_φ)`` exactly, ``η̇`` by forward difference quotients of the
+        accelerations along ``(ξ, η)`` (all parameters and stages in one batch)."""
+        k, n = s.shape[0], self.n
+        size = np.max(np.abs(s).reshape(k, 3, -1), axis=2)
+        scale = 1.0 + np.max(np.abs(np.concatenate([qs[..., :3], vs], axis=-1)).reshape(3, -1), axis=1)
+        sigma = (JVP_STEP * scale[None, :] / np.where(size > 0, size, 1.0))[..., None, None]
+        q = compose(qs[None], sigma * s[..., :6])
+        v = vs[None] + sigma * s[..., 6:]
+        udot = self.eq.accelerations(q.reshape(-1, n, 7), to_body(q, v).reshape(-1, n, 6),
+                                     np.broadcast_to(times, (k, 3)).ravel())[0]
+        self.nfev += 3 * k
+        out = np.empty(s.shape)
+        out[..., :3] = s[..., 6:9]
+        out[..., 3:6] = s[..., 9:] + rotations.cross(vs[None, ..., 3:], s[..., 3:6])
+        out[..., 6:] = (to_global(q, udot.reshape(k, 3, n, 6)) - acc[None]) / sigma
+        return out
 
     def _stage_solve(self, h, r):
-        """``δ`` with ``(I − h A ⊗ J_F) δ = −r`` (k, 3, n, 12) through the step's two factorised
-        systems (``(h⁻¹ Λ ⊗ I − I ⊗ J_F) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r``, ``δ = (T ⊗ I) ζ``)."""
+        """``δ`` with ``(I − h A ⊗ 𝒜_0) δ = −r`` (k, 3, n, 12) through the two factorised systems
+        of :meth:`_factors` (``(h⁻¹ Λ ⊗ I − I ⊗ 𝒜_0) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r``,
+        ``δ = (T ⊗ I) ζ``), all parameters in one compiled pass per system."""
+        ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = self._factors(h)
         rt = np.einsum("ij,kjnc->kinc", TI, r)
         mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
-        zeta = np.empty_like(rt)
-        for p in range(r.shape[0]):
-            rr = -mu_r * rt[p, 0]
-            dx, du = self._reduced_solve(mu_r, self._lu, rr[:, :6], rr[:, 6:])
-            zeta[p, 0, :, :6], zeta[p, 0, :, 6:] = dx, du
-            rc = -mu_c * (rt[p, 1] + 1j * rt[p, 2])
-            dx, du = self._reduced_solve(mu_c, self._lu_c, rc[:, :6], rc[:, 6:])
-            zeta[p, 1, :, :6], zeta[p, 1, :, 6:] = dx.real, du.real
-            zeta[p, 2, :, :6], zeta[p, 2, :, 6:] = dx.imag, du.imag
+        real = np.ascontiguousarray(-mu_r * rt[:, 0])
+        cplx = np.ascontiguousarray(-mu_c * (rt[:, 1] + 1j * rt[:, 2]))
+        dx, du = np.empty(real[..., :6].shape), np.empty(real[..., :6].shape)
+        reduced_solve_many(lu_r, piv_r, kx, b_r, np.ascontiguousarray(real[..., :6]),
+                           np.ascontiguousarray(real[..., 6:]), dx, du)
+        cx, cu = (np.empty(cplx[..., :6].shape, dtype=complex) for _ in range(2))
+        reduced_solve_many(lu_c, piv_c, kx, b_c, np.ascontiguousarray(cplx[..., :6]),
+                           np.ascontiguousarray(cplx[..., 6:]), cx, cu)
+        zeta = np.stack([np.concatenate([dx, du], axis=-1),
+                         np.concatenate([cx.real, cu.real], axis=-1),
+                         np.concatenate([cx.imag, cu.imag], axis=-1)], axis=1)
         return np.einsum("ij,kjnc->kinc", T, zeta)
 
+    def _factors(self, h):
+        """The real and complex iteration matrices ``μ I − 𝒜_0`` of the variational equations at
+        step size ``h``, from the sensitivities' own Jacobian (re-evaluated at the step start
+        when the last step's iteration was slow, :data:`REFRESH_AFTER`); kept while ``h`` and the
+        Jacobian stay."""
+        if self._sens_jac is None or self._slow:
+            self._sens_jac = self.difference_jacobian()
+            self._sens_factors = None
+            self._slow = False
+        if self._sens_factors is None or self._sens_factors[0] != h:
+            self._sens_factors = (h, self._velocity_matrix(GAMMA / h, 2.0, self._sens_jac),
+                                  self._velocity_matrix(ALPHA_BETA.conjugate() / h, 2.0, self._sens_jac))
+        return self._sens_factors[1:]
+
     def _stage_sensitivities(self, h, w):
-        """Converged stage sensitivities ``dW`` (k, 3, n, 12) of the step of size ``h`` with
-        stage increments ``w`` (module docstring)."""
+        """Stage sensitivities ``S_i − S_0`` (k, 3, n, 12) of the step of size ``h`` with stage
+        increments ``w`` (module docstring)."""
         q0, v0, t0 = self.q, self.v, self.t
-        k = self.xi.shape[0]
         times = t0 + C * h
-        f = self._stage_f(q0, v0, w, times)
-        qs = compose(q0, w[..., :6])
-        fp = to_global(qs[None], self.rates(qs, to_body(qs, v0 + w[..., 6:]), times))
-        dz0 = np.concatenate([self.xi, self.eta], axis=-1)[:, None]
-        dw = self._predicted(times)
+        qs, vs = compose(q0, w[..., :6]), v0 + w[..., 6:]
+        us = to_body(qs, vs)
+        acc = to_global(qs, self.eq.accelerations(qs, us, times)[0])
+        self.nfev += 3
+        fp = np.zeros((self.xi.shape[0], 3, self.n, 12))
+        fp[..., 6:] = to_global(qs[None], self.rates(qs, us, times))
+        s0 = np.concatenate([self.xi, self.eta], axis=-1)[:, None]
+        ds = self._predicted(times)
         previous = np.inf
         for it in range(SOLVE_ITERATIONS):
-            g = self._jvp(q0, v0, w, f, dz0 + dw, times)
-            g[..., 6:] += fp
-            r = dw - h * np.einsum("ij,kjnc->kinc", A, g)
+            g = self._variational(qs, vs, acc, s0 + ds, times) + fp
+            r = ds - h * np.einsum("ij,kjnc->kinc", A, g)
             delta = self._stage_solve(h, r)
-            dw += delta
+            ds += delta
             self.sensitivity_iterations += 1
-            change = np.max(np.abs(delta)) / max(np.max(np.abs(dz0 + dw)), 1e-300)
-            if change <= SOLVE_TOLERANCE or (change <= NOISE_FLOOR and change > 0.5 * previous):
-                return dw
+            change = np.max(np.abs(delta)) / max(np.max(np.abs(s0 + ds)), 1e-300)
+            if change <= self._tolerance or (change <= NOISE_FLOOR and change > 0.5 * previous):
+                self._slow = it + 1 > REFRESH_AFTER
+                return ds
             previous = change
         raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
                            f"iterations at t = {t0:.9g} s (step {h:.3g} s)")
@@ -188,16 +198,14 @@ class SensitiveRadauStepper(RadauStepper):
 
     # -- accepting a step ----------------------------------------------------------------------
     def _advance(self, h, w, iters):
-        t0, q0, v0 = self.t, self.q, self.v
-        dw = self._stage_sensitivities(h, w)
-        dz0 = np.concatenate([self.xi, self.eta], axis=-1)
+        t0 = self.t
+        ds = self._stage_sensitivities(h, w)
+        s0 = np.concatenate([self.xi, self.eta], axis=-1)
+        q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
         super()._advance(h, w, iters)
-        coeff = self._poly[4]
-        dcoeff = np.einsum("ij,kjnc->kinc", VANDER_INV, dw)
-        self._sens_poly = (t0, h, q0, v0, coeff, dz0, dcoeff)
-        xi, eta = _global_sensitivity(w[2, :, :6], dz0 + dw[:, 2])
-        q1, v1 = compose(q0, w[2, :, :6]), v0 + w[2, :, 6:]
-        self.xi, self.eta = self._projected(q1, v1, xi, eta)
+        self._sens_poly = (t0, h, s0, np.einsum("ij,kjnc->kinc", VANDER_INV, ds))
+        end = s0 + ds[:, 2]
+        self.xi, self.eta = self._projected(q1, v1, end[..., :6], end[..., 6:])
 
     def _projected(self, q1, v1, xi, eta):
         """Sensitivities at the unprojected step end ``(q1, v1)`` mapped through the derivative
@@ -214,36 +222,12 @@ class SensitiveRadauStepper(RadauStepper):
 
     def dense_sensitivity(self, t):
         """``(ξ, η)`` (k, m, n, 6) on the last step's collocation polynomial at the times ``t``
-        (m,) (module docstring; not projected, as the states of the dense output)."""
-        t0, h, q0, v0, coeff, dz0, dcoeff = self._sens_poly
+        (m,) (not projected, as the states of the dense output)."""
+        t0, h, s0, coeff = self._sens_poly
         s = (np.asarray(t, dtype=float) - t0) / h
         powers = np.stack([s, s * s, s**3])                         # (3, m)
-        x = np.einsum("jm,jnc->mnc", powers, coeff)                  # (m, n, 12)
-        dz = dz0[:, None] + np.einsum("jm,kjnc->kmnc", powers, dcoeff)
-        return _global_sensitivity(x[..., :6], dz)
-
-
-def _global_sensitivity(x, dz):
-    """``(ξ, η)`` of local-coordinate sensitivities ``dz = (dX, dV)`` (k, ..., n, 12) about the
-    local displacement ``x`` (..., n, 6): ``δφ = dexp(Θ) dΘ`` (:func:`left_jacobian`)."""
-    xi = dz[..., :6].copy()
-    xi[..., 3:] = left_jacobian(np.broadcast_to(x[..., 3:], xi[..., 3:].shape), dz[..., 3:6])
-    return xi, dz[..., 6:].copy()
-
-
-def state_sensitivity(q: np.ndarray, u: np.ndarray, xi: np.ndarray, eta: np.ndarray):
-    """Sensitivities of the flat state's parts from ``(ξ, η)`` (k, ..., n, 6): ``δq`` (k, ..., n, 7)
-    (``δr``, ``δp = ½ (0, δφ) ⊗ p``) and ``δu`` of the body-frame velocities (k, ..., n, 6)
-    (``δω' = Aᵀ δω − Aᵀδφ × ω'``), at positions ``q`` (..., n, 7) and body-frame ``u``."""
-    dq = np.empty(xi.shape[:-1] + (7,))
-    dq[..., :3] = xi[..., :3]
-    zero = np.zeros(xi.shape[:-1] + (1,))
-    dq[..., 3:] = 0.5 * rotations.multiply(np.concatenate([zero, xi[..., 3:]], axis=-1),
-                                           np.broadcast_to(q[..., 3:], dq[..., 3:].shape))
-    du = to_body(np.broadcast_to(q, xi.shape[:-1] + (7,)), eta)
-    xb = to_body(np.broadcast_to(q, xi.shape[:-1] + (7,)), xi)
-    du[..., 3:] -= rotations.cross(xb[..., 3:], np.broadcast_to(u[..., 3:], du[..., 3:].shape))
-    return dq, du
+        sens = s0[:, None] + np.einsum("jm,kjnc->kmnc", powers, coeff)
+        return sens[..., :6], sens[..., 6:]
 
 
 @dataclass(frozen=True)

@@ -158,15 +158,17 @@ class LocalStepper:
                       np.ascontiguousarray(ru, dtype=dtype), dx, du)
         return dx, du
 
-    def _velocity_matrix(self, mu):
+    def _velocity_matrix(self, mu, spin=1.0, jac=None):
         """Factor ``μ I − K_u − K_x B`` at the current angular velocities (module docstring;
-        assembled by :func:`mbsim.kernels.newton.velocity_matrix`)."""
+        assembled by :func:`mbsim.kernels.newton.velocity_matrix`) for the Newton Jacobian, or
+        ``jac = (K_x, K_u)``; ``spin`` scales the angular velocities in ``D = diag(0, ½ ω̃)``
+        (2 for equations in rotation variations ``δφ̇ = δω + ω × δφ``, :mod:`mbsim.sensitivity`)."""
         n = self.n
-        kx, ku = self._jac
+        kx, ku = self._jac if jac is None else jac
         dtype = np.result_type(mu, float)
         b = np.empty((n, 6, 6), dtype=dtype)
         matrix = np.empty((6 * n, 6 * n), dtype=dtype)
-        velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(self.v[:, 3:]), b, matrix)
+        velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(spin * self.v[:, 3:]), b, matrix)
         self.nlu += 1
         getrf = lapack.zgetrf if dtype.kind == "c" else lapack.dgetrf
         lu, piv, _ = getrf(matrix, overwrite_a=True)    # a zero pivot: non-finite Newton updates
@@ -207,9 +209,15 @@ class LocalStepper:
         return float(min(max(h, 1e-6), 1e-2, self.max_step))
 
     def _jacobian(self):
-        """Forward differences of ``V̇`` in ``X`` and ``V`` at the step start: (6n, 12n). Each
-        colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies' dof k together
-        (12 states per colour); all colours go through the model as one batch."""
+        """Re-evaluate the Jacobian :meth:`difference_jacobian` for the Newton iterations."""
+        self._jac = self.difference_jacobian()
+        self._jac_current = True
+        self._lu = None
+
+    def difference_jacobian(self):
+        """``(K_x, K_u)`` (6n, 6n) each: forward differences of ``V̇`` in ``X`` and ``V`` at the
+        step start. Each colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies'
+        dof k together (12 states per colour); all colours go through the model as one batch."""
         n, t = self.n, self.t
         nc, member, member_color, row, col, col_color = self._coloring
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
@@ -227,9 +235,7 @@ class LocalStepper:
         jac[row, :, 1, col, :] = np.swapaxes(diff[1][col_color, :, row, :], 1, 2) / step_v[col][:, None]
         jac = jac.reshape(6 * n, 12 * n)
         self.njev += 1
-        self._jac = (np.ascontiguousarray(jac[:, : 6 * n]), np.ascontiguousarray(jac[:, 6 * n:]))
-        self._jac_current = True
-        self._lu = None
+        return np.ascontiguousarray(jac[:, : 6 * n]), np.ascontiguousarray(jac[:, 6 * n:])
 
     def _scales(self):
         sx = np.empty((self.n, 6))

@@ -7,9 +7,8 @@ import pytest
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.model import ModelBuilder
-from mbsim.sensitivity import ModelDifferenceRates, left_jacobian
+from mbsim.sensitivity import ModelDifferenceRates
 from mbsim.state import State
-from mbsim.step_frames import compose, local
 
 COMPLEX_STEP = 1e-30
 
@@ -152,18 +151,6 @@ def test_direct_sensitivities_equal_central_differences_on_the_frozen_steps():
         assert np.max(np.abs(direct - central)) < 2e-4 * scale, column
         checked += 1
     assert checked >= 20
-
-
-def test_left_jacobian_is_the_derivative_of_the_exponential():
-    rng = np.random.default_rng(3)
-    q0 = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-    for _ in range(5):
-        theta, d = rng.normal(size=3), rng.normal(size=3)
-        x = np.concatenate([np.zeros(3), theta])[None]
-        step = 1e-6
-        moved = compose(compose(q0, x), np.concatenate([np.zeros(3), step * left_jacobian(theta, d)])[None])
-        direct = compose(q0, x + np.concatenate([np.zeros(3), step * d])[None])
-        assert np.max(np.abs(local(direct, moved))) < 1e-11
 
 
 def test_sensitivities_need_radau5():

@@ -91,6 +91,14 @@ def reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
 
 
 @njit(**JIT)
+def reduced_solve_many(lu, piv, kx, blocks, rx, ru, dx, du):
+    """:func:`reduced_solve` for k right-hand sides at once: ``rx``, ``ru`` (k, n, 6) in, ``dx``,
+    ``du`` (k, n, 6) out."""
+    for p in range(rx.shape[0]):
+        reduced_solve(lu, piv, kx, blocks, rx[p], ru[p], dx[p], du[p])
+
+
+@njit(**JIT)
 def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx,
                         t_mat, ti_mat, scale):
     """One simplified-Newton iteration of the transformed Radau IIA stage equations, in place.
