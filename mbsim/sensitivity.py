@@ -287,3 +287,30 @@ def _columns(eq, names, times, q, u):
     udot = eq.accelerations(q, u, times)[0]
     energy, outputs = eq.report(q, u, times)
     return column_table(names, times, q, u, udot, energy, outputs)
+
+
+def equilibrium_sensitivity(eq: Equations, state, rates: ParameterRates):
+    """``(ξ0, η0)`` (k, n, 6): the change of a static or steady state ``state`` (a
+    :class:`mbsim.state.State` at which the accelerations vanish) per ``ln p``, with its
+    velocities held: ``ξ`` solves ``K_x ξ = −∂V̇/∂ln p`` on the linearised constraints
+    ``Φ_q ξ = 0`` (least squares of the stacked system, so directions the state does not fix —
+    a free translation along a flat road — get no change); ``η = 0``. ``K_x`` is the difference
+    Jacobian of the accelerations at the state (:meth:`mbsim.stepper.LocalStepper.difference_jacobian`)."""
+    n = eq.n
+    stepper = RadauStepper(eq, state.t, state.flat(), state.t + 1.0)
+    kx, _ = stepper.difference_jacobian()
+    q, u = stepper.q, to_body(stepper.q, stepper.v)
+    fp = to_global(q[None], rates(q, u, state.t)).reshape(-1, 6 * n)       # (k, 6n)
+    rows = [kx]
+    if eq.nc:
+        from mbsim.state import kinematics
+        jac = eq.constraints(kinematics(q, u), state.t).jac.reshape(eq.nc, n, 6)
+        rot = rotations.rotation_matrix(q[:, 3:])                            # body → global
+        jac_global = jac.copy()
+        jac_global[..., 3:] = np.einsum("cbi,bji->cbj", jac[..., 3:], rot)   # Φ_q diag(I, Aᵀ)
+        rows.append(jac_global.reshape(eq.nc, 6 * n))
+    matrix = np.vstack(rows)
+    rhs = np.zeros((matrix.shape[0], fp.shape[0]))
+    rhs[: 6 * n] = -fp.T
+    xi = np.linalg.lstsq(matrix, rhs, rcond=None)[0].T.reshape(-1, n, 6)
+    return xi, np.zeros_like(xi)

@@ -7,8 +7,9 @@ import pytest
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.model import ModelBuilder
-from mbsim.sensitivity import ModelDifferenceRates
+from mbsim.sensitivity import ModelDifferenceRates, equilibrium_sensitivity
 from mbsim.state import State
+from mbsim.statics import static_equilibrium
 
 COMPLEX_STEP = 1e-30
 
@@ -156,3 +157,46 @@ def test_direct_sensitivities_equal_central_differences_on_the_frozen_steps():
 def test_sensitivities_need_radau5():
     with pytest.raises(ValueError, match="radau5"):
         simulate(_mass(), 0.1, 0.01, method="sdirk3", sensitivity=_rates(_mass, "k"))
+
+
+def _hanging(factor=1.0):
+    b = ModelBuilder(gravity=(0.0, 0.0, -9.81))
+    b.body("mass", mass=M, inertia=(0.01, 0.01, 0.01), position=(0.0, 0.0, 0.0))
+    b.bushing("mount", type="spherical", bodies=("ground", "mass"), point=(0.0, 0.0, 0.0),
+              radial={"stiffness": K * factor}, damping=B)
+    return b.build()
+
+
+def test_static_equilibrium_sensitivity_is_the_closed_form():
+    """A mass hanging on a linear bushing sags by m g / k: ∂z/∂ln k = m g / k."""
+    model = _hanging()
+    state = static_equilibrium(model).state
+    xi, eta = equilibrium_sensitivity(equations(model), state, _rates(_hanging, "k"))
+    assert abs(xi[0, 0, 2] - M * 9.81 / K) < 1e-9 * M * 9.81 / K
+    assert np.max(np.abs(xi[0, 0, [0, 1, 3, 4, 5]])) < 1e-12 and np.all(eta == 0.0)
+
+
+def test_constrained_equilibrium_sensitivity_against_rebuilt_equilibria():
+    """A rod on a hinge held off the vertical by a torsional bushing and a side load: the
+    equilibrium's change per ln k from its linear system equals central differences of
+    equilibria of rebuilt models, and keeps the hinge (linearised constraints)."""
+    def build(factor=1.0):
+        b = ModelBuilder(gravity=(0.0, 0.0, -9.81))
+        b.body("rod", mass=ROD_M, inertia=(ROD_I, ROD_I, 1e-3), position=(0.0, 0.0, -HALF))
+        b.joint("hinge", type="revolute", bodies=("ground", "rod"), point=(0, 0, 0), axis=(0, 1, 0))
+        stiff = {"stiffness": 1e4}
+        b.bushing("spring", type="general", bodies=("ground", "rod"), point=(0, 0, 0),
+                  axis=(0, 1, 0), x_axis=(1, 0, 0), x=stiff, y=stiff, z=stiff, rx=stiff, ry=stiff,
+                  rz={"stiffness": KT * factor}, damping=0.0)
+        b.force("push", type="applied_load", body="rod", point=(0.0, 0.0, -HALF), force=(3.0, 0.0, 0.0))
+        return b.build()
+    model = build()
+    state = static_equilibrium(model).state
+    xi, _ = equilibrium_sensitivity(equations(model), state, _rates(build, "k"))
+    h = 1e-5
+    plus, minus = (static_equilibrium(build(f)).state.q[0] for f in (1 + h, 1 - h))
+    central = (plus[:3] - minus[:3]) / (np.log1p(h) - np.log1p(-h))
+    assert np.max(np.abs(central)) > 1e-3
+    np.testing.assert_allclose(xi[0, 0, :3], central, rtol=1e-5, atol=1e-9)
+    r = state.q[0, :3]
+    assert abs(np.dot(xi[0, 0, :3], r)) < 1e-8            # the CoM moves on its circle
