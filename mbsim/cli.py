@@ -26,7 +26,7 @@ INPUT_ERRORS = ("bushride.table:TableError", "mbsim.model:ModelError",
                 "mbsim.vehicle.data:VehicleDataError", "mbsim.vehicle.road:RoadError",
                 "mbsim.vehicle.ride:RideError")
 """Error types (``module:name``) that mean bad input (exit status 2)."""
-FAILURES = ("mbsim.statics:EquilibriumError",)
+FAILURES = ("mbsim.statics:EquilibriumError", "bushride.figures:FigureError")
 """Error types that mean a computation failed (exit status 1)."""
 
 

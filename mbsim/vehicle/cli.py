@@ -76,6 +76,12 @@ def _warn(line: str) -> None:
 
 
 def _ride(args) -> int:
+    from bushride.figures import FigureProcess
+    with FigureProcess() as figures:          # first: it forks before the heavy imports
+        return _rides(args, figures)
+
+
+def _rides(args, figures) -> int:
     from mbsim.vehicle import output
     from mbsim.vehicle.data import read_vehicle
     from mbsim.vehicle.ranges import warning_lines
@@ -102,7 +108,7 @@ def _ride(args) -> int:
                 print(f"{PROG}: error: {exc}", file=sys.stderr)
                 failures.append(f"{joints.value} {v:g} km/h")
                 continue
-            _write(folder, joints, res)
+            _write(folder, joints, res, figures)
             s = res.summary
             print(f"{joints.value} {v:g} km/h: {'completed' if res.success else 'FAILED'} to "
                   f"t = {s['t_end']:.3f} s ({s['end']['reason']}), wall {s['wall_time_s']:.1f} s "
@@ -118,24 +124,24 @@ def _ride(args) -> int:
                       f"then in {folder}", file=sys.stderr)
                 failures.append(f"{joints.value} {v:g} km/h")
     if not single and runs:
-        output.plot_overlay(out / "vertical_displacement.png", runs, "chassis.z",
-                            "CoM vertical displacement (mm)", 1e3, relative=True)
-        output.plot_overlay(out / "roll_acceleration.png", runs, "chassis.roll_acc",
-                            "roll acceleration (rad/s²)")
-        output.plot_overlay(out / "vertical_acceleration.png", runs, "chassis.az",
-                            "vertical acceleration (m/s²)")
+        figures.draw(output.plot_overlay, out / "vertical_displacement.png", runs, "chassis.z",
+                     "CoM vertical displacement (mm)", 1e3, True)
+        figures.draw(output.plot_overlay, out / "roll_acceleration.png", runs, "chassis.roll_acc",
+                     "roll acceleration (rad/s²)")
+        figures.draw(output.plot_overlay, out / "vertical_acceleration.png", runs, "chassis.az",
+                     "vertical acceleration (m/s²)")
         output.write_json(out / "rides.json", [s for _, s in runs])
     return EXIT_FAILED if failures else EXIT_OK
 
 
-def _write(folder, joints: Joints, res) -> None:
+def _write(folder, joints: Joints, res, figures) -> None:
     from mbsim.vehicle import output
     from mbsim.vehicle.suspension import Joints
     output.write_csv(folder / "ride.csv", res.columns)
     output.write_json(folder / "ride.json", res.summary)
-    output.plot_ride(folder / "ride.png", res.columns, res.summary)
+    figures.draw(output.plot_ride, folder / "ride.png", res.columns, res.summary)
     if joints is Joints.BUSHING:
-        output.plot_rb1(folder / "rb1.png", res.columns, res.summary)
+        figures.draw(output.plot_rb1, folder / "rb1.png", res.columns, res.summary)
 
 
 def describe(args) -> int:
