@@ -13,6 +13,10 @@ def _write(path, text):
         f.write(text)
 
 
+def _write_with_pid(path, text):
+    _write(path, f"{text} from {os.getpid()}")
+
+
 def _fail(path):
     raise ValueError(f"cannot draw {path.name}")
 
@@ -20,7 +24,7 @@ def _fail(path):
 def test_figures_are_drawn_in_order_and_waited_for(tmp_path):
     with FigureProcess() as figures:
         for k in range(3):
-            figures.draw(_write, tmp_path / f"f{k}.txt", f"figure {k} from {os.getpid()}")
+            figures.draw(_write_with_pid, tmp_path / f"f{k}.txt", f"figure {k}")
     texts = [(tmp_path / f"f{k}.txt").read_text() for k in range(3)]
     assert [t.split(" from ")[0] for t in texts] == ["figure 0", "figure 1", "figure 2"]
     if sys.platform.startswith("linux"):                  # drawn by the forked child
