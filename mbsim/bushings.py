@@ -133,12 +133,14 @@ class BushingSet:
     names : n bushing names.
     point_i, point_j : ``(n, 3)`` attachment points from the CoM of body i / j, body axes (m).
     frame_i, frame_j : ``(n, 3, 3)`` bushing frames in body axes, columns x, y, z (z = axis).
-    laws : per component of ``COMPONENTS[kind]``, the n laws (already scaled).
-    damping : per component, ``(n,)`` stiffness-proportional damping factors b (s).
-    packed, packed_damping : all components' laws and b in one LawSet, component-major
-        (entry ``k·n + m`` is component k of bushing m); derived.
-    kernel_arguments : the type code, geometry, packed law arrays and damping in the order
-        :func:`_loads` takes them; derived.
+    laws : per component of ``COMPONENTS[kind]``, the n laws (unscaled).
+    damping : per component, ``(n,)`` nominal stiffness-proportional damping factors b (s).
+    scale : per component, ``(n,)`` nominal law scales s (the law acts as ``s F``).
+    packed : all components' laws in one LawSet, component-major (entry ``e = k·n + m`` is
+        component k of bushing m); derived.
+    packed_damping, packed_scale : b and s in the same order; derived.
+    kernel_arguments : the type code and the geometry in the order :func:`_loads` takes them;
+        derived.
     """
 
     kind: BushingType
@@ -149,38 +151,81 @@ class BushingSet:
     frame_j: np.ndarray
     laws: dict[str, LawSet]
     damping: dict[str, np.ndarray]
+    scale: dict[str, np.ndarray]
     packed: LawSet = field(init=False, repr=False)
     packed_damping: np.ndarray = field(init=False, repr=False)
+    packed_scale: np.ndarray = field(init=False, repr=False)
     kernel_arguments: tuple = field(init=False, repr=False)
 
     def __post_init__(self):
         n = len(self.names)
         components = COMPONENTS[self.kind]
-        for key, mapping in (("laws", self.laws), ("damping", self.damping)):
+        for key, mapping in (("laws", self.laws), ("damping", self.damping), ("scale", self.scale)):
             if set(mapping) != set(components):
                 raise ValueError(f"{self.kind.value} bushings need {key} for components "
                                  f"{components}, got {tuple(mapping)}")
         for c in components:
-            if len(self.laws[c]) != n or np.shape(self.damping[c]) != (n,):
-                raise ValueError(f"component {c!r}: need {n} laws and damping factors "
+            if (len(self.laws[c]) != n or np.shape(self.damping[c]) != (n,)
+                    or np.shape(self.scale[c]) != (n,)):
+                raise ValueError(f"component {c!r}: need {n} laws, damping factors and scales "
                                  f"(one per bushing {self.names})")
         for name, shape in (("point_i", (n, 3)), ("point_j", (n, 3)),
                             ("frame_i", (n, 3, 3)), ("frame_j", (n, 3, 3))):
             if np.shape(getattr(self, name)) != shape:
                 raise ValueError(f"{name} must have shape {shape}, "
                                  f"got {np.shape(getattr(self, name))}")
-        packed_damping = np.concatenate([np.asarray(self.damping[c], dtype=float)
-                                         for c in components])
-        packed_damping.setflags(write=False)
+        for key, mapping in (("packed_damping", self.damping), ("packed_scale", self.scale)):
+            packed = np.concatenate([np.asarray(mapping[c], dtype=float) for c in components])
+            packed.setflags(write=False)
+            object.__setattr__(self, key, packed)
         object.__setattr__(self, "packed", LawSet.concatenate([self.laws[c] for c in components]))
-        object.__setattr__(self, "packed_damping", packed_damping)
-        law = self.packed
         object.__setattr__(self, "kernel_arguments", (
-            _KIND_CODES[self.kind], self.point_i, self.point_j, self.frame_i, self.frame_j,
-            law.starts, law.piece_start, law.blocks, law.first_row, packed_damping))
+            _KIND_CODES[self.kind], self.point_i, self.point_j, self.frame_i, self.frame_j))
 
     def __len__(self) -> int:
         return len(self.names)
+
+    @property
+    def entries(self) -> int:
+        """Number of (component, bushing) entries ``N = components × n``."""
+        return self.packed_scale.size
+
+
+@dataclass(frozen=True, eq=False)
+class Factors:
+    """What the kernel :func:`_loads` multiplies each law entry ``e = c n + m`` by, for V variants
+    of the same states (variant 0 alone: the loads; one variant per parameter: their
+    derivatives). With ``(F, K, V)`` of law row ``law[v, e]`` plus, if ``directions[v]``, the
+    directions ``Σ ε_d (δF, δK, δV)_d`` registered on entry e, the component carries
+
+        elastic ``elastic[v, e] · s F``,   damping ``b · s K q̇`` (and ``b · s S`` across),
+        energy ``s V``,    with ``s = scale[v, e]``, ``b = damping[v, e]``.
+
+    Directions: entry e's are ``direction_start[e] … direction_start[e + 1] − 1``, law rows
+    ``direction_law`` and amplitudes ``direction_amplitude`` (ε).
+    """
+
+    scale: np.ndarray
+    elastic: np.ndarray
+    damping: np.ndarray
+    law: np.ndarray
+    directions: np.ndarray
+    direction_start: np.ndarray
+    direction_law: np.ndarray
+    direction_amplitude: np.ndarray
+
+    @property
+    def arrays(self) -> tuple:
+        return (self.scale, self.elastic, self.damping, self.law, self.directions,
+                self.direction_start, self.direction_law, self.direction_amplitude)
+
+
+def nominal_factors(bset: BushingSet) -> Factors:
+    """The factors of the set's nominal scales and damping, no directions."""
+    n_e = bset.entries
+    return Factors(bset.packed_scale[None], np.ones((1, n_e)), bset.packed_damping[None],
+                   np.arange(n_e, dtype=np.int64)[None], np.ones(1, dtype=np.bool_),
+                   np.zeros(n_e + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -226,7 +271,8 @@ def bushing_set_from_global(kind: BushingType, names: Sequence[str], points, axe
     r_i, r_j : ``(n, 3)`` CoM of body i / j (m).
     laws : component → n elastic laws.
     damping : component → n damping factors b ≥ 0 (s).
-    scale : component → n factors multiplying force and stiffness (sensitivities; b unchanged).
+    scale : component → n nominal law scales s > 0 (default 1): the law acts as ``s F``, its
+        stiffness ``s K``; b unchanged. The law itself is stored unscaled and s is a parameter.
 
     Raises
     ------
@@ -251,7 +297,7 @@ def bushing_set_from_global(kind: BushingType, names: Sequence[str], points, axe
         raise ValueError(f"{kind.value} bushings {names}: scale for unknown components "
                          f"{sorted(set(scale) - set(components))}; valid: {components}")
     frames = _global_frames(kind, names, axes, x_axes)
-    packed_laws, packed_damping = {}, {}
+    packed_laws, packed_damping, packed_scale = {}, {}, {}
     for c in components:
         b = np.asarray(damping[c], dtype=float)
         if b.shape != (n,) or len(laws[c]) != n:
@@ -260,17 +306,23 @@ def bushing_set_from_global(kind: BushingType, names: Sequence[str], points, axe
         if bad.size:
             raise ValueError(f"bushing {names[bad[0]]!r}: damping of {c!r} must be >= 0 s, "
                              f"got {b[bad[0]]!r}")
-        try:
-            packed_laws[c] = LawSet.from_laws(laws[c], scale.get(c))
-        except ValueError as exc:
-            raise ValueError(f"{kind.value} bushings {names}, component {c!r}: {exc}") from None
+        s = np.ones(n) if scale.get(c) is None else np.array(scale[c], dtype=float)
+        if s.shape != (n,):
+            raise ValueError(f"component {c!r}: need {n} scales, one per bushing")
+        bad = np.flatnonzero(~(np.isfinite(s) & (s > 0)))
+        if bad.size:
+            raise ValueError(f"bushing {names[bad[0]]!r}: scale of {c!r} must be positive and "
+                             f"finite, got {s[bad[0]]!r}")
+        packed_laws[c] = LawSet.from_laws(laws[c])
         b.setflags(write=False)
+        s.setflags(write=False)
         packed_damping[c] = b
+        packed_scale[c] = s
     A_iT, A_jT = np.swapaxes(A_i, 1, 2), np.swapaxes(A_j, 1, 2)
     return BushingSet(kind, names,
                       point_i=_matvec(A_iT, points - r_i), point_j=_matvec(A_jT, points - r_j),
                       frame_i=A_iT @ frames, frame_j=A_jT @ frames,
-                      laws=packed_laws, damping=packed_damping)
+                      laws=packed_laws, damping=packed_damping, scale=packed_scale)
 
 
 def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> BushingLoads:
@@ -293,7 +345,8 @@ def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> Bushin
     a = np.concatenate((A_i, A_j), axis=-3, dtype=float).reshape(-1, 2 * n, 3, 3)
     loads = np.zeros((r.shape[0], 2 * n, 2, 3))
     slots = np.arange(2 * n, dtype=np.int64)
-    q, q_rate, energy, power = add_loads(bset, slots[:n], slots[n:], r, a, v, w, loads)
+    q, q_rate, energy, power = add_loads(bset, bset.packed, nominal_factors(bset), slots[:n],
+                                         slots[n:], r, a, v, w, loads)
     vec = shape + (3,)
     names = _OUTPUTS[bset.kind]
     return BushingLoads(force_i=loads[:, :n, 0].reshape(vec), torque_i=loads[:, :n, 1].reshape(vec),
@@ -303,17 +356,21 @@ def evaluate(bset: BushingSet, A_i, r_i, v_i, w_i, A_j, r_j, v_j, w_j) -> Bushin
                         energy=energy.reshape(shape), power_damping=power.reshape(shape))
 
 
-def add_loads(bset: BushingSet, body_i, body_j, r, A, v, w, loads):
+def add_loads(bset: BushingSet, laws: LawSet, factors: Factors, body_i, body_j, r, A, v, w,
+              loads):
     """Add the loads of the bushings of ``bset`` between bodies ``body_i`` and ``body_j`` (n,)
-    (int64 rows of the kinematics, ``-1`` = last row) to ``loads`` (B, rows, 2, 3) (global force
-    and moment about the CoM per body), for the kinematics ``r, v, w`` (B, rows, 3) and ``A``
-    (B, rows, 3, 3) of B states (compiled, :func:`_loads`). Returns the deformations and rates
-    (components, B·n), the elastic energy and the damping power (B·n), entry ``b n + m``."""
+    (int64 rows of the kinematics, ``-1`` = last row), for the kinematics ``r, v, w``
+    (B, rows, 3) and ``A`` (B, rows, 3, 3) of B states, to ``loads`` (B·V, rows, 2, 3) (global
+    force and moment about the CoM per body; row ``b V + v`` is variant v of state b, see
+    :class:`Factors`; compiled, :func:`_loads`). ``laws``: the set's packed laws followed by any
+    direction laws. Returns the deformations and rates (components, B·V·n), the elastic energy
+    and the damping power (B·V·n), entry ``(b V + v) n + m``."""
     nl = len(bset.laws)
-    out = np.empty((2 * nl + 2, r.shape[0] * len(bset)))      # q, q̇, energy, power rows
+    out = np.empty((2 * nl + 2, loads.shape[0] * len(bset)))      # q, q̇, energy, power rows
     q, q_rate, energy, power = out[:nl], out[nl:2 * nl], out[2 * nl], out[2 * nl + 1]
-    kind, *data = bset.kernel_arguments
-    _loads(kind, body_i, body_j, *data, r, A, v, w, loads, q, q_rate, energy, power)
+    _loads(*bset.kernel_arguments[:1], body_i, body_j, *bset.kernel_arguments[1:], laws.starts,
+           laws.piece_start, laws.blocks, laws.first_row, *factors.arrays, r, A, v, w, loads, q,
+           q_rate, energy, power)
     return q, q_rate, energy, power
 
 
@@ -348,17 +405,39 @@ def _transverse(c, rho, w_rel, d, e1, e2):
 
 
 @njit(**JIT)
+def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law, directions,
+         direction_start, direction_law, direction_amplitude):
+    """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]`` plus, if
+    ``directions[v]``, the entry's directions times their amplitudes (:class:`Factors`)."""
+    f, k, w = law_at(law[v, e], x, starts, piece_start, blocks, first_row)
+    if directions[v]:
+        for d in range(direction_start[e], direction_start[e + 1]):
+            df, dk, dw = law_at(direction_law[d], x, starts, piece_start, blocks, first_row)
+            eps = direction_amplitude[d]
+            f += eps * df
+            k += eps * dk
+            w += eps * dw
+    s = scale_[v, e]
+    return s * f, s * k, s * w
+
+
+@njit(**JIT)
 def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks,
-           first_row, damping, pos, rot, vel, omega, loads, q_out, rate_out, energy_out, power_out):
+           first_row, scale_, elastic, damping, law, directions, direction_start, direction_law,
+           direction_amplitude, pos, rot, vel, omega, loads, q_out, rate_out, energy_out, power_out):
     """Loads of n bushings (kind 0–3 = spherical, cylindrical, revolute, general) between bodies
-    ``body_i[m]`` and ``body_j[m]`` at B states (kinematics rows); law and damping of component c
-    of bushing m at ``c n + m``. Adds the force ``g`` on i and ``−g`` on j and the moments about
-    the CoMs (module docstring) to ``loads[st]``; writes, at entry ``e = b n + m``, the
-    deformations and rates per component, the elastic energy and the damping power."""
+    ``body_i[m]`` and ``body_j[m]`` at B states (kinematics rows) in V variants of the factors
+    (:class:`Factors`, entry ``c n + m`` for component c of bushing m). Adds the force ``g`` on i
+    and ``−g`` on j and the moments about the CoMs (module docstring) to ``loads[b V + v]``;
+    writes, at ``e = (b V + v) n + m``, the deformations and rates per component, the elastic
+    energy and the damping power."""
     zero = (0.0, 0.0, 0.0)
     n = body_i.shape[0]
-    for e in range(pos.shape[0] * n):
-        st, m = e // n, e % n
+    n_v = scale_.shape[0]
+    lw = (starts, piece_start, blocks, first_row, scale_, law, directions, direction_start,
+          direction_law, direction_amplitude)
+    for e in range(pos.shape[0] * n_v * n):
+        st, vv, m = e // (n_v * n), (e // n) % n_v, e % n
         i, j = body_i[m], body_j[m]
         a_i, a_j = mat(rot[st], i), mat(rot[st], j)
         arm_i = matvec(a_i, row(point_i, m))
@@ -371,12 +450,12 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
             delta = norm(d)
             unit = scale(1.0 / positive(delta), d)
             rate = dot(unit, rho)
-            f, k, v = law_at(m, delta, starts, piece_start, blocks, first_row)
-            b = damping[m]
+            f, k, v = _law(vv, m, delta, *lw)
+            b = damping[vv, m]
             damp = b * k * rate
             sec = _secant(f, k, delta)
             g_swing, couple, power_swing = _transverse(b * sec, rho, w_rel, d, unit, zero)
-            g = add(add(scale(sec, d), scale(damp, unit)), g_swing)
+            g = add(add(scale(elastic[vv, m] * sec, d), scale(damp, unit)), g_swing)
             q_out[0, e], rate_out[0, e] = delta, rate
             energy_out[e] = v
             power_out[e] = -damp * rate + power_swing
@@ -395,9 +474,9 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
             theta = math.atan2(sin_theta, dot(s_i, s_j))
             u_m = scale(1.0 / positive(sin_theta), c)
             rate_theta = dot(u_m, w_rel)
-            f0, k0, v0 = law_at(m, delta_n, starts, piece_start, blocks, first_row)
-            fa, ka, va = law_at(last * n + m, theta, starts, piece_start, blocks, first_row)
-            b0, ba = damping[m], damping[last * n + m]
+            f0, k0, v0 = _law(vv, m, delta_n, *lw)
+            fa, ka, va = _law(vv, last * n + m, theta, *lw)
+            b0, ba = damping[vv, m], damping[vv, last * n + m]
             damp0, damp_a = b0 * k0 * rate_n, ba * ka * rate_theta
             sec0, sec_a = _secant(f0, k0, delta_n), _secant(fa, ka, theta)
             g_slide, couple, power_slide = _transverse(b0 * sec0, rho, w_rel, d, s_j, n_hat)
@@ -405,17 +484,18 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
             s_mean = scale(1.0 / norm(s_mean), s_mean)
             swing = sub(sub(w_rel, scale(dot(s_mean, w_rel), s_mean)), scale(rate_theta, u_m))
             c_swing = ba * sec_a
-            g = add(add(scale(sec0, d_n), scale(damp0, n_hat)), g_slide)
-            couple = add(couple, add(scale(fa + damp_a, u_m), scale(c_swing, swing)))
+            g = add(add(scale(elastic[vv, m] * sec0, d_n), scale(damp0, n_hat)), g_slide)
+            couple = add(couple, add(scale(elastic[vv, last * n + m] * fa + damp_a, u_m),
+                                     scale(c_swing, swing)))
             q_out[0, e], rate_out[0, e] = delta_n, rate_n
             q_out[last, e], rate_out[last, e] = theta, rate_theta
             energy = v0 + va
             dissipated = damp0 * rate_n + damp_a * rate_theta
             if axial:
                 rate_t = dot(s_j, rho)
-                f1, k1, v1 = law_at(n + m, d_t, starts, piece_start, blocks, first_row)
-                damp1 = damping[n + m] * k1 * rate_t
-                g = add(g, scale(f1 + damp1, s_j))
+                f1, k1, v1 = _law(vv, n + m, d_t, *lw)
+                damp1 = damping[vv, n + m] * k1 * rate_t
+                g = add(g, scale(elastic[vv, n + m] * f1 + damp1, s_j))
                 q_out[1, e], rate_out[1, e] = d_t, rate_t
                 energy = energy + v1
                 dissipated = dissipated + damp1 * rate_t
@@ -435,12 +515,12 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
             for c in range(6):
                 x = u[c] if c < 3 else phi[c - 3]
                 x_rate = u_rate[c] if c < 3 else phi_rate[c - 3]
-                f, k, v = law_at(c * n + m, x, starts, piece_start, blocks, first_row)
-                damp = damping[c * n + m] * k * x_rate
+                f, k, v = _law(vv, c * n + m, x, *lw)
+                damp = damping[vv, c * n + m] * k * x_rate
                 if c < 3:
-                    load_u[c] = f + damp
+                    load_u[c] = elastic[vv, c * n + m] * f + damp
                 else:
-                    load_phi[c - 3] = f + damp
+                    load_phi[c - 3] = elastic[vv, c * n + m] * f + damp
                 q_out[c, e], rate_out[c, e] = x, x_rate
                 energy += v
                 dissipated += damp * x_rate
@@ -450,11 +530,12 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
             power_out[e] = -dissipated
         t_i = add(cross(arm_i, g), couple)
         t_j = sub(neg(cross(arm_j, g)), couple)
+        row_ = e // n                           # = st n_v + vv
         for h in range(3):
-            loads[st, i, 0, h] += g[h]
-            loads[st, j, 0, h] -= g[h]
-            loads[st, i, 1, h] += t_i[h]
-            loads[st, j, 1, h] += t_j[h]
+            loads[row_, i, 0, h] += g[h]
+            loads[row_, j, 0, h] -= g[h]
+            loads[row_, i, 1, h] += t_i[h]
+            loads[row_, j, 1, h] += t_j[h]
 
 
 # --- small vector algebra on stacks of 3-vectors (building the sets) ---
@@ -520,3 +601,32 @@ def _global_frames(kind, names, axes, x_axes):
                          f"to the axis {axes[m].tolist()}")
     x = x / x_length[:, None]
     return np.stack((x, _cross(z, x), z), axis=2)
+
+
+def parameter_factors(base: Factors, which: np.ndarray, direction_entry: np.ndarray) -> Factors:
+    """Factors whose loads are ``∂(loads)/∂p_j`` for the set's parameters ``which`` (J,), local
+    indices in the order: N scales, N damping factors, the direction amplitudes (on entries
+    ``direction_entry``). The loads are linear in each of them (:class:`Factors`), so:
+
+    - scale s_e: s = 1 at e, 0 elsewhere (b, laws and directions as in ``base``);
+    - damping b_e: s = s_e at e, 0 elsewhere, no elastic part, b = 1 at e;
+    - amplitude ε_d of a direction on entry e: s = s_e at e, 0 elsewhere, law row of e the
+      direction's, no other directions.
+    """
+    n_e = base.scale.shape[1]
+    which = np.asarray(which, dtype=np.int64)
+    count = which.size
+    entry = np.concatenate([np.arange(n_e), np.arange(n_e), direction_entry]).astype(np.int64)[which]
+    is_s, is_b, is_d = which < n_e, (which >= n_e) & (which < 2 * n_e), which >= 2 * n_e
+    rows = np.arange(count)
+    scale = np.zeros((count, n_e))
+    scale[rows, entry] = np.where(is_s, 1.0, base.scale[0, entry])
+    elastic = np.ones((count, n_e))
+    elastic[is_b] = 0.0
+    damping = np.repeat(base.damping, count, axis=0)
+    damping[is_b] = 0.0
+    damping[rows[is_b], entry[is_b]] = 1.0
+    law = np.repeat(base.law, count, axis=0)
+    law[rows[is_d], entry[is_d]] = base.direction_law[which[is_d] - 2 * n_e]
+    return Factors(scale, elastic, damping, law, ~is_d, base.direction_start, base.direction_law,
+                   base.direction_amplitude)

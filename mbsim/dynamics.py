@@ -16,16 +16,23 @@ Position derivatives: ``ṙ`` and ``ṗ = ½ Lᵀ(p) ω'``.
 
 from __future__ import annotations
 
+import copy
 import functools
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from mbsim import rotations
+from mbsim.coloring import colors
+from mbsim.forces import BushingForces
 from mbsim.joints.types import JointTable
 from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
+from mbsim.laws import LawDirection
 from mbsim.model import Model
+from mbsim.parameters import ParameterError, Parameters
+from mbsim.schur import envelope_order, schur_solve
 from mbsim.state import Kinematics, State, kinematics
 
 BAUMGARTE = 10.0
@@ -61,11 +68,21 @@ class Reaction:
 
 @dataclass(frozen=True, eq=False)
 class Equations:
-    """Precomputed structure of a model's equations; all methods are pure in their arguments.
+    """Precomputed structure of a model's equations and the parameter values they read; all
+    methods are pure in their arguments.
 
     ``nc`` independent joint equations: rows ``active_rows`` of the model's full list
     ``model.constraint_rows`` (all of them unless some were removed as redundant); ``rows`` are
     their :class:`mbsim.redundancy.ConstraintRow` records, in the order of Φ and λ.
+
+    Parameters (docs/parameters.md). ``parameters`` (:class:`mbsim.parameters.Parameters`) names
+    the slots of ``p`` (k,), the read-only vector every evaluation reads (the model's nominal
+    values in ``equations(model)``). :meth:`with_parameters` gives the same equations with other
+    values, :meth:`with_directions` with law directions added (their amplitudes 0); both share
+    all precomputed structure, so changing p costs nothing, and nothing is rebuilt or compiled.
+    ``elements`` are the force elements evaluated (the model's, with any directions attached).
+    :meth:`parameter_derivatives` gives ``∂u̇/∂p``. Every algorithm that takes a model also
+    takes its equations (:func:`as_equations`).
     """
 
     model: Model
@@ -75,6 +92,9 @@ class Equations:
     nc: int = field(init=False)
     active_rows: np.ndarray = field(init=False)
     rows: tuple = field(init=False)
+    elements: tuple = field(init=False)
+    parameters: Parameters = field(init=False)
+    p: np.ndarray = field(init=False)
 
     def __post_init__(self):
         m = self.model
@@ -105,11 +125,79 @@ class Equations:
                                                           for _ in s.names])[active]
         object.__setattr__(self, "_row_cols", np.ascontiguousarray(
             np.column_stack([table.col_i[owner], table.col_j[owner]]).astype(np.int64).reshape(-1, 2)))
-        object.__setattr__(self, "_order", _envelope_order(self._row_cols))
-        object.__setattr__(self, "_element_passes", tuple(
-            (e.add_loads if getattr(e, "batched", False) and hasattr(e, "add_loads") else None, e,
-             np.where(np.asarray(e.bodies) < 0, n, e.bodies).astype(np.int64)) for e in m.elements))
-        object.__setattr__(self, "colors", _colors(m))
+        object.__setattr__(self, "_order", envelope_order(self._row_cols))
+        object.__setattr__(self, "colors", colors(m))
+        self._set_elements(m.elements, None)
+
+    def _set_elements(self, elements, values):
+        """Elements, their parameters (the model's groups) and p (nominal, then ``values``)."""
+        items = tuple(x for e in elements for x in e.parameters)
+        parameters = Parameters(items, self.model.parameter_groups)
+        bounds = np.cumsum([0] + [len(e.parameters) for e in elements])
+        object.__setattr__(self, "elements", tuple(elements))
+        object.__setattr__(self, "parameters", parameters)
+        object.__setattr__(self, "_bounds", bounds)
+        self._set_p(parameters.vector(values))
+
+    def _set_p(self, p):
+        """p and each element's evaluation arguments for it (prepared once, here)."""
+        object.__setattr__(self, "p", p)
+        object.__setattr__(self, "_args", tuple(
+            e.prepare(p[lo:hi]) for e, lo, hi in zip(self.elements, self._bounds[:-1], self._bounds[1:])))
+        object.__setattr__(self, "_passes", tuple(
+            (e.add_loads, args) for e, args in zip(self.elements, self._args)))
+
+    # -- parameters ------------------------------------------------------------------------------
+    def args_of(self, element):
+        """The evaluation arguments prepared for ``element`` (one of :attr:`elements`, or the
+        model's element it replaced) at the current p."""
+        for k, e in enumerate(self.elements):
+            if e is element or self.model.elements[k] is element:
+                return self._args[k]
+        raise ValueError(f"{type(element).__name__} is not an element of these equations")
+
+    def with_parameters(self, values: Mapping[str, float] | np.ndarray | None) -> "Equations":
+        """These equations with parameter values ``values`` (name or group → value, applied to
+        the current p, later entries winning; or a whole vector (k,)); nothing is rebuilt.
+
+        Raises
+        ------
+        mbsim.parameters.ParameterError
+            an unknown name (the message lists the valid ones).
+        """
+        out = copy.copy(self)
+        out._set_p(self.parameters.vector(values, base=self.p))
+        return out
+
+    def with_directions(self, directions: Mapping[str, LawDirection]) -> "Equations":
+        """These equations with law directions added: ``directions`` maps a parameter name
+        ``<bushing>.<component>.direction:<name>`` to its :class:`mbsim.laws.LawDirection`
+        (on the law's knots); each amplitude starts at 0, the other parameters keep their values.
+
+        Raises
+        ------
+        mbsim.parameters.ParameterError
+            a name that is not of that form or names no bushing component of the model.
+        """
+        by_element: dict[int, list] = {}
+        for name, direction in directions.items():
+            head, sep, label = name.partition(".direction:")
+            bushing, _, comp = head.rpartition(".")
+            k = next((k for k, e in enumerate(self.elements) if isinstance(e, BushingForces)
+                      and bushing in e.names and comp in e.bset.laws), None)
+            if not sep or not label or k is None:
+                raise ParameterError(f"law direction {name!r}: need "
+                                     "'<bushing>.<component>.direction:<name>' naming a bushing "
+                                     "component of the model")
+            by_element.setdefault(k, []).append((bushing, comp, label, direction))
+        try:
+            elements = [e.with_directions(by_element[k]) if k in by_element else e
+                        for k, e in enumerate(self.elements)]
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+        out = copy.copy(self)
+        out._set_elements(elements, dict(zip(self.parameters.names, self.p)))
+        return out
 
     # -- pieces ------------------------------------------------------------------------------
     def kinematics(self, q, u) -> Kinematics:
@@ -123,17 +211,12 @@ class Equations:
         return self._forces(kin, t)[0].reshape(kin.batch + (self.n, 6))
 
     def _forces(self, kin: Kinematics, t):
-        """``g`` and ``M⁻¹ g``, both (B, 6n). Elements with ``batched = True`` and ``add_loads``
-        add into one array of global forces and moments (B, n + 1, 2, 3); the loads of the others
-        are scatter-added to it (:func:`_scatter_loads`); :func:`_body_forces` finishes."""
+        """``g`` and ``M⁻¹ g``, both (B, 6n). Every element adds its loads into one array of
+        global forces and moments (B, n + 1, 2, 3) (``add_loads``, with the arguments prepared
+        for p); :func:`_body_forces` finishes."""
         loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
-        for add, e, rows in self._element_passes:
-            if add is not None:
-                add(kin, t, loads)
-            else:
-                f, tq = _element_loads(e, kin, t)
-                _scatter_loads(rows, np.ascontiguousarray(f, dtype=float).reshape(loads.shape[0], -1, 3),
-                               np.ascontiguousarray(tq, dtype=float).reshape(loads.shape[0], -1, 3), loads)
+        for add, args in self._passes:
+            add(kin, t, args, loads)
         g = np.empty((loads.shape[0], 6 * self.n))
         a0 = np.empty_like(g)
         _, a, _, _, wb = kin.stacked
@@ -180,7 +263,7 @@ class Equations:
         udot = np.empty((nb, 6 * self.n))
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
-        ok = _schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
+        ok = schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
                           c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
                           np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
                           *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
@@ -192,6 +275,56 @@ class Equations:
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
+
+    def parameter_derivatives(self, q, u, t, names: Sequence[str]) -> np.ndarray:
+        """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
+        batch of states (leading axes of ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one
+        time per state), positions and velocities held.
+
+        The elements add the analytic ``∂(loads)/∂p`` of their own parameters
+        (``add_parameter_loads``, compiled, batched over the parameters); with ``∂g/∂p =
+        [∂f ; Aᵀ ∂n]`` (the gyroscopic term does not depend on p), ``∂a0 = M⁻¹ ∂g/∂p``, and as
+        Φ, Φ_q, γ and the Baumgarte terms do not depend on p either,
+
+            ∂u̇/∂p = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0,     S = Φ_q M⁻¹ Φ_qᵀ
+
+        (one Schur solve per parameter, as :meth:`accelerations`). A group's derivative is the
+        sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``.
+        """
+        names = tuple(names)
+        slots = np.unique(np.concatenate([self.parameters.slots(x) for x in names] or [np.zeros(0, int)]))
+        kin = kinematics(q, u)
+        batch = q.shape[:-2]
+        nb, n, count = kin.stacked[0].shape[0], self.n, slots.size
+        dloads = np.zeros((nb, count, n + 1, 2, 3))
+        element = np.searchsorted(self._bounds, slots, side="right") - 1
+        for k in np.unique(element):
+            sel = element == k
+            part = np.zeros((nb, int(sel.sum()), n + 1, 2, 3))
+            self.elements[k].add_parameter_loads(kin, t, self._args[k], slots[sel] - self._bounds[k], part)
+            dloads[:, sel] = part
+        _, a, _, _, _ = kin.stacked
+        rot = np.repeat(a, count, axis=0)
+        flat = dloads.reshape(nb * count, n + 1, 2, 3)
+        dg, da0 = np.empty((nb * count, 6 * n)), np.empty((nb * count, 6 * n))
+        _body_forces(flat, rot, np.zeros((nb * count, n + 1, 3)), self._inertia, self._inv_mass,
+                     self._inv_inertia, dg, da0)
+        if self.nc:
+            c = self.constraints(kin, t)
+            jac = np.repeat(c.jac.reshape(nb, self.nc, 6 * n), count, axis=0)
+            zeros = np.zeros((nb * count, self.nc))
+            out = np.empty_like(da0)
+            ok = schur_solve(da0, jac, zeros, zeros, zeros, np.zeros_like(da0), self._row_cols,
+                             *self._order, self._inv_mass, self._inv_inertia, 0.0, 0.0, out,
+                             np.empty((nb * count, self.nc)), np.zeros(2))
+            if not ok:
+                raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                          "configuration of the joints)")
+            da0 = out
+        per_slot = da0.reshape(nb, count, n * 6)
+        columns = np.stack([per_slot[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
+                            for x in names], axis=1) if names else np.zeros((nb, 0, 6 * n))
+        return columns.reshape(batch + (len(names), n, 6))
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``ẏ`` for ``y = [q.ravel(), u.ravel()]`` (the ODE the integrators solve)."""
@@ -221,7 +354,7 @@ class Equations:
         zeros = np.zeros((2, self.nc))
         out = np.empty((2, m))
         lam = np.empty((2, self.nc))
-        ok = _schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
+        ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
                           self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
@@ -242,7 +375,7 @@ class Equations:
         wb = u[:, 3:]
         kinetic = 0.5 * np.sum(self.model.masses * np.sum(u[:, :3] ** 2, axis=1))
         kinetic += 0.5 * np.sum(wb * (self._inertia @ wb[:, :, None])[:, :, 0])
-        return float(kinetic + sum(e.energy(kin, t) for e in self.model.elements))
+        return float(kinetic + sum(e.energy(kin, t, args) for e, args in zip(self.elements, self._args)))
 
     def full_multipliers(self, lam: np.ndarray) -> np.ndarray:
         """λ (..., nc) on the model's full list of joint equations (..., model.n_constraints),
@@ -273,185 +406,19 @@ class Equations:
 
     def report(self, q, u, t):
         """Total energy (J, as :meth:`energy`) and the element outputs in one pass, at a state or a
-        batch of states (one leading axis; then arrays per state). Elements with
-        ``batched = True`` and a ``report(kin, t) -> (energy, outputs)`` method are evaluated once."""
+        batch of states (one leading axis; then arrays per state; each element's ``report``)."""
         kin = kinematics(q, u)
         wb = u[..., 3:]
         energy = 0.5 * np.sum(self.model.masses * np.sum(u[..., :3] ** 2, axis=-1), axis=-1)
         energy = energy + 0.5 * np.sum(wb * (self._inertia @ wb[..., None])[..., 0], axis=(-2, -1))
         out: dict = {}
-        for e in self.model.elements:
-            if hasattr(e, "report") and (not kin.batch or getattr(e, "batched", False)):
-                v, o = e.report(kin, t)
-            elif not kin.batch:
-                v, o = e.energy(kin, t), e.outputs(kin, t)
-            else:
-                times = np.broadcast_to(np.asarray(t, dtype=float), kin.batch)
-                parts = [(e.energy(kin.member(k), float(times[k])), e.outputs(kin.member(k), float(times[k])))
-                         for k in range(kin.batch[0])]
-                v = np.array([p[0] for p in parts])
-                o = {key: np.array([p[1][key] for p in parts]) for key in (parts[0][1] if parts else {})}
+        for e, args in zip(self.elements, self._args):
+            v, o = e.report(kin, t, args)
             energy = energy + v
             out.update(o)
         if not kin.batch:
             return float(energy), {k: float(x) for k, x in out.items()}
         return energy, out
-
-
-PIVOT_TOLERANCE = 1e-13
-"""A Cholesky pivot of the Schur complement below this fraction of its diagonal entry means the
-constraint Jacobian has lost rank."""
-
-
-def _envelope_order(row_cols):
-    """Row order and envelope of the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``.
-
-    Rows p and q couple (``S_pq ≠ 0``) only if they share a body block of columns. Reverse
-    Cuthill–McKee numbering of that graph keeps the nonzeros of S near the diagonal; row a of the
-    reordered S (constraint row ``order[a]``) has its first nonzero in column ``first[a] ≤ a``,
-    and so does its Cholesky factor (the envelope is kept), which :func:`_schur_solve` uses to skip
-    the zeros. Returns ``(order, first)``, int64 arrays of length nc."""
-    nc = row_cols.shape[0]
-    blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
-    coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
-                       dtype=bool).reshape(nc, nc)
-    order = _reverse_cuthill_mckee(coupled)
-    permuted = coupled[np.ix_(order, order)]
-    first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
-    return order, first
-
-
-def _reverse_cuthill_mckee(coupled):
-    """Reverse Cuthill–McKee numbering (int64) of the graph of a symmetric boolean matrix, the
-    one ``scipy.sparse.csgraph.reverse_cuthill_mckee`` gives (same seeds and tie-breaks: each
-    component from its lowest-degree row in ``argsort`` order, a self-coupling counting twice
-    in the degree, every row's new neighbours by rising degree, stably), without importing
-    SciPy's sparse modules at start-up. Set-up only; the loop is over constraint rows once."""
-    nc = coupled.shape[0]
-    neighbours = [np.flatnonzero(row) for row in coupled]
-    degree = (coupled.sum(axis=1) + np.diagonal(coupled)).astype(np.int32)
-    seeds = np.argsort(degree)
-    rank = np.argsort(seeds)
-    order = np.zeros(nc, dtype=np.int64)
-    done = 0
-    for z in range(nc):
-        if seeds[z] < 0:
-            continue
-        order[done] = seeds[z]
-        seeds[rank[seeds[z]]] = -1
-        head, done = done, done + 1
-        while head < done:
-            found = done
-            for j in neighbours[order[head]]:
-                if seeds[rank[j]] >= 0:
-                    seeds[rank[j]] = -1
-                    order[done] = j
-                    done += 1
-            new = order[found:done]
-            order[found:done] = new[np.argsort(degree[new], kind="stable")]
-            head += 1
-        if done == nc:
-            break
-    return order[::-1].copy()
-
-
-@njit(**JIT)
-def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
-                 two_alpha, beta2, udot, lam, worst):
-    """Constrained accelerations of B states through the Schur complement (module docstring).
-
-    ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six
-    columns starting at ``row_cols[p]`` (``-1``: none); ``u`` (B, 6n). With
-    ``ν_e = Φ_q u − ν``, ``γ_s = γ − 2α ν_e − β² Φ`` (``two_alpha = 2α``, ``beta2 = β²``, 0 without
-    stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) in the row order ``order`` is
-    factored by an envelope Cholesky (row a of S and of L start at column ``first[a]``,
-    :func:`_envelope_order`) and ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``,
-    ``lam`` and ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
-    :data:`PIVOT_TOLERANCE` of its diagonal).
-    """
-    nc = jac.shape[1]
-    jm = np.zeros((nc, 2, 6))
-    schur = np.zeros((nc, nc))
-    rhs = np.empty(nc)
-    y = np.empty(nc)
-    for b in range(a0.shape[0]):
-        for p in range(nc):
-            vel = -nu[b, p]
-            proj = 0.0
-            for h in range(2):
-                c = row_cols[p, h]
-                if c < 0:
-                    continue
-                body = c // 6
-                for k in range(6):
-                    vel += jac[b, p, c + k] * u[b, c + k]
-                    proj += jac[b, p, c + k] * a0[b, c + k]
-                for k in range(3):
-                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
-                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
-                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
-                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
-            worst[0] = max(worst[0], abs(phi[b, p]))
-            worst[1] = max(worst[1], abs(vel))
-            rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
-        for a in range(nc):                     # S in the envelope, reordered rows
-            p = order[a]
-            for e in range(first[a], a + 1):
-                q = order[e]
-                total = 0.0
-                for h in range(2):
-                    c = row_cols[p, h]
-                    if c < 0:
-                        continue
-                    for hq in range(2):
-                        if row_cols[q, hq] == c:
-                            for k in range(6):
-                                total += jm[p, h, k] * jac[b, q, c + k]
-                schur[a, e] = total
-        for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
-            diag = schur[a, a]
-            for k in range(first[a], a):
-                schur[a, a] -= schur[a, k] * schur[a, k]
-            if not schur[a, a] > PIVOT_TOLERANCE * diag:
-                return False
-            schur[a, a] = np.sqrt(schur[a, a])
-            for e in range(a + 1, nc):
-                if first[e] > a:
-                    continue
-                for k in range(max(first[a], first[e]), a):
-                    schur[e, a] -= schur[e, k] * schur[a, k]
-                schur[e, a] /= schur[a, a]
-        for a in range(nc):                     # L z = rhs (reordered)
-            y[a] = rhs[order[a]]
-            for k in range(first[a], a):
-                y[a] -= schur[a, k] * y[k]
-            y[a] /= schur[a, a]
-        for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
-            for k in range(a + 1, nc):
-                if first[k] <= a:
-                    y[a] -= schur[k, a] * y[k]
-            y[a] /= schur[a, a]
-        for k in range(a0.shape[1]):
-            udot[b, k] = a0[b, k]
-        for a in range(nc):
-            p = order[a]
-            lam[b, p] = y[a]
-            for h in range(2):
-                c = row_cols[p, h]
-                if c >= 0:
-                    for k in range(6):
-                        udot[b, c + k] -= jm[p, h, k] * y[a]
-    return True
-
-
-@njit(**JIT)
-def _scatter_loads(rows, force, torque, loads):
-    """``loads[b, rows[k]] += (force[b, k], torque[b, k])`` (repeated rows add up)."""
-    for b in range(loads.shape[0]):
-        for k in range(rows.shape[0]):
-            for c in range(3):
-                loads[b, rows[k], 0, c] += force[b, k, c]
-                loads[b, rows[k], 1, c] += torque[b, k, c]
 
 
 @njit(**JIT)
@@ -475,72 +442,16 @@ def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
                 a0[b, 6 * k + 3 + c] = acc[c]
 
 
-def _element_loads(element, kin: Kinematics, t):
-    """Loads of one element at a state or a batch of states (one leading axis)."""
-    if not kin.batch or getattr(element, "batched", False):
-        return element.loads(kin, t)
-    times = np.broadcast_to(np.asarray(t, dtype=float), kin.batch)
-    parts = [element.loads(kin.member(k), float(times[k])) for k in range(kin.batch[0])]
-    return np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts])
-
-
-def _coupled_pairs(element):
-    """Body pairs whose states both enter the loads of an element (``coupled_pairs`` if the
-    element declares it, else every pair of its bodies)."""
-    pairs = getattr(element, "coupled_pairs", None)
-    if pairs is not None:
-        return np.asarray(pairs, dtype=int).reshape(-1, 2)
-    b = np.unique(np.asarray(element.bodies))
-    return np.array([(x, y) for x in b for y in b if x < y], dtype=int).reshape(-1, 2)
-
-
-def _colors(model: Model):
-    """Groups of bodies whose columns of ``∂u̇/∂(x, u)`` can be differenced together.
-
-    Perturbing body c changes the loads on c and on the bodies coupled to it by force elements,
-    and the constraints of c's joint cluster; the accelerations then change on the joint
-    clusters of all those bodies, ``R(c)``. Bodies with disjoint ``R`` share a colour (greedy).
-    Returns a tuple of ``(bodies, rows)``: the bodies of a colour and, per body, ``R(c)``.
-    """
-    n = model.n_bodies
-    parent = list(range(n))
-
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for s in model.joint_sets:
-        for i, j in zip(s.body_i, s.body_j):
-            if i >= 0 and j >= 0:
-                parent[find(i)] = find(j)
-    cluster = {}
-    for b in range(n):
-        cluster.setdefault(find(b), set()).add(b)
-    neighbours = [{b} for b in range(n)]
-    for e in model.elements:
-        for i, j in _coupled_pairs(e):
-            if i >= 0 and j >= 0:
-                neighbours[i].add(j)
-                neighbours[j].add(i)
-    reach = [set().union(*(cluster[find(d)] for d in neighbours[c])) for c in range(n)]
-    colors: list[tuple[list[int], set[int]]] = []
-    for c in range(n):
-        for members, used in colors:
-            if not (reach[c] & used):
-                members.append(c)
-                used |= reach[c]
-                break
-        else:
-            colors.append(([c], set(reach[c])))
-    return tuple((np.array(m), {c: np.array(sorted(reach[c])) for c in m}) for m, _ in colors)
-
-
 @functools.lru_cache(maxsize=32)
 def equations(model: Model, alpha: float = BAUMGARTE, beta: float = BAUMGARTE) -> Equations:
-    """Cached :class:`Equations` of a model (models hash by identity)."""
+    """Cached :class:`Equations` of a model (models hash by identity), at its nominal parameters."""
     return Equations(model, alpha, beta)
+
+
+def as_equations(system: Model | Equations) -> Equations:
+    """The equations of ``system``: itself if it is an :class:`Equations` (with its parameter
+    values), else ``equations(system)`` (nominal values)."""
+    return system if isinstance(system, Equations) else equations(system)
 
 
 def initial_state(model: Model, t: float = 0.0) -> State:

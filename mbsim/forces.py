@@ -7,11 +7,17 @@ axes (``n' = Aᵀ n``). Elements also report their potential energy (J; 0 for no
 parts) and named scalar outputs for the result file. Any object with this interface — e.g. the
 tyres of the vehicle — can be added to a model with :meth:`mbsim.model.ModelBuilder.add_element`.
 
-Compiled elements also offer ``add_loads(kin, t, loads)``: their numba kernel adds the loads of
-all instances and all states of a batch straight into the assembler's array ``loads``
-(B, n + 1, 2, 3) — global force and global moment about the CoM per body, the ground row last —
-with no per-element arrays to concatenate and scatter. Their ``loads`` runs the same kernel on
-the kinematics gathered at ``bodies`` (:func:`slot_loads`), so both give the same numbers.
+The protocol is :class:`ForceElement`, written out in full with the default of every member.
+Compiled elements override ``add_loads``: their numba kernel adds the loads of all instances and
+all states of a batch straight into the assembler's array ``loads`` (B, n + 1, 2, 3) — global
+force and global moment about the CoM per body, the ground row last — with no per-element
+arrays to concatenate and scatter. Their ``loads`` runs the same kernel on the kinematics
+gathered at ``bodies`` (:func:`slot_loads`), so both give the same numbers.
+
+Parameters (:mod:`mbsim.parameters`): an element declares them in ``parameters`` and reads their
+values at evaluation time (``prepare``); ``add_parameter_loads`` adds the analytic derivatives of
+its loads with respect to them, from the same kernels run over one variant of the parameter
+values per derivative (the loads are linear in each parameter the elements declare).
 
 Built-in elements
 -----------------
@@ -34,7 +40,6 @@ Built-in elements
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 from numba import njit
@@ -43,33 +48,117 @@ from mbsim import bushings
 from mbsim.curves import Curves, curve_at
 from mbsim.kernels.vec3 import JIT, add, cross as cross3, dot as dot3, mat, matvec, norm, row, scale, sub
 from mbsim.motion import motion_values
+from mbsim.parameters import Parameter
 from mbsim.rotations import cross, dot, twist_angle
 from mbsim.state import Kinematics
 
 
-class ForceElement(Protocol):
-    """Interface of a force element (see module docstring). Optional attribute
-    ``coupled_pairs`` (p, 2): the body pairs whose states both enter the loads (default: all
-    pairs of ``bodies``; an element whose loads on each body depend only on that body, like a
-    tyre, declares an empty array). It only speeds up the integrator's Jacobian. Optional
-    attribute ``batched = True``: ``loads`` accepts a batch of states (``kin`` arrays with leading
-    axes, ``t`` a scalar or one time per state) and returns (..., k, 3); otherwise the integrator
-    calls it once per state. Optional method ``add_loads(kin, t, loads)`` of a batched element:
-    add its loads of all states to ``loads`` (B, n + 1, 2, 3) (:func:`load_array`; row = body,
-    ground last; ``[.., 0, :]`` global force, ``[.., 1, :]`` global moment about the CoM), which
-    the assembler then uses instead of ``loads``."""
+class ForceElement:
+    """The force-element protocol, in full: every member an element may have, with its default.
+
+    Subclass it and give at least ``names``, ``bodies`` and :meth:`loads`; override the rest where
+    the default does not fit. :class:`mbsim.dynamics.Equations` uses exactly these members.
+
+    Attributes
+    ----------
+    names : the element's names (output prefixes; unique in the model).
+    bodies : (k,) body rows the loads act on, ``-1`` = ground (loads on it are discarded).
+    coupled_pairs : (p, 2) body pairs whose states both enter the loads, or None (default) for
+        every pair of ``bodies``; an element whose loads on each body depend only on that body
+        (a tyre) declares an empty array. Only the integrator's Jacobian colouring uses it.
+    batched : whether :meth:`loads` and :meth:`report` accept a batch of states (``kin`` arrays
+        with leading axes, ``t`` a scalar or one time per state); default False (called once per
+        state).
+    parameters : the element's parameters (:class:`mbsim.parameters.Parameter`, nominal values
+        those it was built with), in the order of its slice ``p`` of the model's parameter
+        vector; default none.
+
+    Parameter values reach the element through :meth:`prepare`: the equations call it once per
+    parameter vector (never per evaluation) and pass what it returns, ``args``, to the
+    evaluating methods; ``args=None`` there means the nominal values.
+    """
 
     names: tuple[str, ...]
     bodies: np.ndarray
+    coupled_pairs: np.ndarray | None = None
+    batched: bool = False
+    parameters: tuple[Parameter, ...] = ()
 
-    def loads(self, kin: Kinematics, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Global forces and moments about the CoMs, each (k, 3), on ``bodies``."""
+    def prepare(self, p: np.ndarray):
+        """The evaluation arguments for the element's parameter values ``p`` (k,) (default:
+        ``p`` itself)."""
+        return p
 
-    def energy(self, kin: Kinematics, t: float) -> float:
-        """Potential (elastic or gravitational) energy, J."""
+    def nominal_args(self):
+        """:meth:`prepare` of the nominal parameter values."""
+        return self.prepare(np.array([x.nominal for x in self.parameters], dtype=float))
 
-    def outputs(self, kin: Kinematics, t: float) -> dict[str, float | np.ndarray]:
-        """Output columns ``<element>.<quantity>`` → value (SI)."""
+    def loads(self, kin: Kinematics, t, args=None) -> tuple[np.ndarray, np.ndarray]:
+        """Global forces (N) and moments about the CoMs (N·m), each (..., k, 3), on ``bodies``."""
+        raise NotImplementedError(f"{type(self).__name__} must define loads()")
+
+    def add_loads(self, kin: Kinematics, t, args, loads: np.ndarray) -> None:
+        """Add the loads of all states of ``kin`` to ``loads`` (B, n + 1, 2, 3) (:func:`load_array`:
+        row = body, ground last; ``[.., 0, :]`` global force, ``[.., 1, :]`` global moment about
+        the CoM). Default: :meth:`loads` (per state unless ``batched``) scattered onto the rows;
+        compiled elements add straight from their kernels."""
+        batch = loads.shape[0]
+        if self.batched or not kin.batch:
+            f, tq = self.loads(kin, t, args)
+        else:
+            times = np.broadcast_to(np.asarray(t, dtype=float), kin.batch)
+            parts = [self.loads(kin.member(k), float(times[k]), args) for k in range(batch)]
+            f, tq = np.stack([x[0] for x in parts]), np.stack([x[1] for x in parts])
+        rows = np.where(np.asarray(self.bodies) < 0, loads.shape[1] - 1, self.bodies).astype(np.int64)
+        _scatter_loads(rows, np.ascontiguousarray(f, dtype=float).reshape(batch, -1, 3),
+                       np.ascontiguousarray(tq, dtype=float).reshape(batch, -1, 3), loads)
+
+    def add_parameter_loads(self, kin: Kinematics, t, args, which: np.ndarray,
+                            out: np.ndarray) -> None:
+        """Add ``∂(loads)/∂p_w`` for the element's parameters ``which`` (J,) (local indices into
+        ``parameters``) at all states of ``kin`` to ``out`` (B, J, n + 1, 2, 3) (rows as in
+        :meth:`add_loads`), analytic. Default: nothing (an element without parameters)."""
+        if np.size(which):
+            raise NotImplementedError(f"{type(self).__name__} declares parameters but no "
+                                      "add_parameter_loads()")
+
+    def energy(self, kin: Kinematics, t, args=None) -> float:
+        """Potential (elastic or gravitational) energy, J (default 0)."""
+        return 0.0
+
+    def outputs(self, kin: Kinematics, t, args=None) -> dict[str, float | np.ndarray]:
+        """Output columns ``<element>.<quantity>`` → value (SI) (default none)."""
+        return {}
+
+    def report(self, kin: Kinematics, t, args=None):
+        """Energy and outputs in one pass, at a state or (one leading axis) a batch of states,
+        then arrays per state. Default: :meth:`energy` and :meth:`outputs`, once per state."""
+        if not kin.batch:
+            return self.energy(kin, t, args), self.outputs(kin, t, args)
+        times = np.broadcast_to(np.asarray(t, dtype=float), kin.batch)
+        parts = [(self.energy(kin.member(k), float(times[k]), args),
+                  self.outputs(kin.member(k), float(times[k]), args)) for k in range(kin.batch[0])]
+        return (np.array([x[0] for x in parts]),
+                {key: np.array([x[1][key] for x in parts]) for key in (parts[0][1] if parts else {})})
+
+
+def pairs(element: ForceElement) -> np.ndarray:
+    """Body pairs whose states both enter the loads of ``element`` (its ``coupled_pairs``, or
+    every pair of its bodies when that is None), (p, 2)."""
+    if element.coupled_pairs is not None:
+        return np.asarray(element.coupled_pairs, dtype=int).reshape(-1, 2)
+    b = np.unique(np.asarray(element.bodies))
+    return np.array([(x, y) for x in b for y in b if x < y], dtype=int).reshape(-1, 2)
+
+
+@njit(**JIT)
+def _scatter_loads(rows, force, torque, loads):
+    """``loads[b, rows[k]] += (force[b, k], torque[b, k])`` (repeated rows add up)."""
+    for b in range(loads.shape[0]):
+        for k in range(rows.shape[0]):
+            for c in range(3):
+                loads[b, rows[k], 0, c] += force[b, k, c]
+                loads[b, rows[k], 1, c] += torque[b, k, c]
 
 
 def body_rows(*indices) -> tuple[np.ndarray, ...]:
@@ -83,15 +172,15 @@ def load_array(kin: Kinematics) -> np.ndarray:
     return np.zeros(r.shape[:2] + (2, 3))
 
 
-def slot_loads(element, kin: Kinematics, t):
-    """``loads`` of a compiled element: its kernel ``element._run(kin4, t, loads, rows)`` on the
+def slot_loads(element, kin: Kinematics, t, args):
+    """``loads`` of a compiled element: its kernel ``element._run(kin4, t, args, loads, rows)`` on the
     kinematics gathered at ``element.bodies`` (slot k is body ``bodies[k]``), with the element's
     body indices replaced by their slots ``element._slots``. Returns the global forces and moments
     about the CoMs per slot, each (..., k, 3)."""
     rows = np.asarray(element.bodies)
     local = tuple(x[:, rows] for x in kin.stacked[:4])
     loads = np.zeros((local[0].shape[0], rows.size, 2, 3))
-    element._run(local, t, loads, element._slots)
+    element._run(local, t, element.nominal_args() if args is None else args, loads, element._slots)
     shape = kin.batch + (rows.size, 3)
     return loads[:, :, 0].reshape(shape), loads[:, :, 1].reshape(shape)
 
@@ -143,20 +232,25 @@ def _add_forces(force, loads):
 
 
 @njit(**JIT)
-def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring, damper, actuation,
-                          r, a, v, w, loads, length_out, tension_out):
-    """Spring–damper–actuators of all states b: ``T = F_s(L − L0) + F_d(L̇) + F_a``
-    (``actuation`` (1 or B, n)), ``f_i = T u`` at ``P_i``, ``−f_i`` at ``P_j`` added to
-    ``loads``; writes L and T (B, n)."""
-    for b in range(r.shape[0]):
+def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring, damper,
+                          spring_scale, damper_scale, actuated, actuation, r, a, v, w, loads,
+                          length_out, tension_out):
+    """Spring–damper–actuators of all states b in V variants: ``T = s_s F_s(L − L0) +
+    s_d F_d(L̇) + a F_a`` with ``s_s = spring_scale[v]``, ``s_d = damper_scale[v]`` (V, n),
+    ``a = actuated[v]`` and ``F_a = actuation`` (1 or B, n); ``f_i = T u`` at ``P_i``, ``−f_i`` at
+    ``P_j`` added to ``loads[b V + v]``; writes L and T (B·V, n)."""
+    n_v = spring_scale.shape[0]
+    for row_ in range(r.shape[0] * n_v):
+        b, vv = row_ // n_v, row_ % n_v
         for m in range(body_i.shape[0]):
             i, j = body_i[m], body_j[m]
             s_i, s_j, length, unit, rate = _line(r, a, v, w, b, i, j, row(point_i, m), row(point_j, m))
-            tension = (curve_at(spring, m, length - free_length[m])[0] + curve_at(damper, m, rate)[0]
-                       + actuation[b % actuation.shape[0], m])
-            _add_pair(loads, b, i, j, s_i, s_j, scale(tension, unit))
-            length_out[b, m] = length
-            tension_out[b, m] = tension
+            tension = (spring_scale[vv, m] * curve_at(spring, m, length - free_length[m])[0]
+                       + damper_scale[vv, m] * curve_at(damper, m, rate)[0]
+                       + actuated[vv] * actuation[b % actuation.shape[0], m])
+            _add_pair(loads, row_, i, j, s_i, s_j, scale(tension, unit))
+            length_out[row_, m] = length
+            tension_out[row_, m] = tension
 
 
 @njit(**JIT)
@@ -179,7 +273,7 @@ def _bump_stop_kernel(body_i, body_j, point_i, point_j, contact_length, side, sp
 
 
 @dataclass(frozen=True, eq=False)
-class Gravity:
+class Gravity(ForceElement):
     """Gravity ``g`` (m/s², global) on every moving body; masses (n,) in kg."""
 
     batched = True   # loads() accepts a batch of states (leading axes of kin)
@@ -195,28 +289,27 @@ class Gravity:
         object.__setattr__(self, "bodies", np.arange(len(self.masses)))
         object.__setattr__(self, "_force", self.masses[:, None] * np.asarray(self.gravity)[None, :])
 
-    def loads(self, kin, t):
+    def loads(self, kin, t, args=None):
         force = np.broadcast_to(self._force, kin.batch + self._force.shape)
         return force, np.zeros_like(force)
 
-    def add_loads(self, kin, t, loads):
+    def add_loads(self, kin, t, args, loads):
         """Add ``m g`` to the forces of the moving bodies of ``loads`` (B, n + 1, 2, 3)."""
         _add_forces(self._force, loads)
 
-    def energy(self, kin, t):
+    def energy(self, kin, t, args=None):
         return float(-np.sum(self._force * kin.r[:-1]))
 
-    def outputs(self, kin, t):
-        return {}
-
-    def report(self, kin, t):
+    def report(self, kin, t, args=None):
         """Gravitational energy ``−Σ m g·r`` (per state for a batch) and no outputs."""
         return -np.sum(self._force * kin.r[..., :-1, :], axis=(-2, -1)), {}
 
 
 @dataclass(frozen=True, eq=False)
-class SpringDamperSet:
-    """n translational spring–damper–actuators (module docstring); points in body coordinates."""
+class SpringDamperSet(ForceElement):
+    """n translational spring–damper–actuators (module docstring); points in body coordinates.
+    Parameters: ``<name>.spring.scale`` and ``<name>.damper.scale`` (factors s_s, s_d on the
+    spring and damper laws, nominal 1) per element, in that order (all springs, then dampers)."""
 
     batched = True   # loads() accepts a batch of states (leading axes of kin)
 
@@ -234,40 +327,56 @@ class SpringDamperSet:
     def __post_init__(self):
         _pair_bodies(self)
         object.__setattr__(self, "_no_actuation", np.zeros((1, len(self.names))))
+        object.__setattr__(self, "parameters", tuple(
+            Parameter(f"{name}.{part}.scale", 1.0, "1", f"{part}.scale")
+            for part in ("spring", "damper") for name in self.names))
 
-    def _run(self, kin4, t, loads, rows):
-        """Compiled loads (:func:`_spring_damper_kernel`) added to ``loads``; returns L, T (B, n)."""
+    def prepare(self, p):
+        """Spring and damper scales (1, n) each, and the actuator switch (1,)."""
+        n = len(self.names)
+        return np.ascontiguousarray(p[:n]).reshape(1, n), np.ascontiguousarray(p[n:]).reshape(1, n), _ON
+
+    def _run(self, kin4, t, args, loads, rows):
+        """Compiled loads (:func:`_spring_damper_kernel`) added to ``loads``; returns L, T (B·V, n)."""
         actuation = (np.ascontiguousarray(np.reshape(motion_values(self.actuators, t), (-1, len(self.names))))
                      if self.actuators else self._no_actuation)
-        shape = (kin4[0].shape[0], len(self.names))
+        shape = (loads.shape[0], len(self.names))
         length, tension = np.empty(shape), np.empty(shape)
         _spring_damper_kernel(*rows, self.sp_i, self.sp_j, self.free_length, self.spring.packed,
-                              self.damper.packed, actuation, *kin4, loads, length, tension)
+                              self.damper.packed, *args, actuation, *kin4, loads, length, tension)
         return length, tension
 
-    def add_loads(self, kin, t, loads):
-        self._run(kin.stacked[:4], t, loads, self._rows)
+    def add_loads(self, kin, t, args, loads):
+        self._run(kin.stacked[:4], t, args, loads, self._rows)
 
-    def loads(self, kin, t):
-        return slot_loads(self, kin, t)
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂T/∂s_s = F_s`` and ``∂T/∂s_d = F_d`` of the spring or damper alone, as loads."""
+        n = len(self.names)
+        which = np.asarray(which, dtype=np.int64)
+        rows = np.arange(which.size)
+        spring, damper = np.zeros((which.size, n)), np.zeros((which.size, n))
+        spring[rows[which < n], which[which < n]] = 1.0
+        damper[rows[which >= n], which[which >= n] - n] = 1.0
+        self._run(kin.stacked[:4], t, (spring, damper, np.zeros(which.size)),
+                  out.reshape((-1,) + out.shape[2:]), self._rows)
 
-    def _tension(self, kin, t):
-        """Length L (m) and tension T (N), (..., n)."""
-        length, tension = self._run(kin.stacked[:4], t, load_array(kin), self._rows)
-        shape = kin.batch + (len(self.names),)
-        return length.reshape(shape), tension.reshape(shape)
+    def loads(self, kin, t, args=None):
+        return slot_loads(self, kin, t, args)
 
-    def energy(self, kin, t):
-        return self.report(kin, t)[0]
+    def energy(self, kin, t, args=None):
+        return self.report(kin, t, args)[0]
 
-    def outputs(self, kin, t):
-        return self.report(kin, t)[1]
+    def outputs(self, kin, t, args=None):
+        return self.report(kin, t, args)[1]
 
-    def report(self, kin, t):
+    def report(self, kin, t, args=None):
         """Spring energy (J) and outputs ``length`` (m), ``force`` (N) from one kernel
         evaluation, at a state or a batch (then arrays per state)."""
-        length, tension = self._tension(kin, t)
-        energy = np.sum(self.spring.energy(length - self.free_length), axis=-1)
+        args = self.nominal_args() if args is None else args
+        length, tension = self._run(kin.stacked[:4], t, args, load_array(kin), self._rows)
+        shape = kin.batch + (len(self.names),)
+        length, tension = length.reshape(shape), tension.reshape(shape)
+        energy = np.sum(args[0][0] * self.spring.energy(length - self.free_length), axis=-1)
         out = {}
         for m, name in enumerate(self.names):
             out[f"{name}.length"] = length[..., m]
@@ -275,8 +384,12 @@ class SpringDamperSet:
         return (energy if kin.batch else float(energy)), out
 
 
+_ON = np.ones(1)
+"""The actuator switch of the loads themselves (variant 0 of :func:`_spring_damper_kernel`)."""
+
+
 @dataclass(frozen=True, eq=False)
-class BumpStopSet:
+class BumpStopSet(ForceElement):
     """n one-sided stops (module docstring); ``side`` (n,) = +1 compression, −1 extension."""
 
     batched = True   # loads() accepts a batch of states (leading axes of kin)
@@ -295,7 +408,7 @@ class BumpStopSet:
     def __post_init__(self):
         _pair_bodies(self)
 
-    def _run(self, kin4, t, loads, rows):
+    def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`_bump_stop_kernel`) added to ``loads``; returns δ, F (B, n)."""
         shape = (kin4[0].shape[0], len(self.names))
         pen, push = np.empty(shape), np.empty(shape)
@@ -303,25 +416,25 @@ class BumpStopSet:
                           self.spring.packed, self.damping, *kin4, loads, pen, push)
         return pen, push
 
-    def add_loads(self, kin, t, loads):
-        self._run(kin.stacked[:4], t, loads, self._rows)
+    def add_loads(self, kin, t, args, loads):
+        self._run(kin.stacked[:4], t, args, loads, self._rows)
 
-    def loads(self, kin, t):
-        return slot_loads(self, kin, t)
+    def loads(self, kin, t, args=None):
+        return slot_loads(self, kin, t, args)
 
     def _push(self, kin):
         """Penetration δ (m; negative when clear) and push F (N), (..., n)."""
-        pen, push = self._run(kin.stacked[:4], 0.0, load_array(kin), self._rows)
+        pen, push = self._run(kin.stacked[:4], 0.0, None, load_array(kin), self._rows)
         shape = kin.batch + (len(self.names),)
         return pen.reshape(shape), push.reshape(shape)
 
-    def energy(self, kin, t):
+    def energy(self, kin, t, args=None):
         return self.report(kin, t)[0]
 
-    def outputs(self, kin, t):
+    def outputs(self, kin, t, args=None):
         return self.report(kin, t)[1]
 
-    def report(self, kin, t):
+    def report(self, kin, t, args=None):
         """Stop energy (J) and outputs ``penetration`` (m, 0 when clear), ``force`` (N) from one
         kernel evaluation, at a state or a batch (then arrays per state)."""
         pen, push = self._push(kin)
@@ -334,7 +447,7 @@ class BumpStopSet:
 
 
 @dataclass(frozen=True, eq=False)
-class RotationalSpringDamperSet:
+class RotationalSpringDamperSet(ForceElement):
     """n torsional spring–dampers about axes fixed in body i; ``frame_i`` (n, 3, 3) ``[f, g, h]``
     in body-i axes, ``f_j`` (n, 3) the reference direction in body-j axes; free angle ``theta0``."""
 
@@ -361,16 +474,16 @@ class RotationalSpringDamperSet:
         rate = dot(grad_i, kin.w[..., self.body_i, :]) + dot(grad_j, kin.w[..., self.body_j, :])
         return theta - self.theta0, rate, grad_i, grad_j
 
-    def loads(self, kin, t):
+    def loads(self, kin, t, args=None):
         angle, rate, grad_i, grad_j = self._angle(kin)
         tau = (self.spring.force(angle) + self.damper.force(rate))[..., None]
         torque = np.concatenate([-tau * grad_i, -tau * grad_j], axis=-2)
         return np.zeros_like(torque), torque
 
-    def energy(self, kin, t):
+    def energy(self, kin, t, args=None):
         return float(np.sum(self.spring.energy(self._angle(kin)[0])))
 
-    def outputs(self, kin, t):
+    def outputs(self, kin, t, args=None):
         angle, rate, _, _ = self._angle(kin)
         tau = self.spring.force(angle) + self.damper.force(rate)
         out = {}
@@ -381,7 +494,7 @@ class RotationalSpringDamperSet:
 
 
 @dataclass(frozen=True, eq=False)
-class AppliedLoadSet:
+class AppliedLoadSet(ForceElement):
     """n applied loads: force ``F`` (N) at body point ``sp`` and torque ``N`` (N·m), each times
     ``motion(t)`` (1 if None), in global axes or body axes (``body_frame`` (n,) bool)."""
 
@@ -401,7 +514,7 @@ class AppliedLoadSet:
     def __post_init__(self):
         object.__setattr__(self, "bodies", np.asarray(self.body))
 
-    def loads(self, kin, t):
+    def loads(self, kin, t, args=None):
         scale = np.where([m is None for m in self.motions], 1.0, motion_values(self.motions, t))[..., None]
         a = kin.A[..., self.body, :, :]
         rot = self.body_frame[:, None]
@@ -410,52 +523,109 @@ class AppliedLoadSet:
         s = (a @ self.sp[:, :, None])[..., 0]
         return f, cross(s, f) + n
 
-    def energy(self, kin, t):
-        return 0.0
-
-    def outputs(self, kin, t):
-        return {}
-
 
 @dataclass(frozen=True, eq=False)
-class BushingForces:
-    """The bushings of one :class:`mbsim.bushings.BushingSet` joining ``body_i`` and ``body_j``."""
+class BushingForces(ForceElement):
+    """The bushings of one :class:`mbsim.bushings.BushingSet` joining ``body_i`` and ``body_j``.
+
+    Parameters, entry ``e = c n + m`` for component c (``COMPONENTS[kind]`` order) of bushing m:
+    the law scales ``<bushing>.<component>.scale`` (entries 0…N−1), the damping factors
+    ``<bushing>.<component>.damping`` (s; the next N), then the amplitudes
+    ``<bushing>.<component>.direction:<name>`` of the law directions ``directions``
+    (:meth:`with_directions`; (entry, name, :class:`mbsim.laws.LawDirection`), sorted by entry).
+    """
 
     batched = True   # loads() accepts a batch of states (leading axes of kin)
 
     bset: bushings.BushingSet
     body_i: np.ndarray
     body_j: np.ndarray
+    directions: tuple = ()
     bodies: np.ndarray = field(init=False)
 
     def __post_init__(self):
         _pair_bodies(self)
+        bset = self.bset
+        comps = bushings.COMPONENTS[bset.kind]
+        entries = [(b, c) for c in comps for b in bset.names]
+        items = [Parameter(f"{b}.{c}.scale", float(s), "1", "bushing.scale")
+                 for (b, c), s in zip(entries, bset.packed_scale)]
+        items += [Parameter(f"{b}.{c}.damping", float(x), "s", "bushing.damping")
+                  for (b, c), x in zip(entries, bset.packed_damping)]
+        items += [Parameter(f"{entries[e][0]}.{entries[e][1]}.direction:{name}", 0.0, "1",
+                            "bushing.direction") for e, name, _ in self.directions]
+        object.__setattr__(self, "parameters", tuple(items))
+        entry = np.array([e for e, _, _ in self.directions], dtype=np.int64)
+        if np.any(np.diff(entry) < 0):
+            raise ValueError("bushing directions must be sorted by entry")
+        laws = (bset.packed if not self.directions else bushings.LawSet.concatenate(
+            [bset.packed, bushings.LawSet.from_laws([d for _, _, d in self.directions])]))
+        object.__setattr__(self, "_laws", laws)
+        object.__setattr__(self, "_direction_entry", entry)
+        object.__setattr__(self, "_direction_start",
+                           np.searchsorted(entry, np.arange(bset.entries + 1)).astype(np.int64))
+        object.__setattr__(self, "_direction_law", bset.entries + np.arange(entry.size, dtype=np.int64))
 
     @property
     def names(self) -> tuple[str, ...]:
         return self.bset.names
 
-    def _run(self, kin4, t, loads, rows):
+    def with_directions(self, directions) -> "BushingForces":
+        """The element with law directions ``directions`` added: (bushing, component, name,
+        :class:`mbsim.laws.LawDirection`) each, on the law's own knots (:class:`ValueError`
+        naming the bushing otherwise)."""
+        comps = bushings.COMPONENTS[self.bset.kind]
+        n = len(self.bset)
+        added = list(self.directions)
+        for bushing, comp, name, direction in directions:
+            m, c = self.bset.names.index(bushing), comps.index(comp)
+            law = self.bset.laws[comp]
+            row = law.first_row[m]
+            count = law.starts.shape[1] + 1 - int(np.isinf(law.starts[m]).sum())
+            if not np.array_equal(law.piece_start[row:row + count], direction.x):
+                raise ValueError(f"bushing {bushing!r}, component {comp!r}: direction {name!r} "
+                                 "must be given on the law's knots")
+            added.append((c * n + m, name, direction))
+        added.sort(key=lambda d: d[0])
+        return BushingForces(self.bset, self.body_i, self.body_j, tuple(added))
+
+    def prepare(self, p):
+        """The kernel's :class:`mbsim.bushings.Factors` for parameter values ``p``."""
+        n_e = self.bset.entries
+        return bushings.Factors(p[:n_e].reshape(1, n_e), np.ones((1, n_e)),
+                                p[n_e:2 * n_e].reshape(1, n_e),
+                                np.arange(n_e, dtype=np.int64)[None], np.ones(1, dtype=np.bool_),
+                                self._direction_start, self._direction_law,
+                                np.ascontiguousarray(p[2 * n_e:]))
+
+    def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`mbsim.bushings.add_loads`) added to ``loads``; returns the
         deformations (components, B·n) and the elastic energy (B·n)."""
-        q, _, energy, _ = bushings.add_loads(self.bset, *rows, *kin4, loads)
+        q, _, energy, _ = bushings.add_loads(self.bset, self._laws, args, *rows, *kin4, loads)
         return q, energy
 
-    def add_loads(self, kin, t, loads):
-        self._run(kin.stacked[:4], t, loads, self._rows)
+    def add_loads(self, kin, t, args, loads):
+        self._run(kin.stacked[:4], t, args, loads, self._rows)
 
-    def loads(self, kin, t):
-        return slot_loads(self, kin, t)
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """The kernel run with :func:`mbsim.bushings.parameter_factors`: one variant per
+        parameter, the loads being linear in each scale, damping factor and amplitude."""
+        factors = bushings.parameter_factors(args, which, self._direction_entry)
+        self._run(kin.stacked[:4], t, factors, out.reshape((-1,) + out.shape[2:]), self._rows)
 
-    def energy(self, kin, t):
-        return self.report(kin, t)[0]
+    def loads(self, kin, t, args=None):
+        return slot_loads(self, kin, t, args)
 
-    def outputs(self, kin, t):
-        return self.report(kin, t)[1]
+    def energy(self, kin, t, args=None):
+        return self.report(kin, t, args)[0]
 
-    def report(self, kin, t):
+    def outputs(self, kin, t, args=None):
+        return self.report(kin, t, args)[1]
+
+    def report(self, kin, t, args=None):
         """Energy and deformation outputs from one kernel evaluation (a state or a batch)."""
-        q, energy = self._run(kin.stacked[:4], t, load_array(kin), self._rows)
+        args = self.nominal_args() if args is None else args
+        q, energy = self._run(kin.stacked[:4], t, args, load_array(kin), self._rows)
         shape = kin.batch + (len(self.names),)
         energy = np.sum(energy.reshape(shape), axis=-1)
         names = [bushings.OUTPUT_NAMES[c] for c in bushings.COMPONENTS[self.bset.kind]]

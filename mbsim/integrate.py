@@ -30,7 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mbsim import results, rotations
-from mbsim.dynamics import SingularConstraints, equations
+from mbsim.dynamics import Equations, SingularConstraints, as_equations
 from mbsim.model import Model
 from mbsim.state import State
 from mbsim.radau import RadauStepper
@@ -164,11 +164,13 @@ OUTPUT_BATCH_ENTRIES = 2**19
 """Constraint-Jacobian entries (4 MB) of one batch of output states in :func:`_outputs`."""
 
 
-def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
+def simulate(system: Model | Equations, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
              atol: float = DEFAULT_ATOL, method: Method | str = Method.RADAU5,
              state: State | None = None, max_step: float | None = None,
              schedule: np.ndarray | None = None, progress: bool = False) -> SimulationResult:
-    """Integrate from ``state`` (default: the model's initial state at t = 0) to ``t_end``.
+    """Integrate a model, or its equations at their parameter values (:meth:`mbsim.dynamics.
+    Equations.with_parameters`), from ``state`` (default: the model's initial state at t = 0)
+    to ``t_end``.
 
     Outputs at ``t0, t0 + output_step, ...`` up to ``t_end`` (s) from the solvers' dense output.
     ``rtol``/``atol`` are the local error tolerances (atol in SI units of each state component).
@@ -178,7 +180,8 @@ def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DE
     method = Method(method)
     if schedule is not None and method is not Method.RADAU5:
         raise ValueError(f"a step schedule needs method 'radau5', got {method.value!r}")
-    eq = equations(model)
+    eq = as_equations(system)
+    model = eq.model
     n = model.n_bodies
     if state is None:
         state = State(0.0, model.q0.copy(), model.u0.copy())

@@ -118,27 +118,21 @@ class LawSet:
     first_row: np.ndarray
 
     @classmethod
-    def from_laws(cls, laws: Sequence[StiffnessLaw],
-                  scale: Sequence[float] | None = None) -> "LawSet":
-        """Pack ``laws``; ``scale[m]`` (> 0) multiplies force, tangent and energy of law m.
+    def from_laws(cls, laws: Sequence[StiffnessLaw | LawDirection]) -> "LawSet":
+        """Pack ``laws`` (stiffness laws or law directions, the same piece semantics).
+
+        A law is scaled at evaluation time, by its parameter (:mod:`mbsim.parameters`), never
+        here: this is the one way to scale a law.
 
         Raises
         ------
         ValueError
-            if there are no laws, or ``scale`` has the wrong length or a non-positive entry.
+            if there are no laws.
         """
         laws = tuple(laws)
         if not laws:
             raise ValueError("a LawSet needs at least one law")
-        factors = np.ones(len(laws)) if scale is None else np.asarray(scale, dtype=float)
-        if factors.shape != (len(laws),):
-            raise ValueError(f"scale must have one entry per law ({len(laws)}), "
-                             f"got shape {factors.shape}")
-        bad = np.flatnonzero(~(np.isfinite(factors) & (factors > 0)))
-        if bad.size:
-            raise ValueError(f"scale[{bad[0]}] must be positive and finite, "
-                             f"got {factors[bad[0]]!r}")
-        return cls._pack([(law.x, s * _piece_blocks(law)) for law, s in zip(laws, factors)],
+        return cls._pack([(law.x, _piece_blocks(law)) for law in laws],
                          np.array([law.reach for law in laws]))
 
     @classmethod
@@ -210,7 +204,43 @@ class LawSet:
         return np.abs(np.asarray(x, dtype=float)) > self.reach
 
 
-def _piece_blocks(law: StiffnessLaw) -> np.ndarray:
+@dataclass(frozen=True, eq=False)
+class LawDirection:
+    """A perturbation δF of a tabulated law, given on knots ``0 = x_0 < … < x_N`` by its values
+    ``f`` (δF(x_i), N or N·m; ``f[0] = 0``) and slopes ``k`` (dδF/dx at x_i): the same cubic
+    Hermite pieces, linear continuation and odd extension as a
+    :class:`bushride.table.StiffnessLaw`, but of either sign. A law F with direction amplitude ε
+    is ``F + ε δF`` (:mod:`mbsim.parameters`); ``LawDirection.of(law)`` is the law itself.
+    """
+
+    x: np.ndarray
+    f: np.ndarray
+    k: np.ndarray
+
+    def __post_init__(self):
+        x, f, k = (np.array(a, dtype=float) for a in (self.x, self.f, self.k))
+        if x.ndim != 1 or x.size < 2 or not (x.shape == f.shape == k.shape):
+            raise ValueError("a law direction needs 1-D x, f, k of equal length >= 2")
+        if x[0] != 0.0 or f[0] != 0.0:
+            raise ValueError("a law direction's first knot must be x = 0 with δF = 0")
+        if np.any(np.diff(x) <= 0) or not np.all(np.isfinite(np.concatenate([x, f, k]))):
+            raise ValueError("a law direction's knots must be finite and strictly increasing")
+        for name, a in (("x", x), ("f", f), ("k", k)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @classmethod
+    def of(cls, law: StiffnessLaw) -> "LawDirection":
+        """The direction equal to ``law`` (ε then acts as the law's scale less one)."""
+        return cls(law.x, law.f, law.k)
+
+    @property
+    def reach(self) -> float:
+        """Last knot (m or rad)."""
+        return float(self.x[-1])
+
+
+def _piece_blocks(law: StiffnessLaw | LawDirection) -> np.ndarray:
     """``(N + 1, 3, 5)`` coefficient blocks of the N Hermite pieces and the linear one."""
     x, f, k = law.x, law.f, law.k
     h = np.diff(x)

@@ -20,6 +20,7 @@ The full schema is documented in ``docs/mbsim-model.md``.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from mbsim.joints import JointSpec, JointType, build_joint_sets
 from mbsim.joints.types import JOINT_KINDS, DriverCoordinate
 from mbsim.modelfile import FORCE_KEYS
 from mbsim.motion import Motion, motion_from_table
+from mbsim.parameters import Parameters
 from mbsim.redundancy import ConstraintRow, Redundant, constraint_rows, listing, redundant_rows, summary
 
 GROUND = "ground"
@@ -79,6 +81,8 @@ class Model:
     initial positions and velocities (``u0[:, 3:]`` body-frame angular velocity).
     ``constraint_rows`` lists every joint equation; ``removed_constraints`` those found redundant
     when the model was built (:mod:`mbsim.redundancy`), which its equations leave out.
+    ``parameter_groups`` maps a group name to the parameters it sets (:mod:`mbsim.parameters`;
+    the parameters themselves are the elements' and their values live in the equations).
     ``print(model)`` gives a short summary.
     """
 
@@ -89,6 +93,7 @@ class Model:
     elements: tuple
     bushing_info: tuple[BushingInfo, ...]
     removed_constraints: tuple[ConstraintRow, ...] = ()
+    parameter_groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     constraint_rows: tuple[ConstraintRow, ...] = field(init=False)
     masses: np.ndarray = field(init=False)
     inertias: np.ndarray = field(init=False)
@@ -233,6 +238,7 @@ class ModelBuilder:
         self._bushings: list[dict] = []
         self._forces: list[dict] = []
         self._elements: list[ForceElement] = []
+        self._groups: dict[str, tuple[str, ...]] = {}
         self._names: set[str] = {GROUND}
 
     # -- names -------------------------------------------------------------------------------
@@ -338,7 +344,9 @@ class ModelBuilder:
                 damping=DEFAULT_BUSHING_DAMPING, **components) -> "ModelBuilder":
         """Add a bushing joint. Each component (``COMPONENTS[type]``) is a table
         ``{stiffness = k}`` or ``{table = "path", case = "..."}`` with optional ``scale`` and
-        ``damping``, or a :class:`bushride.table.StiffnessLaw`."""
+        ``damping``, or a :class:`bushride.table.StiffnessLaw`. ``scale`` and ``damping`` are the
+        nominal values of the parameters ``<name>.<component>.scale`` and ``.damping``
+        (:mod:`mbsim.parameters`): the law is kept unscaled and scaled when evaluated."""
         where = f"bushing {name!r}"
         self._claim(name, "bushing")
         try:
@@ -416,10 +424,21 @@ class ModelBuilder:
         return self
 
     def add_element(self, element: ForceElement) -> "ModelBuilder":
-        """Add a user force element implementing :class:`mbsim.forces.ForceElement`."""
+        """Add a user force element, a subclass of :class:`mbsim.forces.ForceElement`."""
+        if not isinstance(element, ForceElement):
+            raise ModelError(f"force element {type(element).__name__}: must subclass "
+                             "mbsim.forces.ForceElement (the protocol and its defaults)")
         for name in element.names:
             self._claim(name, "force element")
         self._elements.append(element)
+        return self
+
+    def parameter_group(self, name: str, members) -> "ModelBuilder":
+        """Declare a parameter group: ``name`` stands for the parameters ``members`` (full names,
+        :mod:`mbsim.parameters`); checked when the model is built."""
+        if not isinstance(name, str) or not name or name in self._groups:
+            raise ModelError(f"parameter group {name!r}: need a new non-empty name")
+        self._groups[name] = tuple(members)
         return self
 
     # -- build ---------------------------------------------------------------------------------
@@ -451,8 +470,13 @@ class ModelBuilder:
         elements += self._build_bushings(index, r0, a0)
         elements += self._elements
         info = tuple(BushingInfo(b["name"], b["kind"], b["bodies"]) for b in self._bushings)
+        groups = dict(self._groups)
+        try:
+            Parameters(tuple(x for e in elements for x in e.parameters), groups)
+        except ValueError as exc:
+            raise ModelError(str(exc)) from None
         model = Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
-                      tuple(elements), info)
+                      tuple(elements), info, parameter_groups=groups)
         dependent = redundant_rows(model)
         if dependent and policy is Redundant.ERROR:
             raise ModelError(f"joint {dependent[0].joint!r}: redundant constraints (rank "
@@ -463,7 +487,7 @@ class ModelBuilder:
         if not removed:
             return model
         return Model(self.gravity, tuple(self._bodies), tuple(self._joints), joint_sets,
-                     tuple(elements), info, removed)
+                     tuple(elements), info, removed, groups)
 
     def _build_bushings(self, index, r0, a0):
         out = []

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg
 
 from mbsim.assembly import assemble
-from mbsim.dynamics import equations
+from mbsim.dynamics import Equations, as_equations
 from mbsim.integrate import simulate
 from mbsim.model import Model
 from mbsim.state import State, displaced, kinematics
@@ -142,9 +142,9 @@ def _newton(eq, q, u, t, fixed, force_tol, max_iter):
                            f"coordinate {worst % 6}, constraints {np.max(np.abs(phi), initial=0.0):.3g})")
 
 
-def _relax(model, state, rounds=20, window=0.2):
+def _relax(eq, state, rounds=20, window=0.2):
     for _ in range(rounds):
-        res = simulate(model, state.t + window, window, state=state, rtol=1e-6, atol=1e-8)
+        res = simulate(eq, state.t + window, window, state=state, rtol=1e-6, atol=1e-8)
         if not res.success:
             raise EquilibriumError(f"dynamic relaxation failed: {res.message}")
         state = res.final.with_(u=np.zeros_like(res.final.u), t=state.t)
@@ -152,17 +152,20 @@ def _relax(model, state, rounds=20, window=0.2):
 
 
 @single_threaded
-def static_equilibrium(model: Model, state: State | None = None, *, fixed=(),
+def static_equilibrium(system: Model | Equations, state: State | None = None, *, fixed=(),
                        force_tol: float | None = None, max_iter: int = 30,
                        relax: bool = True) -> Equilibrium:
-    """Equilibrium near ``state`` (default: the assembled initial state with zero velocities).
+    """Equilibrium near ``state`` (default: the assembled initial state with zero velocities) of
+    a model, or of its equations at their parameter values (:meth:`mbsim.dynamics.Equations.
+    with_parameters`: another p, the same built model).
 
     ``fixed``: indices into the flat ``(n, 6)`` displacement ``(δr, δπ')`` held at zero (module
     docstring). ``force_tol`` (N, N·m) defaults to 1e-9 × the largest body weight (and at least
     1e-9). Velocities of ``state`` are held fixed (pass zeros for the rest state); dynamic
     relaxation (``relax``) is only tried from rest.
     """
-    eq = equations(model)
+    eq = as_equations(system)
+    model = eq.model
     if state is None:
         state = State(0.0, model.q0.copy(), np.zeros_like(model.u0))
     state = assemble(model, state)
@@ -175,7 +178,7 @@ def static_equilibrium(model: Model, state: State | None = None, *, fixed=(),
     except EquilibriumError:
         if not relax or np.any(state.u):
             raise
-        start = _relax(model, state)
+        start = _relax(eq, state)
         q, lam, rf, free, it = _newton(eq, start.q, state.u, state.t, fixed, force_tol, max_iter)
         relaxed = True
     return Equilibrium(State(state.t, q, state.u.copy()), lam, float(np.max(np.abs(rf[free]))),

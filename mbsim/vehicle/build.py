@@ -1,15 +1,18 @@
-"""Assemble the vehicle model: one switch ``joints = ideal | bushing``, stiffness scale factors.
+"""Assemble the vehicle model: one switch ``joints = ideal | bushing``, and its parameter groups.
 
 The chassis is placed with the vehicle frame on the global frame (front axle at x = 0, on the
 road). Bodies start at the design positions of the data file; :mod:`mbsim.vehicle.ride` finds the
 equilibrium at speed from there.
 
-Stiffness scales (for sensitivities, issue 5): ``scales`` maps ``(group, component)`` to a factor
-that multiplies that bushing law's force and stiffness (damping factor b unchanged). Groups:
-``"front"`` (RB1 + RB2, the front lower-arm revolute bushings), ``"rear"`` (RB3), ``"spherical"``
-(SB), ``"all"``, or one bushing ``"RB1"``, ``"RB2"``, ``"RB3"``, ``"SB"`` (both sides). Components:
-``"radial"``, ``"axial"`` (tangential), ``"angular"``, or ``"all"``. Factors multiply when several
-keys hit the same law. Example: ``{("front", "axial"): 1.01}``.
+Stiffness scales are parameters of the built model (:mod:`mbsim.parameters`; the bushing laws
+are never rescaled here): ``<bushing>_<side>.<component>.scale`` per law, and the groups
+``<group>.<component>.scale`` and ``<group>.<component>.damping`` (:func:`group_members`).
+Groups: ``"front"`` (RB1 + RB2, the front lower-arm revolute bushings), ``"rear"`` (RB3),
+``"spherical"`` (SB), ``"all"``, or one bushing ``"RB1"``, ``"RB2"``, ``"RB3"``, ``"SB"`` (both
+sides). Components: ``"radial"``, ``"axial"`` (tangential), ``"angular"``, or ``"all"``. The
+pipeline's form ``{(group, component): factor}`` becomes parameter values through
+:func:`scale_parameters` (factors multiply when several keys hit the same law). Example:
+``{("front", "axial"): 1.01}`` = ``{"front.axial.scale": 1.01}``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from mbsim.vehicle.tire import TireSet
 CORNERS = ("FL", "FR", "RL", "RR")
 GROUPS = {"front": ("RB1", "RB2"), "rear": ("RB3",), "spherical": ("SB",), "all": tuple(BUSHING_TYPES),
           **{name: (name,) for name in BUSHING_TYPES}}
+SIDE_NAMES = ("left", "right")
 SPIN_AXIS = np.array([0.0, 1.0, 0.0])
 """Wheel spin axis in wheel-body axes (the wheels start with body axes parallel to the vehicle's)."""
 
@@ -76,9 +80,35 @@ class VehicleModel:
         return (c, c + 1, c + 5) + tuple(int(6 * w + 4) for w in self.wheels)
 
 
-def resolve_scales(scales) -> dict[str, dict[str, float]]:
-    """``{(group, component): factor}`` → ``{bushing: {component: factor}}`` (module docstring)."""
-    out: dict[str, dict[str, float]] = {}
+def _members(group: str, comp: str) -> list[tuple[str, str]]:
+    """(bushing, component) of every law that ``(group, comp)`` hits (both sides)."""
+    out = []
+    for name in GROUPS[group]:
+        comps = COMPONENTS[BUSHING_TYPES[name]]
+        for c in comps if comp == "all" else (comp,):
+            if c in comps:
+                out += [(f"{name}_{side}", c) for side in SIDE_NAMES]
+    return out
+
+
+def group_members() -> dict[str, tuple[str, ...]]:
+    """The vehicle's parameter groups (bushing variant): ``<group>.<component>.scale`` and
+    ``.damping`` → the parameters of every law the group hits (module docstring)."""
+    comps = sorted({c for kind in BUSHING_TYPES.values() for c in COMPONENTS[kind]}) + ["all"]
+    out = {}
+    for group in GROUPS:
+        for comp in comps:
+            members = _members(group, comp)
+            if members:
+                for quantity in ("scale", "damping"):
+                    out[f"{group}.{comp}.{quantity}"] = tuple(f"{b}.{c}.{quantity}" for b, c in members)
+    return out
+
+
+def scale_parameters(scales) -> dict[str, float]:
+    """``{(group, component): factor}`` → parameter values ``{<bushing>.<component>.scale:
+    factor}``, factors multiplying where several keys hit the same law (module docstring)."""
+    out: dict[str, float] = {}
     for key, factor in (scales or {}).items():
         if not (isinstance(key, tuple) and len(key) == 2):
             raise ValueError(f"scale key {key!r} must be a (group, component) pair")
@@ -87,35 +117,31 @@ def resolve_scales(scales) -> dict[str, dict[str, float]]:
             raise ValueError(f"scale key {key!r}: unknown group {group!r}; valid: {', '.join(GROUPS)}")
         if not (isinstance(factor, (int, float)) and factor > 0 and np.isfinite(factor)):
             raise ValueError(f"scale {key!r}: factor must be a positive number, got {factor!r}")
-        hit = False
-        for name in GROUPS[group]:
-            comps = COMPONENTS[BUSHING_TYPES[name]]
-            for c in comps if comp == "all" else (comp,):
-                if c in comps:
-                    hit = True
-                    out.setdefault(name, {})
-                    out[name][c] = out[name].get(c, 1.0) * float(factor)
-        if not hit:
+        members = _members(group, comp)
+        if not members:
             raise ValueError(f"scale key {key!r}: no bushing of group {group!r} has component {comp!r}")
+        for b, c in members:
+            name = f"{b}.{c}.scale"
+            out[name] = out.get(name, 1.0) * float(factor)
     return out
 
 
-def build_vehicle(car: Vehicle, road: Road, joints: Joints | str, speed: float, *, scales=None,
+def build_vehicle(car: Vehicle, road: Road, joints: Joints | str, speed: float, *,
                   drive_torque: float = 0.0, steady: SteadyLoads | None = None) -> VehicleModel:
     """The vehicle model of variant ``joints`` at reference speed ``speed`` (m/s).
 
-    ``drive_torque`` is the controller's steady-state torque ``T_ss`` (N m); ``steady`` adds the
-    constant loads of steady running (used only for the equilibrium at speed).
+    ``drive_torque`` is the nominal value of the controller's steady-state torque ``T_ss`` (N m;
+    the parameter ``drive.torque``); ``steady`` adds the constant loads of steady running (used
+    only for the equilibrium at speed).
     """
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
-    per_bushing = resolve_scales(scales)
     b = ModelBuilder(gravity=(0.0, 0.0, -car.gravity))
     ch = car.chassis
     b.body(CHASSIS, mass=ch.mass, inertia=tuple(ch.inertia), position=tuple(ch.com))
     for corner in susp.FRONT:
-        susp.add_mcpherson(b, car, corner, joints, per_bushing)
+        susp.add_mcpherson(b, car, corner, joints)
     for corner in susp.REAR:
-        susp.add_torsion_beam_side(b, car, corner, joints, per_bushing)
+        susp.add_torsion_beam_side(b, car, corner, joints)
     susp.add_beam(b, car)
     chassis = b.index(CHASSIS)
     bar = car.front.anti_roll_bar
@@ -142,7 +168,10 @@ def build_vehicle(car: Vehicle, road: Road, joints: Joints | str, speed: float, 
                     torque=tuple(float(steady.torques[m]) * SPIN_AXIS))
         b.force("steady_reaction", type="applied_load", body=CHASSIS,
                 torque=tuple(-steady.drive_reaction * SPIN_AXIS))
-    names = tuple(f"{n}_{side}" for n in BUSHING_TYPES for side in ("left", "right")) \
+    names = tuple(f"{n}_{side}" for n in BUSHING_TYPES for side in SIDE_NAMES) \
         if joints is Joints.BUSHING else ()
+    if joints is Joints.BUSHING:
+        for group, members in group_members().items():
+            b.parameter_group(group, members)
     return VehicleModel(model=b.build(), car=car, road=road, joints=joints, speed=float(speed),
                         chassis=chassis, wheels=wheels, tire=tire, drive=drive, bushing_names=names)

@@ -1,7 +1,9 @@
 """Vehicle force elements (the :class:`mbsim.forces.ForceElement` protocol): tyres, anti-roll bar,
 drive-torque speed controller. Each is vectorised over its wheels/links and over a batch of
 states (``batched = True``: kinematics with leading batch axes give loads, energies and outputs
-with the same leading axes); vectors are global.
+with the same leading axes); vectors are global. Parameters (:mod:`mbsim.parameters`):
+``tire.<corner>.stiffness``, ``<bar>.rate`` and ``<bar>.damping``, ``drive.torque``; the loads
+are linear in each (the tyre's through its normal force), which gives their derivatives.
 """
 
 from __future__ import annotations
@@ -11,19 +13,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from mbsim.forces import body_rows, load_array, slot_loads
+from mbsim.forces import ForceElement, body_rows, load_array, slot_loads
 from mbsim.kernels.vec3 import JIT, add, column, cross, dot, mat, matvec, row, scale, sub
+from mbsim.parameters import Parameter
 from mbsim.state import Kinematics
 from mbsim.vehicle import tire as tyre
 from mbsim.vehicle.road import Road
 
 
 @dataclass(frozen=True, eq=False)
-class TireElement:
+class TireElement(ForceElement):
     """Tyres on wheel bodies ``wheels`` (n,); the wheel CoM is the wheel centre and ``axis_body``
     (n, 3) the spin axis in wheel-body axes. Loads: :func:`mbsim.vehicle.tire.evaluate`.
     Outputs ``tire.<corner>.fz`` (N), ``.fx``, ``.fy`` (N), ``.kappa``, ``.alpha`` (rad),
-    ``.deflection`` (m)."""
+    ``.deflection`` (m). Parameters ``tire.<corner>.stiffness`` (N/m), one per tyre."""
 
     corners: tuple[str, ...]
     wheels: np.ndarray
@@ -37,42 +40,62 @@ class TireElement:
         object.__setattr__(self, "bodies", np.asarray(self.wheels))
         object.__setattr__(self, "_rows", body_rows(self.wheels)[0])
         object.__setattr__(self, "_axis_body", np.ascontiguousarray(self.axis_body, dtype=float))
+        object.__setattr__(self, "parameters", tuple(
+            Parameter(f"tire.{c}.stiffness", float(k), "N/m", "tire.stiffness")
+            for c, k in zip(self.corners, self.tires.vertical_stiffness)))
 
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(f"tire.{c}" for c in self.corners)
 
-    def add_loads(self, kin, t, loads):
-        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *kin.stacked[:4], loads)
+    def prepare(self, p):
+        """Stiffness (1, n), normal-force factors (1, n) and the sensitivity switch (1,)."""
+        n = len(self.corners)
+        return np.ascontiguousarray(p).reshape(1, n), np.ones((1, n)), np.zeros(1, dtype=np.bool_)
 
-    def contact(self, kin: Kinematics) -> tyre.TireForces:
+    def add_loads(self, kin, t, args, loads):
+        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *args, *kin.stacked[:4], loads)
+
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂(loads)/∂k_m``: tyre m alone with ``∂F_n/∂k`` as its normal force."""
+        which = np.asarray(which, dtype=np.int64)
+        select = np.zeros((which.size, len(self.corners)))
+        select[np.arange(which.size), which] = 1.0
+        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body,
+                       np.repeat(args[0], which.size, axis=0), select,
+                       np.ones(which.size, dtype=np.bool_), *kin.stacked[:4],
+                       out.reshape((-1,) + out.shape[2:]))
+
+    def contact(self, kin: Kinematics, args=None) -> tyre.TireForces:
         w = self.wheels
         axis = (kin.A[..., w, :, :] @ self.axis_body[:, :, None])[..., 0]
+        stiffness = None if args is None else args[0][0]
         return tyre.evaluate(self.tires, self.road, kin.r[..., w, :], axis, kin.v[..., w, :],
-                             kin.w[..., w, :])
+                             kin.w[..., w, :], stiffness)
 
-    def loads(self, kin, t):
-        out = self.contact(kin)
+    def loads(self, kin, t, args=None):
+        out = self.contact(kin, args)
         return out.force, out.moment
 
-    def energy(self, kin, t):
-        return self.report(kin, t)[0]
+    def energy(self, kin, t, args=None):
+        return self.report(kin, t, args)[0]
 
-    def outputs(self, kin, t):
-        return self.report(kin, t)[1]
+    def outputs(self, kin, t, args=None):
+        return self.report(kin, t, args)[1]
 
-    def report(self, kin, t):
+    def report(self, kin, t, args=None):
         """Elastic energy of the tyres (J) and the outputs, from one contact evaluation."""
-        out = self.contact(kin)
+        out = self.contact(kin, args)
         d = np.maximum(out.deflection, 0.0)
-        energy = np.sum(0.5 * self.tires.vertical_stiffness * d * d, axis=-1)
+        k = self.tires.vertical_stiffness if args is None else args[0][0]
+        energy = np.sum(0.5 * k * d * d, axis=-1)
         cols = {f"tire.{c}.{key}": getattr(out, key)[..., m] for m, c in enumerate(self.corners)
                 for key in ("fz", "fx", "fy", "kappa", "alpha", "deflection")}
         return (float(energy) if energy.ndim == 0 else energy), cols
 
 
 @dataclass(frozen=True, eq=False)
-class AntiRollBarElement:
+class AntiRollBarElement(ForceElement):
     """Torsion anti-roll bar acting between drop-link points on two bodies and the chassis.
 
     With ``e = A_c e_z`` (chassis vertical), ``z_s = e·(P_s − r_c)`` the height of drop-link point
@@ -85,6 +108,7 @@ class AntiRollBarElement:
     the equivalent element of the bar). The exact gradient ``−∂V/∂q`` is the force ``∓(k φ + c φ̇)/a e``
     on body L/R at ``P_s`` and the opposite force on the chassis at the same point (so momentum and
     angular momentum are kept). Output ``<name>.twist`` (rad), ``<name>.torque`` (N m).
+    Parameters ``<name>.rate`` (k, N m/rad) and ``<name>.damping`` (c, N m s/rad).
     """
 
     name: str
@@ -102,46 +126,63 @@ class AntiRollBarElement:
         object.__setattr__(self, "bodies", np.array([self.links[0], self.links[1], self.chassis]))
         object.__setattr__(self, "_rows", body_rows(self.links, self.chassis))
         object.__setattr__(self, "_slots", body_rows([0, 1], 2))
+        object.__setattr__(self, "parameters", (
+            Parameter(f"{self.name}.rate", float(self.rate), "N·m/rad", "bar.rate"),
+            Parameter(f"{self.name}.damping", float(self.damping), "N·m·s/rad", "bar.damping")))
 
     @property
     def names(self) -> tuple[str, ...]:
         return (self.name,)
 
-    def _run(self, kin4, t, loads, rows):
-        """Compiled loads (:func:`_anti_roll_bar`) added to ``loads``; returns φ, φ̇ (B,)."""
-        twist, twist_rate = np.empty(kin4[0].shape[0]), np.empty(kin4[0].shape[0])
-        _anti_roll_bar(*rows, self.sp, self.z0, self.rate, self.damping, self.arm, *kin4, loads,
-                       twist, twist_rate)
+    def prepare(self, p):
+        """(k, c) as one variant (1, 2)."""
+        return np.ascontiguousarray(p).reshape(1, 2)
+
+    def _run(self, kin4, t, args, loads, rows):
+        """Compiled loads (:func:`_anti_roll_bar`) added to ``loads``; returns φ, φ̇ (B·V,)."""
+        twist, twist_rate = np.empty(loads.shape[0]), np.empty(loads.shape[0])
+        _anti_roll_bar(*rows, self.sp, self.z0, args, self.arm, *kin4, loads, twist, twist_rate)
         return twist, twist_rate
 
-    def add_loads(self, kin, t, loads):
-        self._run(kin.stacked[:4], t, loads, self._rows)
+    def add_loads(self, kin, t, args, loads):
+        self._run(kin.stacked[:4], t, args, loads, self._rows)
 
-    def loads(self, kin, t):
-        return slot_loads(self, kin, t)
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂/∂k`` and ``∂/∂c``: the bar with (k, c) = (1, 0) and (0, 1)."""
+        unit = np.eye(2)[np.asarray(which, dtype=np.int64)]
+        self._run(kin.stacked[:4], t, unit, out.reshape((-1,) + out.shape[2:]), self._rows)
 
-    def energy(self, kin, t):
-        return self.report(kin, t)[0]
+    def loads(self, kin, t, args=None):
+        return slot_loads(self, kin, t, args)
 
-    def outputs(self, kin, t):
-        return self.report(kin, t)[1]
+    def energy(self, kin, t, args=None):
+        return self.report(kin, t, args)[0]
 
-    def report(self, kin, t):
+    def outputs(self, kin, t, args=None):
+        return self.report(kin, t, args)[1]
+
+    def report(self, kin, t, args=None):
         """Bar energy (J) and outputs."""
-        phi, phidot = (x.reshape(kin.batch) for x in self._run(kin.stacked[:4], t, load_array(kin), self._rows))
-        energy = 0.5 * self.rate * phi**2
+        args = self.nominal_args() if args is None else args
+        phi, phidot = (x.reshape(kin.batch) for x in self._run(kin.stacked[:4], t, args, load_array(kin), self._rows))
+        rate, damping = args[0]
+        energy = 0.5 * rate * phi**2
         return (float(energy) if np.ndim(energy) == 0 else energy), {
-            f"{self.name}.twist": phi, f"{self.name}.torque": self.rate * phi + self.damping * phidot}
+            f"{self.name}.twist": phi, f"{self.name}.torque": rate * phi + damping * phidot}
 
 
 @njit(**JIT)
-def _anti_roll_bar(links, chassis, sp, z0, rate, damping, arm, r, a, v, w, loads, twist, twist_rate):
-    """:class:`AntiRollBarElement` at B states: heights ``z_s = e·(P_s − r_c) − z_s0`` and their
-    rates ``e·(v_s + ω_s × s_s − v_c − ω_c × (P_s − r_c))``, ``φ = (z_L − z_R)/a``; the force
-    ``∓ g e`` with ``g = (k φ + c φ̇)/a`` on link L/R at ``P_s`` and its opposite on the chassis
-    at the same point, added to ``loads``; writes φ and φ̇ (B,)."""
+def _anti_roll_bar(links, chassis, sp, z0, rate_damping, arm, r, a, v, w, loads, twist, twist_rate):
+    """:class:`AntiRollBarElement` at B states in V variants of ``rate_damping`` (V, 2) = (k, c):
+    heights ``z_s = e·(P_s − r_c) − z_s0`` and their rates
+    ``e·(v_s + ω_s × s_s − v_c − ω_c × (P_s − r_c))``, ``φ = (z_L − z_R)/a``; the force ``∓ g e``
+    with ``g = (k φ + c φ̇)/a`` on link L/R at ``P_s`` and its opposite on the chassis at the same
+    point, added to ``loads[b V + v]``; writes φ and φ̇ (B·V,)."""
     c = chassis[0]
-    for b in range(r.shape[0]):
+    n_v = rate_damping.shape[0]
+    for row_ in range(r.shape[0] * n_v):
+        b = row_ // n_v
+        rate, damping = rate_damping[row_ % n_v, 0], rate_damping[row_ % n_v, 1]
         e = column(mat(a[b], c), 2)
         r_c, v_c, w_c = row(r[b], c), row(v[b], c), row(w[b], c)
         z = [0.0, 0.0]
@@ -164,16 +205,16 @@ def _anti_roll_bar(links, chassis, sp, z0, rate, damping, arm, r, a, v, w, loads
             t_link = cross(s, f)
             t_chassis = cross(arm_c, f)
             for h in range(3):
-                loads[b, body, 0, h] += f[h]
-                loads[b, body, 1, h] += t_link[h]
-                loads[b, c, 0, h] -= f[h]
-                loads[b, c, 1, h] -= t_chassis[h]
-        twist[b] = phi
-        twist_rate[b] = phidot
+                loads[row_, body, 0, h] += f[h]
+                loads[row_, body, 1, h] += t_link[h]
+                loads[row_, c, 0, h] -= f[h]
+                loads[row_, c, 1, h] -= t_chassis[h]
+        twist[row_] = phi
+        twist_rate[row_] = phidot
 
 
 @dataclass(frozen=True, eq=False)
-class DriveElement:
+class DriveElement(ForceElement):
     """Drive torque on the driven wheels with its reaction on the chassis (as through drive shafts).
 
         T = T_ss + K (v_ref − v_x),   K = r0 m / τ,   v_x = ṙ_c · (A_c e_x),
@@ -182,7 +223,8 @@ class DriveElement:
     chassis ``−Σ (T/n) a_w``. ``T_ss`` is the steady-state torque of the equilibrium at speed
     (rolling resistance), so at ``v_x = v_ref`` the loop adds nothing; the proportional loop pulls a
     speed error back with the time constant τ (an extra longitudinal damping ``m/τ`` of the car,
-    the only effect of the controller on the ride). Output ``drive.torque`` (N m).
+    the only effect of the controller on the ride). Output ``drive.torque`` (N m). Parameter
+    ``drive.torque`` = ``T_ss`` (N m; nominal ``t_ss``).
     """
 
     wheels: np.ndarray
@@ -201,49 +243,58 @@ class DriveElement:
         n = len(self.wheels)
         object.__setattr__(self, "_slots", body_rows(np.arange(n), n))
         object.__setattr__(self, "_axis_body", np.ascontiguousarray(self.axis_body, dtype=float))
+        object.__setattr__(self, "parameters", (
+            Parameter("drive.torque", float(self.t_ss), "N·m", "drive.torque"),))
 
-    def _run(self, kin4, t, loads, rows):
-        """Compiled loads (:func:`_drive`) added to ``loads``; returns T (B,)."""
-        torque = np.empty(kin4[0].shape[0])
-        _drive(*rows, self._axis_body, self.v_ref, self.gain, self.t_ss, *kin4, loads, torque)
+    def prepare(self, p):
+        """(T_ss, controller switch 1) as one variant (1, 2)."""
+        return np.array([[p[0], 1.0]])
+
+    def _run(self, kin4, t, args, loads, rows):
+        """Compiled loads (:func:`_drive`) added to ``loads``; returns T (B·V,)."""
+        torque = np.empty(loads.shape[0])
+        _drive(*rows, self._axis_body, self.v_ref, self.gain, args, *kin4, loads, torque)
         return torque
 
-    def torque(self, kin) -> float | np.ndarray:
+    def torque(self, kin, args=None) -> float | np.ndarray:
         """Drive torque T (N m), one per state."""
-        tq = self._run(kin.stacked[:4], 0.0, load_array(kin), self._rows).reshape(kin.batch)
+        args = self.nominal_args() if args is None else args
+        tq = self._run(kin.stacked[:4], 0.0, args, load_array(kin), self._rows).reshape(kin.batch)
         return float(tq) if tq.ndim == 0 else tq
 
-    def add_loads(self, kin, t, loads):
-        self._run(kin.stacked[:4], t, loads, self._rows)
+    def add_loads(self, kin, t, args, loads):
+        self._run(kin.stacked[:4], t, args, loads, self._rows)
 
-    def loads(self, kin, t):
-        return slot_loads(self, kin, t)
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂/∂T_ss``: the torque 1 without the controller's term."""
+        unit = np.tile([[1.0, 0.0]], (np.size(which), 1))
+        self._run(kin.stacked[:4], t, unit, out.reshape((-1,) + out.shape[2:]), self._rows)
 
-    def energy(self, kin, t):
-        return self.report(kin, t)[0]
+    def loads(self, kin, t, args=None):
+        return slot_loads(self, kin, t, args)
 
-    def outputs(self, kin, t):
-        return self.report(kin, t)[1]
-
-    def report(self, kin, t):
+    def report(self, kin, t, args=None):
         """No stored energy; the drive torque (N m)."""
-        tq = self.torque(kin)
+        tq = self.torque(kin, args)
         return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}
 
 
 @njit(**JIT)
-def _drive(wheels, chassis, axis_body, v_ref, gain, t_ss, r, a, v, w, loads, torque):
-    """:class:`DriveElement` at B states: ``T = T_ss + K (v_ref − v_c·(A_c e_x))``, moment
-    ``(T/n) A_w a'_w`` on each wheel and the opposite sum on the chassis, added to ``loads``;
-    writes T (B,)."""
+def _drive(wheels, chassis, axis_body, v_ref, gain, torque_on, r, a, v, w, loads, torque):
+    """:class:`DriveElement` at B states in V variants of ``torque_on`` (V, 2) = (T_ss, s):
+    ``T = T_ss + s K (v_ref − v_c·(A_c e_x))``, moment ``(T/n) A_w a'_w`` on each wheel and the
+    opposite sum on the chassis, added to ``loads[b V + v]``; writes T (B·V,)."""
     c = chassis[0]
     n = wheels.shape[0]
-    for b in range(r.shape[0]):
-        tq = t_ss + gain * (v_ref - dot(row(v[b], c), column(mat(a[b], c), 0)))
+    n_v = torque_on.shape[0]
+    for row_ in range(r.shape[0] * n_v):
+        b = row_ // n_v
+        t_ss, on = torque_on[row_ % n_v, 0], torque_on[row_ % n_v, 1]
+        tq = t_ss + on * gain * (v_ref - dot(row(v[b], c), column(mat(a[b], c), 0)))
         for m in range(n):
             k = wheels[m]
             moment = scale(tq / n, matvec(mat(a[b], k), row(axis_body, m)))
             for h in range(3):
-                loads[b, k, 1, h] += moment[h]
-                loads[b, c, 1, h] -= moment[h]
-        torque[b] = tq
+                loads[row_, k, 1, h] += moment[h]
+                loads[row_, c, 1, h] -= moment[h]
+        torque[row_] = tq

@@ -41,11 +41,12 @@ import numpy as np
 from bushride.schema import InputError
 from mbsim import rotations
 from mbsim.bushings import OUTPUT_NAMES
-from mbsim.dynamics import SingularConstraints, equations
+from mbsim.dynamics import Equations, SingularConstraints, equations
 from mbsim.integrate import SimulationResult, Statistics, simulate
 from mbsim.state import State, kinematics
 from mbsim.statics import EquilibriumError, static_equilibrium
-from mbsim.vehicle.build import CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle
+from mbsim.vehicle.build import (CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle,
+                                 scale_parameters)
 from mbsim.vehicle.data import Vehicle
 from mbsim.vehicle.limits import ATOL, MAX_T_END, RTOL, SPEED_RANGE
 from mbsim.vehicle.ranges import deformation_ranges, outside
@@ -69,7 +70,9 @@ class RideFailure(RuntimeError):
 
 @dataclass(frozen=True)
 class Static:
-    """Equilibrium at speed: state, tyre loads (N, per corner), and the controller's ``T_ss``."""
+    """Equilibrium at speed: state, tyre loads (N, per corner), the controller's ``T_ss``, and
+    the ``equations`` of the ride model with the parameter values (``drive.torque`` = ``T_ss``
+    included) at which ``state`` is in equilibrium: the ride integrates those."""
 
     state: State
     tire_loads: dict[str, float]
@@ -78,6 +81,7 @@ class Static:
     ride_heights: dict[str, float]
     residual: float
     fixed_residual: float
+    equations: Equations
 
 
 @dataclass(frozen=True)
@@ -108,8 +112,9 @@ def _inverse_slip(params_row, fx, fz):
     return np.tan(np.arcsin(fx / (mu * fz)) / c_x) / b_x
 
 
-def _contact(vm: VehicleModel, state: State):
-    return vm.tire.contact(kinematics(state.q, state.u))
+def _contact(vm: VehicleModel, state: State, eq: Equations | None = None):
+    """Tyre contact at ``state`` (with the tyre parameters of ``eq``, default nominal)."""
+    return vm.tire.contact(kinematics(state.q, state.u), None if eq is None else eq.args_of(vm.tire))
 
 
 _REST: dict[tuple, State] = {}
@@ -157,40 +162,39 @@ def _speed_velocities(u_like, vm: VehicleModel, speed, spin):
     return u
 
 
-def _steady_round(car, road, joints, speed, scales, state, spin, torque):
+def _steady_round(eq: Equations, vm: VehicleModel, speed, state, spin):
     """Positions in equilibrium with every force of steady running (velocities held at speed)."""
-    model = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque)
-    start = State(0.0, state.q, _speed_velocities(state.u, model, speed, spin))
-    eq = static_equilibrium(model.model, start, fixed=model.neutral)
-    return model, eq.state, eq
+    start = State(0.0, state.q, _speed_velocities(state.u, vm, speed, spin))
+    result = static_equilibrium(eq, start, fixed=vm.neutral)
+    return result.state, result
 
 
-def _balance(vm, car, road, joints, speed, scales, state, spin, torque, h=1e-3):
+def _balance(eq: Equations, vm: VehicleModel, speed, state, spin, torque, h=1e-3):
     """Wheel spins and drive torque that zero the wheels' spin and the car's forward accelerations
-    (one Newton step, derivatives by differences; the positions stay). ``vm`` is the model with
-    drive torque ``torque``; only the torque's difference needs another one."""
-    def residual(model, spin_):
-        udot, _ = equations(model.model).accelerations(
-            state.q, _speed_velocities(state.u, model, speed, spin_), 0.0)
-        total_x = float(model.model.masses @ udot[:, 0]) / float(model.model.masses.sum())
-        return np.append(udot[model.wheels, 4], total_x)
+    (one Newton step, derivatives by differences; the positions stay). ``eq`` has the drive
+    torque ``torque``; its difference is another value of the parameter ``drive.torque``."""
+    def residual(system, spin_):
+        udot, _ = system.accelerations(state.q, _speed_velocities(state.u, vm, speed, spin_), 0.0)
+        total_x = float(vm.model.masses @ udot[:, 0]) / float(vm.model.masses.sum())
+        return np.append(udot[vm.wheels, 4], total_x)
     x = np.append(spin, torque)
-    r0 = residual(vm, spin)
+    r0 = residual(eq, spin)
     jac = np.empty((5, 5))
     for k in range(5):
         dx = np.zeros(5)
         dx[k] = h * max(1.0, abs(x[k]))
         y = x + dx
-        model = vm if k < 4 else build_vehicle(car, road, joints, speed, scales=scales,
-                                               drive_torque=float(y[4]))
-        jac[:, k] = (residual(model, y[:4]) - r0) / dx[k]
+        system = eq if k < 4 else eq.with_parameters({"drive.torque": float(y[4])})
+        jac[:, k] = (residual(system, y[:4]) - r0) / dx[k]
     x = x - np.linalg.solve(jac, r0)
     return x[:4], float(x[4])
 
 
 def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: float, *,
-                         scales=None, guess: State | None = None) -> tuple[VehicleModel, Static]:
-    """The ride model at ``speed`` (m/s) and its equilibrium at speed (module docstring).
+                         parameters=None, guess: State | None = None) -> tuple[VehicleModel, Static]:
+    """The ride model at ``speed`` (m/s) and its equilibrium at speed (module docstring), at the
+    parameter values ``parameters`` (name or group → value, :mod:`mbsim.parameters`; default
+    nominal): the models are built once, the parameters only change the equations' p.
 
     ``guess``: a start for the Newton iteration (default: the ideal variant's rest equilibrium).
     """
@@ -199,22 +203,26 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     driven = np.array([c[0] == car.driven_axle[0].upper() for c in CORNERS])
     ideal = build_vehicle(car, road, Joints.IDEAL, 0.0)
     steady = steady_loads(ideal, rest, driven)
-    loaded = build_vehicle(car, road, joints, 0.0, scales=scales, steady=steady)
+    loaded = build_vehicle(car, road, joints, 0.0, steady=steady)
+    loaded_eq = equations(loaded.model).with_parameters(parameters)
     start = rest if guess is None else State(0.0, guess.q.copy(), np.zeros_like(guess.u))
-    eq = static_equilibrium(loaded.model, start, fixed=loaded.neutral)
+    eq = static_equilibrium(loaded_eq, start, fixed=loaded.neutral)
     state = eq.state
-    out = _contact(loaded, state)
+    out = _contact(loaded, state, loaded_eq)
     tires = loaded.tire.tires
     params = np.column_stack([tires.friction, tires.shape_longitudinal, tires.slip_stiffness])
     kappa = np.array([_inverse_slip(params[m], steady.fx[m], out.fz[m]) for m in range(4)])
     spin = (speed + kappa * np.hypot(speed, tires.low_speed)) / out.rolling_radius
     torque = steady.drive_reaction
+    model = build_vehicle(car, road, joints, speed)
+    at_speed = equations(model.model).with_parameters(parameters)
     for _ in range(STEADY_ROUNDS):
-        model, state, eq = _steady_round(car, road, joints, speed, scales, state, spin, torque)
-        spin, torque = _balance(model, car, road, joints, speed, scales, state, spin, torque)
-    model = build_vehicle(car, road, joints, speed, scales=scales, drive_torque=torque)
+        system = at_speed.with_parameters({"drive.torque": torque})
+        state, eq = _steady_round(system, model, speed, state, spin)
+        spin, torque = _balance(system, model, speed, state, spin, torque)
+    system = at_speed.with_parameters({"drive.torque": torque})
     u = _speed_velocities(state.u, model, speed, spin)
-    out = _contact(model, State(0.0, state.q, u))
+    out = _contact(model, State(0.0, state.q, u), system)
     heights = {"chassis_com_z": float(state.q[model.chassis, 2]),
                "chassis_com_z_design": float(car.chassis.com[2]),
                "chassis_pitch": float(cardan(rotations.rotation_matrix(state.q[model.chassis, 3:]))[1])}
@@ -223,7 +231,8 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     return model, Static(state=State(0.0, state.q.copy(), u),
                          tire_loads={c: float(out.fz[m]) for m, c in enumerate(CORNERS)},
                          drive_torque=torque, weight=car.total_mass * car.gravity,
-                         ride_heights=heights, residual=eq.residual, fixed_residual=eq.fixed_residual)
+                         ride_heights=heights, residual=eq.residual, fixed_residual=eq.fixed_residual,
+                         equations=system)
 
 
 def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
@@ -241,13 +250,15 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 
 
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
-         rtol: float = RTOL, atol: float = ATOL, t_end: float | None = None,
+         parameters=None, rtol: float = RTOL, atol: float = ATOL, t_end: float | None = None,
          output_step: float = 0.002, method: str = "radau5", schedule: np.ndarray | None = None,
          progress: bool = False) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``
-    (:func:`mbsim.vehicle.build.resolve_scales`; damping b unchanged). The ride ends at ``t_end``
+    (:func:`mbsim.vehicle.build.scale_parameters`; damping b unchanged), applied after
+    ``parameters`` (name or group → value, :mod:`mbsim.parameters`): both only set the
+    parameter vector of the one built model. The ride ends at ``t_end``
     (s) if given; else, replaying a ``schedule`` of a settled ride, at its last step; else when
     the road's settling criterion is met (:mod:`mbsim.vehicle.settling`), at the latest at
     :func:`ride_duration`. Returns the ride.csv columns and the ride.json summary (with the
@@ -267,7 +278,8 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
                         f"duration ({limit if t_end is None else t_end:g} s)")
     wall0 = time.perf_counter()
     try:
-        model, static = equilibrium_at_speed(car, road, joints, speed, scales=scales)
+        values = {**(parameters or {}), **scale_parameters(scales)}
+        model, static = equilibrium_at_speed(car, road, joints, speed, parameters=values)
     except (EquilibriumError, SingularConstraints, np.linalg.LinAlgError) as exc:
         raise RideFailure(f"{joints.value} at {speed * 3.6:g} km/h ({speed:g} m/s): no equilibrium "
                           f"at speed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
@@ -281,7 +293,7 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
             duration, reason = float(schedule[-1]), "schedule"
         else:
             duration, reason = limit, "distance limit"
-        res = simulate(model.model, duration, output_step, state=static.state, **run)
+        res = simulate(static.equations, duration, output_step, state=static.state, **run)
     else:
         res, reason = _until_settled(model, static, limit, output_step, run)
     cols = _columns(model, res)
@@ -306,7 +318,8 @@ def _until_settled(vm: VehicleModel, static: Static, limit: float, output_step: 
     t_pass = min(settle_start(vm.car, vm.road, vm.speed), limit)
     piece = max(output_step, CHECK_FRACTION * criterion.hold)
     on_grid = lambda t: min(limit, output_step * np.ceil(t / output_step - 1e-9))
-    parts = [simulate(vm.model, on_grid(t_pass + criterion.hold), output_step, state=static.state, **run)]
+    parts = [simulate(static.equations, on_grid(t_pass + criterion.hold), output_step,
+                      state=static.state, **run)]
     while True:
         res = join(parts)
         if not res.success:
@@ -316,7 +329,7 @@ def _until_settled(vm: VehicleModel, static: Static, limit: float, output_step: 
         t = res.final.t
         if t >= limit - 1e-9:
             return res, "distance limit"
-        parts.append(simulate(vm.model, on_grid(t + piece), output_step, state=res.final, **run))
+        parts.append(simulate(static.equations, on_grid(t + piece), output_step, state=res.final, **run))
 
 
 def join(parts: list[SimulationResult]) -> SimulationResult:

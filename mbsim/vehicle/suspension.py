@@ -74,10 +74,10 @@ def _cross_axes(axis):
     return a1, np.cross(axis, a1)
 
 
-def _bushing(b: ModelBuilder, spec: BushingSpec, side: str, bodies, point, axis, scales):
-    """Add bushing ``<spec.name>_<side>`` with its laws scaled by ``scales[component]``."""
-    laws: dict[str, StiffnessLaw] = {c: law.scaled(scales.get(c, 1.0)) if scales.get(c, 1.0) != 1.0
-                                     else law for c, law in spec.laws.items()}
+def _bushing(b: ModelBuilder, spec: BushingSpec, side: str, bodies, point, axis):
+    """Add bushing ``<spec.name>_<side>`` with the spec's laws (scaled through the parameters
+    ``<bushing>.<component>.scale``, :mod:`mbsim.parameters`)."""
+    laws: dict[str, StiffnessLaw] = dict(spec.laws)
     b.bushing(f"{spec.name}_{side}", type=spec.kind.value, bodies=bodies, point=point,
               axis=None if axis is None else tuple(axis), damping=spec.damping, **laws)
 
@@ -107,7 +107,7 @@ def _spring_damper_stops(b, corner, body, top, bottom, spring, damper, stops):
             side="extension", stiffness=stops.stiffness)
 
 
-def add_mcpherson(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints, scales) -> None:
+def add_mcpherson(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints) -> None:
     """Add the McPherson corner ``FL`` or ``FR`` (module docstring)."""
     side, s = SIDES[corner[1]]
     f = car.front
@@ -123,12 +123,9 @@ def add_mcpherson(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints, sc
                 point=tuple(hp["lca_front_pivot"]), axis=tuple(pivot_axis))
         b.joint(f"ball_joint_{corner}", type="spherical", bodies=(lca, knuckle), point=tuple(hp["ball_joint"]))
     else:
-        _bushing(b, car.bushings["RB1"], side, (CHASSIS, lca), hp["lca_front_pivot"], pivot_axis,
-                 scales.get("RB1", {}))
-        _bushing(b, car.bushings["RB2"], side, (CHASSIS, lca), hp["lca_rear_pivot"], pivot_axis,
-                 scales.get("RB2", {}))
-        _bushing(b, car.bushings["SB"], side, (lca, knuckle), hp["ball_joint"], None,
-                 scales.get("SB", {}))
+        _bushing(b, car.bushings["RB1"], side, (CHASSIS, lca), hp["lca_front_pivot"], pivot_axis)
+        _bushing(b, car.bushings["RB2"], side, (CHASSIS, lca), hp["lca_rear_pivot"], pivot_axis)
+        _bushing(b, car.bushings["SB"], side, (lca, knuckle), hp["ball_joint"], None)
     strut = _unit(hp["strut_top"] - hp["strut_lower"])
     b.joint(f"strut_{corner}", type="cylindrical", bodies=(knuckle, rod), point=tuple(hp["strut_lower"]),
             axis=tuple(strut))
@@ -143,7 +140,7 @@ def add_mcpherson(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints, sc
                          f.bump_stop)
 
 
-def add_torsion_beam_side(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints, scales) -> None:
+def add_torsion_beam_side(b: ModelBuilder, car: Vehicle, corner: str, joints: Joints) -> None:
     """Add one trailing arm of the torsion beam (``RL`` or ``RR``) with its wheel, spring, damper."""
     side, s = SIDES[corner[1]]
     r = car.rear
@@ -156,7 +153,7 @@ def add_torsion_beam_side(b: ModelBuilder, car: Vehicle, corner: str, joints: Jo
         b.joint(f"pivot_{corner}", type="revolute", bodies=(CHASSIS, arm), point=tuple(hp["pivot"]),
                 axis=tuple(axis))
     else:
-        _bushing(b, car.bushings["RB3"], side, (CHASSIS, arm), hp["pivot"], axis, scales.get("RB3", {}))
+        _bushing(b, car.bushings["RB3"], side, (CHASSIS, arm), hp["pivot"], axis)
     b.joint(f"hub_{corner}", type="revolute", bodies=(arm, wheel), point=tuple(hp["wheel_centre"]),
             axis=(0.0, 1.0, 0.0))
     b.force(f"spring_{corner}", type="spring_damper", bodies=(CHASSIS, arm), point=tuple(hp["spring_upper"]),

@@ -141,27 +141,35 @@ class TireForces:
     normal: np.ndarray       # (n, 3) effective road normal
 
 
-def add_loads(tires: TireSet, road: Road, wheels, axis_body, r, A, v, w, loads) -> None:
+def add_loads(tires: TireSet, road: Road, wheels, axis_body, stiffness, select, sensitivity,
+              r, A, v, w, loads) -> None:
     """Add the tyre forces and moments about the wheel centres of the wheel bodies ``wheels``
     (n,) (int64 kinematics rows; spin axes ``axis_body`` (n, 3) in wheel-body axes) to ``loads``
-    (B, rows, 2, 3), for the kinematics ``r, v, w`` (B, rows, 3) and ``A`` (B, rows, 3, 3) of B
-    states (compiled, :func:`_tire_loads`; same equations as :func:`evaluate`)."""
+    (B·V, rows, 2, 3), for the kinematics ``r, v, w`` (B, rows, 3) and ``A`` (B, rows, 3, 3) of B
+    states in V variants (compiled, :func:`_tire_loads`; same equations as :func:`evaluate`):
+    row ``b V + v`` gets tyre m's loads with vertical stiffness ``stiffness[v, m]`` (N/m), its
+    normal force times ``select[v, m]``, and, if ``sensitivity[v]``, ``∂F_n/∂k = Δ`` (where
+    ``F_n > 0``) in place of ``F_n`` — the loads' derivative with respect to k, as all of them
+    are proportional to ``F_n``."""
     _tire_loads(wheels, axis_body, tires.params, tires.offsets, tires.weights, road.bump_table,
-                road.lateral_ramp, r, A, v, w, loads)
+                road.lateral_ramp, stiffness, select, sensitivity, r, A, v, w, loads)
 
 
-def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega) -> TireForces:
+def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega,
+             stiffness=None) -> TireForces:
     """Tyre forces for wheel centres ``centre`` (..., n, 3), unit spin axes ``axis`` (pointing
     left for forward rolling with ω·a > 0), centre velocities ``velocity`` and angular velocities
-    ``omega`` (all (..., n, 3), global). Compiled: :func:`_tire_kernel`."""
+    ``omega`` (all (..., n, 3), global), vertical stiffnesses ``stiffness`` (n,) (N/m; default
+    the set's). Compiled: :func:`_tire_kernel`."""
     c = np.asarray(centre, dtype=float)
     shape = c.shape[:-1]
     flat = [np.ascontiguousarray(x, dtype=float).reshape(-1, 3) for x in (centre, axis, velocity, omega)]
     total = flat[0].shape[0]
     vectors = [np.empty((total, 3)) for _ in range(4)]
     scalars = [np.empty(total) for _ in range(7)]
+    k_z = tires.vertical_stiffness if stiffness is None else stiffness
     _tire_kernel(*flat, tires.params, tires.offsets, tires.weights, road.bump_table, road.lateral_ramp,
-                 *vectors, *scalars)
+                 np.ascontiguousarray(k_z, dtype=float), *vectors, *scalars)
     force, moment, point, normal = (x.reshape(shape + (3,)) for x in vectors)
     fz, fx, fy, deflection, kappa, alpha, r_e = (x.reshape(shape) for x in scalars)
     return TireForces(force=force, moment=moment, fz=fz, fx=fx, fy=fy, deflection=deflection,
@@ -174,14 +182,16 @@ def _unit(v):
 
 
 @njit(**JIT)
-def _tire(params, offsets, weights, road_cols, road_ramp, m, c, a, v, w):
+def _tire(params, offsets, weights, road_cols, road_ramp, m, c, a, v, w, k_z, select, sensitivity):
     """The module docstring's equations for tyre m with centre ``c``, unit spin axis ``a``,
-    centre velocity ``v`` and angular velocity ``w`` (global tuples); ``params`` (n, 11):
-    R, k, c_z, δ_r, μ, f_r, C_α, C_κ, C_y, C_x, v_low; road bumps ``road_cols`` (see
-    :func:`mbsim.vehicle.road.surface`). Returns the force, the moment about the centre, the
-    contact point, the road normal and ``F_n, F_x, F_y, Δ, κ, α, r_e``."""
-    radius, k_z, c_z, ramp_width, mu, f_r, c_alpha, c_kappa, shape_y, shape_x, v_low = (
-        params[m, 0], params[m, 1], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
+    centre velocity ``v`` and angular velocity ``w`` (global tuples), vertical stiffness ``k_z``;
+    ``params`` (n, 11): R, (k unused: the parameter ``k_z``), c_z, δ_r, μ, f_r, C_α, C_κ, C_y,
+    C_x, v_low; road bumps ``road_cols`` (see :func:`mbsim.vehicle.road.surface`). ``F_n`` is
+    multiplied by ``select`` and, if ``sensitivity``, replaced by ``∂F_n/∂k`` first
+    (:func:`add_loads`). Returns the force, the moment about the centre, the contact point, the
+    road normal and ``F_n, F_x, F_y, Δ, κ, α, r_e``."""
+    radius, c_z, ramp_width, mu, f_r, c_alpha, c_kappa, shape_y, shape_x, v_low = (
+        params[m, 0], params[m, 2], params[m, 3], params[m, 4], params[m, 5],
         params[m, 6], params[m, 7], params[m, 8], params[m, 9], params[m, 10])
     heading = _unit(cross(a, (0.0, 0.0, 1.0)))
     z_e = gx = gy = 0.0
@@ -202,6 +212,9 @@ def _tire(params, offsets, weights, road_cols, road_ramp, m, c, a, v, w):
     dplus = delta if delta > 0.0 else 0.0
     ramp = min(dplus / ramp_width, 1.0)
     f_n = max(0.0, k_z * dplus + c_z * ramp * rate) if delta > 0.0 else 0.0
+    if sensitivity:
+        f_n = dplus if f_n > 0.0 else 0.0
+    f_n = select * f_n
     e_x = _unit(cross(a, nrm))
     e_y = cross(nrm, e_x)
     rolling = radius - dplus / 3.0
@@ -224,13 +237,14 @@ def _tire(params, offsets, weights, road_cols, road_ramp, m, c, a, v, w):
 
 @njit(**JIT)
 def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_cols, road_ramp,
-                 force, moment, point, normal, fz, fx, fy, deflection, kappa, alpha, r_e):
-    """:func:`_tire` for entries e (wheel ``e mod n``), all outputs stored."""
+                 stiffness, force, moment, point, normal, fz, fx, fy, deflection, kappa, alpha, r_e):
+    """:func:`_tire` for entries e (wheel ``e mod n``, stiffness ``stiffness[e mod n]``), all
+    outputs stored."""
     n = params.shape[0]
     for e in range(centre.shape[0]):
         f, tq, p, nrm, fz[e], fx[e], fy[e], deflection[e], kappa[e], alpha[e], r_e[e] = _tire(
             params, offsets, weights, road_cols, road_ramp, e % n, row(centre, e), row(axis, e),
-            row(velocity, e), row(omega, e))
+            row(velocity, e), row(omega, e), stiffness[e % n], 1.0, False)
         store(force, e, f)
         store(moment, e, tq)
         store(point, e, p)
@@ -238,14 +252,19 @@ def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_c
 
 
 @njit(**JIT)
-def _tire_loads(wheels, axis_body, params, offsets, weights, road_cols, road_ramp, r, a, v, w, loads):
+def _tire_loads(wheels, axis_body, params, offsets, weights, road_cols, road_ramp, stiffness,
+                select, sensitivity, r, a, v, w, loads):
     """:func:`_tire` for the wheel bodies ``wheels`` (n,) of B states (kinematics rows; spin
-    axes ``A axis_body``); adds the force and the moment about the wheel centre to ``loads``."""
-    for b in range(r.shape[0]):
+    axes ``A axis_body``) in V variants (:func:`add_loads`); adds the force and the moment about
+    the wheel centre to ``loads[b V + v]``."""
+    n_v = stiffness.shape[0]
+    for row_ in range(r.shape[0] * n_v):
+        b, vv = row_ // n_v, row_ % n_v
         for m in range(wheels.shape[0]):
             k = wheels[m]
             f, tq = _tire(params, offsets, weights, road_cols, road_ramp, m, row(r[b], k),
-                          matvec(mat(a[b], k), row(axis_body, m)), row(v[b], k), row(w[b], k))[:2]
+                          matvec(mat(a[b], k), row(axis_body, m)), row(v[b], k), row(w[b], k),
+                          stiffness[vv, m], select[vv, m], sensitivity[vv])[:2]
             for c in range(3):
-                loads[b, k, 0, c] += f[c]
-                loads[b, k, 1, c] += tq[c]
+                loads[row_, k, 0, c] += f[c]
+                loads[row_, k, 1, c] += tq[c]

@@ -1,0 +1,161 @@
+"""The Schur-complement solve of the constrained accelerations (:mod:`mbsim.dynamics`).
+
+``(Φ_q M⁻¹ Φ_qᵀ) λ = Φ_q M⁻¹ g − γ_s``, ``u̇ = M⁻¹ g − M⁻¹ Φ_qᵀ λ``, batched over states, with the
+sparse block structure of Φ_q (each row touches at most two bodies) and an envelope Cholesky
+factor in reverse Cuthill–McKee row order. Set-up (:func:`envelope_order`) once per model; the
+solve (:func:`schur_solve`) compiled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mbsim.kernels.vec3 import JIT
+
+PIVOT_TOLERANCE = 1e-13
+"""A Cholesky pivot of the Schur complement below this fraction of its diagonal entry means the
+constraint Jacobian has lost rank."""
+
+
+def envelope_order(row_cols):
+    """Row order and envelope of the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``.
+
+    Rows p and q couple (``S_pq ≠ 0``) only if they share a body block of columns. Reverse
+    Cuthill–McKee numbering of that graph keeps the nonzeros of S near the diagonal; row a of the
+    reordered S (constraint row ``order[a]``) has its first nonzero in column ``first[a] ≤ a``,
+    and so does its Cholesky factor (the envelope is kept), which :func:`schur_solve` uses to skip
+    the zeros. Returns ``(order, first)``, int64 arrays of length nc."""
+    nc = row_cols.shape[0]
+    blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
+    coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
+                       dtype=bool).reshape(nc, nc)
+    order = reverse_cuthill_mckee(coupled)
+    permuted = coupled[np.ix_(order, order)]
+    first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
+    return order, first
+
+
+def reverse_cuthill_mckee(coupled):
+    """Reverse Cuthill–McKee numbering (int64) of the graph of a symmetric boolean matrix, the
+    one ``scipy.sparse.csgraph.reverse_cuthill_mckee`` gives (same seeds and tie-breaks: each
+    component from its lowest-degree row in ``argsort`` order, a self-coupling counting twice
+    in the degree, every row's new neighbours by rising degree, stably), without importing
+    SciPy's sparse modules at start-up. Set-up only; the loop is over constraint rows once."""
+    nc = coupled.shape[0]
+    neighbours = [np.flatnonzero(row) for row in coupled]
+    degree = (coupled.sum(axis=1) + np.diagonal(coupled)).astype(np.int32)
+    seeds = np.argsort(degree)
+    rank = np.argsort(seeds)
+    order = np.zeros(nc, dtype=np.int64)
+    done = 0
+    for z in range(nc):
+        if seeds[z] < 0:
+            continue
+        order[done] = seeds[z]
+        seeds[rank[seeds[z]]] = -1
+        head, done = done, done + 1
+        while head < done:
+            found = done
+            for j in neighbours[order[head]]:
+                if seeds[rank[j]] >= 0:
+                    seeds[rank[j]] = -1
+                    order[done] = j
+                    done += 1
+            new = order[found:done]
+            order[found:done] = new[np.argsort(degree[new], kind="stable")]
+            head += 1
+        if done == nc:
+            break
+    return order[::-1].copy()
+
+
+@njit(**JIT)
+def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
+                 two_alpha, beta2, udot, lam, worst):
+    """Constrained accelerations of B states through the Schur complement (module docstring).
+
+    ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six
+    columns starting at ``row_cols[p]`` (``-1``: none); ``u`` (B, 6n). With
+    ``ν_e = Φ_q u − ν``, ``γ_s = γ − 2α ν_e − β² Φ`` (``two_alpha = 2α``, ``beta2 = β²``, 0 without
+    stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) in the row order ``order`` is
+    factored by an envelope Cholesky (row a of S and of L start at column ``first[a]``,
+    :func:`envelope_order`) and ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``,
+    ``lam`` and ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
+    :data:`PIVOT_TOLERANCE` of its diagonal).
+    """
+    nc = jac.shape[1]
+    jm = np.zeros((nc, 2, 6))
+    schur = np.zeros((nc, nc))
+    rhs = np.empty(nc)
+    y = np.empty(nc)
+    for b in range(a0.shape[0]):
+        for p in range(nc):
+            vel = -nu[b, p]
+            proj = 0.0
+            for h in range(2):
+                c = row_cols[p, h]
+                if c < 0:
+                    continue
+                body = c // 6
+                for k in range(6):
+                    vel += jac[b, p, c + k] * u[b, c + k]
+                    proj += jac[b, p, c + k] * a0[b, c + k]
+                for k in range(3):
+                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
+                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
+                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
+                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+            worst[0] = max(worst[0], abs(phi[b, p]))
+            worst[1] = max(worst[1], abs(vel))
+            rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
+        for a in range(nc):                     # S in the envelope, reordered rows
+            p = order[a]
+            for e in range(first[a], a + 1):
+                q = order[e]
+                total = 0.0
+                for h in range(2):
+                    c = row_cols[p, h]
+                    if c < 0:
+                        continue
+                    for hq in range(2):
+                        if row_cols[q, hq] == c:
+                            for k in range(6):
+                                total += jm[p, h, k] * jac[b, q, c + k]
+                schur[a, e] = total
+        for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
+            diag = schur[a, a]
+            for k in range(first[a], a):
+                schur[a, a] -= schur[a, k] * schur[a, k]
+            if not schur[a, a] > PIVOT_TOLERANCE * diag:
+                return False
+            schur[a, a] = np.sqrt(schur[a, a])
+            for e in range(a + 1, nc):
+                if first[e] > a:
+                    continue
+                for k in range(max(first[a], first[e]), a):
+                    schur[e, a] -= schur[e, k] * schur[a, k]
+                schur[e, a] /= schur[a, a]
+        for a in range(nc):                     # L z = rhs (reordered)
+            y[a] = rhs[order[a]]
+            for k in range(first[a], a):
+                y[a] -= schur[a, k] * y[k]
+            y[a] /= schur[a, a]
+        for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
+            for k in range(a + 1, nc):
+                if first[k] <= a:
+                    y[a] -= schur[k, a] * y[k]
+            y[a] /= schur[a, a]
+        for k in range(a0.shape[1]):
+            udot[b, k] = a0[b, k]
+        for a in range(nc):
+            p = order[a]
+            lam[b, p] = y[a]
+            for h in range(2):
+                c = row_cols[p, h]
+                if c >= 0:
+                    for k in range(6):
+                        udot[b, c + k] -= jm[p, h, k] * y[a]
+    return True
+
+
