@@ -334,7 +334,7 @@ class SpringDamperSet(ForceElement):
     def prepare(self, p):
         """Spring and damper scales (1, n) each, and the actuator switch (1,)."""
         n = len(self.names)
-        return np.ascontiguousarray(p[:n]).reshape(1, n), np.ascontiguousarray(p[n:]).reshape(1, n), _ON
+        return np.array(p[:n], dtype=float).reshape(1, n), np.array(p[n:], dtype=float).reshape(1, n), _ON
 
     def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`_spring_damper_kernel`) added to ``loads``; returns L, T (B·V, n)."""
@@ -592,11 +592,11 @@ class BushingForces(ForceElement):
     def prepare(self, p):
         """The kernel's :class:`mbsim.bushings.Factors` for parameter values ``p``."""
         n_e = self.bset.entries
+        p = np.array(p, dtype=float)          # writable: one compiled signature with the derivatives'
         return bushings.Factors(p[:n_e].reshape(1, n_e), np.ones((1, n_e)),
                                 p[n_e:2 * n_e].reshape(1, n_e),
                                 np.arange(n_e, dtype=np.int64)[None], np.ones(1, dtype=np.bool_),
-                                self._direction_start, self._direction_law,
-                                np.ascontiguousarray(p[2 * n_e:]))
+                                self._direction_start, self._direction_law, p[2 * n_e:])
 
     def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`mbsim.bushings.add_loads`) added to ``loads``; returns the

@@ -44,7 +44,7 @@ def law_at(m, x, starts, piece_start, blocks, first_row):
 
     The piece is ``j = #{starts[m] ≤ |x|}`` (the starts are sorted, padding +inf); with
     ``s = |x| − piece_start[row]`` each of F, K, V is ``Σ_p blocks[row, ·, p] s^p``;
-    ``F`` takes the sign of x (odd law), K and V are even.
+    ``F`` is odd (times the sign of x; a direction's F may be negative), K and V are even.
     """
     a = abs(x)
     j = 0
@@ -59,7 +59,7 @@ def law_at(m, x, starts, piece_start, blocks, first_row):
     f = c[0, 0] + c[0, 1] * s + c[0, 2] * s2 + c[0, 3] * s3 + c[0, 4] * s4
     k = c[1, 0] + c[1, 1] * s + c[1, 2] * s2 + c[1, 3] * s3 + c[1, 4] * s4
     v = c[2, 0] + c[2, 1] * s + c[2, 2] * s2 + c[2, 3] * s3 + c[2, 4] * s4
-    return math.copysign(f, x), k, v
+    return math.copysign(1.0, x) * f, k, v
 
 
 @njit(**JIT)

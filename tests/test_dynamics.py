@@ -7,6 +7,7 @@ from scipy.special import ellipk
 from mbsim import rotations
 from mbsim.assembly import AssemblyError, assemble
 from mbsim.dynamics import equations
+from mbsim.forces import ForceElement
 from mbsim.integrate import simulate
 from mbsim.model import ModelBuilder, ModelError
 from mbsim.modes import linearize
@@ -198,18 +199,12 @@ def test_mass_on_spring_statics_and_modes():
 def test_batched_accelerations_equal_one_by_one():
     """A batch of states (as the implicit integrators evaluate stages) gives the single results,
     for every element type, a driver with time, and a user element without batch support."""
-    class Drag:
+    class Drag(ForceElement):
         names = ("drag",)
         bodies = np.array([1])
 
-        def loads(self, kin, t):
+        def loads(self, kin, t, args=None):
             return -0.3 * kin.v[[1]], np.zeros((1, 3))
-
-        def energy(self, kin, t):
-            return 0.0
-
-        def outputs(self, kin, t):
-            return {}
 
     b = ModelBuilder(gravity=(0.0, 0.0, -G))
     b.body("a", mass=2.0, inertia=(0.1, 0.2, 0.25), position=(0.0, 0.0, 1.0))
@@ -253,7 +248,7 @@ def test_reverse_cuthill_mckee_numbering_is_scipys():
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-    from mbsim.dynamics import _reverse_cuthill_mckee
+    from mbsim.schur import reverse_cuthill_mckee as _reverse_cuthill_mckee
     rng = np.random.default_rng(3)
     for _ in range(300):
         n = int(rng.integers(1, 60))

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mbsim.forces import ForceElement
 from mbsim.integrate import simulate
 from mbsim.model import ModelBuilder
 from mbsim.state import State
@@ -85,21 +86,15 @@ def test_stiff_model_needs_few_implicit_steps():
     assert abs(res.q[-1, 0, 2] - (-0.1 - 9.81 / 1e8)) < 1e-9
 
 
-class _Exploding:
+class _Exploding(ForceElement):
     """A force element that returns NaN after t = 0.2 s (to test failure handling)."""
 
     names = ("bomb",)
     bodies = np.array([0])
 
-    def loads(self, kin, t):
+    def loads(self, kin, t, args=None):
         f = np.full((1, 3), np.nan if t > 0.2 else 0.0)
         return f, np.zeros((1, 3))
-
-    def energy(self, kin, t):
-        return 0.0
-
-    def outputs(self, kin, t):
-        return {}
 
 
 @pytest.mark.parametrize("method", ["radau5", "sdirk3", "dop853"])

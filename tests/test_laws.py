@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bushride.table import StiffnessLaw
-from mbsim.laws import LawSet
+from mbsim.laws import LawDirection, LawSet
 
 
 def random_law(rng, n_knots, reach, k0):
@@ -96,17 +96,16 @@ def test_secant_limit_at_zero(laws):
     np.testing.assert_allclose(packed.secant(tiny), k0, rtol=1e-9)
 
 
-def test_scale_multiplies_force_tangent_energy(laws):
-    factors = np.linspace(0.9, 1.2, len(laws))
-    packed = LawSet.from_laws(laws, scale=factors)
+def test_a_direction_packs_like_the_law_it_equals(laws):
+    """A law direction equal to a law (LawDirection.of) packs to the same pieces: same force,
+    tangent and energy bit for bit; and a direction of either sign is accepted."""
     x = probe_points(laws, np.random.default_rng(4))[:, 12]
-    scaled = [law.scaled(s) for law, s in zip(laws, factors)]
-    np.testing.assert_allclose(packed.force(x), [law.force(v) for law, v in zip(scaled, x)],
-                               rtol=1e-12)
-    np.testing.assert_allclose(packed.tangent(x), [law.tangent(v) for law, v in zip(scaled, x)],
-                               rtol=1e-12)
-    np.testing.assert_allclose(packed.energy(x), factors * LawSet.from_laws(laws).energy(x),
-                               rtol=1e-14)
+    direct, as_direction = LawSet.from_laws(laws), LawSet.from_laws([LawDirection.of(law) for law in laws])
+    for name in ("force", "tangent", "energy"):
+        np.testing.assert_array_equal(getattr(as_direction, name)(x), getattr(direct, name)(x))
+    negative = LawDirection(laws[0].x, -laws[0].f, -laws[0].k)
+    np.testing.assert_array_equal(LawSet.from_laws([negative]).force(x[:1]),
+                                  -LawSet.from_laws(laws[:1]).force(x[:1]))
 
 
 def test_beyond_reach(laws):
@@ -127,10 +126,10 @@ def test_concatenate_equals_packing_all(laws):
     np.testing.assert_array_equal(joined.reach, direct.reach)
 
 
-def test_bad_scale_and_empty_are_rejected(laws):
+def test_empty_set_and_bad_directions_are_rejected(laws):
     with pytest.raises(ValueError, match="at least one law"):
         LawSet.from_laws([])
-    with pytest.raises(ValueError, match=r"scale\[1\] must be positive"):
-        LawSet.from_laws(laws[:3], scale=[1.0, 0.0, 1.0])
-    with pytest.raises(ValueError, match="one entry per law"):
-        LawSet.from_laws(laws[:3], scale=[1.0, 1.0])
+    with pytest.raises(ValueError, match="first knot"):
+        LawDirection([0.0, 1.0], [1.0, 2.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        LawDirection([0.0, 0.0], [0.0, 2.0], [1.0, 1.0])

@@ -235,7 +235,9 @@ def test_every_documented_key_is_loaded(tmp_path):
     by_kind = {s.kind: s for s in model.bushing_sets}
     sph = by_kind[bushings.BushingType.SPHERICAL]
     x = np.array([0.002])
-    assert np.allclose(sph.laws["radial"].force(x), 2.0 * LAW.force(x))          # table × scale
+    assert np.allclose(sph.laws["radial"].force(x), LAW.force(x))                # the table's law
+    assert np.allclose(sph.scale["radial"], [2.0])                                  # nominal scale
+    assert equations(model).p[equations(model).parameters.slots("bs.radial.scale")] == 2.0
     assert np.allclose(sph.damping["radial"], [0.02])
     assert np.allclose(by_kind[bushings.BushingType.REVOLUTE].damping["axial"], [0.03])
     assert np.allclose(by_kind[bushings.BushingType.CYLINDRICAL].damping["angular"], [0.01])   # default b

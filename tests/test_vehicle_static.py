@@ -45,13 +45,15 @@ def test_tire_loads_add_up_to_the_weight(request, car, variant):
 @pytest.mark.parametrize("variant", ["ideal", "bushing"])
 def test_ride_starts_in_equilibrium_at_speed(request, variant):
     vm, static = request.getfixturevalue(variant)
-    eq = equations(vm.model)
+    eq = static.equations                               # the ride model at the equilibrium's p
+    assert eq.model is vm.model
     udot, _ = eq.accelerations(static.state.q, static.state.u, 0.0)
     c = vm.chassis
     assert np.max(np.abs(udot[c])) < 1e-4             # m/s² and rad/s², vs g = 9.81
     assert np.max(np.abs(udot)) < 1e-2                # every body (small parts: light, stiffly held)
     assert np.allclose(static.state.u[:, 0], V)        # every body moves at the speed
-    assert vm.drive.t_ss > 0                           # the drive balances rolling resistance
+    torque = eq.p[eq.parameters.slots("drive.torque")]
+    assert torque == static.drive_torque > 0            # the drive balances rolling resistance
 
 
 def test_ideal_ride_heights_are_near_design(ideal, car):
@@ -77,9 +79,10 @@ def test_stiffer_bushings_converge_to_the_ideal_equilibrium(car):
     like 1/k when every bushing law is scaled by k (linear compliance)."""
     ideal = rest_equilibrium(car, FLAT)
     errors = []
+    vm = build_vehicle(car, FLAT, "bushing", 0.0)
     for factor in (1.0, 10.0):
-        vm = build_vehicle(car, FLAT, "bushing", 0.0, scales={("all", "all"): factor})
-        state = static_equilibrium(vm.model, ideal, fixed=vm.neutral).state
+        eq = equations(vm.model).with_parameters({"all.all.scale": factor})
+        state = static_equilibrium(eq, ideal, fixed=vm.neutral).state
         d = state.q[:, :3] - ideal.q[:, :3]
         errors.append(np.linalg.norm(d[vm.model.body_index("knuckle_FL")] - d[vm.chassis]))
     assert 1e-4 < errors[0] < 5e-3                           # about a millimetre of compliance

@@ -51,7 +51,7 @@ class TireElement(ForceElement):
     def prepare(self, p):
         """Stiffness (1, n), normal-force factors (1, n) and the sensitivity switch (1,)."""
         n = len(self.corners)
-        return np.ascontiguousarray(p).reshape(1, n), np.ones((1, n)), np.zeros(1, dtype=np.bool_)
+        return np.array(p, dtype=float).reshape(1, n), np.ones((1, n)), np.zeros(1, dtype=np.bool_)
 
     def add_loads(self, kin, t, args, loads):
         tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *args, *kin.stacked[:4], loads)
@@ -136,7 +136,7 @@ class AntiRollBarElement(ForceElement):
 
     def prepare(self, p):
         """(k, c) as one variant (1, 2)."""
-        return np.ascontiguousarray(p).reshape(1, 2)
+        return np.array(p, dtype=float).reshape(1, 2)
 
     def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`_anti_roll_bar`) added to ``loads``; returns φ, φ̇ (B·V,)."""
