@@ -4,8 +4,8 @@ Models: the vehicle (bushing and ideal variants at 90 km/h, positions of the res
 velocities of steady running) and chain16 (``benchmarks/chain16.toml``, assembled
 initial state). For a single state and batches of 3 (one Radau Newton iteration) and 156 (a
 finite-difference Jacobian) it prints µs per call of the whole ``accelerations`` and of its
-parts: kinematics, each force-element type (``add_loads`` into the assembler's array where the
-element has it, as :meth:`mbsim.dynamics.Equations.generalized_forces` calls it; else ``loads``),
+parts: kinematics, each force-element type (``add_loads`` into the assembler's array at the
+nominal parameters, as :meth:`mbsim.dynamics.Equations.generalized_forces` calls it),
 all generalised forces, the constraints and the Schur-complement solve (the remainder). BLAS runs single-threaded as in the integrators; the
 load average is printed since the machine may be shared.
 
@@ -92,14 +92,9 @@ def profile(model, q, u, repeat: int) -> dict[int, dict[str, float]]:
         row = {"accelerations": _per_call(lambda: eq.accelerations(qb, ub, 0.0), repeat),
                "kinematics": _per_call(lambda: kinematics(qb, ub), repeat)}
         loads = load_array(kin)
-        for e in model.elements:
+        for e in eq.elements:
             key = type(e).__name__
-            if getattr(e, "batched", False) and hasattr(e, "add_loads"):
-                call = lambda e=e: e.add_loads(kin, 0.0, loads)   # noqa: E731
-            elif getattr(e, "batched", False) or batch == 1:
-                call = lambda e=e: e.loads(kin, 0.0)   # noqa: E731
-            else:
-                call = lambda e=e: [e.loads(kin.member(k), 0.0) for k in range(batch)]  # noqa: E731
+            call = lambda e=e: e.add_loads(kin, 0.0, eq.args_of(e), loads)   # noqa: E731
             row[key] = row.get(key, 0.0) + _per_call(call, repeat)
         row["generalized_forces"] = _per_call(lambda: eq.generalized_forces(kin, 0.0), repeat)
         row["constraints"] = _per_call(lambda: eq.constraints(kin, 0.0), repeat) if eq.nc else 0.0

@@ -193,39 +193,28 @@ class BushingSet:
 
 @dataclass(frozen=True, eq=False)
 class Factors:
-    """What the kernel :func:`_loads` multiplies each law entry ``e = c n + m`` by, for V variants
+    """What the kernel :func:`_loads` evaluates for each law entry ``e = c n + m`` in V variants
     of the same states (variant 0 alone: the loads; one variant per parameter: their
-    derivatives). With ``(F, K, V)`` of law row ``law[v, e]`` plus, if ``directions[v]``, the
-    directions ``Σ ε_d (δF, δK, δV)_d`` registered on entry e, the component carries
+    derivatives). With ``(F, K, V)`` of law row ``law[v, e]`` of the packed laws whose piece
+    coefficients are ``blocks`` (the laws' own, or with law directions added,
+    :meth:`mbsim.forces.BushingForces.prepare`), the component carries
 
         elastic ``elastic[v, e] · s F``,   damping ``b · s K q̇`` (and ``b · s S`` across),
         energy ``s V``,    with ``s = scale[v, e]``, ``b = damping[v, e]``.
-
-    Directions: entry e's are ``direction_start[e] … direction_start[e + 1] − 1``, law rows
-    ``direction_law`` and amplitudes ``direction_amplitude`` (ε).
     """
 
     scale: np.ndarray
     elastic: np.ndarray
     damping: np.ndarray
     law: np.ndarray
-    directions: np.ndarray
-    direction_start: np.ndarray
-    direction_law: np.ndarray
-    direction_amplitude: np.ndarray
-
-    @property
-    def arrays(self) -> tuple:
-        return (self.scale, self.elastic, self.damping, self.law, self.directions,
-                self.direction_start, self.direction_law, self.direction_amplitude)
+    blocks: np.ndarray
 
 
 def nominal_factors(bset: BushingSet) -> Factors:
-    """The factors of the set's nominal scales and damping, no directions."""
+    """The factors of the set's nominal scales and damping, its own laws."""
     n_e = bset.entries
     return Factors(bset.packed_scale[None], np.ones((1, n_e)), bset.packed_damping[None],
-                   np.arange(n_e, dtype=np.int64)[None], np.ones(1, dtype=np.bool_),
-                   np.zeros(n_e + 1, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
+                   np.arange(n_e, dtype=np.int64)[None], bset.packed.blocks)
 
 
 @dataclass(frozen=True, eq=False)
@@ -363,14 +352,15 @@ def add_loads(bset: BushingSet, laws: LawSet, factors: Factors, body_i, body_j, 
     (B, rows, 3) and ``A`` (B, rows, 3, 3) of B states, to ``loads`` (B·V, rows, 2, 3) (global
     force and moment about the CoM per body; row ``b V + v`` is variant v of state b, see
     :class:`Factors`; compiled, :func:`_loads`). ``laws``: the set's packed laws followed by any
-    direction laws. Returns the deformations and rates (components, B·V·n), the elastic energy
-    and the damping power (B·V·n), entry ``(b V + v) n + m``."""
+    direction laws (their pieces; the coefficients are ``factors.blocks``). Returns the
+    deformations and rates (components, B·V·n), the elastic energy and the damping power
+    (B·V·n), entry ``(b V + v) n + m``."""
     nl = len(bset.laws)
     out = np.empty((2 * nl + 2, loads.shape[0] * len(bset)))      # q, q̇, energy, power rows
     q, q_rate, energy, power = out[:nl], out[nl:2 * nl], out[2 * nl], out[2 * nl + 1]
     _loads(*bset.kernel_arguments[:1], body_i, body_j, *bset.kernel_arguments[1:], laws.starts,
-           laws.piece_start, laws.blocks, laws.first_row, *factors.arrays, r, A, v, w, loads, q,
-           q_rate, energy, power)
+           laws.piece_start, factors.blocks, laws.first_row, factors.scale, factors.elastic,
+           factors.damping, factors.law, r, A, v, w, loads, q, q_rate, energy, power)
     return q, q_rate, energy, power
 
 
@@ -405,26 +395,17 @@ def _transverse(c, rho, w_rel, d, e1, e2):
 
 
 @njit(**JIT)
-def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law, directions,
-         direction_start, direction_law, direction_amplitude):
-    """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]`` plus, if
-    ``directions[v]``, the entry's directions times their amplitudes (:class:`Factors`)."""
+def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law):
+    """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]``, ``s = scale_[v, e]``."""
     f, k, w = law_at(law[v, e], x, starts, piece_start, blocks, first_row)
-    if directions[v]:
-        for d in range(direction_start[e], direction_start[e + 1]):
-            df, dk, dw = law_at(direction_law[d], x, starts, piece_start, blocks, first_row)
-            eps = direction_amplitude[d]
-            f += eps * df
-            k += eps * dk
-            w += eps * dw
     s = scale_[v, e]
     return s * f, s * k, s * w
 
 
 @njit(**JIT)
 def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks,
-           first_row, scale_, elastic, damping, law, directions, direction_start, direction_law,
-           direction_amplitude, pos, rot, vel, omega, loads, q_out, rate_out, energy_out, power_out):
+           first_row, scale_, elastic, damping, law, pos, rot, vel, omega, loads, q_out, rate_out,
+           energy_out, power_out):
     """Loads of n bushings (kind 0–3 = spherical, cylindrical, revolute, general) between bodies
     ``body_i[m]`` and ``body_j[m]`` at B states (kinematics rows) in V variants of the factors
     (:class:`Factors`, entry ``c n + m`` for component c of bushing m). Adds the force ``g`` on i
@@ -434,108 +415,109 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
     zero = (0.0, 0.0, 0.0)
     n = body_i.shape[0]
     n_v = scale_.shape[0]
-    lw = (starts, piece_start, blocks, first_row, scale_, law, directions, direction_start,
-          direction_law, direction_amplitude)
-    for e in range(pos.shape[0] * n_v * n):
-        st, vv, m = e // (n_v * n), (e // n) % n_v, e % n
-        i, j = body_i[m], body_j[m]
-        a_i, a_j = mat(rot[st], i), mat(rot[st], j)
-        arm_i = matvec(a_i, row(point_i, m))
-        p_i = add(row(pos[st], i), arm_i)
-        d = sub(add(row(pos[st], j), matvec(a_j, row(point_j, m))), p_i)
-        arm_j = sub(p_i, row(pos[st], j))
-        w_rel = sub(row(omega[st], j), row(omega[st], i))
-        rho = add(sub(row(vel[st], j), row(vel[st], i)), sub(cross(row(omega[st], j), arm_j), cross(row(omega[st], i), arm_i)))
-        if kind == 0:
-            delta = norm(d)
-            unit = scale(1.0 / positive(delta), d)
-            rate = dot(unit, rho)
-            f, k, v = _law(vv, m, delta, *lw)
-            b = damping[vv, m]
-            damp = b * k * rate
-            sec = _secant(f, k, delta)
-            g_swing, couple, power_swing = _transverse(b * sec, rho, w_rel, d, unit, zero)
-            g = add(add(scale(elastic[vv, m] * sec, d), scale(damp, unit)), g_swing)
-            q_out[0, e], rate_out[0, e] = delta, rate
-            energy_out[e] = v
-            power_out[e] = -damp * rate + power_swing
-        elif kind <= 2:
-            axial = kind == 2
-            last = 2 if axial else 1
-            s_i = matvec(a_i, (frame_i[m, 0, 2], frame_i[m, 1, 2], frame_i[m, 2, 2]))
-            s_j = matvec(a_j, (frame_j[m, 0, 2], frame_j[m, 1, 2], frame_j[m, 2, 2]))
-            d_t = dot(d, s_j)
-            d_n = sub(d, scale(d_t, s_j))
-            delta_n = norm(d_n)
-            n_hat = scale(1.0 / positive(delta_n), d_n)
-            rate_n = dot(n_hat, rho)
-            c = cross(s_i, s_j)
-            sin_theta = norm(c)
-            theta = math.atan2(sin_theta, dot(s_i, s_j))
-            u_m = scale(1.0 / positive(sin_theta), c)
-            rate_theta = dot(u_m, w_rel)
-            f0, k0, v0 = _law(vv, m, delta_n, *lw)
-            fa, ka, va = _law(vv, last * n + m, theta, *lw)
-            b0, ba = damping[vv, m], damping[vv, last * n + m]
-            damp0, damp_a = b0 * k0 * rate_n, ba * ka * rate_theta
-            sec0, sec_a = _secant(f0, k0, delta_n), _secant(fa, ka, theta)
-            g_slide, couple, power_slide = _transverse(b0 * sec0, rho, w_rel, d, s_j, n_hat)
-            s_mean = add(s_i, s_j)
-            s_mean = scale(1.0 / norm(s_mean), s_mean)
-            swing = sub(sub(w_rel, scale(dot(s_mean, w_rel), s_mean)), scale(rate_theta, u_m))
-            c_swing = ba * sec_a
-            g = add(add(scale(elastic[vv, m] * sec0, d_n), scale(damp0, n_hat)), g_slide)
-            couple = add(couple, add(scale(elastic[vv, last * n + m] * fa + damp_a, u_m),
-                                     scale(c_swing, swing)))
-            q_out[0, e], rate_out[0, e] = delta_n, rate_n
-            q_out[last, e], rate_out[last, e] = theta, rate_theta
-            energy = v0 + va
-            dissipated = damp0 * rate_n + damp_a * rate_theta
-            if axial:
-                rate_t = dot(s_j, rho)
-                f1, k1, v1 = _law(vv, n + m, d_t, *lw)
-                damp1 = damping[vv, n + m] * k1 * rate_t
-                g = add(g, scale(elastic[vv, n + m] * f1 + damp1, s_j))
-                q_out[1, e], rate_out[1, e] = d_t, rate_t
-                energy = energy + v1
-                dissipated = dissipated + damp1 * rate_t
-            energy_out[e] = energy
-            power_out[e] = -dissipated + power_slide - c_swing * dot(swing, swing)
-        else:
-            c_i = matmul(a_i, mat(frame_i, m))
-            c_j = matmul(a_j, mat(frame_j, m))
-            u = matvec_t(c_j, d)
-            u_rate = matvec_t(c_j, rho)
-            phi, j_inv = log_map(matmul(transpose(c_i), c_j))
-            phi_rate = matvec(j_inv, matvec_t(c_j, w_rel))
-            load_u = [0.0, 0.0, 0.0]
-            load_phi = [0.0, 0.0, 0.0]
-            energy = 0.0
-            dissipated = 0.0
-            for c in range(6):
-                x = u[c] if c < 3 else phi[c - 3]
-                x_rate = u_rate[c] if c < 3 else phi_rate[c - 3]
-                f, k, v = _law(vv, c * n + m, x, *lw)
-                damp = damping[vv, c * n + m] * k * x_rate
-                if c < 3:
-                    load_u[c] = elastic[vv, c * n + m] * f + damp
+    lw = (starts, piece_start, blocks, first_row, scale_, law)
+    for st in range(pos.shape[0]):
+        for vv in range(n_v):
+            for m in range(n):
+                e = (st * n_v + vv) * n + m
+                i, j = body_i[m], body_j[m]
+                a_i, a_j = mat(rot[st], i), mat(rot[st], j)
+                arm_i = matvec(a_i, row(point_i, m))
+                p_i = add(row(pos[st], i), arm_i)
+                d = sub(add(row(pos[st], j), matvec(a_j, row(point_j, m))), p_i)
+                arm_j = sub(p_i, row(pos[st], j))
+                w_rel = sub(row(omega[st], j), row(omega[st], i))
+                rho = add(sub(row(vel[st], j), row(vel[st], i)), sub(cross(row(omega[st], j), arm_j), cross(row(omega[st], i), arm_i)))
+                if kind == 0:
+                    delta = norm(d)
+                    unit = scale(1.0 / positive(delta), d)
+                    rate = dot(unit, rho)
+                    f, k, v = _law(vv, m, delta, *lw)
+                    b = damping[vv, m]
+                    damp = b * k * rate
+                    sec = _secant(f, k, delta)
+                    g_swing, couple, power_swing = _transverse(b * sec, rho, w_rel, d, unit, zero)
+                    g = add(add(scale(elastic[vv, m] * sec, d), scale(damp, unit)), g_swing)
+                    q_out[0, e], rate_out[0, e] = delta, rate
+                    energy_out[e] = v
+                    power_out[e] = -damp * rate + power_swing
+                elif kind <= 2:
+                    axial = kind == 2
+                    last = 2 if axial else 1
+                    s_i = matvec(a_i, (frame_i[m, 0, 2], frame_i[m, 1, 2], frame_i[m, 2, 2]))
+                    s_j = matvec(a_j, (frame_j[m, 0, 2], frame_j[m, 1, 2], frame_j[m, 2, 2]))
+                    d_t = dot(d, s_j)
+                    d_n = sub(d, scale(d_t, s_j))
+                    delta_n = norm(d_n)
+                    n_hat = scale(1.0 / positive(delta_n), d_n)
+                    rate_n = dot(n_hat, rho)
+                    c = cross(s_i, s_j)
+                    sin_theta = norm(c)
+                    theta = math.atan2(sin_theta, dot(s_i, s_j))
+                    u_m = scale(1.0 / positive(sin_theta), c)
+                    rate_theta = dot(u_m, w_rel)
+                    f0, k0, v0 = _law(vv, m, delta_n, *lw)
+                    fa, ka, va = _law(vv, last * n + m, theta, *lw)
+                    b0, ba = damping[vv, m], damping[vv, last * n + m]
+                    damp0, damp_a = b0 * k0 * rate_n, ba * ka * rate_theta
+                    sec0, sec_a = _secant(f0, k0, delta_n), _secant(fa, ka, theta)
+                    g_slide, couple, power_slide = _transverse(b0 * sec0, rho, w_rel, d, s_j, n_hat)
+                    s_mean = add(s_i, s_j)
+                    s_mean = scale(1.0 / norm(s_mean), s_mean)
+                    swing = sub(sub(w_rel, scale(dot(s_mean, w_rel), s_mean)), scale(rate_theta, u_m))
+                    c_swing = ba * sec_a
+                    g = add(add(scale(elastic[vv, m] * sec0, d_n), scale(damp0, n_hat)), g_slide)
+                    couple = add(couple, add(scale(elastic[vv, last * n + m] * fa + damp_a, u_m),
+                                             scale(c_swing, swing)))
+                    q_out[0, e], rate_out[0, e] = delta_n, rate_n
+                    q_out[last, e], rate_out[last, e] = theta, rate_theta
+                    energy = v0 + va
+                    dissipated = damp0 * rate_n + damp_a * rate_theta
+                    if axial:
+                        rate_t = dot(s_j, rho)
+                        f1, k1, v1 = _law(vv, n + m, d_t, *lw)
+                        damp1 = damping[vv, n + m] * k1 * rate_t
+                        g = add(g, scale(elastic[vv, n + m] * f1 + damp1, s_j))
+                        q_out[1, e], rate_out[1, e] = d_t, rate_t
+                        energy = energy + v1
+                        dissipated = dissipated + damp1 * rate_t
+                    energy_out[e] = energy
+                    power_out[e] = -dissipated + power_slide - c_swing * dot(swing, swing)
                 else:
-                    load_phi[c - 3] = elastic[vv, c * n + m] * f + damp
-                q_out[c, e], rate_out[c, e] = x, x_rate
-                energy += v
-                dissipated += damp * x_rate
-            g = matvec(c_j, (load_u[0], load_u[1], load_u[2]))
-            couple = matvec(c_j, matvec_t(j_inv, (load_phi[0], load_phi[1], load_phi[2])))
-            energy_out[e] = energy
-            power_out[e] = -dissipated
-        t_i = add(cross(arm_i, g), couple)
-        t_j = sub(neg(cross(arm_j, g)), couple)
-        row_ = e // n                           # = st n_v + vv
-        for h in range(3):
-            loads[row_, i, 0, h] += g[h]
-            loads[row_, j, 0, h] -= g[h]
-            loads[row_, i, 1, h] += t_i[h]
-            loads[row_, j, 1, h] += t_j[h]
+                    c_i = matmul(a_i, mat(frame_i, m))
+                    c_j = matmul(a_j, mat(frame_j, m))
+                    u = matvec_t(c_j, d)
+                    u_rate = matvec_t(c_j, rho)
+                    phi, j_inv = log_map(matmul(transpose(c_i), c_j))
+                    phi_rate = matvec(j_inv, matvec_t(c_j, w_rel))
+                    load_u = [0.0, 0.0, 0.0]
+                    load_phi = [0.0, 0.0, 0.0]
+                    energy = 0.0
+                    dissipated = 0.0
+                    for c in range(6):
+                        x = u[c] if c < 3 else phi[c - 3]
+                        x_rate = u_rate[c] if c < 3 else phi_rate[c - 3]
+                        f, k, v = _law(vv, c * n + m, x, *lw)
+                        damp = damping[vv, c * n + m] * k * x_rate
+                        if c < 3:
+                            load_u[c] = elastic[vv, c * n + m] * f + damp
+                        else:
+                            load_phi[c - 3] = elastic[vv, c * n + m] * f + damp
+                        q_out[c, e], rate_out[c, e] = x, x_rate
+                        energy += v
+                        dissipated += damp * x_rate
+                    g = matvec(c_j, (load_u[0], load_u[1], load_u[2]))
+                    couple = matvec(c_j, matvec_t(j_inv, (load_phi[0], load_phi[1], load_phi[2])))
+                    energy_out[e] = energy
+                    power_out[e] = -dissipated
+                t_i = add(cross(arm_i, g), couple)
+                t_j = sub(neg(cross(arm_j, g)), couple)
+                row_ = st * n_v + vv
+                for h in range(3):
+                    loads[row_, i, 0, h] += g[h]
+                    loads[row_, j, 0, h] -= g[h]
+                    loads[row_, i, 1, h] += t_i[h]
+                    loads[row_, j, 1, h] += t_j[h]
 
 
 # --- small vector algebra on stacks of 3-vectors (building the sets) ---
@@ -603,15 +585,17 @@ def _global_frames(kind, names, axes, x_axes):
     return np.stack((x, _cross(z, x), z), axis=2)
 
 
-def parameter_factors(base: Factors, which: np.ndarray, direction_entry: np.ndarray) -> Factors:
+def parameter_factors(base: Factors, which: np.ndarray, direction_entry: np.ndarray,
+                      direction_law: np.ndarray) -> Factors:
     """Factors whose loads are ``∂(loads)/∂p_j`` for the set's parameters ``which`` (J,), local
-    indices in the order: N scales, N damping factors, the direction amplitudes (on entries
-    ``direction_entry``). The loads are linear in each of them (:class:`Factors`), so:
+    indices in the order: N scales, N damping factors, the direction amplitudes (directions on
+    entries ``direction_entry``, their laws at rows ``direction_law``). The loads are linear in
+    each of them (:class:`Factors`), so:
 
-    - scale s_e: s = 1 at e, 0 elsewhere (b, laws and directions as in ``base``);
+    - scale s_e: s = 1 at e, 0 elsewhere (b and laws, with any directions, as in ``base``);
     - damping b_e: s = s_e at e, 0 elsewhere, no elastic part, b = 1 at e;
-    - amplitude ε_d of a direction on entry e: s = s_e at e, 0 elsewhere, law row of e the
-      direction's, no other directions.
+    - amplitude ε_d of a direction on entry e: s = s_e at e, 0 elsewhere, the law row of e the
+      direction's own (δF alone).
     """
     n_e = base.scale.shape[1]
     which = np.asarray(which, dtype=np.int64)
@@ -627,6 +611,5 @@ def parameter_factors(base: Factors, which: np.ndarray, direction_entry: np.ndar
     damping[is_b] = 0.0
     damping[rows[is_b], entry[is_b]] = 1.0
     law = np.repeat(base.law, count, axis=0)
-    law[rows[is_d], entry[is_d]] = base.direction_law[which[is_d] - 2 * n_e]
-    return Factors(scale, elastic, damping, law, ~is_d, base.direction_start, base.direction_law,
-                   base.direction_amplitude)
+    law[rows[is_d], entry[is_d]] = direction_law[which[is_d] - 2 * n_e]
+    return Factors(scale, elastic, damping, law, base.blocks)

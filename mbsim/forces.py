@@ -560,11 +560,16 @@ class BushingForces(ForceElement):
             raise ValueError("bushing directions must be sorted by entry")
         laws = (bset.packed if not self.directions else bushings.LawSet.concatenate(
             [bset.packed, bushings.LawSet.from_laws([d for _, _, d in self.directions])]))
+        # pieces of each direction (rows of laws.blocks) and of the law it perturbs
+        count = np.array([d.x.size for _, _, d in self.directions], dtype=np.int64)
+        piece = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+        d_law = bset.entries + np.arange(entry.size, dtype=np.int64)
         object.__setattr__(self, "_laws", laws)
         object.__setattr__(self, "_direction_entry", entry)
-        object.__setattr__(self, "_direction_start",
-                           np.searchsorted(entry, np.arange(bset.entries + 1)).astype(np.int64))
-        object.__setattr__(self, "_direction_law", bset.entries + np.arange(entry.size, dtype=np.int64))
+        object.__setattr__(self, "_direction_law", d_law)
+        object.__setattr__(self, "_piece_of", np.repeat(np.arange(entry.size), count))
+        object.__setattr__(self, "_target_rows", laws.first_row[np.repeat(entry, count)] + piece)
+        object.__setattr__(self, "_source_rows", laws.first_row[np.repeat(d_law, count)] + piece)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -590,13 +595,19 @@ class BushingForces(ForceElement):
         return BushingForces(self.bset, self.body_i, self.body_j, tuple(added))
 
     def prepare(self, p):
-        """The kernel's :class:`mbsim.bushings.Factors` for parameter values ``p``."""
+        """The kernel's :class:`mbsim.bushings.Factors` for parameter values ``p``: scales and
+        damping factors, and the laws' piece coefficients with the directions added,
+        ``F + Σ ε δF`` on the same knots (the pieces are linear in their values and slopes)."""
         n_e = self.bset.entries
         p = np.array(p, dtype=float)          # writable: one compiled signature with the derivatives'
+        blocks = self._laws.blocks
+        if self.directions:
+            blocks = blocks.copy()
+            eps = p[2 * n_e:][self._piece_of]
+            np.add.at(blocks, self._target_rows, eps[:, None, None] * blocks[self._source_rows])
         return bushings.Factors(p[:n_e].reshape(1, n_e), np.ones((1, n_e)),
                                 p[n_e:2 * n_e].reshape(1, n_e),
-                                np.arange(n_e, dtype=np.int64)[None], np.ones(1, dtype=np.bool_),
-                                self._direction_start, self._direction_law, p[2 * n_e:])
+                                np.arange(n_e, dtype=np.int64)[None], blocks)
 
     def _run(self, kin4, t, args, loads, rows):
         """Compiled loads (:func:`mbsim.bushings.add_loads`) added to ``loads``; returns the
@@ -610,7 +621,7 @@ class BushingForces(ForceElement):
     def add_parameter_loads(self, kin, t, args, which, out):
         """The kernel run with :func:`mbsim.bushings.parameter_factors`: one variant per
         parameter, the loads being linear in each scale, damping factor and amplitude."""
-        factors = bushings.parameter_factors(args, which, self._direction_entry)
+        factors = bushings.parameter_factors(args, which, self._direction_entry, self._direction_law)
         self._run(kin.stacked[:4], t, factors, out.reshape((-1,) + out.shape[2:]), self._rows)
 
     def loads(self, kin, t, args=None):
