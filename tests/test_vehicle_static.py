@@ -111,3 +111,22 @@ def test_constrained_accelerations_solve_the_full_kkt_system(request, variant):
         assert np.allclose(m_udot + c.jac.T @ lam[k], g, rtol=0.0, atol=1e-8 * np.abs(g).max())
         assert np.allclose(c.jac @ udot[k].ravel(), c.gamma, rtol=0.0,
                            atol=1e-9 * max(1.0, np.abs(c.gamma).max()))
+
+
+def test_equilibrium_at_speed_with_a_scale_in_p_equals_the_car_built_with_the_scaled_laws(car, bushing):
+    """``front.radial.scale = 1.1`` set in p (one built model per stage, no rebuild for p) gives
+    the equilibrium at speed of a car whose RB1 and RB2 radial laws are scaled by 1.1 in its data,
+    to solver tolerance; and it differs from the nominal one."""
+    from dataclasses import replace
+    scaled = dict(car.bushings)
+    for name in ("RB1", "RB2"):
+        spec = scaled[name]
+        scaled[name] = replace(spec, laws={**spec.laws, "radial": spec.laws["radial"].scaled(1.1)})
+    vm_p, by_p = equilibrium_at_speed(car, FLAT, "bushing", V, parameters={"front.radial.scale": 1.1})
+    vm_d, by_data = equilibrium_at_speed(replace(car, bushings=scaled), FLAT, "bushing", V)
+    np.testing.assert_allclose(by_p.state.q, by_data.state.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(by_p.state.u, by_data.state.u, rtol=1e-9, atol=1e-9)
+    assert by_p.drive_torque == pytest.approx(by_data.drive_torque, rel=1e-8)
+    slots = by_p.equations.parameters.slots("front.radial.scale")
+    assert np.all(by_p.equations.p[slots] == 1.1) and np.all(by_data.equations.p[slots] == 1.0)
+    assert np.max(np.abs(by_p.state.q - bushing[1].state.q)) > 1e-6
