@@ -22,7 +22,7 @@ from __future__ import annotations
 import enum
 import functools
 import time as _time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING
@@ -31,7 +31,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mbsim import results, rotations
-from mbsim.dynamics import SingularConstraints, equations
+from mbsim.dynamics import Equations, SingularConstraints, as_equations
 from mbsim.model import Model
 from mbsim.state import State
 from mbsim.radau import RadauStepper
@@ -39,7 +39,7 @@ from mbsim.stepper import ImplicitStepper
 from mbsim.threads import blas_single_thread
 
 if TYPE_CHECKING:
-    from mbsim.sensitivity import ParameterRates, Sensitivities
+    from mbsim.sensitivity import Sensitivities
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-8
@@ -177,29 +177,32 @@ def _batch_states(eq) -> int:
     return int(np.clip(OUTPUT_BATCH_ENTRIES // max(1, eq.nc * 6 * eq.n), 32, 256))
 
 
-def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
+def simulate(system: Model | Equations, t_end: float, output_step: float, *, rtol: float = DEFAULT_RTOL,
              atol: float = DEFAULT_ATOL, method: Method | str = Method.RADAU5,
              state: State | None = None, max_step: float | None = None,
              schedule: np.ndarray | None = None, progress: bool = False,
-             sensitivity: "ParameterRates | None" = None,
+             sensitivity: Sequence[str] | None = None,
              initial_sensitivity: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
-    """Integrate from ``state`` (default: the model's initial state at t = 0) to ``t_end``.
+    """Integrate a model, or its equations at their parameter values (:meth:`mbsim.dynamics.
+    Equations.with_parameters`), from ``state`` (default: the model's initial state at t = 0)
+    to ``t_end``.
 
     Outputs at ``t0, t0 + output_step, ...`` up to ``t_end`` (s) from the solvers' dense output.
     ``rtol``/``atol`` are the local error tolerances (atol in SI units of each state component).
     ``schedule``: step end times (s) to replay without error control (radau5 only; e.g. the
     ``step_times`` of a reference run, for finite-difference sensitivities — :mod:`mbsim.radau`).
-    ``sensitivity``: the parameters' :class:`mbsim.sensitivity.ParameterRates`; the run then
-    also integrates ``∂y/∂ln p`` by direct differentiation (radau5 only; :mod:`mbsim.sensitivity`)
-    from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default zero), and the result
-    carries :attr:`SimulationResult.sensitivities`.
+    ``sensitivity``: names of parameters or groups (``docs/parameters.md``); the run then also
+    integrates their sensitivities by direct differentiation (radau5 only;
+    :mod:`mbsim.sensitivity`) from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default
+    zero), and the result carries :attr:`SimulationResult.sensitivities`.
     """
     method = Method(method)
     if schedule is not None and method is not Method.RADAU5:
         raise ValueError(f"a step schedule needs method 'radau5', got {method.value!r}")
     if sensitivity is not None and method is not Method.RADAU5:
         raise ValueError(f"sensitivities need method 'radau5', got {method.value!r}")
-    eq = equations(model)
+    eq = as_equations(system)
+    model = eq.model
     n = model.n_bodies
     if state is None:
         state = State(0.0, model.q0.copy(), model.u0.copy())
@@ -217,7 +220,8 @@ def simulate(model: Model, t_end: float, output_step: float, *, rtol: float = DE
             solver = getattr(scipy.integrate, _SCIPY[method])(eq.rhs, t0, y0, t_end, rtol=rtol,
                                                               atol=atol, max_step=max_step)
         elif sensitivity is not None:
-            from mbsim.sensitivity import SensitiveRadauStepper
+            from mbsim.sensitivity import SensitiveRadauStepper, SensitivityParameters
+            sensitivity = SensitivityParameters(eq, tuple(sensitivity))
             xi0, eta0 = (None, None) if initial_sensitivity is None else initial_sensitivity
             solver = SensitiveRadauStepper(eq, t0, y0, t_end, sensitivity, xi0, eta0, rtol=rtol,
                                            atol=atol, max_step=max_step, schedule=schedule)
@@ -286,12 +290,12 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
     q, u, udot, energy, outputs = _outputs(model, eq, times, rows)
     sens = None
     if sensitivity is not None:
-        from mbsim.sensitivity import column_sensitivities
+        from mbsim.sensitivity import column_sensitivities, result_columns
         n_rows = len(rows)
         xi = np.stack([s[0] for s in sens_rows[:n_rows]], axis=1)
         eta = np.stack([s[1] for s in sens_rows[:n_rows]], axis=1)
-        sens = column_sensitivities(eq, sensitivity, tuple(results.result_columns(model)), times,
-                                    q, u, xi, eta, _batch_states(eq))
+        sens = column_sensitivities(sensitivity, result_columns(tuple(results.result_columns(model))),
+                                    times, q, u, xi, eta, _batch_states(eq))
     wall = _time.perf_counter() - start
     stats = Statistics(method.value, steps, getattr(solver, "rejected", None), int(solver.nfev),
                        int(getattr(solver, "njev", 0)), int(getattr(solver, "nlu", 0)), wall,

@@ -19,7 +19,7 @@ sensitivities' own difference Jacobian, re-evaluated after a slow step) until th
 below ``1e-2 rtol`` of S (as the states' Newton iteration, :data:`TOLERANCE_FACTOR`), starting
 from the previous step's polynomial. The kinematic rows are exact; ``∂V̇/∂(q, v) · (ξ, η)`` are
 difference quotients of the compiled model along each sensitivity (relative step 1e-7, all
-parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`ParameterRates`. After
+parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`SensitivityParameters`. After
 the step the sensitivities are mapped through the derivative of the constraint projection
 (:meth:`mbsim.dynamics.Equations.projection_derivative`), so they satisfy the linearised
 position and velocity constraints. Between steps they follow the collocation polynomial (the
@@ -28,8 +28,7 @@ dense output).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -58,31 +57,42 @@ REFRESH_AFTER = 5
 sensitivities' Jacobian."""
 
 
-class ParameterRates(Protocol):
-    """``∂u̇/∂ln p`` at fixed states: the change of the body-frame accelerations (r̈, ω̇') per
-    relative change of each parameter, with positions and velocities held."""
-
-    names: tuple[str, ...]
-
-    def __call__(self, q: np.ndarray, u: np.ndarray, t) -> np.ndarray:
-        """(k, ..., n, 6) for positions ``q`` (..., n, 7), body-frame velocities ``u``
-        (..., n, 6) and ``t`` (scalar or one per state)."""
-
-
 @dataclass(frozen=True)
-class ModelDifferenceRates:
-    """:class:`ParameterRates` from equations of models built with each parameter at
-    ``p (1 ± h)``: ``(u̇₊ − u̇₋) / 2h``, exact (to round-off) for accelerations linear in the
-    parameter at a fixed state — scale factors of stiffness and damping laws, spring rates."""
+class SensitivityParameters:
+    """The parameters or groups ``names`` of the equations ``eq`` (``docs/parameters.md``) as
+    sensitivity parameters: each is ``ln p`` (a group: every member's ``ln p`` together), or ``p``
+    itself where its value is zero (a law direction's amplitude ε), so that sensitivities are
+    ``∂y/∂ln p`` or ``∂y/∂ε``."""
 
+    eq: Equations
     names: tuple[str, ...]
-    plus: tuple[Equations, ...]
-    minus: tuple[Equations, ...]
-    h: float = 1e-3
+    members: tuple[str, ...] = field(init=False)
+    weights: np.ndarray = field(init=False)
+    """(k, len(members)): ∂p_member/∂(sensitivity parameter)."""
 
-    def __call__(self, q, u, t):
-        return np.stack([(ep.accelerations(q, u, t)[0] - em.accelerations(q, u, t)[0]) / (2 * self.h)
-                         for ep, em in zip(self.plus, self.minus)])
+    def __post_init__(self):
+        slots = [self.eq.parameters.slots(name) for name in self.names]
+        used = np.unique(np.concatenate(slots)) if slots else np.zeros(0, int)
+        weights = np.zeros((len(self.names), used.size))
+        for k, s in enumerate(slots):
+            p = self.eq.p[s]
+            weights[k, np.searchsorted(used, s)] = np.where(p != 0.0, p, 1.0)
+        object.__setattr__(self, "members", tuple(self.eq.parameters.names[i] for i in used))
+        object.__setattr__(self, "weights", weights)
+        object.__setattr__(self, "_slots", used)
+
+    def __call__(self, q, u, t) -> np.ndarray:
+        """``∂u̇/∂(parameter)`` (k, ..., n, 6) at a state or a batch of states, positions and
+        velocities held (body-frame accelerations, :meth:`mbsim.dynamics.Equations.
+        parameter_derivatives`)."""
+        d = self.eq.parameter_derivatives(q, u, t, self.members)            # (..., M, n, 6)
+        return np.einsum("km,...mnc->k...nc", self.weights, d)
+
+    def moved(self, k: int, step: float) -> Equations:
+        """The equations with parameter ``k`` moved by ``step`` (in its own measure)."""
+        p = self.eq.p.copy()
+        p[self._slots] += step * self.weights[k]
+        return self.eq.with_parameters(p)
 
 
 class SensitiveRadauStepper(RadauStepper):
@@ -90,7 +100,7 @@ class SensitiveRadauStepper(RadauStepper):
     ``rates`` (module docstring). ``xi0``, ``eta0`` (k, n, 6): the initial sensitivities in the
     module's coordinates (default zero: parameters that do not move the initial state)."""
 
-    def __init__(self, eq: Equations, t0, y0, t_bound, rates: ParameterRates, xi0=None, eta0=None,
+    def __init__(self, eq: Equations, t0, y0, t_bound, rates: SensitivityParameters, xi0=None, eta0=None,
                  **options):
         super().__init__(eq, t0, y0, t_bound, **options)
         k, n = len(rates.names), self.n
@@ -232,10 +242,9 @@ class SensitiveRadauStepper(RadauStepper):
 
 @dataclass(frozen=True)
 class Sensitivities:
-    """``∂(column)/∂ln p`` of a run's result columns: ``values`` (k, len(columns), len(names))
-    at the run's output times, for the columns of :func:`mbsim.results.result_columns` except
-    ``time`` and ``energy`` (body positions, Euler parameters, velocities, accelerations,
-    bushing deformations), in the units of each column."""
+    """Sensitivities of a run's output columns: ``values`` (m, len(columns), len(names)) at the
+    run's output times, ``∂(column)/∂ln p`` (``∂(column)/∂ε`` for a parameter whose value is
+    zero, :class:`SensitivityParameters`), in the unit of each column."""
 
     names: tuple[str, ...]
     columns: tuple[str, ...]
@@ -250,57 +259,60 @@ class Sensitivities:
         return self.values[:, self.columns.index(column), self.names.index(name)]
 
 
-def column_sensitivities(eq: Equations, rates: ParameterRates, names: tuple[str, ...], times, q,
-                         u, xi, eta, batch_states: int) -> Sensitivities:
-    """:class:`Sensitivities` of the result columns ``names`` (:func:`mbsim.results.result_columns`)
-    at the output states ``q`` (m, n, 7), ``u`` (m, n, 6) from their ``(ξ, η)`` (k, m, n, 6):
-    difference quotients of the column map along each sensitivity (relative step
-    :data:`JVP_STEP`), plus the accelerations' explicit change ``rates`` at the fixed state.
-    States are evaluated ``batch_states`` at a time."""
+def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi, eta,
+                         batch_states: int) -> Sensitivities:
+    """:class:`Sensitivities` of the output columns ``columns(eq, times, q, u) → {name: (m,)}``
+    (a function of the equations and a batch of states; ``time`` is left out) at the output
+    states ``q`` (m, n, 7), ``u`` (m, n, 6) from their ``(ξ, η)`` (k, m, n, 6): difference
+    quotients along each sensitivity jointly with its parameter (states and parameter moved by
+    the same step, relative :data:`JVP_STEP`), so that columns that depend on the parameters
+    directly (accelerations, energy, tyre loads) get that part too. States are evaluated
+    ``batch_states`` at a time."""
     k, m = xi.shape[0], q.shape[0]
-    keep = [i for i, c in enumerate(names) if c not in ("time", "energy")]
-    out = np.empty((m, len(keep), k))
-    acc_cols = [j for j, i in enumerate(keep) if names[i].rsplit(".", 1)[-1] in ("ax", "ay", "az")]
-    step = max(1, batch_states // 2)
     v = to_global(q, u)
-    for lo in range(0, m, step):
-        sl = slice(lo, lo + step)
-        mm = q[sl].shape[0]
-        size = np.max(np.abs(np.concatenate([xi[:, sl], eta[:, sl]], axis=-1)).reshape(k, mm, -1), axis=2)
-        scale = 1.0 + np.max(np.abs(np.concatenate([q[sl, :, :3], v[sl]], axis=-1)).reshape(mm, -1), axis=1)
-        sigma = JVP_STEP * scale[None] / np.where(size > 0, size, 1.0)          # (k, mm)
-        base_t = np.asarray(times[sl], dtype=float)
-        base = _columns(eq, names, base_t, q[sl], u[sl])
-        fp = rates(q[sl], u[sl], base_t)                                         # (k, mm, n, 6)
+    parts, names = [], None
+    for lo in range(0, m, max(1, batch_states)):
+        sl = slice(lo, lo + batch_states)
+        t = np.asarray(times[sl], dtype=float)
+        base = columns(params.eq, t, q[sl], u[sl])
+        names = [c for c in base if c != "time"] if names is None else names
+        chunk = np.empty((q[sl].shape[0], len(names), k))
+        size = np.max(np.abs(np.concatenate([xi[:, sl], eta[:, sl]], axis=-1)).reshape(k, -1), axis=1)
+        scale = 1.0 + np.max(np.abs(np.concatenate([q[sl, :, :3], v[sl]], axis=-1)))
         for p in range(k):
-            s = sigma[p][:, None, None]
-            qp = compose(q[sl], s * xi[p, sl])
-            up = to_body(qp, v[sl] + s * eta[p, sl])
-            moved = _columns(eq, names, base_t, qp, up)
-            d = (moved - base)[:, keep] / sigma[p][:, None]
-            d[:, acc_cols] += fp[p][:, :, :3].reshape(mm, -1)
-            out[sl, :, p] = d
-    return Sensitivities(tuple(rates.names), tuple(names[i] for i in keep), out)
+            sigma = JVP_STEP * scale / max(size[p], 1.0)
+            qp = compose(q[sl], sigma * xi[p, sl])
+            up = to_body(qp, v[sl] + sigma * eta[p, sl])
+            moved = columns(params.moved(p, sigma), t, qp, up)
+            chunk[:, :, p] = np.stack([(moved[c] - base[c]) / sigma for c in names], axis=1)
+        parts.append(chunk)
+    return Sensitivities(params.names, tuple(names), np.concatenate(parts))
 
 
-def _columns(eq, names, times, q, u):
-    udot = eq.accelerations(q, u, times)[0]
-    energy, outputs = eq.report(q, u, times)
-    return column_table(names, times, q, u, udot, energy, outputs)
+def result_columns(names):
+    """The ``columns`` function of :func:`column_sensitivities` for the result columns
+    ``names`` (:func:`mbsim.results.result_columns`)."""
+    def columns(eq, times, q, u):
+        udot = eq.accelerations(q, u, times)[0]
+        energy, outputs = eq.report(q, u, times)
+        table = column_table(names, times, q, u, udot, energy, outputs)
+        return {name: table[:, i] for i, name in enumerate(names)}
+    return columns
 
 
-def equilibrium_sensitivity(eq: Equations, state, rates: ParameterRates):
+def equilibrium_sensitivity(params: SensitivityParameters, state):
     """``(ξ0, η0)`` (k, n, 6): the change of a static or steady state ``state`` (a
     :class:`mbsim.state.State` at which the accelerations vanish) per ``ln p``, with its
     velocities held: ``ξ`` solves ``K_x ξ = −∂V̇/∂ln p`` on the linearised constraints
     ``Φ_q ξ = 0`` (least squares of the stacked system, so directions the state does not fix —
     a free translation along a flat road — get no change); ``η = 0``. ``K_x`` is the difference
     Jacobian of the accelerations at the state (:meth:`mbsim.stepper.LocalStepper.difference_jacobian`)."""
+    eq = params.eq
     n = eq.n
     stepper = RadauStepper(eq, state.t, state.flat(), state.t + 1.0)
     kx, _ = stepper.difference_jacobian()
     q, u = stepper.q, to_body(stepper.q, stepper.v)
-    fp = to_global(q[None], rates(q, u, state.t)).reshape(-1, 6 * n)       # (k, 6n)
+    fp = to_global(q[None], params(q, u, state.t)).reshape(-1, 6 * n)      # (k, 6n)
     rows = [kx]
     if eq.nc:
         from mbsim.state import kinematics

@@ -7,7 +7,7 @@ import pytest
 from mbsim.dynamics import equations
 from mbsim.integrate import simulate
 from mbsim.model import ModelBuilder
-from mbsim.sensitivity import ModelDifferenceRates, equilibrium_sensitivity
+from mbsim.sensitivity import SensitivityParameters, equilibrium_sensitivity
 from mbsim.state import State
 from mbsim.statics import static_equilibrium
 
@@ -17,10 +17,6 @@ COMPLEX_STEP = 1e-30
 def _complex_step(f, x):
     """df/dx of an analytic closed form, exact to round-off."""
     return f(x + 1j * COMPLEX_STEP).imag / COMPLEX_STEP
-
-
-def _rates(build, name, h=1e-3):
-    return ModelDifferenceRates((name,), (equations(build(1 + h)),), (equations(build(1 - h)),), h)
 
 
 # -- a mass on a linear spring–damper bushing ---------------------------------------------------
@@ -54,7 +50,7 @@ def _mass_state(model):
 def test_stiffness_sensitivity_of_a_mass_on_a_bushing_is_the_closed_form():
     model = _mass()
     res = simulate(model, 0.5, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
-                   sensitivity=_rates(_mass, "mount.radial.scale"))
+                   sensitivity=["mount.radial.scale"])
     assert res.success
     exact = _complex_step(lambda lk: _mass_x(res.times, lk), np.log(K))
     got = res.sensitivities["mass.x", "mount.radial.scale"]
@@ -66,23 +62,18 @@ def test_stiffness_sensitivity_of_a_mass_on_a_bushing_is_the_closed_form():
     assert np.all(res.sensitivities["mass.y", "mount.radial.scale"] == 0.0)
 
 
-class _NoRates:
-    """A parameter that changes the initial state only."""
-
-    names = ("v0",)
-
-    def __call__(self, q, u, t):
-        return np.zeros((1,) + np.shape(u))
-
-
-def test_initial_state_sensitivity_is_the_closed_form():
+def test_initial_state_sensitivity_adds_to_the_parameter_sensitivity():
+    """The sensitivity equations are linear: started from ∂y(0)/∂ln v0 they give
+    ∂x/∂ln k + ∂x/∂ln v0 of the closed form."""
     model = _mass()
     eta0 = np.zeros((1, 1, 6))
     eta0[0, 0, 0] = V0                                     # ∂v(0)/∂ln v0
     res = simulate(model, 0.3, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
-                   sensitivity=_NoRates(), initial_sensitivity=(np.zeros((1, 1, 6)), eta0))
-    exact = _complex_step(lambda lv: _mass_x(res.times, np.log(K), lv), np.log(V0))
-    assert np.max(np.abs(res.sensitivities["mass.x", "v0"] - exact)) < 1e-7 * np.max(np.abs(exact))
+                   sensitivity=["mount.radial.scale"], initial_sensitivity=(np.zeros((1, 1, 6)), eta0))
+    exact = (_complex_step(lambda lk: _mass_x(res.times, lk), np.log(K))
+             + _complex_step(lambda lv: _mass_x(res.times, np.log(K), lv), np.log(V0)))
+    got = res.sensitivities["mass.x", "mount.radial.scale"]
+    assert np.max(np.abs(got - exact)) < 1e-7 * np.max(np.abs(exact))
 
 
 # -- a pendulum on an ideal hinge with a torsional bushing: period sensitivity -----------------
@@ -111,10 +102,10 @@ def _swing(t, ln_k):
 
 def test_pendulum_period_sensitivity_on_a_constrained_system():
     model = _pendulum()
-    res = simulate(model, 3.0, 0.01, rtol=1e-9, atol=1e-12, sensitivity=_rates(_pendulum, "k"))
+    res = simulate(model, 3.0, 0.01, rtol=1e-9, atol=1e-12, sensitivity=["spring.rz.scale"])
     assert res.success
     exact = _complex_step(lambda lk: _swing(res.times, lk), np.log(KT))   # ∂θ/∂ln k
-    got = 2.0 * res.sensitivities["rod.e2", "k"]                          # e2 = sin(θ/2)
+    got = 2.0 * res.sensitivities["rod.e2", "spring.rz.scale"]                          # e2 = sin(θ/2)
     assert np.max(np.abs(exact)) > 1e-4 * W0 * 10          # grows with t: the period moves
     assert np.max(np.abs(got - exact)) < 1e-6 * np.max(np.abs(exact))
 
@@ -136,7 +127,7 @@ def _double(factor=1.0):
 def test_direct_sensitivities_equal_central_differences_on_the_frozen_steps():
     model = _double()
     opts = dict(rtol=1e-6, atol=1e-9)
-    res = simulate(model, 1.0, 0.01, sensitivity=_rates(_double, "tip.radial.scale"), **opts)
+    res = simulate(model, 1.0, 0.01, sensitivity=["tip.radial.scale"], **opts)
     base = simulate(model, 1.0, 0.01, **opts)
     np.testing.assert_array_equal(res.table, base.table)          # the run itself is unchanged
     h = 1e-4
@@ -156,7 +147,7 @@ def test_direct_sensitivities_equal_central_differences_on_the_frozen_steps():
 
 def test_sensitivities_need_radau5():
     with pytest.raises(ValueError, match="radau5"):
-        simulate(_mass(), 0.1, 0.01, method="sdirk3", sensitivity=_rates(_mass, "k"))
+        simulate(_mass(), 0.1, 0.01, method="sdirk3", sensitivity=["mount.radial.scale"])
 
 
 def _hanging(factor=1.0):
@@ -171,7 +162,7 @@ def test_static_equilibrium_sensitivity_is_the_closed_form():
     """A mass hanging on a linear bushing sags by m g / k: ∂z/∂ln k = m g / k."""
     model = _hanging()
     state = static_equilibrium(model).state
-    xi, eta = equilibrium_sensitivity(equations(model), state, _rates(_hanging, "k"))
+    xi, eta = equilibrium_sensitivity(SensitivityParameters(equations(model), ("mount.radial.scale",)), state)
     assert abs(xi[0, 0, 2] - M * 9.81 / K) < 1e-9 * M * 9.81 / K
     assert np.max(np.abs(xi[0, 0, [0, 1, 3, 4, 5]])) < 1e-12 and np.all(eta == 0.0)
 
@@ -192,7 +183,7 @@ def test_constrained_equilibrium_sensitivity_against_rebuilt_equilibria():
         return b.build()
     model = build()
     state = static_equilibrium(model).state
-    xi, _ = equilibrium_sensitivity(equations(model), state, _rates(build, "k"))
+    xi, _ = equilibrium_sensitivity(SensitivityParameters(equations(model), ("spring.rz.scale",)), state)
     h = 1e-5
     plus, minus = (static_equilibrium(build(f)).state.q[0] for f in (1 + h, 1 - h))
     central = (plus[:3] - minus[:3]) / (np.log1p(h) - np.log1p(-h))

@@ -45,13 +45,15 @@ def test_tire_loads_add_up_to_the_weight(request, car, variant):
 @pytest.mark.parametrize("variant", ["ideal", "bushing"])
 def test_ride_starts_in_equilibrium_at_speed(request, variant):
     vm, static = request.getfixturevalue(variant)
-    eq = equations(vm.model)
+    eq = static.equations                               # the ride model at the equilibrium's p
+    assert eq.model is vm.model
     udot, _ = eq.accelerations(static.state.q, static.state.u, 0.0)
     c = vm.chassis
     assert np.max(np.abs(udot[c])) < 1e-4             # m/s² and rad/s², vs g = 9.81
     assert np.max(np.abs(udot)) < 1e-2                # every body (small parts: light, stiffly held)
     assert np.allclose(static.state.u[:, 0], V)        # every body moves at the speed
-    assert vm.drive.t_ss > 0                           # the drive balances rolling resistance
+    torque = eq.p[eq.parameters.slots("drive.torque")]
+    assert torque == static.drive_torque > 0            # the drive balances rolling resistance
 
 
 def test_ideal_ride_heights_are_near_design(ideal, car):
@@ -77,9 +79,10 @@ def test_stiffer_bushings_converge_to_the_ideal_equilibrium(car):
     like 1/k when every bushing law is scaled by k (linear compliance)."""
     ideal = rest_equilibrium(car, FLAT)
     errors = []
+    vm = build_vehicle(car, FLAT, "bushing", 0.0)
     for factor in (1.0, 10.0):
-        vm = build_vehicle(car, FLAT, "bushing", 0.0, scales={("all", "all"): factor})
-        state = static_equilibrium(vm.model, ideal, fixed=vm.neutral).state
+        eq = equations(vm.model).with_parameters({"all.all.scale": factor})
+        state = static_equilibrium(eq, ideal, fixed=vm.neutral).state
         d = state.q[:, :3] - ideal.q[:, :3]
         errors.append(np.linalg.norm(d[vm.model.body_index("knuckle_FL")] - d[vm.chassis]))
     assert 1e-4 < errors[0] < 5e-3                           # about a millimetre of compliance
@@ -108,3 +111,22 @@ def test_constrained_accelerations_solve_the_full_kkt_system(request, variant):
         assert np.allclose(m_udot + c.jac.T @ lam[k], g, rtol=0.0, atol=1e-8 * np.abs(g).max())
         assert np.allclose(c.jac @ udot[k].ravel(), c.gamma, rtol=0.0,
                            atol=1e-9 * max(1.0, np.abs(c.gamma).max()))
+
+
+def test_equilibrium_at_speed_with_a_scale_in_p_equals_the_car_built_with_the_scaled_laws(car, bushing):
+    """``front.radial.scale = 1.1`` set in p (one built model per stage, no rebuild for p) gives
+    the equilibrium at speed of a car whose RB1 and RB2 radial laws are scaled by 1.1 in its data,
+    to solver tolerance; and it differs from the nominal one."""
+    from dataclasses import replace
+    scaled = dict(car.bushings)
+    for name in ("RB1", "RB2"):
+        spec = scaled[name]
+        scaled[name] = replace(spec, laws={**spec.laws, "radial": spec.laws["radial"].scaled(1.1)})
+    vm_p, by_p = equilibrium_at_speed(car, FLAT, "bushing", V, parameters={"front.radial.scale": 1.1})
+    vm_d, by_data = equilibrium_at_speed(replace(car, bushings=scaled), FLAT, "bushing", V)
+    np.testing.assert_allclose(by_p.state.q, by_data.state.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(by_p.state.u, by_data.state.u, rtol=1e-9, atol=1e-9)
+    assert by_p.drive_torque == pytest.approx(by_data.drive_torque, rel=1e-8)
+    slots = by_p.equations.parameters.slots("front.radial.scale")
+    assert np.all(by_p.equations.p[slots] == 1.1) and np.all(by_data.equations.p[slots] == 1.0)
+    assert np.max(np.abs(by_p.state.q - bushing[1].state.q)) > 1e-6
