@@ -19,6 +19,7 @@ from pathlib import Path
 from bushride import cli as common
 from bushride.schema import InputError
 from mbsim.modelfile import ATOL_MAX, METHODS, OUTPUTS_MAX, RTOL_MAX, T_END_MAX_S
+from mbsim.options import checked_parameters, parameter_names
 
 PROG = "mbsim"
 INPUT_ERRORS = ("bushride.table:TableError", "mbsim.model:ModelError",
@@ -80,30 +81,46 @@ def _times(args, settings, model_path: Path) -> tuple[float, float]:
     return t_end, step
 
 
+def sensitivities_path(out: Path) -> Path:
+    """``R.sensitivities.csv`` beside ``R.csv``."""
+    return out.with_name(out.stem + ".sensitivities.csv")
+
+
 def _simulate(args) -> int:
     from mbsim import io
+    from mbsim.dynamics import equations
     from mbsim.integrate import Method, simulate
     model_path = Path(args.model)
     out = common.output_file(args.out, "--out")
     summary_path = common.output_file(out.with_suffix(".json"), "--out (its .json summary)")
-    common.distinct_outputs({"the model file": model_path, "--out": out,
-                             "the run summary (--out with suffix .json)": summary_path})
+    outputs = {"the model file": model_path, "--out": out,
+               "the run summary (--out with suffix .json)": summary_path}
+    if args.sensitivity:
+        outputs["the sensitivities (--out with suffix .sensitivities.csv)"] = common.output_file(
+            sensitivities_path(out), "--out (its .sensitivities.csv)")
+    common.distinct_outputs(outputs)
     model, settings = io.load_model(model_path)
     t_end, step = _times(args, settings, model_path)
     rtol = args.rtol if args.rtol is not None else settings.rtol
     atol = args.atol if args.atol is not None else settings.atol
     method = Method(args.method) if args.method is not None else settings.method
+    eq = equations(model)
+    if args.sensitivity:
+        checked_parameters(eq, args.sensitivity, method)
     state = _assembled(model, settings, model_path)
-    result = simulate(model, t_end, step, rtol=rtol, atol=atol, method=method,
-                      max_step=settings.max_step, state=state, progress=not args.quiet)
+    result = simulate(eq, t_end, step, rtol=rtol, atol=atol, method=method,
+                      max_step=settings.max_step, state=state, progress=not args.quiet,
+                      sensitivity=args.sensitivity)
     io.write_result_csv(out, model, result)
+    if result.sensitivities is not None:
+        io.write_sensitivity_csv(sensitivities_path(out), result.times, result.sensitivities)
     doc = io.run_summary(model_path, result, rtol=rtol, atol=atol, max_step=settings.max_step)
     io.write_json(summary_path, doc)
     print(f"{model_path}: {'completed' if result.success else 'FAILED'} to t = {doc['t_end']:.6g} s; "
           f"steps {doc['steps']}, rejected {doc['rejected_steps']}, evaluations "
           f"{doc['function_evaluations']}, wall {doc['wall_time_s']:.3f} s, largest violation "
           f"position {doc['max_position_violation']:.3g}, velocity {doc['max_velocity_violation']:.3g}; "
-          f"wrote {out} and {summary_path}")
+          f"wrote {out}{', ' + str(sensitivities_path(out)) if args.sensitivity else ''} and {summary_path}")
     if not result.success:
         print(f"{PROG}: error: {model_path}: {result.message}; last good state in {summary_path} "
               f"(key last_state), results up to then in {out}", file=sys.stderr)
@@ -195,6 +212,11 @@ def parser(vehicle: bool = True) -> common.ArgumentParser:
                         f"(default: [simulation] atol, else 1e-8)")
     s.add_argument("--method", choices=METHODS,
                    help="integrator (default: [simulation] method, else radau5)")
+    s.add_argument("--sensitivity", type=parameter_names, metavar="NAME[,NAME...]",
+                   help="also integrate the sensitivities to these parameters or groups "
+                        "(docs/parameters.md) by direct differentiation (radau5); writes "
+                        "RESULT.sensitivities.csv: time, then <column>/<parameter> = "
+                        "d(column)/d ln p")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(func=_simulate)
     d = sub.add_parser(

@@ -23,7 +23,7 @@ import enum
 import functools
 import time as _time
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
@@ -182,7 +182,8 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
              state: State | None = None, max_step: float | None = None,
              schedule: np.ndarray | None = None, progress: bool = False,
              sensitivity: Sequence[str] | None = None,
-             initial_sensitivity: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+             initial_sensitivity: tuple[np.ndarray, np.ndarray] | None = None,
+             sensitivity_columns=None) -> SimulationResult:
     """Integrate a model, or its equations at their parameter values (:meth:`mbsim.dynamics.
     Equations.with_parameters`), from ``state`` (default: the model's initial state at t = 0)
     to ``t_end``.
@@ -194,7 +195,9 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
     ``sensitivity``: names of parameters or groups (``docs/parameters.md``); the run then also
     integrates their sensitivities by direct differentiation (radau5 only;
     :mod:`mbsim.sensitivity`) from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default
-    zero), and the result carries :attr:`SimulationResult.sensitivities`.
+    zero), and the result carries :attr:`SimulationResult.sensitivities` of the result columns,
+    or of ``sensitivity_columns(eq, times, q, u) → {name: (m,)}``
+    (:func:`mbsim.sensitivity.column_sensitivities`).
     """
     method = Method(method)
     if schedule is not None and method is not Method.RADAU5:
@@ -231,10 +234,15 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
         else:
             solver = ImplicitStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
                                      scheme=method.value)
-        return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity)
+        if sensitivity is not None and sensitivity_columns is None:
+            from mbsim.sensitivity import result_columns
+            sensitivity_columns = result_columns(tuple(results.result_columns(model)))
+        return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress,
+                    (sensitivity, sensitivity_columns) if sensitivity is not None else None)
 
 
 def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=None):
+    """The integration loop; ``sensitivity`` = (parameters, columns function) or None."""
     n, n_out = model.n_bodies, t_out.size
     rows = []
     max_pos = max_vel = 0.0
@@ -245,6 +253,7 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
     last_t, last_y = t0, y0.copy()
     step_times = []
+    last_sens = None
     sens_rows = []                     # (ξ, η), each (k, n, 6), per output row
     try:
         rows.append(y0.copy())
@@ -281,6 +290,8 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
                 k_next = k_end
             bar.update(solver.t - last_t)
             last_t, last_y = solver.t, y.copy()
+            if sensitivity is not None:
+                last_sens = (solver.xi.copy(), solver.eta.copy())
     except (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError) as exc:
         success = False
         message = f"integrator failed at t = {last_t:.9g} s: {exc}"
@@ -290,12 +301,13 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
     q, u, udot, energy, outputs = _outputs(model, eq, times, rows)
     sens = None
     if sensitivity is not None:
-        from mbsim.sensitivity import column_sensitivities, result_columns
+        from mbsim.sensitivity import column_sensitivities
+        params, columns = sensitivity
         n_rows = len(rows)
         xi = np.stack([s[0] for s in sens_rows[:n_rows]], axis=1)
         eta = np.stack([s[1] for s in sens_rows[:n_rows]], axis=1)
-        sens = column_sensitivities(sensitivity, result_columns(tuple(results.result_columns(model))),
-                                    times, q, u, xi, eta, _batch_states(eq))
+        sens = replace(column_sensitivities(params, columns, times, q, u, xi, eta, _batch_states(eq)),
+                       final=last_sens if last_sens is not None else sens_rows[0])
     wall = _time.perf_counter() - start
     stats = Statistics(method.value, steps, getattr(solver, "rejected", None), int(solver.nfev),
                        int(getattr(solver, "njev", 0)), int(getattr(solver, "nlu", 0)), wall,

@@ -144,6 +144,17 @@ def write_result_csv(path: str | os.PathLike, model: Model, result: SimulationRe
     return write_text_atomic(path, buf.getvalue())
 
 
+def write_sensitivity_csv(path: str | os.PathLike, times: np.ndarray, sens) -> Path:
+    """Write sensitivities atomically (``%.10g``): ``time``, then ``<column>/<parameter>``
+    (:class:`mbsim.sensitivity.Sensitivities`, parameters fastest)."""
+    buf = _io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(["time"] + sens.header())
+    table = np.column_stack([np.asarray(times, dtype=float), sens.values.reshape(len(times), -1)])
+    row = ",".join(["%.10g"] * table.shape[1]) + "\n"
+    buf.writelines(row % tuple(values) for values in table.tolist())
+    return write_text_atomic(path, buf.getvalue())
+
+
 def read_result_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a result CSV back: column name → values."""
     with open(path, newline="") as fh:

@@ -249,6 +249,13 @@ class Sensitivities:
     names: tuple[str, ...]
     columns: tuple[str, ...]
     values: np.ndarray
+    final: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    """``(ξ, η)`` (k, n, 6) at the run's final state, to continue it (``initial_sensitivity``)."""
+
+    def joined(self, later: "Sensitivities") -> "Sensitivities":
+        """These and those of a run that continues this one (its first row repeats the last)."""
+        return Sensitivities(self.names, self.columns, np.concatenate([self.values, later.values[1:]]),
+                             later.final)
 
     def header(self) -> list[str]:
         """CSV columns after ``time``: ``<column>/<parameter>``, parameters fastest."""

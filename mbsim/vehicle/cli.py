@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING
 
 from bushride.cli import EXIT_FAILED, EXIT_OK, HelpFormatter, bounded, output_file, output_folder
 from bushride.schema import InputError
+from mbsim.options import parameter_names
 from mbsim.vehicle.limits import ATOL, MAX_T_END, RTOL, SPEED_RANGE
 
 if TYPE_CHECKING:
@@ -96,6 +97,8 @@ def _rides(args, figures) -> int:
         if args.output_step > t_end:
             raise InputError(f"--output-step: {args.output_step:g} s is longer than the ride "
                              f"({t_end:g} s at {v:g} km/h)")
+    if args.sensitivity:
+        _check_sensitivity(car, road, args)
     single = len(args.speed) == 1 and len(args.joints) == 1
     runs, failures = [], []
     for joints in args.joints:
@@ -103,7 +106,8 @@ def _rides(args, figures) -> int:
             folder = out if single else out / f"{joints.value}_{v:g}kmh"
             try:
                 res = ride(car, road, v * KMH, joints, rtol=args.rtol, atol=args.atol,
-                           t_end=args.t_end, output_step=args.output_step, progress=not args.quiet)
+                           t_end=args.t_end, output_step=args.output_step, progress=not args.quiet,
+                           sensitivity=args.sensitivity)
             except RideFailure as exc:
                 print(f"{PROG}: error: {exc}", file=sys.stderr)
                 failures.append(f"{joints.value} {v:g} km/h")
@@ -134,10 +138,23 @@ def _rides(args, figures) -> int:
     return EXIT_FAILED if failures else EXIT_OK
 
 
+def _check_sensitivity(car, road, args) -> None:
+    """``--sensitivity`` names every variant's parameters (one line naming the unknown one)."""
+    from mbsim.options import checked_parameters
+    from mbsim.dynamics import equations
+    from mbsim.vehicle.build import build_vehicle
+    for joints in args.joints:
+        checked_parameters(equations(build_vehicle(car, road, joints, args.speed[0] * KMH).model),
+                           args.sensitivity)
+
+
 def _write(folder, joints: Joints, res, figures) -> None:
+    from mbsim.io import write_sensitivity_csv
     from mbsim.vehicle import output
     from mbsim.vehicle.suspension import Joints
     output.write_csv(folder / "ride.csv", res.columns)
+    if res.sensitivities is not None:
+        write_sensitivity_csv(folder / "sensitivities.csv", res.columns["time"], res.sensitivities)
     output.write_json(folder / "ride.json", res.summary)
     figures.draw(output.plot_ride, folder / "ride.png", res.columns, res.summary)
     if joints is Joints.BUSHING:
@@ -199,5 +216,10 @@ def register(subparsers) -> None:
                                      f"(default: until settled, see below)")
     p.add_argument("--output-step", type=bounded(float, gt=0.0, le=1.0, unit="s"), default=0.002,
                    metavar="S", help="output step, s, in (0, 1], at most the ride's duration")
+    p.add_argument("--sensitivity", type=parameter_names, metavar="NAME[,NAME...]",
+                   help="also integrate the sensitivities of the ride columns and bushing "
+                        "deformations to these parameters or groups (docs/parameters.md; e.g. "
+                        "front.radial.scale) by direct differentiation; writes "
+                        "DIR/sensitivities.csv: time, then <column>/<parameter> = d(column)/d ln p")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_ride)

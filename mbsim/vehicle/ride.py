@@ -34,7 +34,9 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -43,6 +45,7 @@ from mbsim import rotations
 from mbsim.bushings import OUTPUT_NAMES
 from mbsim.dynamics import Equations, SingularConstraints, equations
 from mbsim.integrate import SimulationResult, Statistics, simulate
+from mbsim.sensitivity import Sensitivities, SensitivityParameters, equilibrium_sensitivity
 from mbsim.state import State, kinematics
 from mbsim.statics import EquilibriumError, static_equilibrium
 from mbsim.vehicle.build import (CORNERS, SPIN_AXIS, SteadyLoads, VehicleModel, build_vehicle,
@@ -95,6 +98,8 @@ class RideResult:
     success: bool
     message: str
     step_times: np.ndarray
+    sensitivities: Sensitivities | None = None
+    """``∂(column)/∂ln p`` of the ride columns (but time) for ``ride(sensitivity=…)``."""
 
 
 def cardan(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -252,7 +257,7 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
          parameters=None, rtol: float = RTOL, atol: float = ATOL, t_end: float | None = None,
          output_step: float = 0.002, method: str = "radau5", schedule: np.ndarray | None = None,
-         progress: bool = False) -> RideResult:
+         progress: bool = False, sensitivity: Sequence[str] | None = None) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``
@@ -262,7 +267,10 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     (s) if given; else, replaying a ``schedule`` of a settled ride, at its last step; else when
     the road's settling criterion is met (:mod:`mbsim.vehicle.settling`), at the latest at
     :func:`ride_duration`. Returns the ride.csv columns and the ride.json summary (with the
-    bushings' ``deformation_ranges``, :mod:`mbsim.vehicle.ranges`).
+    bushings' ``deformation_ranges``, :mod:`mbsim.vehicle.ranges`). ``sensitivity``: parameter
+    or group names (``docs/parameters.md``) whose sensitivities the ride integrates by direct
+    differentiation (:mod:`mbsim.sensitivity`), starting from the change of the equilibrium at
+    speed (:func:`mbsim.sensitivity.equilibrium_sensitivity`, drive torque held).
 
     Raises
     ------
@@ -286,6 +294,11 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
                           ) from None
     wall_static = time.perf_counter() - wall0
     run = dict(rtol=rtol, atol=atol, method=method, schedule=schedule, progress=progress)
+    if sensitivity:
+        params = SensitivityParameters(static.equations, tuple(sensitivity))
+        run.update(sensitivity=params.names,
+                   initial_sensitivity=equilibrium_sensitivity(params, static.state),
+                   sensitivity_columns=lambda eq, t, q, u: _state_columns(model, eq, t, q, u))
     if t_end is not None or road.settling is None or schedule is not None:
         if t_end is not None:
             duration, reason = float(t_end), "t_end"
@@ -303,7 +316,7 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
                       "settled": reason == "settled" and res.success}
     summary["deformation_ranges"] = deformation_ranges(car, cols)
     summary["outside_table_range"] = outside(summary["deformation_ranges"])
-    return RideResult(cols, summary, res.success, res.message, res.step_times)
+    return RideResult(cols, summary, res.success, res.message, res.step_times, res.sensitivities)
 
 
 def settle_start(car: Vehicle, road: Road, speed: float) -> float:
@@ -329,6 +342,8 @@ def _until_settled(vm: VehicleModel, static: Static, limit: float, output_step: 
         t = res.final.t
         if t >= limit - 1e-9:
             return res, "distance limit"
+        if res.sensitivities is not None:
+            run = {**run, "initial_sensitivity": res.sensitivities.final}
         parts.append(simulate(static.equations, on_grid(t + piece), output_step, state=res.final, **run))
 
 
@@ -351,7 +366,25 @@ def join(parts: list[SimulationResult]) -> SimulationResult:
         udot=cat(lambda p: p.udot), energy=cat(lambda p: p.energy),
         outputs={k: cat(lambda p, k=k: p.outputs[k]) for k in first.outputs}, stats=joined,
         success=last.success, message=last.message, final=last.final,
-        step_times=np.concatenate([p.step_times for p in parts]))
+        step_times=np.concatenate([p.step_times for p in parts]),
+        column_names=first.column_names, sensitivities=_joined(parts))
+
+
+def _joined(parts):
+    if parts[0].sensitivities is None:
+        return None
+    out = parts[0].sensitivities
+    for p in parts[1:]:
+        out = out.joined(p.sensitivities)
+    return out
+
+
+def _state_columns(vm: VehicleModel, eq: Equations, times, q, u) -> dict[str, np.ndarray]:
+    """The ride columns (:func:`_columns`) of a batch of states of ``eq``."""
+    udot = eq.accelerations(q, u, times)[0]
+    _, outputs = eq.report(q, u, times)
+    states = SimpleNamespace(times=times, q=q, u=u, udot=udot, outputs=outputs)
+    return {k: v for k, v in _columns(vm, states).items() if k != "time"}
 
 
 def _columns(vm: VehicleModel, res) -> dict[str, np.ndarray]:
