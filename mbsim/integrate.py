@@ -39,7 +39,7 @@ from mbsim.stepper import ImplicitStepper
 from mbsim.threads import blas_single_thread
 
 if TYPE_CHECKING:
-    from mbsim.sensitivity import Sensitivities
+    from mbsim.sensitivity import Sensitivities, SensitivityParameters
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-8
@@ -181,7 +181,7 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
              atol: float = DEFAULT_ATOL, method: Method | str = Method.RADAU5,
              state: State | None = None, max_step: float | None = None,
              schedule: np.ndarray | None = None, progress: bool = False,
-             sensitivity: Sequence[str] | None = None,
+             sensitivity: "Sequence[str] | SensitivityParameters | None" = None,
              initial_sensitivity: tuple[np.ndarray, np.ndarray] | None = None,
              sensitivity_columns=None) -> SimulationResult:
     """Integrate a model, or its equations at their parameter values (:meth:`mbsim.dynamics.
@@ -192,7 +192,8 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
     ``rtol``/``atol`` are the local error tolerances (atol in SI units of each state component).
     ``schedule``: step end times (s) to replay without error control (radau5 only; e.g. the
     ``step_times`` of a reference run, for finite-difference sensitivities — :mod:`mbsim.radau`).
-    ``sensitivity``: names of parameters or groups (``docs/parameters.md``); the run then also
+    ``sensitivity``: names of parameters or groups (``docs/parameters.md``), or their
+    :class:`mbsim.sensitivity.SensitivityParameters` of ``system``; the run then also
     integrates their sensitivities by direct differentiation (radau5 only;
     :mod:`mbsim.sensitivity`) from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default
     zero), and the result carries :attr:`SimulationResult.sensitivities` of the result columns,
@@ -224,7 +225,8 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
                                                               atol=atol, max_step=max_step)
         elif sensitivity is not None:
             from mbsim.sensitivity import SensitiveRadauStepper, SensitivityParameters
-            sensitivity = SensitivityParameters(eq, tuple(sensitivity))
+            if not isinstance(sensitivity, SensitivityParameters):
+                sensitivity = SensitivityParameters(eq, tuple(sensitivity))
             xi0, eta0 = (None, None) if initial_sensitivity is None else initial_sensitivity
             solver = SensitiveRadauStepper(eq, t0, y0, t_end, sensitivity, xi0, eta0, rtol=rtol,
                                            atol=atol, max_step=max_step, schedule=schedule)

@@ -66,17 +66,23 @@ class SensitivityParameters:
 
     eq: Equations
     names: tuple[str, ...]
+    followers: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    """Parameters that move with the sensitivity parameters: ``(name, (∂p/∂θ_k for each k))``
+    (e.g. the drive torque that keeps a steady state steady, :func:`equilibrium_sensitivity`)."""
     members: tuple[str, ...] = field(init=False)
     weights: np.ndarray = field(init=False)
     """(k, len(members)): ∂p_member/∂(sensitivity parameter)."""
 
     def __post_init__(self):
         slots = [self.eq.parameters.slots(name) for name in self.names]
-        used = np.unique(np.concatenate(slots)) if slots else np.zeros(0, int)
+        follow = [self.eq.parameters.slots(name) for name, _ in self.followers]
+        used = np.unique(np.concatenate(slots + follow)) if slots else np.zeros(0, int)
         weights = np.zeros((len(self.names), used.size))
         for k, s in enumerate(slots):
             p = self.eq.p[s]
             weights[k, np.searchsorted(used, s)] = np.where(p != 0.0, p, 1.0)
+        for s, (_, rates) in zip(follow, self.followers):
+            weights[:, np.searchsorted(used, s)] += np.asarray(rates, dtype=float)[:, None]
         object.__setattr__(self, "members", tuple(self.eq.parameters.names[i] for i in used))
         object.__setattr__(self, "weights", weights)
         object.__setattr__(self, "_slots", used)
@@ -307,29 +313,58 @@ def result_columns(names):
     return columns
 
 
-def equilibrium_sensitivity(params: SensitivityParameters, state):
-    """``(ξ0, η0)`` (k, n, 6): the change of a static or steady state ``state`` (a
-    :class:`mbsim.state.State` at which the accelerations vanish) per ``ln p``, with its
-    velocities held: ``ξ`` solves ``K_x ξ = −∂V̇/∂ln p`` on the linearised constraints
-    ``Φ_q ξ = 0`` (least squares of the stacked system, so directions the state does not fix —
-    a free translation along a flat road — get no change); ``η = 0``. ``K_x`` is the difference
-    Jacobian of the accelerations at the state (:meth:`mbsim.stepper.LocalStepper.difference_jacobian`)."""
+def equilibrium_sensitivity(params: SensitivityParameters, state, fixed=(), free_velocities=None,
+                            free_parameters: tuple[str, ...] = ()):
+    """The change of a static or steady state ``state`` (a :class:`mbsim.state.State` at which
+    the accelerations vanish) per sensitivity parameter: ``(ξ0, η0)`` (k, n, 6) and the changes
+    (k, len(free_parameters)) of ``free_parameters`` (per unit) that keep it steady.
+
+    The body-frame velocities are held (a spinning wheel keeps spinning about its own axle:
+    ``η = W ξ``, ``δω = δφ × ω``), except along ``free_velocities`` (m, n, 6; global velocity
+    directions the steady state adjusts, e.g. the wheels' spins) with amplitudes c; and the
+    displacements ``fixed`` are held (indices into the flat (n, 6) ``(δr, δπ')``, as
+    :func:`mbsim.statics.static_equilibrium` holds them). With ``ξ = N z`` in the null space of
+    the linearised constraints and the fixed coordinates,
+
+        (K_x + K_u W) N z + K_u V c + ∂V̇/∂p_free δp_free = −∂V̇/∂θ
+
+    is solved in least squares (``K_x, K_u`` the difference Jacobian of the accelerations at the
+    state, :meth:`mbsim.stepper.LocalStepper.difference_jacobian`); ``η = W ξ + V c``."""
     eq = params.eq
     n = eq.n
     stepper = RadauStepper(eq, state.t, state.flat(), state.t + 1.0)
-    kx, _ = stepper.difference_jacobian()
+    kx, ku = stepper.difference_jacobian()
     q, u = stepper.q, to_body(stepper.q, stepper.v)
-    fp = to_global(q[None], params(q, u, state.t)).reshape(-1, 6 * n)      # (k, 6n)
-    rows = [kx]
+    spin = np.zeros((n, 6, n, 6))                        # δv = (0, δφ × ω) at fixed body-frame u
+    to_body_axes = np.zeros((n, 6, n, 6))                # (δr, δπ') of a global (δr, δφ)
+    rot = rotations.rotation_matrix(q[:, 3:])            # body → global
+    for b in range(n):
+        spin[b, 3:, b, 3:] = -rotations.skew(stepper.v[b, 3:])
+        to_body_axes[b, :3, b, :3] = np.eye(3)
+        to_body_axes[b, 3:, b, 3:] = rot[b].T
+    spin, to_body_axes = spin.reshape(6 * n, 6 * n), to_body_axes.reshape(6 * n, 6 * n)
+    held = []
     if eq.nc:
         from mbsim.state import kinematics
-        jac = eq.constraints(kinematics(q, u), state.t).jac.reshape(eq.nc, n, 6)
-        rot = rotations.rotation_matrix(q[:, 3:])                            # body → global
-        jac_global = jac.copy()
-        jac_global[..., 3:] = np.einsum("cbi,bji->cbj", jac[..., 3:], rot)   # Φ_q diag(I, Aᵀ)
-        rows.append(jac_global.reshape(eq.nc, 6 * n))
-    matrix = np.vstack(rows)
-    rhs = np.zeros((matrix.shape[0], fp.shape[0]))
-    rhs[: 6 * n] = -fp.T
-    xi = np.linalg.lstsq(matrix, rhs, rcond=None)[0].T.reshape(-1, n, 6)
-    return xi, np.zeros_like(xi)
+        jac = eq.constraints(kinematics(q, u), state.t).jac.reshape(eq.nc, 6 * n)
+        held.append(jac @ to_body_axes)
+    fixed = np.asarray(fixed, dtype=int).reshape(-1)
+    if fixed.size:
+        held.append(to_body_axes[fixed])
+    basis = np.eye(6 * n)
+    if held:                         # displacements that keep the constraints and the fixed ones
+        _, sv, vt = np.linalg.svd(np.vstack(held))
+        rank = int(np.sum(sv > sv[0] * 1e-10))
+        basis = vt[rank:].T
+    velocities = (np.zeros((6 * n, 0)) if free_velocities is None
+                  else np.asarray(free_velocities, dtype=float).reshape(-1, 6 * n).T)
+    columns = [(kx + ku @ spin) @ basis, ku @ velocities]
+    if free_parameters:
+        d = eq.parameter_derivatives(q, u, state.t, free_parameters)         # (J, n, 6) body
+        columns.append(to_global(q[None], d).reshape(len(free_parameters), 6 * n).T)
+    fp = to_global(q[None], params(q, u, state.t)).reshape(-1, 6 * n)      # (k, 6n)
+    solution = np.linalg.lstsq(np.hstack(columns), -fp.T, rcond=None)[0]
+    nz, nv = basis.shape[1], velocities.shape[1]
+    xi = (basis @ solution[:nz]).T
+    eta = xi @ spin.T + (velocities @ solution[nz:nz + nv]).T
+    return xi.reshape(-1, n, 6), eta.reshape(-1, n, 6), solution[nz + nv:].T

@@ -162,7 +162,7 @@ def test_static_equilibrium_sensitivity_is_the_closed_form():
     """A mass hanging on a linear bushing sags by m g / k: ∂z/∂ln k = m g / k."""
     model = _hanging()
     state = static_equilibrium(model).state
-    xi, eta = equilibrium_sensitivity(SensitivityParameters(equations(model), ("mount.radial.scale",)), state)
+    xi, eta, _ = equilibrium_sensitivity(SensitivityParameters(equations(model), ("mount.radial.scale",)), state)
     assert abs(xi[0, 0, 2] - M * 9.81 / K) < 1e-9 * M * 9.81 / K
     assert np.max(np.abs(xi[0, 0, [0, 1, 3, 4, 5]])) < 1e-12 and np.all(eta == 0.0)
 
@@ -183,7 +183,7 @@ def test_constrained_equilibrium_sensitivity_against_rebuilt_equilibria():
         return b.build()
     model = build()
     state = static_equilibrium(model).state
-    xi, _ = equilibrium_sensitivity(SensitivityParameters(equations(model), ("spring.rz.scale",)), state)
+    xi, _, _ = equilibrium_sensitivity(SensitivityParameters(equations(model), ("spring.rz.scale",)), state)
     h = 1e-5
     plus, minus = (static_equilibrium(build(f)).state.q[0] for f in (1 + h, 1 - h))
     central = (plus[:3] - minus[:3]) / (np.log1p(h) - np.log1p(-h))
@@ -191,3 +191,49 @@ def test_constrained_equilibrium_sensitivity_against_rebuilt_equilibria():
     np.testing.assert_allclose(xi[0, 0, :3], central, rtol=1e-5, atol=1e-9)
     r = state.q[0, :3]
     assert abs(np.dot(xi[0, 0, :3], r)) < 1e-8            # the CoM moves on its circle
+
+
+# -- the vehicle ---------------------------------------------------------------------------------
+def _vehicle():
+    from pathlib import Path
+
+    from mbsim.vehicle.data import read_vehicle
+    from mbsim.vehicle.road import read_road
+    root = Path(__file__).resolve().parents[1]
+    return read_vehicle(root / "data/vehicle/small_car.toml"), read_road(root / "data/roads/ten_bumps.toml")
+
+
+def test_equilibrium_at_speed_sensitivity_equals_central_differences_of_the_steady_solve():
+    """Positions, wheel spins and drive torque of the 90 km/h steady state: the linear system
+    against the whole steady-state solve rerun at p (1 ± h)."""
+    from mbsim.step_frames import local
+    from mbsim.vehicle.ride import _steady_sensitivity, equilibrium_at_speed
+    car, road = _vehicle()
+    vm, static = equilibrium_at_speed(car, road, "bushing", 25.0)
+    group, h = "front.radial.scale", 1e-4
+    params, (xi, _) = _steady_sensitivity(vm, static, (group,))
+    runs = [equilibrium_at_speed(car, road, "bushing", 25.0, parameters={group: 1 + s * h})[1]
+            for s in (1, -1)]
+    central = local(runs[1].state.q, runs[0].state.q) / (np.log1p(h) - np.log1p(-h))
+    assert np.max(np.abs(central)) > 1e-3
+    assert np.max(np.abs(xi[0] - central)) < 2e-3 * np.max(np.abs(central))
+    torque = (runs[0].drive_torque - runs[1].drive_torque) / (np.log1p(h) - np.log1p(-h))
+    assert abs(params.followers[0][1][0] - torque) < 2e-3 * abs(torque)
+
+
+def test_ride_sensitivities_equal_central_differences_on_the_frozen_steps():
+    """The 90 km/h ten-bump ride through the first bump: chassis z within 0.2 %, vertical and
+    roll acceleration within 3 % (RMS, relative) of central differences of rides replayed on the
+    reference ride's steps (measured: 0.011 %, 0.20 % and 0.35 %)."""
+    from mbsim.vehicle.ride import ride
+    car, road = _vehicle()
+    opts = dict(rtol=1e-4, atol=1e-6, t_end=0.9)
+    group, h = "front.radial.scale", 1e-3
+    direct = ride(car, road, 25.0, "bushing", sensitivity=(group,), **opts)
+    runs = [ride(car, road, 25.0, "bushing", parameters={group: 1 + s * h}, schedule=direct.step_times, **opts)
+            for s in (1, -1)]
+    rms = lambda x: np.sqrt(np.mean(np.square(x)))
+    for column, bound in (("chassis.z", 2e-3), ("chassis.az", 3e-2), ("chassis.roll_acc", 3e-2)):
+        central = (runs[0].columns[column] - runs[1].columns[column]) / (np.log1p(h) - np.log1p(-h))
+        assert rms(central) > 0
+        assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), column

@@ -157,6 +157,8 @@ def steady_loads(vm: VehicleModel, state: State, driven: np.ndarray) -> SteadyLo
 
 
 STEADY_ROUNDS = 2
+TORQUE = "drive.torque"
+"""The parameter of the speed controller's steady-state torque."""
 """Rounds of (positions at speed, then wheel spins and drive torque) in the steady-state solve."""
 
 
@@ -189,7 +191,7 @@ def _balance(eq: Equations, vm: VehicleModel, speed, state, spin, torque, h=1e-3
         dx = np.zeros(5)
         dx[k] = h * max(1.0, abs(x[k]))
         y = x + dx
-        system = eq if k < 4 else eq.with_parameters({"drive.torque": float(y[4])})
+        system = eq if k < 4 else eq.with_parameters({TORQUE: float(y[4])})
         jac[:, k] = (residual(system, y[:4]) - r0) / dx[k]
     x = x - np.linalg.solve(jac, r0)
     return x[:4], float(x[4])
@@ -222,10 +224,10 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     model = build_vehicle(car, road, joints, speed)
     at_speed = equations(model.model).with_parameters(parameters)
     for _ in range(STEADY_ROUNDS):
-        system = at_speed.with_parameters({"drive.torque": torque})
+        system = at_speed.with_parameters({TORQUE: torque})
         state, eq = _steady_round(system, model, speed, state, spin)
         spin, torque = _balance(system, model, speed, state, spin, torque)
-    system = at_speed.with_parameters({"drive.torque": torque})
+    system = at_speed.with_parameters({TORQUE: torque})
     u = _speed_velocities(state.u, model, speed, spin)
     out = _contact(model, State(0.0, state.q, u), system)
     heights = {"chassis_com_z": float(state.q[model.chassis, 2]),
@@ -295,9 +297,8 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     wall_static = time.perf_counter() - wall0
     run = dict(rtol=rtol, atol=atol, method=method, schedule=schedule, progress=progress)
     if sensitivity:
-        params = SensitivityParameters(static.equations, tuple(sensitivity))
-        run.update(sensitivity=params.names,
-                   initial_sensitivity=equilibrium_sensitivity(params, static.state),
+        params, initial = _steady_sensitivity(model, static, tuple(sensitivity))
+        run.update(sensitivity=params, initial_sensitivity=initial,
                    sensitivity_columns=lambda eq, t, q, u: _state_columns(model, eq, t, q, u))
     if t_end is not None or road.settling is None or schedule is not None:
         if t_end is not None:
@@ -317,6 +318,20 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     summary["deformation_ranges"] = deformation_ranges(car, cols)
     summary["outside_table_range"] = outside(summary["deformation_ranges"])
     return RideResult(cols, summary, res.success, res.message, res.step_times, res.sensitivities)
+
+
+def _steady_sensitivity(vm: VehicleModel, static: Static, names: tuple[str, ...]):
+    """The sensitivity parameters ``names`` of the ride, with the drive torque that follows each
+    of them, and the change of the equilibrium at speed: positions, and the wheels' spins and
+    the drive torque that keep it steady (:func:`mbsim.sensitivity.equilibrium_sensitivity`)."""
+    eq, state = static.equations, static.state
+    spins = np.zeros((len(vm.wheels), vm.model.n_bodies, 6))
+    rot = rotations.rotation_matrix(state.q[vm.wheels, 3:])
+    spins[np.arange(len(vm.wheels)), vm.wheels, 3:] = rot @ SPIN_AXIS       # global spin axes
+    plain = SensitivityParameters(eq, names)
+    xi, eta, torque = equilibrium_sensitivity(plain, state, vm.neutral, spins, (TORQUE,))
+    coupled = SensitivityParameters(eq, names, followers=((TORQUE, tuple(torque[:, 0])),))
+    return coupled, (xi, eta)
 
 
 def settle_start(car: Vehicle, road: Road, speed: float) -> float:

@@ -1,0 +1,96 @@
+"""Benchmark: ride sensitivities by direct differentiation against central differences (issue §6).
+
+The 90 km/h ten-bump bushing ride (``ride()``, the command's own tolerances) alone; with the
+sensitivities to the paper's seven stiffness groups by direct differentiation; with 30
+parameters; and the same seven by central differences of rides replayed on the reference ride's
+step sequence (``schedule``, relative step h). Prints wall times, their ratio to the ride alone,
+and per group the RMS difference between direct and central sensitivities of chassis z,
+vertical and roll acceleration, relative to the RMS of the central ones.
+
+    .venv/bin/python benchmarks/sensitivity.py [--t-end S] [--h 1e-3] [--skip-30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mbsim.dynamics import equations
+from mbsim.vehicle.build import build_vehicle
+from mbsim.vehicle.data import read_vehicle
+from mbsim.vehicle.ride import ride
+from mbsim.vehicle.road import read_road
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEED = 25.0                                            # m/s (90 km/h)
+GROUPS = ("front.radial.scale", "front.axial.scale", "front.angular.scale", "rear.radial.scale",
+          "rear.axial.scale", "rear.angular.scale", "spherical.radial.scale")
+RESPONSES = ("chassis.z", "chassis.az", "chassis.roll_acc")
+TOLERANCES: dict = {}
+
+
+def timed(**kw):
+    start = time.perf_counter()
+    res = ride(CAR, ROAD, SPEED, "bushing", **TOLERANCES, **kw)
+    return res, time.perf_counter() - start
+
+
+def thirty_parameters() -> tuple[str, ...]:
+    """Every bushing component's scale and damping, then spring, bar and tyre rates: the first 30."""
+    names = equations(build_vehicle(CAR, ROAD, "bushing", SPEED).model).parameters.names
+    ordered = [n for n in names if n.endswith(".scale")] + [n for n in names if n.endswith(".damping")]
+    ordered += [n for n in names if n not in ordered and not n.startswith("drive.")]
+    return tuple(ordered[:30])
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=None, help="end the rides here (s)")
+    ap.add_argument("--h", type=float, default=1e-3, help="relative step of the central differences")
+    ap.add_argument("--skip-30", action="store_true", help="do not time the 30-parameter run")
+    ap.add_argument("--rtol", type=float, default=None, help="integrator tolerance (default: the ride's)")
+    args = ap.parse_args()
+    if args.rtol is not None:
+        TOLERANCES.update(rtol=args.rtol, atol=args.rtol * 1e-2)
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    base, t_base = timed(t_end=args.t_end)
+    print(f"ride alone: {t_base:.2f} s ({base.summary['steps']} steps to t = {base.summary['t_end']:.3f} s)")
+    direct, t_direct = timed(t_end=args.t_end, sensitivity=GROUPS)
+    print(f"ride + 7 sensitivities (direct): {t_direct:.2f} s = {t_direct / t_base:.2f} x the ride "
+          f"(extra {t_direct / t_base - 1:.2f} x)")
+    if not args.skip_30:
+        names = thirty_parameters()
+        _, t_30 = timed(t_end=args.t_end, sensitivity=names)
+        print(f"ride + {len(names)} sensitivities (direct): {t_30:.2f} s = {t_30 / t_base:.2f} x the ride")
+    start = time.perf_counter()
+    central = {}
+    schedule = base.step_times
+    for g in GROUPS:
+        plus, _ = timed(t_end=args.t_end, parameters={g: 1 + args.h}, schedule=schedule)
+        minus, _ = timed(t_end=args.t_end, parameters={g: 1 - args.h}, schedule=schedule)
+        central[g] = {c: (plus.columns[c] - minus.columns[c]) / (np.log1p(args.h) - np.log1p(-args.h))
+                      for c in RESPONSES}
+    t_central = time.perf_counter() - start
+    print(f"7 sensitivities by central differences on the frozen steps: {t_central:.2f} s = "
+          f"{(t_central + t_base) / t_base:.2f} x the ride (with the reference ride)")
+    print(f"{'group':24s}" + "".join(f"{c:>20s}" for c in RESPONSES) + "   (RMS |direct - central| / RMS central)")
+    for g in GROUPS:
+        cells = []
+        for c in RESPONSES:
+            d, fd = direct.sensitivities[c, g], central[g][c]
+            cells.append(f"{rms(d - fd) / rms(fd):20.2e}")
+        print(f"{g:24s}" + "".join(cells))
+
+
+if __name__ == "__main__":
+    CAR = read_vehicle(ROOT / "data" / "vehicle" / "small_car.toml")
+    ROAD = read_road(ROOT / "data" / "roads" / "ten_bumps.toml")
+    main()
