@@ -276,10 +276,12 @@ class Equations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
 
-    def parameter_derivatives(self, q, u, t, names: Sequence[str]) -> np.ndarray:
+    def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False) -> np.ndarray:
         """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
         batch of states (leading axes of ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one
-        time per state), positions and velocities held.
+        time per state), positions and velocities held; with ``relative`` ``∂u̇/∂ln p`` instead
+        (each parameter's column times its value: per unit relative change, for a group of all
+        its members together).
 
         The elements add the analytic ``∂(loads)/∂p`` of their own parameters
         (``add_parameter_loads``, compiled, batched over the parameters); with ``∂g/∂p =
@@ -322,6 +324,8 @@ class Equations:
                                           "configuration of the joints)")
             da0 = out
         per_slot = da0.reshape(nb, count, n * 6)
+        if relative:
+            per_slot = per_slot * self.p[slots][None, :, None]
         columns = np.stack([per_slot[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
                             for x in names], axis=1) if names else np.zeros((nb, 0, 6 * n))
         return columns.reshape(batch + (len(names), n, 6))

@@ -271,6 +271,13 @@ def test_vehicle_groups_set_every_member_and_scales_multiply(vehicle):
                                  ["front.radial.scale", "RB1_left.radial.scale", "RB1_right.radial.scale",
                                   "RB2_left.radial.scale", "RB2_right.radial.scale"])
     np.testing.assert_allclose(d[0], d[1:].sum(axis=0), rtol=1e-12, atol=1e-12 * np.max(np.abs(d)))
+    scaled = eq.with_parameters({"RB1_left.radial.scale": 2.0})           # ∂/∂ln p = p ∂/∂p
+    d_abs = scaled.parameter_derivatives(vehicle.model.q0, vehicle.model.u0, 0.0, ["RB1_left.radial.scale"])
+    d_rel = scaled.parameter_derivatives(vehicle.model.q0, vehicle.model.u0, 0.0,
+                                         ["RB1_left.radial.scale", "front.radial.scale"], relative=True)
+    np.testing.assert_array_equal(d_rel[0], 2.0 * d_abs[0])
+    np.testing.assert_allclose(d_rel[1], 2.0 * d_abs[0] + d[2:].sum(axis=0), rtol=1e-12,
+                               atol=1e-12 * np.max(np.abs(d)))
 
 
 def test_the_documentation_table_is_the_code_s():
