@@ -81,8 +81,9 @@ class Equations:
     values, :meth:`with_directions` with law directions added (their amplitudes 0); both share
     all precomputed structure, so changing p costs nothing, and nothing is rebuilt or compiled.
     ``elements`` are the force elements evaluated (the model's, with any directions attached).
-    :meth:`parameter_derivatives` gives ``∂u̇/∂p``. Every algorithm that takes a model also
-    takes its equations (:func:`as_equations`).
+    :meth:`parameter_derivatives` gives ``∂u̇/∂p``. :func:`mbsim.integrate.simulate`,
+    :func:`mbsim.statics.static_equilibrium` and :func:`mbsim.modes.linearize` take a model or
+    its equations (:func:`as_equations`).
     """
 
     model: Model

@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg
 
 from mbsim.assembly import correct_positions, correct_velocities
-from mbsim.dynamics import equations
+from mbsim.dynamics import Equations, as_equations
 from mbsim.model import Model
 from mbsim.state import State, displaced, kinematics
 from mbsim.statics import Equilibrium
@@ -67,9 +67,10 @@ def null_basis(eq, q, t) -> np.ndarray:
 
 
 @single_threaded
-def linearize(model: Model, state: State, h: float = 1e-6) -> Linearization:
-    """Linearised state equations and modes about ``state`` (usually a static equilibrium)."""
-    eq = equations(model)
+def linearize(system: Model | Equations, state: State, h: float = 1e-6) -> Linearization:
+    """Linearised state equations and modes about ``state`` (usually a static equilibrium) of a
+    model, or of its equations at their parameter values."""
+    eq = as_equations(system)
     t = state.t
     basis = null_basis(eq, state.q, t)
     f = basis.shape[1]
