@@ -32,7 +32,7 @@ from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
 from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
-from mbsim.schur import envelope_order, schur_solve
+from mbsim.schur import envelope_order, schur_project, schur_solve
 from mbsim.state import Kinematics, State, kinematics
 
 BAUMGARTE = 10.0
@@ -291,7 +291,7 @@ class Equations:
 
             ∂u̇/∂p = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0,     S = Φ_q M⁻¹ Φ_qᵀ
 
-        (one Schur solve per parameter, as :meth:`accelerations`). A group's derivative is the
+        (S factored once per state, :func:`mbsim.schur.schur_project`). A group's derivative is the
         sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``.
         """
         names = tuple(names)
@@ -312,19 +312,17 @@ class Equations:
         dg, da0 = np.empty((nb * count, 6 * n)), np.empty((nb * count, 6 * n))
         _body_forces(flat, rot, np.zeros((nb * count, n + 1, 3)), self._inertia, self._inv_mass,
                      self._inv_inertia, dg, da0)
+        da0 = da0.reshape(nb, count, 6 * n)
         if self.nc:
             c = self.constraints(kin, t)
-            jac = np.repeat(c.jac.reshape(nb, self.nc, 6 * n), count, axis=0)
-            zeros = np.zeros((nb * count, self.nc))
             out = np.empty_like(da0)
-            ok = schur_solve(da0, jac, zeros, zeros, zeros, np.zeros_like(da0), self._row_cols,
-                             *self._order, self._inv_mass, self._inv_inertia, 0.0, 0.0, out,
-                             np.empty((nb * count, self.nc)), np.zeros(2))
+            ok = schur_project(da0, np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
+                               self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
             if not ok:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                           "configuration of the joints)")
             da0 = out
-        per_slot = da0.reshape(nb, count, n * 6)
+        per_slot = da0
         if relative:
             per_slot = per_slot * self.p[slots][None, :, None]
         columns = np.stack([per_slot[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)

@@ -109,43 +109,11 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
             worst[0] = max(worst[0], abs(phi[b, p]))
             worst[1] = max(worst[1], abs(vel))
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
-        for a in range(nc):                     # S in the envelope, reordered rows
-            p = order[a]
-            for e in range(first[a], a + 1):
-                q = order[e]
-                total = 0.0
-                for h in range(2):
-                    c = row_cols[p, h]
-                    if c < 0:
-                        continue
-                    for hq in range(2):
-                        if row_cols[q, hq] == c:
-                            for k in range(6):
-                                total += jm[p, h, k] * jac[b, q, c + k]
-                schur[a, e] = total
-        for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
-            diag = schur[a, a]
-            for k in range(first[a], a):
-                schur[a, a] -= schur[a, k] * schur[a, k]
-            if not schur[a, a] > PIVOT_TOLERANCE * diag:
-                return False
-            schur[a, a] = np.sqrt(schur[a, a])
-            for e in range(a + 1, nc):
-                if first[e] > a:
-                    continue
-                for k in range(max(first[a], first[e]), a):
-                    schur[e, a] -= schur[e, k] * schur[a, k]
-                schur[e, a] /= schur[a, a]
-        for a in range(nc):                     # L z = rhs (reordered)
+        if not _factor(jac, b, jm, row_cols, order, first, schur):
+            return False
+        for a in range(nc):
             y[a] = rhs[order[a]]
-            for k in range(first[a], a):
-                y[a] -= schur[a, k] * y[k]
-            y[a] /= schur[a, a]
-        for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
-            for k in range(a + 1, nc):
-                if first[k] <= a:
-                    y[a] -= schur[k, a] * y[k]
-            y[a] /= schur[a, a]
+        _substitute(schur, first, y)
         for k in range(a0.shape[1]):
             udot[b, k] = a0[b, k]
         for a in range(nc):
@@ -159,3 +127,101 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
     return True
 
 
+
+
+@njit(**JIT)
+def _factor(jac, b, jm, row_cols, order, first, schur):
+    """``S = Φ_q M⁻¹ Φ_qᵀ`` of state b in the envelope, rows reordered (``jm`` = the rows of
+    ``Φ_q M⁻¹``), factored in place as ``S = L Lᵀ`` (L in the lower envelope of ``schur``);
+    False if a pivot falls below :data:`PIVOT_TOLERANCE` of its diagonal."""
+    nc = jac.shape[1]
+    for a in range(nc):                     # S in the envelope, reordered rows
+        p = order[a]
+        for e in range(first[a], a + 1):
+            q = order[e]
+            total = 0.0
+            for h in range(2):
+                c = row_cols[p, h]
+                if c < 0:
+                    continue
+                for hq in range(2):
+                    if row_cols[q, hq] == c:
+                        for k in range(6):
+                            total += jm[p, h, k] * jac[b, q, c + k]
+            schur[a, e] = total
+    for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
+        diag = schur[a, a]
+        for k in range(first[a], a):
+            schur[a, a] -= schur[a, k] * schur[a, k]
+        if not schur[a, a] > PIVOT_TOLERANCE * diag:
+            return False
+        schur[a, a] = np.sqrt(schur[a, a])
+        for e in range(a + 1, nc):
+            if first[e] > a:
+                continue
+            for k in range(max(first[a], first[e]), a):
+                schur[e, a] -= schur[e, k] * schur[a, k]
+            schur[e, a] /= schur[a, a]
+    return True
+
+
+@njit(**JIT)
+def _substitute(schur, first, y):
+    """``y ← S⁻¹ y`` (reordered rows) with the envelope factor of :func:`_factor`."""
+    nc = y.shape[0]
+    for a in range(nc):                     # L z = y
+        for k in range(first[a], a):
+            y[a] -= schur[a, k] * y[k]
+        y[a] /= schur[a, a]
+    for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
+        for k in range(a + 1, nc):
+            if first[k] <= a:
+                y[a] -= schur[k, a] * y[k]
+        y[a] /= schur[a, a]
+
+
+@njit(**JIT)
+def schur_project(a0, jac, row_cols, order, first, inv_mass, inv_inertia, out):
+    """``out[b, r] = a0[b, r] − M⁻¹ Φ_qᵀ S⁻¹ Φ_q a0[b, r]`` for the R right-hand sides ``a0``
+    (B, R, 6n) of each of B states (``jac`` (B, nc, 6n) as in :func:`schur_solve`): the
+    constrained response to extra accelerations, S factored once per state. Returns False if S
+    is singular."""
+    nc = jac.shape[1]
+    jm = np.zeros((nc, 2, 6))
+    schur = np.zeros((nc, nc))
+    y = np.empty(nc)
+    for b in range(a0.shape[0]):
+        for p in range(nc):
+            for h in range(2):
+                c = row_cols[p, h]
+                if c < 0:
+                    continue
+                body = c // 6
+                for k in range(3):
+                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
+                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
+                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
+                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+        if not _factor(jac, b, jm, row_cols, order, first, schur):
+            return False
+        for r in range(a0.shape[1]):
+            for a in range(nc):
+                p = order[a]
+                proj = 0.0
+                for h in range(2):
+                    c = row_cols[p, h]
+                    if c >= 0:
+                        for k in range(6):
+                            proj += jac[b, p, c + k] * a0[b, r, c + k]
+                y[a] = proj
+            _substitute(schur, first, y)
+            for k in range(a0.shape[2]):
+                out[b, r, k] = a0[b, r, k]
+            for a in range(nc):
+                p = order[a]
+                for h in range(2):
+                    c = row_cols[p, h]
+                    if c >= 0:
+                        for k in range(6):
+                            out[b, r, c + k] -= jm[p, h, k] * y[a]
+    return True
