@@ -283,3 +283,19 @@ def test_vehicle_groups_set_every_member_and_scales_multiply(vehicle):
 def test_the_documentation_table_is_the_code_s():
     text = (ROOT / "docs/parameters.md").read_text()
     assert table_markdown() in text, "docs/parameters.md is stale: paste mbsim.parameters.table_markdown()"
+
+
+def test_a_simulation_reads_p_a_direction_as_its_scale():
+    """simulate takes the equations: the run with the direction ε = 0.1 (direction = the law)
+    equals the run with the scale 1.1, and differs from the nominal run."""
+    from mbsim.integrate import simulate
+    model, eq = build()
+    start = static_equilibrium(model).state
+    with_direction = eq.with_directions({"br.radial.direction:self": LawDirection.of(LAWS["radial"])})
+    kick = start.with_(u=start.u + 0.2)
+    runs = [simulate(system, 0.2, 0.01, state=kick) for system in
+            (with_direction.with_parameters({"br.radial.direction:self": 0.1}),
+             eq.with_parameters({"br.radial.scale": 1.1}), eq)]
+    assert all(r.success for r in runs)
+    np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-9)
+    assert np.max(np.abs(runs[1].q - runs[2].q)) > 1e-6
