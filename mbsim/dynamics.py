@@ -265,10 +265,10 @@ class Equations:
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
         ok = schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
-                          c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
-                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
-                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
-                          self.beta**2 if stabilize else 0.0, udot, lam, worst)
+                         c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
+                         np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
+                         *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
+                         self.beta**2 if stabilize else 0.0, udot, lam, worst)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")
@@ -322,10 +322,9 @@ class Equations:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                           "configuration of the joints)")
             da0 = out
-        per_slot = da0
         if relative:
-            per_slot = per_slot * self.p[slots][None, :, None]
-        columns = np.stack([per_slot[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
+            da0 = da0 * self.p[slots][None, :, None]
+        columns = np.stack([da0[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
                             for x in names], axis=1) if names else np.zeros((nb, 0, 6 * n))
         return columns.reshape(batch + (len(names), n, 6))
 
@@ -358,7 +357,7 @@ class Equations:
         out = np.empty((2, m))
         lam = np.empty((2, self.nc))
         ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
-                          self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
+                         self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")

@@ -72,7 +72,7 @@ def reverse_cuthill_mckee(coupled):
 
 @njit(**JIT)
 def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
-                 two_alpha, beta2, udot, lam, worst):
+                two_alpha, beta2, udot, lam, worst):
     """Constrained accelerations of B states through the Schur complement (module docstring).
 
     ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six

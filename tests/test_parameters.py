@@ -118,13 +118,13 @@ def element_loads(element, kin, args):
 def check_element_derivatives(eq, kin, elements):
     """Every parameter of each element: analytic ∂loads/∂p_j vs central differences of the loads."""
     checked = 0
-    for k, e in enumerate(eq.elements):
+    for e in eq.elements:
         if type(e).__name__ not in elements:
             continue
-        p = eq.p[eq._bounds[k]:eq._bounds[k + 1]]
+        p = eq.p[np.concatenate([eq.parameters.slots(x.name) for x in e.parameters])]
         which = np.arange(p.size)
         analytic = np.zeros((kin.stacked[0].shape[0], p.size) + kin.stacked[0].shape[1:2] + (2, 3))
-        e.add_parameter_loads(kin, 0.3, eq._args[k], which, analytic)
+        e.add_parameter_loads(kin, 0.3, eq.args_of(e), which, analytic)
         for j in which:
             h = 1e-6 * max(abs(p[j]), 1.0)
             up, down = p.copy(), p.copy()
