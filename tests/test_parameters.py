@@ -262,6 +262,10 @@ def test_vehicle_groups_set_every_member_and_scales_multiply(vehicle):
     eq = equations(vehicle.model)
     members = {eq.parameters.names[k] for k in eq.parameters.slots("front.radial.scale")}
     assert members == {f"{b}_{s}.radial.scale" for b in ("RB1", "RB2") for s in ("left", "right")}
+    for group, names in (("rear.spring.scale", {"spring_RL.spring.scale", "spring_RR.spring.scale"}),
+                         ("front.damper.scale", {"damper_FL.damper.scale", "damper_FR.damper.scale"}),
+                         ("rear.tire.stiffness", {"tire.RL.stiffness", "tire.RR.stiffness"})):
+        assert {eq.parameters.names[k] for k in eq.parameters.slots(group)} == names
     p = eq.with_parameters({"all.all.scale": 2.0, "front.radial.scale": 1.1}).p
     assert p[eq.parameters.slots("RB1_right.radial.scale")] == 1.1
     assert p[eq.parameters.slots("SB_left.radial.scale")] == 2.0

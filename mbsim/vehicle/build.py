@@ -6,7 +6,8 @@ equilibrium at speed from there.
 
 Stiffness scales are parameters of the built model (:mod:`mbsim.parameters`; the bushing laws
 are never rescaled here): ``<bushing>_<side>.<component>.scale`` per law, and the groups
-``<group>.<component>.scale`` and ``<group>.<component>.damping`` (:func:`group_members`).
+``<group>.<component>.scale`` and ``<group>.<component>.damping`` (:func:`group_members`, with
+the axles' ``front|rear.spring.scale``, ``.damper.scale`` and ``.tire.stiffness``).
 Groups: ``"front"`` (RB1 + RB2, the front lower-arm revolute bushings), ``"rear"`` (RB3),
 ``"spherical"`` (SB), ``"all"``, or one bushing ``"RB1"``, ``"RB2"``, ``"RB3"``, ``"SB"`` (both
 sides). Components: ``"radial"``, ``"axial"`` (tangential), ``"angular"``, or ``"all"``. The
@@ -91,11 +92,19 @@ def _members(group: str, comp: str) -> list[tuple[str, str]]:
     return out
 
 
-def group_members() -> dict[str, tuple[str, ...]]:
-    """The vehicle's parameter groups (bushing variant): ``<group>.<component>.scale`` and
-    ``.damping`` → the parameters of every law the group hits (module docstring)."""
-    comps = sorted({c for kind in BUSHING_TYPES.values() for c in COMPONENTS[kind]}) + ["all"]
+def group_members(joints: Joints) -> dict[str, tuple[str, ...]]:
+    """The vehicle's parameter groups: per axle ``front|rear.spring.scale``,
+    ``front|rear.damper.scale`` (the coil springs' and dampers' law factors, both sides) and
+    ``front|rear.tire.stiffness``; in the bushing variant also ``<group>.<component>.scale`` and
+    ``.damping`` → the parameters of every bushing law the group hits (module docstring)."""
     out = {}
+    for axle, corners in (("front", susp.FRONT), ("rear", susp.REAR)):
+        out[f"{axle}.spring.scale"] = tuple(f"spring_{c}.spring.scale" for c in corners)
+        out[f"{axle}.damper.scale"] = tuple(f"damper_{c}.damper.scale" for c in corners)
+        out[f"{axle}.tire.stiffness"] = tuple(f"tire.{c}.stiffness" for c in corners)
+    if joints is not Joints.BUSHING:
+        return out
+    comps = sorted({c for kind in BUSHING_TYPES.values() for c in COMPONENTS[kind]}) + ["all"]
     for group in GROUPS:
         for comp in comps:
             members = _members(group, comp)
@@ -170,8 +179,7 @@ def build_vehicle(car: Vehicle, road: Road, joints: Joints | str, speed: float, 
                 torque=tuple(-steady.drive_reaction * SPIN_AXIS))
     names = tuple(f"{n}_{side}" for n in BUSHING_TYPES for side in SIDE_NAMES) \
         if joints is Joints.BUSHING else ()
-    if joints is Joints.BUSHING:
-        for group, members in group_members().items():
-            b.parameter_group(group, members)
+    for group, members in group_members(joints).items():
+        b.parameter_group(group, members)
     return VehicleModel(model=b.build(), car=car, road=road, joints=joints, speed=float(speed),
                         chassis=chassis, wheels=wheels, tire=tire, drive=drive, bushing_names=names)
