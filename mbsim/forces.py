@@ -4,8 +4,9 @@ A force element acts on a fixed list of bodies ``bodies`` (k,) (``-1`` = ground;
 ground are discarded) and returns, at a state, the global force (N) and the global moment about
 each body's CoM (N·m), both (k, 3). The assembler scatter-adds them and turns moments into body
 axes (``n' = Aᵀ n``). Elements also report their potential energy (J; 0 for non-conservative
-parts) and named scalar outputs for the result file. Any object with this interface — e.g. the
-tyres of the vehicle — can be added to a model with :meth:`mbsim.model.ModelBuilder.add_element`.
+parts) and named scalar outputs for the result file. Any subclass of :class:`ForceElement` —
+e.g. the tyres of the vehicle — can be added to a model with
+:meth:`mbsim.model.ModelBuilder.add_element`.
 
 The protocol is :class:`ForceElement`, written out in full with the default of every member.
 Compiled elements override ``add_loads``: their numba kernel adds the loads of all instances and
@@ -23,9 +24,9 @@ Built-in elements
 -----------------
 - :class:`Gravity` — ``f = m g`` on every body; ``V = −Σ m g·r``.
 - :class:`SpringDamperSet` — along the line of two points, ``L = |d|``, ``u = d/L``,
-  ``d = P_j − P_i``; tension ``T = F_s(L − L0) + F_d(L̇) + F_a(t)`` with piecewise-linear spring and
-  damper laws (:mod:`mbsim.curves`) and an actuator force of time; ``f_i = T u``, ``f_j = −T u``
-  at the points; ``V = ∫ F_s``.
+  ``d = P_j − P_i``; tension ``T = s_s F_s(L − L0) + s_d F_d(L̇) + F_a(t)`` with piecewise-linear
+  spring and damper laws (:mod:`mbsim.curves`), their scales (parameters) and an actuator force
+  of time; ``f_i = T u``, ``f_j = −T u`` at the points; ``V = s_s ∫ F_s``.
 - :class:`BumpStopSet` — one-sided spring–damper along a line: penetration
   ``δ = σ (L_c − L)`` (``σ = +1`` compression stop, ``−1`` extension stop), push
   ``F = max(0, F_s(δ) + c δ̇)`` for ``δ > 0``, else 0; tension ``T = −σ F``.
