@@ -32,7 +32,7 @@ from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
 from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
-from mbsim.schur import envelope_order, schur_solve
+from mbsim.schur import envelope_order, schur_project, schur_solve
 from mbsim.state import Kinematics, State, displaced, kinematics
 
 BAUMGARTE = 10.0
@@ -81,8 +81,9 @@ class Equations:
     values, :meth:`with_directions` with law directions added (their amplitudes 0); both share
     all precomputed structure, so changing p costs nothing, and nothing is rebuilt or compiled.
     ``elements`` are the force elements evaluated (the model's, with any directions attached).
-    :meth:`parameter_derivatives` gives ``∂u̇/∂p``. Every algorithm that takes a model also
-    takes its equations (:func:`as_equations`).
+    :meth:`parameter_derivatives` gives ``∂u̇/∂p``. :func:`mbsim.integrate.simulate`,
+    :func:`mbsim.statics.static_equilibrium` and :func:`mbsim.modes.linearize` take a model or
+    its equations (:func:`as_equations`).
     """
 
     model: Model
@@ -264,10 +265,10 @@ class Equations:
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
         ok = schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
-                          c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
-                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
-                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
-                          self.beta**2 if stabilize else 0.0, udot, lam, worst)
+                         c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
+                         np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
+                         *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
+                         self.beta**2 if stabilize else 0.0, udot, lam, worst)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")
@@ -276,10 +277,12 @@ class Equations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
 
-    def parameter_derivatives(self, q, u, t, names: Sequence[str]) -> np.ndarray:
+    def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False) -> np.ndarray:
         """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
         batch of states (leading axes of ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one
-        time per state), positions and velocities held.
+        time per state), positions and velocities held; with ``relative`` ``∂u̇/∂ln p`` instead
+        (each parameter's column times its value: per unit relative change, for a group of all
+        its members together).
 
         The elements add the analytic ``∂(loads)/∂p`` of their own parameters
         (``add_parameter_loads``, compiled, batched over the parameters); with ``∂g/∂p =
@@ -288,7 +291,7 @@ class Equations:
 
             ∂u̇/∂p = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0,     S = Φ_q M⁻¹ Φ_qᵀ
 
-        (one Schur solve per parameter, as :meth:`accelerations`). A group's derivative is the
+        (S factored once per state, :func:`mbsim.schur.schur_project`). A group's derivative is the
         sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``.
         """
         names = tuple(names)
@@ -309,20 +312,19 @@ class Equations:
         dg, da0 = np.empty((nb * count, 6 * n)), np.empty((nb * count, 6 * n))
         _body_forces(flat, rot, np.zeros((nb * count, n + 1, 3)), self._inertia, self._inv_mass,
                      self._inv_inertia, dg, da0)
+        da0 = da0.reshape(nb, count, 6 * n)
         if self.nc:
             c = self.constraints(kin, t)
-            jac = np.repeat(c.jac.reshape(nb, self.nc, 6 * n), count, axis=0)
-            zeros = np.zeros((nb * count, self.nc))
             out = np.empty_like(da0)
-            ok = schur_solve(da0, jac, zeros, zeros, zeros, np.zeros_like(da0), self._row_cols,
-                             *self._order, self._inv_mass, self._inv_inertia, 0.0, 0.0, out,
-                             np.empty((nb * count, self.nc)), np.zeros(2))
+            ok = schur_project(da0, np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
+                               self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
             if not ok:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                           "configuration of the joints)")
             da0 = out
-        per_slot = da0.reshape(nb, count, n * 6)
-        columns = np.stack([per_slot[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
+        if relative:
+            da0 = da0 * self.p[slots][None, :, None]
+        columns = np.stack([da0[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
                             for x in names], axis=1) if names else np.zeros((nb, 0, 6 * n))
         return columns.reshape(batch + (len(names), n, 6))
 
@@ -355,7 +357,7 @@ class Equations:
         out = np.empty((2, m))
         lam = np.empty((2, self.nc))
         ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
-                          self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
+                         self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")

@@ -118,13 +118,13 @@ def element_loads(element, kin, args):
 def check_element_derivatives(eq, kin, elements):
     """Every parameter of each element: analytic ∂loads/∂p_j vs central differences of the loads."""
     checked = 0
-    for k, e in enumerate(eq.elements):
+    for e in eq.elements:
         if type(e).__name__ not in elements:
             continue
-        p = eq.p[eq._bounds[k]:eq._bounds[k + 1]]
+        p = eq.p[np.concatenate([eq.parameters.slots(x.name) for x in e.parameters])]
         which = np.arange(p.size)
         analytic = np.zeros((kin.stacked[0].shape[0], p.size) + kin.stacked[0].shape[1:2] + (2, 3))
-        e.add_parameter_loads(kin, 0.3, eq._args[k], which, analytic)
+        e.add_parameter_loads(kin, 0.3, eq.args_of(e), which, analytic)
         for j in which:
             h = 1e-6 * max(abs(p[j]), 1.0)
             up, down = p.copy(), p.copy()
@@ -262,6 +262,10 @@ def test_vehicle_groups_set_every_member_and_scales_multiply(vehicle):
     eq = equations(vehicle.model)
     members = {eq.parameters.names[k] for k in eq.parameters.slots("front.radial.scale")}
     assert members == {f"{b}_{s}.radial.scale" for b in ("RB1", "RB2") for s in ("left", "right")}
+    for group, names in (("rear.spring.scale", {"spring_RL.spring.scale", "spring_RR.spring.scale"}),
+                         ("front.damper.scale", {"damper_FL.damper.scale", "damper_FR.damper.scale"}),
+                         ("rear.tire.stiffness", {"tire.RL.stiffness", "tire.RR.stiffness"})):
+        assert {eq.parameters.names[k] for k in eq.parameters.slots(group)} == names
     p = eq.with_parameters({"all.all.scale": 2.0, "front.radial.scale": 1.1}).p
     assert p[eq.parameters.slots("RB1_right.radial.scale")] == 1.1
     assert p[eq.parameters.slots("SB_left.radial.scale")] == 2.0
@@ -271,8 +275,31 @@ def test_vehicle_groups_set_every_member_and_scales_multiply(vehicle):
                                  ["front.radial.scale", "RB1_left.radial.scale", "RB1_right.radial.scale",
                                   "RB2_left.radial.scale", "RB2_right.radial.scale"])
     np.testing.assert_allclose(d[0], d[1:].sum(axis=0), rtol=1e-12, atol=1e-12 * np.max(np.abs(d)))
+    scaled = eq.with_parameters({"RB1_left.radial.scale": 2.0})           # ∂/∂ln p = p ∂/∂p
+    d_abs = scaled.parameter_derivatives(vehicle.model.q0, vehicle.model.u0, 0.0, ["RB1_left.radial.scale"])
+    d_rel = scaled.parameter_derivatives(vehicle.model.q0, vehicle.model.u0, 0.0,
+                                         ["RB1_left.radial.scale", "front.radial.scale"], relative=True)
+    np.testing.assert_array_equal(d_rel[0], 2.0 * d_abs[0])
+    np.testing.assert_allclose(d_rel[1], 2.0 * d_abs[0] + d[2:].sum(axis=0), rtol=1e-12,
+                               atol=1e-12 * np.max(np.abs(d)))
 
 
 def test_the_documentation_table_is_the_code_s():
     text = (ROOT / "docs/parameters.md").read_text()
     assert table_markdown() in text, "docs/parameters.md is stale: paste mbsim.parameters.table_markdown()"
+
+
+def test_a_simulation_reads_p_a_direction_as_its_scale():
+    """simulate takes the equations: the run with the direction ε = 0.1 (direction = the law)
+    equals the run with the scale 1.1, and differs from the nominal run."""
+    from mbsim.integrate import simulate
+    model, eq = build()
+    start = static_equilibrium(model).state
+    with_direction = eq.with_directions({"br.radial.direction:self": LawDirection.of(LAWS["radial"])})
+    kick = start.with_(u=start.u + 0.2)
+    runs = [simulate(system, 0.2, 0.01, state=kick) for system in
+            (with_direction.with_parameters({"br.radial.direction:self": 0.1}),
+             eq.with_parameters({"br.radial.scale": 1.1}), eq)]
+    assert all(r.success for r in runs)
+    np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-9)
+    assert np.max(np.abs(runs[1].q - runs[2].q)) > 1e-6
