@@ -36,7 +36,7 @@ from mbsim import rotations
 from mbsim.dynamics import Equations
 from mbsim.results import column_table
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
-from mbsim.kernels.newton import reduced_solve_many
+from mbsim.kernels.newton import radau_stage_solve
 from mbsim.step_frames import compose, to_body, to_global
 
 JVP_STEP = 1e-7
@@ -143,23 +143,13 @@ class SensitiveRadauStepper(RadauStepper):
 
     def _stage_solve(self, h, r):
         """``δ`` with ``(I − h A ⊗ 𝒜_0) δ = −r`` (k, 3, n, 12) through the two factorised systems
-        of :meth:`_factors` (``(h⁻¹ Λ ⊗ I − I ⊗ 𝒜_0) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r``,
-        ``δ = (T ⊗ I) ζ``), all parameters in one compiled pass per system."""
+        of :meth:`_factors`, all parameters in one compiled pass
+        (:func:`mbsim.kernels.newton.radau_stage_solve`)."""
         ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = self._factors(h)
-        rt = np.einsum("ij,kjnc->kinc", TI, r)
-        mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
-        real = np.ascontiguousarray(-mu_r * rt[:, 0])
-        cplx = np.ascontiguousarray(-mu_c * (rt[:, 1] + 1j * rt[:, 2]))
-        dx, du = np.empty(real[..., :6].shape), np.empty(real[..., :6].shape)
-        reduced_solve_many(lu_r, piv_r, kx, b_r, np.ascontiguousarray(real[..., :6]),
-                           np.ascontiguousarray(real[..., 6:]), dx, du)
-        cx, cu = (np.empty(cplx[..., :6].shape, dtype=complex) for _ in range(2))
-        reduced_solve_many(lu_c, piv_c, kx, b_c, np.ascontiguousarray(cplx[..., :6]),
-                           np.ascontiguousarray(cplx[..., 6:]), cx, cu)
-        zeta = np.stack([np.concatenate([dx, du], axis=-1),
-                         np.concatenate([cx.real, cu.real], axis=-1),
-                         np.concatenate([cx.imag, cu.imag], axis=-1)], axis=1)
-        return np.einsum("ij,kjnc->kinc", T, zeta)
+        out = np.empty(r.shape)
+        radau_stage_solve(np.ascontiguousarray(r), GAMMA / h, ALPHA_BETA.conjugate() / h, lu_r, piv_r,
+                          b_r, lu_c, piv_c, b_c, kx, T, TI, out)
+        return out
 
     def _factors(self, h):
         """The real and complex iteration matrices ``μ I − 𝒜_0`` of the variational equations at

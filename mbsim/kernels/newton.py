@@ -91,11 +91,42 @@ def reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
 
 
 @njit(**JIT)
-def reduced_solve_many(lu, piv, kx, blocks, rx, ru, dx, du):
-    """:func:`reduced_solve` for k right-hand sides at once: ``rx``, ``ru`` (k, n, 6) in, ``dx``,
-    ``du`` (k, n, 6) out."""
-    for p in range(rx.shape[0]):
-        reduced_solve(lu, piv, kx, blocks, rx[p], ru[p], dx[p], du[p])
+def radau_stage_solve(r, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_mat, ti_mat, out):
+    """``δ`` with ``(I − h A ⊗ J) δ = −r`` for k right-hand sides ``r`` (k, 3, n, 12) into ``out``:
+    ``(h⁻¹ Λ ⊗ I − I ⊗ J) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r`` as one real system (``μ_r = γ/h``) and
+    one complex system (``μ_c = (α − iβ)/h``), each through :func:`reduced_solve`, then
+    ``δ = (T ⊗ I) ζ``."""
+    k, n = r.shape[0], r.shape[2]
+    r1x = np.empty((n, 6))
+    r1u = np.empty((n, 6))
+    rcx = np.empty((n, 6), dtype=np.complex128)
+    rcu = np.empty((n, 6), dtype=np.complex128)
+    d1x = np.empty((n, 6))
+    d1u = np.empty((n, 6))
+    dcx = np.empty((n, 6), dtype=np.complex128)
+    dcu = np.empty((n, 6), dtype=np.complex128)
+    for p in range(k):
+        for b in range(n):
+            for c in range(12):
+                g0 = ti_mat[0, 0] * r[p, 0, b, c] + ti_mat[0, 1] * r[p, 1, b, c] + ti_mat[0, 2] * r[p, 2, b, c]
+                g1 = ti_mat[1, 0] * r[p, 0, b, c] + ti_mat[1, 1] * r[p, 1, b, c] + ti_mat[1, 2] * r[p, 2, b, c]
+                g2 = ti_mat[2, 0] * r[p, 0, b, c] + ti_mat[2, 1] * r[p, 1, b, c] + ti_mat[2, 2] * r[p, 2, b, c]
+                real = -mu_r * g0
+                cplx = -mu_c * complex(g1, g2)
+                if c < 6:
+                    r1x[b, c], rcx[b, c] = real, cplx
+                else:
+                    r1u[b, c - 6], rcu[b, c - 6] = real, cplx
+        reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
+        reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
+        for b in range(n):
+            for c in range(12):
+                if c < 6:
+                    z0, zc = d1x[b, c], dcx[b, c]
+                else:
+                    z0, zc = d1u[b, c - 6], dcu[b, c - 6]
+                for s in range(3):
+                    out[p, s, b, c] = t_mat[s, 0] * z0 + t_mat[s, 1] * zc.real + t_mat[s, 2] * zc.imag
 
 
 @njit(**JIT)
