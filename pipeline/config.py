@@ -3,7 +3,10 @@
 The file is described once, as the msgspec structs below (:class:`PipelineFile`); validation
 (strict: a number given as a string or a boolean is an error, every number is bounded), the
 defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` all come from
-them. The ``[quick]`` table uses the very same field types as the settings it replaces, so its
+them. A design variable is either a stiffness group ``[group, component]`` of the vehicle, or a
+design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its rubber law
+(``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
+``length``); the parameter names are checked against the bushing file. The ``[quick]`` table uses the very same field types as the settings it replaces, so its
 values are checked exactly like theirs. Files that must exist are checked here too, before any
 work. Every error is one line naming the file, the key and the value
 (:class:`PipelineConfigError`). SI units (speeds in m/s).
@@ -19,6 +22,9 @@ from typing import Annotated, Literal
 from msgspec import UNSET, Meta, Struct, UnsetType, field
 
 from bushride.schema import InputError, decode, read_toml
+from fecharac.config import BushingSpec, load_bushing
+from fecharac.geometry_parameters import geometry_names
+from fecharac.material_parameters import material_parameters
 
 SCHEMES = ("forward", "central")
 JOINTS = ("ideal", "bushing")
@@ -45,6 +51,10 @@ ToleranceFactor = Annotated[float, Meta(ge=0, lt=1, description=(
     "also run the reference and forward rides with rtol, atol × this factor; 0: no tolerance study"))]
 Steps = Annotated[int, Meta(ge=1, le=1000, description="load increments of every FE case")]
 Duration = Annotated[float, Meta(gt=0, le=1000.0, description="s: every ride stops at this time")]
+VariableNames = Annotated[list[str], Meta(min_length=1, description=(
+    "the design variables kept (names of sensitivity.design_variables)"))]
+ParameterName = Annotated[str, Meta(pattern=r"^[A-Za-z0-9_]+\.[A-Za-z][A-Za-z0-9_]*$", description=(
+    "<FE bushing>.<constant of its law or dimension>, e.g. rb1.inner_radius, sb.C10"))]
 
 
 class _Table(Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
@@ -92,10 +102,18 @@ class Sensitivity(_Table):
         "damping factor b unchanged"))]
     responses: Annotated[list[Literal[RESPONSES]], Meta(min_length=1, description="responses ψ")]
     design_variables: Annotated[
-        dict[str, tuple[Literal["front", "rear", "spherical"], Literal["radial", "axial", "angular"]]],
-        Meta(min_length=1, description="name = [bushing group, component] whose stiffness is scaled")]
+        dict[str, tuple[Literal["front", "rear", "spherical"], Literal["radial", "axial", "angular"]]
+             | ParameterName],
+        Meta(min_length=1, description=(
+            "name = [bushing group, component] whose stiffness is scaled, or name = "
+            "\"<FE bushing>.<parameter>\": a constant of the bushing's rubber law (C10, C01, mu_1, "
+            "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length), whose exact FE "
+            "derivative gives the law direction F + h p dF/dp"))]
     schemes: Schemes = field(default_factory=lambda: ["forward"])
     tolerance_factor: ToleranceFactor = 0.0
+    validation_step: Annotated[float, Meta(gt=0, lt=1, description=(
+        "each design parameter p is also rerun through FE, fit and ride at p (1 + this), to "
+        "check the first-order prediction of the sensitivity"))] = 0.02
 
 
 class Coverage(_Table):
@@ -120,6 +138,7 @@ class Quick(_Table):
     atol: Atol | UnsetType = UNSET
     schemes: Schemes | UnsetType = UNSET
     tolerance_factor: ToleranceFactor | UnsetType = UNSET
+    design_variables: VariableNames | UnsetType = UNSET
 
 
 class PipelineFile(_Table):
@@ -147,6 +166,26 @@ class DesignVariable:
 
 
 @dataclass(frozen=True)
+class DesignParameter:
+    """A design parameter of an FE bushing: a constant of its rubber law or a dimension.
+
+    Attributes
+    ----------
+    name : the design variable's name in the pipeline file.
+    bushing : the FE bushing (a key of ``fe.bushings``).
+    parameter : the constant or dimension (``C10``, ``D1``, ``inner_radius``, …).
+    value : its value in the bushing file (SI: Pa, 1/Pa, m, or dimensionless).
+    unit : its SI unit (``Pa``, ``Pa^-1``, ``m``, ``1``).
+    """
+
+    name: str
+    bushing: str
+    parameter: str
+    value: float
+    unit: str
+
+
+@dataclass(frozen=True)
 class PipelineConfig:
     """A validated study. Paths are absolute; speeds in m/s; tolerances relative/absolute."""
 
@@ -165,7 +204,8 @@ class PipelineConfig:
     schemes: tuple[str, ...]
     tolerance_factor: float               # 0: no tolerance study
     responses: tuple[str, ...]
-    design_variables: tuple[DesignVariable, ...]
+    design_variables: tuple[DesignVariable | DesignParameter, ...]
+    validation_step: float = 0.02
     coverage_margin: float = 1.25
     coverage_rounds: int = 4
     mesh_override: dict | None = None     # --quick: [mesh] table replacing the bushing files' own
@@ -196,6 +236,8 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
     bushing_files = {name: existing(f"fe.bushings.{name}", str(directory / f"{name}.toml"))
                      for name in fe.bushings}
     q = study.quick if quick else Quick()
+    variables = _design_variables(sens.design_variables, _pick(q.design_variables, None),
+                                  bushing_files, path)
     speeds = tuple(_pick(q.speeds, ride.speeds))
     return PipelineConfig(
         source=path, bushing_files=bushing_files, table_targets=dict(fe.bushings),
@@ -206,7 +248,7 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
         perturbation=sens.perturbation, schemes=tuple(_pick(q.schemes, sens.schemes)),
         tolerance_factor=_pick(q.tolerance_factor, sens.tolerance_factor),
         responses=tuple(sens.responses),
-        design_variables=tuple(DesignVariable(n, g, c) for n, (g, c) in sens.design_variables.items()),
+        design_variables=variables, validation_step=sens.validation_step,
         coverage_margin=study.coverage.margin, coverage_rounds=study.coverage.rounds,
         mesh_override=({"radial": q.mesh.radial, "circumferential": q.mesh.circumferential,
                         "axial": q.mesh.axial} if q.mesh is not UNSET else None),
@@ -229,10 +271,50 @@ def _check_named_entries(doc: dict, path: Path) -> None:
                                       f"vehicle bushing; valid: {', '.join(VEHICLE_BUSHINGS)}")
     pairs = [[g, c] for g, cs in GROUP_COMPONENTS.items() for c in cs]
     for name, pair in table("sensitivity", "design_variables").items():
-        if pair not in pairs:
+        if isinstance(pair, list) and pair not in pairs:
             raise PipelineConfigError(
                 f"{path}: key 'sensitivity.design_variables.{name}' = {pair!r}: is not a "
                 f"[group, component] of the vehicle; valid: {', '.join(map(str, pairs))}")
+
+
+def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[str, Path],
+                      path: Path) -> tuple[DesignVariable | DesignParameter, ...]:
+    """The design variables of ``sensitivity.design_variables`` (those named in ``kept`` if
+    given, the ``[quick]`` subset), each design parameter checked against its bushing file."""
+    for k, name in enumerate(kept or []):
+        if name not in table:
+            raise PipelineConfigError(f"{path}: key 'quick.design_variables[#{k + 1}]' = {name!r}: "
+                                      f"is not a design variable of the study; valid: "
+                                      f"{', '.join(table)}")
+    specs: dict[str, BushingSpec] = {}
+    out = []
+    for name, value in table.items():
+        if kept is not None and name not in kept:
+            continue
+        if not isinstance(value, str):
+            out.append(DesignVariable(name, *value))
+            continue
+        key = f"sensitivity.design_variables.{name}"
+        bushing, parameter = value.split(".")
+        if bushing not in bushing_files:
+            raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {bushing!r} is not an FE "
+                                      f"bushing of the study; valid: {', '.join(bushing_files)}")
+        spec = specs.setdefault(bushing, load_bushing(bushing_files[bushing]))
+        found = design_parameters(spec)
+        if parameter not in found:
+            raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {parameter!r} is not a "
+                                      f"constant of the law or a dimension of {spec.source}; "
+                                      f"valid: {', '.join(found)}")
+        out.append(DesignParameter(name, bushing, parameter, *found[parameter]))
+    return tuple(out)
+
+
+def design_parameters(spec: BushingSpec) -> dict[str, tuple[float, str]]:
+    """Every design parameter of a bushing: name → (value, SI unit); the law's constants in
+    the law's order, then the dimensions."""
+    found = {n: (p.value, p.unit) for n, p in material_parameters(spec.material).items()}
+    found.update({n: (float(getattr(spec.geometry, n)), "m") for n in geometry_names(spec.geometry)})
+    return found
 
 
 def _pick(override, value):

@@ -1,17 +1,14 @@
 """The study report: figures (PNG), sensitivity CSVs, ``report.md`` and ``report.html``.
 
-The report is built as a list of blocks (heading, paragraph, table, figure) and rendered to
-both Markdown and HTML, so the two always say the same. Display units (mm, kN/mm, N·m/deg,
+The report is built as a list of blocks (:mod:`pipeline.document`) rendered to both Markdown
+and HTML, so the two always say the same. Display units (mm, kN/mm, N·m/deg,
 km/h) appear only here, at the edge; every file the report writes besides the text is SI.
 """
 
 from __future__ import annotations
 
-import html
 import io
 import json
-import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -21,93 +18,20 @@ from matplotlib.figure import Figure  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from bushride.atomic import atomic_path, write_text_atomic  # noqa: E402
+from bushride.atomic import write_text_atomic  # noqa: E402
 from pipeline import analysis  # noqa: E402
+from pipeline.design_report import design_blocks  # noqa: E402
+from pipeline.document import (Heading, Image, Paragraph, Table, copy_file,  # noqa: E402
+                               render_html, render_markdown, save_figure)
 from pipeline.config import PipelineConfig  # noqa: E402
 from pipeline.study import RideKey, StudyRecord  # noqa: E402
 
-RESPONSE_LABELS = {"chassis.z": ("CoM vertical position", "m"),
-                   "chassis.az": ("CoM vertical acceleration", "m/s²"),
-                   "chassis.roll_acc": ("roll acceleration", "rad/s²"),
-                   "chassis.roll": ("roll angle", "rad"), "chassis.pitch": ("pitch angle", "rad")}
+RESPONSE_LABELS = analysis.RESPONSE_LABELS
 SMOKE_TEST = ("Smoke test (--quick): the whole chain on coarse meshes, few load increments and "
               "shortened rides, to check that every stage runs and hands its results on. Its numbers "
               "are not results of the study: nothing here is ranked as a finding or compared with the "
               "paper; run the study without --quick for that.")
 RANKING_CHECKS = {"central": "central differences", "tolerance": "the tightened tolerances"}
-
-
-@dataclass(frozen=True)
-class Heading:
-    text: str
-    level: int = 2
-
-
-@dataclass(frozen=True)
-class Paragraph:
-    text: str
-
-
-@dataclass(frozen=True)
-class Table:
-    header: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
-
-
-@dataclass(frozen=True)
-class Image:
-    path: str      # relative to the report
-    caption: str
-
-
-def render_markdown(blocks) -> str:
-    out = []
-    for b in blocks:
-        if isinstance(b, Heading):
-            out.append("#" * b.level + " " + b.text)
-        elif isinstance(b, Paragraph):
-            out.append(b.text)
-        elif isinstance(b, Table):
-            out.append("| " + " | ".join(b.header) + " |")
-            out.append("|" + "---|" * len(b.header))
-            out += ["| " + " | ".join(row) + " |" for row in b.rows]
-        elif isinstance(b, Image):
-            out.append(f"![{b.caption}]({b.path})\n\n*{b.caption}*")
-        out.append("")
-    return "\n".join(out)
-
-
-def render_html(blocks, title: str) -> str:
-    e = html.escape
-    body = []
-    for b in blocks:
-        if isinstance(b, Heading):
-            body.append(f"<h{b.level}>{e(b.text)}</h{b.level}>")
-        elif isinstance(b, Paragraph):
-            body.append(f"<p>{e(b.text)}</p>")
-        elif isinstance(b, Table):
-            head = "".join(f"<th>{e(h)}</th>" for h in b.header)
-            rows = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in b.rows)
-            body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
-        elif isinstance(b, Image):
-            body.append(f'<figure><img src="{e(b.path)}" alt="{e(b.caption)}">'
-                        f"<figcaption>{e(b.caption)}</figcaption></figure>")
-    style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto;line-height:1.4}"
-             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-             "padding:3px 8px;text-align:right}img{max-width:100%}")
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title>"
-            f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")
-
-
-def _copy(source: Path, destination: Path) -> None:
-    """Copy a file atomically (a reader never sees half of it)."""
-    with atomic_path(destination) as tmp:
-        shutil.copyfile(source, tmp)
-
-
-def _save(fig: Figure, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
 
 
 def _overlay(path: Path, rows, column: str, ylabel: str, scale: float, relative: bool) -> None:
@@ -123,7 +47,7 @@ def _overlay(path: Path, rows, column: str, ylabel: str, scale: float, relative:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _sensitivity_figure(path: Path, items, response: str) -> None:
@@ -131,14 +55,15 @@ def _sensitivity_figure(path: Path, items, response: str) -> None:
     fig = Figure(figsize=(9, 4.5))
     ax = fig.add_subplot()
     for s in items:
-        ax.plot(s.time, s.forward, label=s.variable)
+        ax.plot(s.time, s.forward, label=s.variable,
+                linestyle="-" if s.kind == "stiffness group" else "--")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel(f"∂({label})/∂ln k ({unit})")
-    ax.set_title(f"Sensitivity of the {label} to the bushing stiffness")
+    ax.set_ylabel(f"∂({label})/∂ln p ({unit})")
+    ax.set_title(f"Sensitivity of the {label} to the bushings (dashed: design parameters)")
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _write_sensitivity_csv(path: Path, items) -> None:
@@ -192,7 +117,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                          "fit error"), tuple(rows)))
     for bushing, entry in sorted(record.tables.items()):
         name = f"figures/fig5_{bushing}.png"
-        _copy(entry.directory / "curves.png", out / name)
+        copy_file(entry.directory / "curves.png", out / name)
         blocks.append(Image(name, f"FE curves of {bushing} (paper Fig. 5 equivalent)"))
 
     # Rides
@@ -208,7 +133,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         dest.mkdir(parents=True, exist_ok=True)
         for f in r["directory"].iterdir():
             if f.suffix in (".csv", ".json", ".png") and f.name != "manifest.json":
-                _copy(f, dest / f.name)
+                copy_file(f, dest / f.name)
     blocks.append(Table(("speed (km/h)", "joints", "peak Δz (mm)", "peak a_z (m/s²)",
                          "peak roll acc. (rad/s²)", "ISO 2631 a_wz (m/s²)", "t_end (s)", "wall (s)"),
                         tuple(rows)))
@@ -238,7 +163,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                                     "1.34° at 90 km/h."))
         ref = RideKey(config.sensitivity_speed, "bushing")
         if ref in record.rides and (record.rides[ref].directory / "rb1.png").is_file():
-            _copy(record.rides[ref].directory / "rb1.png", figures / "fig14_rb1.png")
+            copy_file(record.rides[ref].directory / "rb1.png", figures / "fig14_rb1.png")
             blocks.append(Image("figures/fig14_rb1.png", "RB1 deformations at "
                                   f"{config.sensitivity_speed * 3.6:.0f} km/h (paper Fig. 14)"))
 
@@ -258,7 +183,8 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         if config.quick:
             blocks.append(Paragraph("Smoke test: the sensitivities below only show that the "
                                     "finite differences run; they are not ranked."))
-        blocks.append(Paragraph("S = ∂ψ/∂ln k in the unit of the response: a 1 % stiffness increase moves "
+        blocks.append(Paragraph("S = ∂ψ/∂ln p in the unit of the response, p the stiffness of a "
+                                "group or a design parameter of a bushing: a 1 % increase of p moves "
                                 "ψ by about 0.01 S. Ordered by the RMS of S over the ride. Reference and "
                                 "perturbed rides replay the step sequence of the adaptive reference ride "
                                 f"(rtol {config.rtol:g}, atol {config.atol:g}), so the differences carry no "
@@ -272,7 +198,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             _sensitivity_figure(figures / f"fig{number}_sensitivity_{response}.png", ranked, response)
             rank = () if config.quick else ("rank",)     # a smoke test ranks nothing
             rows = tuple(((() if config.quick else (str(k + 1),)) + (
-                s.variable, _fmt(s.summary.rms), _fmt(s.summary.peak),
+                s.variable, s.kind, _fmt(s.summary.rms), _fmt(s.summary.peak),
                 _fmt(analysis.scheme_agreement(s), 2), _fmt(analysis.tolerance_agreement(s), 2)))
                 for k, s in enumerate(ranked))
             order = [s.variable for s in ranked]
@@ -285,7 +211,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                               + " and ".join(RANKING_CHECKS[n] for n in same) + ".")
             checks += [f"With {RANKING_CHECKS[n]} the order is {', '.join(o)}." for n, o in moved.items()]
             blocks += [Heading(f"{label} ({unit})", 3),
-                       Table((*rank, "design variable", f"RMS S ({unit})", f"peak S ({unit})",
+                       Table((*rank, "design variable", "kind", f"RMS S ({unit})", f"peak S ({unit})",
                               "forward vs central", "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
             if checks and not config.quick:
                 blocks.append(Paragraph(" ".join(checks)))
@@ -293,13 +219,17 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                                 f"Sensitivity of the {label} (paper Fig. {number})"))
             facts.setdefault("ranking_unchanged", {})[response] = {n: o == order for n, o in others.items()}
             facts["sensitivity"][response] = [
-                {"variable": s.variable, "rms": s.summary.rms, "peak": s.summary.peak,
+                {"variable": s.variable, "kind": s.kind, "rms": s.summary.rms, "peak": s.summary.peak,
                  "forward_vs_central": analysis.scheme_agreement(s),
                  "tolerance_agreement": analysis.tolerance_agreement(s)} for s in ranked]
         comfort = sorted({s.variable: s.comfort_forward for s in items}.items(), key=lambda kv: -abs(kv[1]))
         blocks += [Heading("Ride comfort (ISO 2631-1 W_k weighted RMS vertical acceleration)", 3),
-                   Table(("design variable", "∂a_wz/∂ln k (m/s²)"), tuple((k, f"{v:.3g}") for k, v in comfort))]
+                   Table(("design variable", "∂a_wz/∂ln p (m/s²)"), tuple((k, f"{v:.3g}") for k, v in comfort))]
         facts["comfort_sensitivity"] = dict(comfort)
+        design, design_facts = design_blocks(items, analysis.validations(record, config, items),
+                                             config, figures)
+        blocks += design
+        facts.update(design_facts)
 
     if not config.quick:
         blocks += comparison_blocks(facts)
@@ -399,7 +329,8 @@ def comparison_blocks(facts: dict) -> list:
         rows.append(("Bushings change the vertical response only a little",
                      "agree" if max(change) < 0.1 else "disagree",
                      f"largest change of peak Δz: {100 * max(change):.1f} %"))
-    sens = facts.get("sensitivity", {})
+    sens = {response: [s for s in ranked if s["kind"] == "stiffness group"]   # the paper's seven
+            for response, ranked in facts.get("sensitivity", {}).items()}
     if sens:
         def top(response):
             return sens[response][0]["variable"] if response in sens and sens[response] else None

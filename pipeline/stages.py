@@ -13,11 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from bushride.atomic import write_text_atomic
-from bushride.table import StiffnessTable, read_table, write_table
+from bushride.table import KnotDerivative, StiffnessTable, read_table, write_table
 from fecharac.config import load_bushing, mesh_bushing
 from fecharac.curve import read_curve_csv, write_curve_csv
+from fecharac.curve_derivatives import read_derivatives_csv, write_derivatives_csv
 from fecharac.fit import fit_curve
+from fecharac.geometry_parameters import geometry_parameter
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
+from fecharac.material_parameters import material_parameters
 from fecharac.mesh import MeshSpec
 from fecharac.plot import plot_curves
 from fecharac.results import case_record
@@ -27,6 +30,7 @@ from mbsim.vehicle.data import Vehicle, read_vehicle
 from mbsim.vehicle.ride import RideFailure
 from mbsim.vehicle.ride import ride as ride_vehicle
 from mbsim.vehicle.road import read_road
+from pipeline.design import law_direction, with_parameter
 
 
 class StageFailure(RuntimeError):
@@ -34,24 +38,36 @@ class StageFailure(RuntimeError):
 
 
 def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None,
-            steps: int | None = None, maximum: float | None = None) -> dict:
+            steps: int | None = None, maximum: float | None = None,
+            derivatives: list[str] | None = None, design: list | None = None) -> dict:
     """One FE load case of one bushing → ``<case>.csv`` and ``<case>.json`` in ``out_dir``.
 
     ``mesh`` (a ``[mesh]`` table), ``steps`` and ``maximum`` (the range, m or rad) override the
-    bushing file's (the quick study; a range extended to cover the rides).
+    bushing file's (the quick study; a range extended to cover the rides). ``derivatives``:
+    design parameters (constants of the law, dimensions) whose exact derivatives of the curve
+    go into ``<case>.derivatives.csv`` (:mod:`fecharac.derivatives`). ``design``:
+    ``[parameter, value]`` replaces that constant or dimension of the bushing file (SI).
     A failed case keeps its converged part in the CSV and raises :class:`StageFailure`.
     """
     spec = load_bushing(bushing_file)
     if mesh is not None:
         spec = replace(spec, mesh=MeshSpec(int(mesh["radial"]), int(mesh["circumferential"]),
                                            int(mesh["axial"]) if spec.mesh.axial else None))
+    if design is not None:
+        spec = with_parameter(spec, design[0], float(design[1]))
     case_spec = next(c for c in spec.cases if c.case is LoadCase(case))
     n_steps = steps or case_spec.steps
     bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
+    material = material_parameters(spec.material)
+    parameters = tuple(material[n] if n in material else
+                       geometry_parameter(spec.geometry, spec.mesh, n) for n in derivatives or ())
     result = run_case(bushing, case_spec.case, maximum or case_spec.maximum, n_steps, spec.solver,
-                      provenance={"bushing": spec.name, "input_hash": spec.sha256})
+                      provenance={"bushing": spec.name, "input_hash": spec.sha256},
+                      parameters=parameters)
     out = Path(out_dir)
     write_curve_csv(result.curve, out / f"{case}.csv")
+    if result.derivatives is not None:
+        write_derivatives_csv(result.derivatives, out / f"{case}.derivatives.csv")
     record = case_record(result, n_steps)
     record["elements"] = bushing.mesh.n_elements
     write_text_atomic(out / f"{case}.json", json.dumps(record, indent=1))
@@ -62,14 +78,28 @@ def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None
             "elements": bushing.mesh.n_elements}
 
 
-def fit_bushing(bushing: str, curve_files: dict[str, str], out_dir: str) -> dict:
-    """Fit every curve of a bushing → ``table.json`` and the Fig. 5-style ``curves.png``."""
+def fit_bushing(bushing: str, curve_files: dict[str, str], out_dir: str,
+                derivative_files: dict[str, str] | None = None) -> dict:
+    """Fit every curve of a bushing → ``table.json`` and the Fig. 5-style ``curves.png``.
+
+    ``derivative_files``: by case, the ``<case>.derivatives.csv`` of the FE; the table carries
+    those derivatives on the law's knots (the curve's points).
+    """
     curves = [read_curve_csv(path, case) for case, path in sorted(curve_files.items())]
-    laws, errors = {}, {}
+    laws, errors, derivatives = {}, {}, {}
     for curve in curves:
         laws[curve.case], errors[curve.case] = fit_curve(curve)
+        if derivative_files and curve.case in derivative_files:
+            found = read_derivatives_csv(derivative_files[curve.case], curve.case)
+            if not np.array_equal(found.abscissa, curve.abscissa):
+                raise StageFailure(f"{derivative_files[curve.case]}: its abscissa is not that of "
+                                   f"the curve {curve_files[curve.case]}")
+            derivatives[curve.case] = {n: KnotDerivative(u, found.column(n))
+                                       for n, u in zip(found.names, found.units)}
     out = Path(out_dir)
-    write_table(StiffnessTable(bushing, laws, {"curves": curve_files}, errors), out / "table.json")
+    provenance = {"curves": curve_files, **({"derivatives": derivative_files} if derivatives else {})}
+    write_table(StiffnessTable(bushing, laws, provenance, errors, derivatives=derivatives),
+                out / "table.json")
     plot_curves(curves, out / "curves.png", title=bushing, laws=laws)
     return {"fit_errors": errors}
 
@@ -89,17 +119,28 @@ def vehicle_with_tables(car: Vehicle, tables: dict[str, str]) -> Vehicle:
 
 def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float, joints: str,
          scales: list, rtol: float, atol: float, output_step: float, duration: float | None,
-         out_dir: str, schedule_file: str | None = None) -> dict:
+         out_dir: str, schedule_file: str | None = None, directions: list | None = None) -> dict:
     """One ride → ``ride.csv``, ``ride.json``, ``steps.csv`` (end time of every accepted step, s),
     ``ride.png`` (and ``rb1.png``) in ``out_dir``.
 
     ``scales``: ``[[group, component, factor], …]`` stiffness factors (damping b unchanged);
     ``duration`` (s) shortens the ride (None: the road's full ride); ``schedule_file``: the
     ``steps.csv`` of a reference ride whose steps this one replays (frozen step sequence, for
-    finite-difference sensitivities). A ride that fails keeps what it computed up to the
-    failure and raises :class:`StageFailure`.
+    finite-difference sensitivities). ``directions``: ``[[vehicle bushing, parameter, value,
+    step], …]``: that bushing's table is replaced by its law direction
+    (:func:`pipeline.design.law_direction`), written as ``<vehicle bushing>.table.json`` in
+    ``out_dir`` and read from there. A ride that fails keeps what it computed up to the failure
+    and raises :class:`StageFailure`.
     """
+    out = Path(out_dir)
+    tables = dict(tables)
+    for name, parameter, value, step in directions or ():
+        path = out / f"{name}.table.json"
+        write_table(law_direction(read_table(tables[name]), parameter, value, step), path)
+        tables[name] = str(path)
     car = vehicle_with_tables(read_vehicle(vehicle_file), tables)
+    what = f"ride {joints} at {speed} m/s, scales {scales}" + (
+        f", law directions {directions}" if directions else "")
     schedule = (np.loadtxt(schedule_file, delimiter=",", skiprows=1, ndmin=1)
                 if schedule_file else None)
     try:
@@ -107,8 +148,7 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
                               scales={(g, c): f for g, c, f in scales}, rtol=rtol, atol=atol,
                               t_end=duration, output_step=output_step, schedule=schedule)
     except RideFailure as exc:
-        raise StageFailure(f"ride {joints} at {speed} m/s, scales {scales}: {exc}") from None
-    out = Path(out_dir)
+        raise StageFailure(f"{what}: {exc}") from None
     output.write_csv(out / "ride.csv", result.columns)
     output.write_csv(out / "steps.csv", {"time": result.step_times})
     output.write_json(out / "ride.json", result.summary)
@@ -116,6 +156,6 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
     if joints == "bushing":
         output.plot_rb1(out / "rb1.png", result.columns, result.summary)
     if not result.success:
-        raise StageFailure(f"ride {joints} at {speed} m/s, scales {scales}: {result.message}")
+        raise StageFailure(f"{what}: {result.message}")
     return {"wall_time_s": result.summary["wall_time_s"], "t_end": result.summary["t_end"],
             "steps": result.summary["steps"]}

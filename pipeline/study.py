@@ -1,5 +1,13 @@
 """Orchestration: FE → fit → rides → sensitivity rides, through the stage cache and the runner.
 
+A design parameter of a bushing (:class:`pipeline.config.DesignParameter`) adds three things:
+the FE cases of its bushing also compute the curves' exact derivatives with respect to it (the
+fitted table carries them), its sensitivity rides replace that bushing's table by the law
+direction (:mod:`pipeline.design`) in every vehicle bushing the table feeds, and a validation
+rerun: FE and fit of the bushing with the parameter at ``p (1 + validation_step)``, planned in the
+same FE and fit stages as the study's own, and a ride on that table (with the sensitivity
+rides, on the same frozen steps).
+
 Every stage builds its tasks, takes what the cache already holds (unless ``force``), runs the
 rest in parallel, and seals the entries of the tasks that succeeded. A failed task is logged
 with its parameters and error; what does not depend on it still completes, and a rerun resumes
@@ -22,8 +30,8 @@ from fecharac.config import load_bushing
 from mbsim.vehicle.data import read_vehicle
 from mbsim.vehicle.road import read_road
 from pipeline import stages
-from pipeline.cache import CacheEntry, StageCache, code_version, file_digest
-from pipeline.config import PipelineConfig
+from pipeline.cache import CacheEntry, StageCache, code_version, file_digest, input_key
+from pipeline.config import DesignParameter, PipelineConfig
 from pipeline.coverage import (CoverageRow, deformation_limit, extended_range, table_components,
                                coverage)
 from pipeline.executor import Task, run_tasks
@@ -43,12 +51,13 @@ class RideKey:
     factor: float = 1.0           # its scale factor
     tolerance: float = 1.0        # rtol, atol multiplied by this
     frozen: bool = False
+    rerun: bool = False           # on the table of an FE rerun at p × factor (a design parameter)
 
     @property
     def label(self) -> str:
         text = f"{self.joints} {self.speed * 3.6:.0f} km/h"
         if self.variable:
-            text += f" {self.variable} x{self.factor:g}"
+            text += f" {self.variable} x{self.factor:g}" + (" (FE rerun)" if self.rerun else "")
         if self.tolerance != 1.0:
             text += f" tol x{self.tolerance:g}"
         if self.frozen:
@@ -61,6 +70,15 @@ class RideKey:
         return RideKey(self.speed, self.joints, tolerance=self.tolerance)
 
 
+@dataclass(frozen=True)
+class RerunKey:
+    """A task of the validation rerun of a design parameter: an FE case (``case``) or, with
+    ``case`` None, the fit."""
+
+    variable: str
+    case: str | None = None
+
+
 @dataclass
 class StudyRecord:
     """What a study produced: cache folders by task, failures, and wall time per stage."""
@@ -68,6 +86,8 @@ class StudyRecord:
     fe: dict[tuple[str, str], CacheEntry] = field(default_factory=dict)
     tables: dict[str, CacheEntry] = field(default_factory=dict)
     rides: dict[RideKey, CacheEntry] = field(default_factory=dict)
+    reruns: dict[str, CacheEntry] = field(default_factory=dict)
+    """Design parameter → the fit (table.json) of its FE rerun at p (1 + validation_step)."""
     failures: list[tuple[str, str, str]] = field(default_factory=list)  # stage, label, error
     stage_seconds: dict[str, float] = field(default_factory=dict)      # wall time of this run
     computed: dict[str, int] = field(default_factory=dict)              # tasks run per stage
@@ -92,8 +112,9 @@ def validate_inputs(config: PipelineConfig) -> None:
 
 def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
     """Bushing rides at the sensitivity speed: the adaptive reference (whose steps the others
-    replay), the reference and the perturbed rides on its frozen steps, and the same at the
-    tightened tolerance of the tolerance study (forward differences)."""
+    replay), the reference and the perturbed rides on its frozen steps, the same at the
+    tightened tolerance of the tolerance study (forward differences), and the ride on the
+    FE rerun of each design parameter (frozen steps)."""
     h, v = config.perturbation, config.sensitivity_speed
     keys = [RideKey(v, "bushing"), RideKey(v, "bushing", frozen=True)]
     for dv in config.design_variables:
@@ -104,7 +125,14 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
         tol = config.tolerance_factor
         keys += [RideKey(v, "bushing", tolerance=tol), RideKey(v, "bushing", tolerance=tol, frozen=True)]
         keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True) for dv in config.design_variables]
+    keys += [RideKey(v, "bushing", p.name, 1.0 + config.validation_step, frozen=True, rerun=True)
+             for p in design_parameters(config)]
     return keys
+
+
+def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
+    """The study's design variables that are design parameters of a bushing."""
+    return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
 
 
 def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str | None = None,
@@ -119,11 +147,13 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
 
 
 def planned_task_count(config: PipelineConfig) -> int:
-    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides), cached or not, when no
-    FE range has to be extended."""
-    fe = sum(len(load_bushing(f).cases) for f in config.bushing_files.values())
+    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns),
+    cached or not, when no FE range has to be extended."""
+    cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
+    reruns = design_parameters(config)
+    fe = sum(cases.values()) + sum(cases[p.bushing] for p in reruns)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
-    return fe + len(config.bushing_files) + len(rides)
+    return fe + len(config.bushing_files) + len(reruns) + len(rides)
 
 
 @dataclass
@@ -197,8 +227,11 @@ def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
     adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
     for round_number in range(config.coverage_rounds + 1):
         record.rounds = round_number + 1
-        record.fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code))
-        record.tables = runner.stage("fit", _plan_fit(config, specs, record, fe_code))
+        fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code))
+        record.fe = {k: e for k, e in fe.items() if not isinstance(k, RerunKey)}
+        tables = runner.stage("fit", _plan_fit(config, specs, record, fe, fe_code))
+        record.tables = {k: e for k, e in tables.items() if not isinstance(k, RerunKey)}
+        record.reruns = {k.variable: e for k, e in tables.items() if isinstance(k, RerunKey)}
         rides = _RidePlan(config, record, ride_code)
         record.rides = runner.stage("rides", rides.plan(adaptive))
         short = [row for row in _coverage(components, record) if not row.covered]
@@ -211,32 +244,58 @@ def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
 
 
 def _plan_fe(config, specs, ranges, fe_code) -> list:
-    """One task per bushing and case, over the case's current range."""
+    """One task per bushing and case, over the case's current range, with the derivatives of the
+    study's design parameters of that bushing; and the same cases of each design parameter's
+    bushing with the parameter at p (1 + validation_step) (keyed by :class:`RerunKey`)."""
+    derivatives = {name: [p.parameter for p in design_parameters(config) if p.bushing == name]
+                   for name in specs}
+    variants = [(name, name, None, derivatives[name]) for name in specs]
+    variants += [(RerunKey(p.name), p.bushing, [p.parameter, p.value * (1.0 + config.validation_step)],
+                  []) for p in design_parameters(config)]
     planned = []
-    for name, spec in specs.items():
+    for key, name, design, names in variants:
+        spec = specs[name]
         for case_spec in spec.cases:
             case = case_spec.case.value
             maximum, steps = ranges[(name, case)]
             inputs = {"bushing": spec.sha256, "case": case, "mesh": config.mesh_override,
                       "maximum": maximum, "steps": steps, "code": fe_code}
-            planned.append(((name, case), f"{name} {case}", inputs, stages.fe_case,
+            if names:
+                inputs["derivatives"] = names
+            if design:
+                inputs["design"] = design
+            label = f"{name} {case}" + (f" {design[0]} = {design[1]:.6g}" if design else "")
+            planned.append(((name, case) if design is None else RerunKey(key.variable, case),
+                            label, inputs, stages.fe_case,
                             {"bushing_file": str(spec.source), "case": case,
-                             "mesh": config.mesh_override, "maximum": maximum, "steps": steps}))
+                             "mesh": config.mesh_override, "maximum": maximum, "steps": steps,
+                             "derivatives": names or None, "design": design}))
     return planned
 
 
-def _plan_fit(config, specs, record, fe_code) -> list:
-    """One table per bushing whose every case converged."""
+def _plan_fit(config, specs, record, fe, fe_code) -> list:
+    """One table per bushing whose every case converged (with the derivatives its FE computed),
+    and one per design parameter's FE rerun."""
+    variants = [(name, name) for name in specs] + [(RerunKey(p.name), p.bushing)
+                                                   for p in design_parameters(config)]
     planned = []
-    for name, spec in specs.items():
-        cases = [c.case.value for c in spec.cases]
-        if not all((name, c) in record.fe for c in cases):
-            record.failures.append(("fit", name, "skipped: an FE case of this bushing failed"))
+    for key, name in variants:
+        cases = [c.case.value for c in specs[name].cases]
+        entries = {c: fe.get((name, c) if isinstance(key, str) else RerunKey(key.variable, c))
+                   for c in cases}
+        label = name if isinstance(key, str) else f"{name} ({key.variable} rerun)"
+        if not all(entries.values()):
+            record.failures.append(("fit", label, "skipped: an FE case of this bushing failed"))
             continue
-        curves = {c: str(record.fe[(name, c)].directory / f"{c}.csv") for c in cases}
+        curves = {c: str(e.directory / f"{c}.csv") for c, e in entries.items()}
+        derivatives = {c: str(e.directory / f"{c}.derivatives.csv") for c, e in entries.items()
+                       if (e.directory / f"{c}.derivatives.csv").is_file()}
         inputs = {"curves": {c: file_digest(p) for c, p in curves.items()}, "code": fe_code}
-        planned.append((name, f"fit {name}", inputs, stages.fit_bushing,
-                        {"bushing": name, "curve_files": curves}))
+        if derivatives:
+            inputs["derivatives"] = {c: file_digest(p) for c, p in derivatives.items()}
+        planned.append((key, f"fit {label}", inputs, stages.fit_bushing,
+                        {"bushing": name, "curve_files": curves,
+                         "derivative_files": derivatives or None}))
     return planned
 
 
@@ -249,10 +308,36 @@ class _RidePlan:
                        for name, entry in record.tables.items()}
         self.vehicle_inputs = {
             "vehicle": file_digest(config.vehicle), "road": file_digest(config.road),
-            "tables": {k: file_digest(p) for k, p in sorted(self.tables.items())},
+            "tables": {k: laws_digest(p) for k, p in sorted(self.tables.items())},
             "output_step": config.output_step, "duration": config.ride_duration, "code": ride_code}
         self.complete_tables = len(self.tables) == len(config.bushing_files)
-        self.scales = {dv.name: (dv.group, dv.component) for dv in config.design_variables}
+        self.variables = {dv.name: dv for dv in config.design_variables}
+
+    def _variable(self, key: RideKey) -> tuple[dict, dict]:
+        """(inputs, ride arguments) that perturb the ride by ``key``'s design variable: a
+        stiffness scale, the law direction of a design parameter in every vehicle bushing its
+        table feeds, or the table of its FE rerun."""
+        if key.variable is None:
+            return {"scales": []}, {"scales": []}
+        dv = self.variables[key.variable]
+        if not isinstance(dv, DesignParameter):
+            scale = [[dv.group, dv.component, key.factor]]
+            return {"scales": scale}, {"scales": scale}
+        targets = [v for fe, v in self.config.table_targets.items() if fe == dv.bushing]
+        if key.rerun:
+            table = self.record.reruns.get(dv.name)
+            if table is None:
+                return {}, {}
+            path = str(table.directory / "table.json")
+            return ({"scales": [], "rerun": {v: laws_digest(path) for v in targets}},
+                    {"scales": [], "tables": {**self.tables, **{v: path for v in targets}}})
+        step = self.config.perturbation if key.factor > 1.0 else -self.config.perturbation
+        directions = [[v, dv.parameter, dv.value, step] for v in targets]
+        table = read_table(self.record.tables[dv.bushing].directory / "table.json")
+        derivative = input_key({c: d[dv.parameter].df.tolist()
+                                for c, d in sorted(table.derivatives.items()) if dv.parameter in d})
+        return ({"scales": [], "directions": directions, "derivative": derivative},
+                {"scales": [], "directions": directions})
 
     def plan(self, keys) -> list:
         config, record = self.config, self.record
@@ -269,9 +354,13 @@ class _RidePlan:
                                             f"reference ({key.schedule_source.label}) failed"))
                     continue
                 schedule = str(source.directory / "steps.csv")
-            scale = [[*self.scales[key.variable], key.factor]] if key.variable else []
+            perturbation, arguments = self._variable(key)
+            if not perturbation:
+                record.failures.append(("sensitivity", key.label, "skipped: the FE rerun of "
+                                        f"{key.variable} failed"))
+                continue
             inputs = {**self.vehicle_inputs, "speed": key.speed, "joints": key.joints,
-                      "scales": scale, "rtol": config.rtol * key.tolerance,
+                      **perturbation, "rtol": config.rtol * key.tolerance,
                       "atol": config.atol * key.tolerance,
                       "schedule": file_digest(schedule) if schedule else None}
             if key.joints == "ideal":
@@ -279,10 +368,20 @@ class _RidePlan:
             planned.append((key, key.label, inputs, stages.ride,
                             {"vehicle_file": str(config.vehicle), "road_file": str(config.road),
                              "tables": self.tables, "speed": key.speed, "joints": key.joints,
-                             "scales": scale, "rtol": inputs["rtol"], "atol": inputs["atol"],
+                             "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
-                             "duration": config.ride_duration, "schedule_file": schedule}))
+                             "duration": config.ride_duration, "schedule_file": schedule,
+                             **arguments}))
         return planned
+
+
+def laws_digest(path: str | Path) -> str:
+    """Digest of the laws of a table file (knots, values, slopes), not of its derivatives or
+    provenance: a ride depends on the laws alone, so asking for another design parameter's
+    derivatives does not invalidate the rides."""
+    table = read_table(path)
+    return input_key({case: [law.x.tolist(), law.f.tolist(), law.k.tolist()]
+                      for case, law in sorted(table.laws.items())})
 
 
 def _coverage(components, record) -> list[CoverageRow]:
