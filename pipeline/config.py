@@ -15,6 +15,7 @@ work. Every error is one line naming the file, the key and the value
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
@@ -53,7 +54,8 @@ Steps = Annotated[int, Meta(ge=1, le=1000, description="load increments of every
 Duration = Annotated[float, Meta(gt=0, le=1000.0, description="s: every ride stops at this time")]
 VariableNames = Annotated[list[str], Meta(min_length=1, description=(
     "the design variables kept (names of sensitivity.design_variables)"))]
-ParameterName = Annotated[str, Meta(pattern=r"^[A-Za-z0-9_]+\.[A-Za-z][A-Za-z0-9_]*$", description=(
+PARAMETER_PATTERN = r"^[A-Za-z0-9_]+\.[A-Za-z][A-Za-z0-9_]*$"
+ParameterName = Annotated[str, Meta(pattern=PARAMETER_PATTERN, description=(
     "<FE bushing>.<constant of its law or dimension>, e.g. rb1.inner_radius, sb.C10"))]
 
 
@@ -94,7 +96,8 @@ class Ride(_Table):
 
 
 class Sensitivity(_Table):
-    """The finite-difference stiffness sensitivities."""
+    """The sensitivities of the rides to the design variables (stiffness groups, bushing design
+    parameters): finite differences in the ride."""
 
     speed: Annotated[float, Meta(gt=0, le=100.0, description="m/s, speed of the sensitivity rides")]
     perturbation: Annotated[float, Meta(gt=0, lt=1, description=(
@@ -142,11 +145,12 @@ class Quick(_Table):
 
 
 class PipelineFile(_Table):
-    """A study: FE curves of the bushings, fitted tables, rides, stiffness sensitivities."""
+    """A study: FE curves of the bushings, fitted tables, rides, design sensitivities."""
 
     fe: Annotated[Fe, Meta(description="FE characterisation of the bushings")]
     ride: Annotated[Ride, Meta(description="rides over the road, every speed and joint variant")]
-    sensitivity: Annotated[Sensitivity, Meta(description="finite-difference stiffness sensitivities")]
+    sensitivity: Annotated[Sensitivity, Meta(description=(
+        "sensitivities to stiffness groups and bushing design parameters"))]
     coverage: Annotated[Coverage, Meta(description=(
         "FE ranges made to cover the rides' bushing deformations"))] = field(default_factory=Coverage)
     quick: Annotated[Quick, Meta(description=(
@@ -271,6 +275,12 @@ def _check_named_entries(doc: dict, path: Path) -> None:
                                       f"vehicle bushing; valid: {', '.join(VEHICLE_BUSHINGS)}")
     pairs = [[g, c] for g, cs in GROUP_COMPONENTS.items() for c in cs]
     for name, pair in table("sensitivity", "design_variables").items():
+        if not isinstance(pair, list) and not (isinstance(pair, str) and
+                                               re.fullmatch(PARAMETER_PATTERN, pair)):
+            raise PipelineConfigError(
+                f"{path}: key 'sensitivity.design_variables.{name}' = {pair!r}: is neither a "
+                f"[group, component] of the vehicle nor '<FE bushing>.<parameter>' (e.g. "
+                f"'rb1.inner_radius')")
         if isinstance(pair, list) and pair not in pairs:
             raise PipelineConfigError(
                 f"{path}: key 'sensitivity.design_variables.{name}' = {pair!r}: is not a "

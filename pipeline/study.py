@@ -247,7 +247,7 @@ def _plan_fe(config, specs, ranges, fe_code) -> list:
     """One task per bushing and case, over the case's current range, with the derivatives of the
     study's design parameters of that bushing; and the same cases of each design parameter's
     bushing with the parameter at p (1 + validation_step) (keyed by :class:`RerunKey`)."""
-    derivatives = {name: [p.parameter for p in design_parameters(config) if p.bushing == name]
+    derivatives = {name: sorted({p.parameter for p in design_parameters(config) if p.bushing == name})
                    for name in specs}
     variants = [(name, name, None, derivatives[name]) for name in specs]
     variants += [(RerunKey(p.name), p.bushing, [p.parameter, p.value * (1.0 + config.validation_step)],

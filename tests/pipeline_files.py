@@ -21,9 +21,21 @@ def study_file(folder: Path, edits=()) -> Path:
 
 
 def design_variables_table(variables: dict) -> tuple[str, str]:
-    """An edit replacing the whole design-variable table by ``{name: (group, component)}``."""
+    """An edit replacing the whole design-variable table by ``{name: (group, component)}`` or
+    ``{name: "<FE bushing>.<parameter>"}``."""
     text = (DATA / "pipeline.toml").read_text()
     start = text.index("[sensitivity.design_variables]")
     old = text[start:text.index("\n[", start) + 1]          # up to the next table
-    table = "".join(f'{name} = ["{g}", "{c}"]\n' for name, (g, c) in variables.items())
+    table = "".join(f'{name} = "{value}"\n' if isinstance(value, str) else
+                    f'{name} = ["{value[0]}", "{value[1]}"]\n' for name, value in variables.items())
     return old, "[sensitivity.design_variables]\n" + table + "\n"
+
+
+def quick_variables(names: list[str] | None) -> tuple[str, str]:
+    """An edit replacing the ``[quick]`` subset of design variables by ``names`` (None: none, the
+    quick study keeps the study's)."""
+    text = (DATA / "pipeline.toml").read_text()
+    start = text.index("design_variables = [", text.index("[quick]"))
+    old = text[start:text.index("]", start) + 1]
+    return old, "" if names is None else "design_variables = [" + ", ".join(
+        f'"{n}"' for n in names) + "]"

@@ -17,10 +17,19 @@ def copy_config(tmp_path, old=None, new=None):
 def test_shipped_config_is_valid_and_quick_overrides_apply(tmp_path):
     config = load_config(DATA / "pipeline.toml")
     assert config.speeds == pytest.approx((60 / 3.6, 90 / 3.6, 120 / 3.6))
-    assert {dv.name for dv in config.design_variables} == {
-        "front_radial", "front_axial", "front_angular", "rear_radial", "rear_axial",
-        "rear_angular", "spherical"}
+    paper = ["front_radial", "front_axial", "front_angular", "rear_radial", "rear_axial",
+             "rear_angular", "spherical"]
+    design = {"rb1_inner_radius": ("rb1", "inner_radius", 0.014, "m"),
+              "rb1_outer_radius": ("rb1", "outer_radius", 0.03, "m"),
+              "rb1_length": ("rb1", "length", 0.07, "m"), "rb1_C10": ("rb1", "C10", 0.3955e6, "Pa"),
+              "sb_inner_radius": ("sb", "inner_radius", 0.015, "m"),
+              "sb_outer_radius": ("sb", "outer_radius", 0.025, "m"),
+              "sb_C10": ("sb", "C10", 0.3955e6, "Pa")}
+    assert [dv.name for dv in config.design_variables] == paper + list(design)
+    for dv in config.design_variables[7:]:       # values and units from the bushing files
+        assert (dv.bushing, dv.parameter, dv.value, dv.unit) == design[dv.name]
     quick = load_config(DATA / "pipeline.toml", quick=True)
+    assert [dv.name for dv in quick.design_variables] == paper + ["rb1_C10"]
     assert quick.quick and quick.mesh_override["radial"] == 2 and quick.ride_duration > 0
     assert quick.rtol > config.rtol and quick.atol > config.atol
 
@@ -57,12 +66,34 @@ def test_bad_config_names_file_and_key(tmp_path, old, new, key):
      "[group, component] of the vehicle; valid: ['front', 'radial'],"),
     ("[quick]", "[quick]\ncolour = 1", "key 'quick.colour' = 1: is not a valid key; valid: mesh, "
                                        "steps, ride_duration, speeds, rtol, atol, schemes,"),
+    ('rb1_C10 = "rb1.C10"', 'rb1_C10 = "rb9.C10"',
+     "key 'sensitivity.design_variables.rb1_C10' = 'rb9.C10': 'rb9' is not an FE bushing of the "
+     "study; valid: rb1, rb2, rb3, sb"),
+    ('rb1_C10 = "rb1.C10"', 'rb1_C10 = "rb1.C20"',
+     "key 'sensitivity.design_variables.rb1_C10' = 'rb1.C20': 'C20' is not a constant of the law "
+     "or a dimension of "),
+    ('sb_C10 = "sb.C10"', 'sb_C10 = "sb.length"',     # a spherical bushing has no length
+     "key 'sensitivity.design_variables.sb_C10' = 'sb.length': 'length' is not a constant of the "
+     "law or a dimension of "),
+    ('rb1_C10 = "rb1.C10"', 'rb1_C10 = "rb1 C10"',
+     "key 'sensitivity.design_variables.rb1_C10' = 'rb1 C10': is neither a [group, component] "
+     "of the vehicle nor '<FE bushing>.<parameter>'"),
+    ('rb1_C10 = "rb1.C10"', 'rb1_C10 = 3',
+     "key 'sensitivity.design_variables.rb1_C10' = 3: is neither a [group, component] "),
+    ('"spherical", "rb1_C10"]', '"spherical", "rb1_c10"]',
+     "key 'quick.design_variables[#8]' = 'rb1_c10': is not a design variable of the study; valid: "
+     "front_radial,"),
 ])
 def test_bad_value_is_one_line_naming_file_key_value(tmp_path, old, new, message):
     path = copy_config(tmp_path, old, new)
     with pytest.raises(PipelineConfigError) as info:
-        load_config(path)
+        load_config(path, quick="quick." in message)
     assert str(info.value).startswith(f"{path}: {message}") and "\n" not in str(info.value)
+    if "is not a constant" in message:          # names the bushing file and lists what is valid
+        assert str(DATA / "bushings") in str(info.value)
+        assert str(info.value).endswith("valid: C10, C01, D1, inner_radius, outer_radius, length"
+                                        if "rb1" in new else "valid: C10, C01, D1, inner_radius, "
+                                                             "outer_radius")
 
 
 # the [quick] settings are checked exactly like the settings they replace, with or without --quick
@@ -119,16 +150,19 @@ def test_cli_bad_bushing_file_exits_2(tmp_path, capsys):
 
 
 def test_study_plans_frozen_step_sensitivity_rides():
-    """7 design variables, forward + central, tolerance study: every sensitivity ride replays the
-    steps of the adaptive reference at its own tolerance (which is planned as an adaptive ride)."""
+    """14 design variables (7 of them bushing design parameters), forward + central, tolerance
+    study, a validation rerun per design parameter: every sensitivity ride replays the steps of
+    the adaptive reference at its own tolerance (which is planned as an adaptive ride)."""
     config = load_config(DATA / "pipeline.toml")
     keys = sensitivity_rides(config)
     frozen = [k for k in keys if k.frozen]
-    assert len(frozen) == 1 + 2 * 7 + 1 + 7 and len(set(keys)) == len(keys)
+    assert len(frozen) == 1 + 2 * 14 + 1 + 14 + 7 and len(set(keys)) == len(keys)
     assert {k.schedule_source for k in frozen} <= {k for k in keys if not k.frozen}
     assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
+    assert {k.variable for k in frozen if k.rerun} == {dv.name for dv in config.design_variables[7:]}
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
-    assert planned_task_count(config) == 13 + 4 + main_rides + 1 + len(frozen)
+    reruns_fe = 4 * 4 + 3 * 1        # rb1's four cases for four parameters, sb's one for three
+    assert planned_task_count(config) == 13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
 
 
 def test_cli_help_states_defaults_and_an_example(capsys, monkeypatch):

@@ -10,13 +10,15 @@ import shutil
 import numpy as np
 import pytest
 
+from bushride.table import read_table
 from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.study import run_study
-from pipeline_files import DATA, design_variables_table, study_file
+from pipeline_files import DATA, design_variables_table, quick_variables, study_file
+
 
 def quick_study(tmp_path, variables=None, duration=None):
-    edits = [] if variables is None else [design_variables_table(variables)]
+    edits = [] if variables is None else [design_variables_table(variables), quick_variables(None)]
     if duration is not None:
         edits.append(("ride_duration = 0.8 ", f"ride_duration = {duration} "))
     return study_file(tmp_path, edits)
@@ -46,16 +48,36 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
             assert np.radians(0.1) < r["peaks"]["RB1_left.angle"] < np.radians(5.0)
         ride = json.loads((out / "rides" / f"{r['joints']}_90kmh" / "ride.json").read_text())
         assert ride["static"]["sum_tire_loads_N"] == pytest.approx(ride["static"]["weight_N"], rel=1e-3)
-    # sensitivities: all seven design variables for each response, finite, ranked by RMS
+    # sensitivities: the seven stiffness groups and RB1's C10 for each response, finite, by RMS
     for response in ("chassis.z", "chassis.az", "chassis.roll_acc"):
         ranked = facts["sensitivity"][response]
-        assert len(ranked) == 7
+        assert len(ranked) == 8
         rms = [s["rms"] for s in ranked]
         assert rms == sorted(rms, reverse=True) and all(np.isfinite(rms)) and rms[-1] > 0.0
         assert (out / "sensitivities" / f"{response}.csv").is_file()
         assert facts["ranking_unchanged"][response] == {}     # quick: forward differences only
+    # the design parameter: its law-direction ride read RB1's table moved along the exact FE
+    # derivative that the fitted table carries (C10 is 80 % of the modulus 2 (C10 + C01), so a
+    # 1 % change moves the forces by about 0.8 %, and the sensitivities lie between the scales')
+    assert facts["kinds"]["rb1_C10"] == "design parameter"
+    (moved,) = [p for p in (out / "cache" / "sensitivity").glob("*/RB1.table.json")]
+    moved = read_table(moved)
+    base = read_table(moved.provenance["law_direction"]["table"])
+    for case, law in base.laws.items():
+        df = base.derivatives[case]["C10"].df
+        ratio = 0.3955e6 * df[1:] / law.f[1:]
+        assert np.all((0.7 < ratio) & (ratio < 0.9)), (case, ratio)
+        np.testing.assert_allclose(moved.laws[case].f, law.f + 0.01 * 0.3955e6 * df, rtol=1e-15)
+    # validation against the FE + fit + ride rerun at C10 x 1.02: the first-order prediction of
+    # every change (responses, a_wz, RB1's peaks) within 5 % of the rerun's
+    checks = {row["response"]: row for row in facts["validation"]}
+    assert set(checks) == {"chassis.z", "chassis.az", "chassis.roll_acc", "a_wz", "RB1.angle",
+                           "RB1.axial", "RB1.radial"}
+    assert all(row["variable"] == "rb1_C10" and row["error"] < 0.05 and row["actual"] != 0.0
+               for row in checks.values()), checks
+    assert "Validation: first-order prediction against a rerun at p × 1.02" in report
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
-                   "fig14_rb1", "fig15_sensitivity_chassis.z"):
+                   "fig14_rb1", "fig15_sensitivity_chassis.z", "ranking"):
         assert (out / "figures" / f"{figure}.png").stat().st_size > 1000
     # a smoke test: said so, no comparison with the paper, nothing ranked
     assert "Smoke test (--quick)" in report and "front_axial" in report
@@ -69,11 +91,11 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert main(["run", str(config), "--out", str(out), "--quick"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()
     assert any("stage rides: 2 tasks, 2 cached" in line for line in log[-8:])
-    assert any("stage fe: 13 tasks, 13 cached" in line for line in log[-8:])
+    assert any("stage fe: 17 tasks, 17 cached" in line for line in log[-8:])
     run_rows = {row.split("|")[1].strip(): row.split("|")[2:6]
                 for row in (out / "report.md").read_text().splitlines() if row.startswith("| fe |")
                 or row.startswith("| rides |")}
-    for stage, tasks in (("fe", "13"), ("rides", "2")):     # nothing computed, the cost remembered
+    for stage, tasks in (("fe", "17"), ("rides", "2")):     # nothing computed, the cost remembered
         planned, computed, _, task_time = (c.strip() for c in run_rows[stage])
         assert (planned, computed) == (tasks, "0") and float(task_time) > 0.0
     # one bushing changed (same files elsewhere): only its FE cases, its fit and what uses the
@@ -86,7 +108,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
                                                  f'directory = "{bushings}"'))
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
-    for stage in ("fe: 13 tasks, 9 cached", "fit: 4 tasks, 3 cached", "rides: 2 tasks, 1 cached"):
+    for stage in ("fe: 17 tasks, 13 cached", "fit: 5 tasks, 4 cached", "rides: 2 tasks, 1 cached"):
         assert any(f"stage {stage}" in line for line in log), (stage, log)
 
 
