@@ -114,9 +114,9 @@ class Sensitivity(_Table):
             "derivative gives the law direction F + h p dF/dp"))]
     schemes: Schemes = field(default_factory=lambda: ["forward"])
     tolerance_factor: ToleranceFactor = 0.0
-    validation_step: Annotated[float, Meta(gt=0, lt=1, description=(
+    validation_step: Annotated[float, Meta(ge=0, lt=1, description=(
         "each design parameter p is also rerun through FE, fit and ride at p (1 + this), to "
-        "check the first-order prediction of the sensitivity"))] = 0.02
+        "check the first-order prediction of the sensitivity; 0: no rerun"))] = 0.02
 
 
 class Coverage(_Table):

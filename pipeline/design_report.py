@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from pipeline.analysis import RESPONSE_LABELS, Sensitivity, Validation, ranking
 from pipeline.config import PipelineConfig
@@ -65,8 +67,7 @@ def design_blocks(items: list[Sensitivity], checks: list[Validation], config: Pi
     rows = tuple((v, kinds[v], *(f"{effect[v][c] * _unit(c)[1]:.3g}" for c in columns))
                  for v in order)
     blocks += [Table(header, rows),
-               Image("figures/ranking.png", "Effect of a 1 % change of each design variable "
-                                            "(blue: stiffness groups, orange: design parameters)")]
+               Image("figures/ranking.png", "Effect of a 1 % change of each design variable")]
     blocks += _peak_blocks(items, order)
     blocks += _validation_blocks(checks, config)
     facts = {"effect_per_percent": {v: effect[v] for v in order}, "kinds": kinds,
@@ -95,8 +96,12 @@ def _ranking_figure(path: Path, effect: dict, kinds: dict, columns: tuple[str, .
         ax.set_yticks(range(len(ranked)), ranked, fontsize=8)
         ax.set_xlabel(f"per 1 % ({unit})")
         ax.set_title(_label(column), fontsize=10)
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
         ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
+    fig.legend(handles=[Patch(color=c, label=k) for k, c in COLOURS.items()], loc="lower center",
+               ncol=2, fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     save_figure(fig, path)
 
 

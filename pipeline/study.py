@@ -126,13 +126,18 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
         keys += [RideKey(v, "bushing", tolerance=tol), RideKey(v, "bushing", tolerance=tol, frozen=True)]
         keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True) for dv in config.design_variables]
     keys += [RideKey(v, "bushing", p.name, 1.0 + config.validation_step, frozen=True, rerun=True)
-             for p in design_parameters(config)]
+             for p in reruns(config)]
     return keys
 
 
 def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
     """The study's design variables that are design parameters of a bushing."""
     return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
+
+
+def reruns(config: PipelineConfig) -> list[DesignParameter]:
+    """The design parameters validated by a rerun at p (1 + validation_step) (none if 0)."""
+    return design_parameters(config) if config.validation_step else []
 
 
 def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str | None = None,
@@ -150,10 +155,10 @@ def planned_task_count(config: PipelineConfig) -> int:
     """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns),
     cached or not, when no FE range has to be extended."""
     cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
-    reruns = design_parameters(config)
-    fe = sum(cases.values()) + sum(cases[p.bushing] for p in reruns)
+    validated = reruns(config)
+    fe = sum(cases.values()) + sum(cases[p.bushing] for p in validated)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
-    return fe + len(config.bushing_files) + len(reruns) + len(rides)
+    return fe + len(config.bushing_files) + len(validated) + len(rides)
 
 
 @dataclass
@@ -251,7 +256,7 @@ def _plan_fe(config, specs, ranges, fe_code) -> list:
                    for name in specs}
     variants = [(name, name, None, derivatives[name]) for name in specs]
     variants += [(RerunKey(p.name), p.bushing, [p.parameter, p.value * (1.0 + config.validation_step)],
-                  []) for p in design_parameters(config)]
+                  []) for p in reruns(config)]
     planned = []
     for key, name, design, names in variants:
         spec = specs[name]
@@ -277,7 +282,7 @@ def _plan_fit(config, specs, record, fe, fe_code) -> list:
     """One table per bushing whose every case converged (with the derivatives its FE computed),
     and one per design parameter's FE rerun."""
     variants = [(name, name) for name in specs] + [(RerunKey(p.name), p.bushing)
-                                                   for p in design_parameters(config)]
+                                                   for p in reruns(config)]
     planned = []
     for key, name in variants:
         cases = [c.case.value for c in specs[name].cases]

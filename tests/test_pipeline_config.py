@@ -165,6 +165,16 @@ def test_study_plans_frozen_step_sensitivity_rides():
     assert planned_task_count(config) == 13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
 
 
+def test_validation_step_zero_plans_no_rerun(tmp_path):
+    """validation_step = 0: no FE, fit or ride rerun of the seven design parameters (4 × 4 + 3
+    FE cases, 7 fits, 7 rides fewer), their sensitivity rides unchanged."""
+    shipped = load_config(DATA / "pipeline.toml")
+    config = load_config(copy_config(tmp_path, "validation_step = 0.02", "validation_step = 0.0"))
+    assert not any(k.rerun for k in sensitivity_rides(config))
+    assert set(sensitivity_rides(config)) == {k for k in sensitivity_rides(shipped) if not k.rerun}
+    assert planned_task_count(shipped) - planned_task_count(config) == 19 + 7 + 7
+
+
 def test_cli_help_states_defaults_and_an_example(capsys, monkeypatch):
     monkeypatch.setenv("COLUMNS", "200")          # one help line per option
     with pytest.raises(SystemExit) as info:
