@@ -18,7 +18,7 @@ beyond reading the stage CSV/JSON files).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -109,8 +109,8 @@ class Sensitivity:
     central: np.ndarray | None
     tight_forward: np.ndarray | None      # forward difference at the tightened tolerance
     comfort_forward: float                # S of the ISO 2631-1 a_w (m/s²)
-    kind: str = "stiffness group"         # or "design parameter"
-    peaks_forward: dict = field(default_factory=dict)   # S of each component's peak deformation
+    kind: str                             # "stiffness group" or "design parameter"
+    peaks_forward: dict
     """Component (``RB1.radial``) → S of its peak deformation (m or rad), forward differences."""
 
     @property
@@ -165,9 +165,9 @@ class Validation:
     """The first-order prediction of one response's change against an FE + fit + ride rerun.
 
     ``predicted``, ``actual``: the change of the response for ``p (1 + δ)`` (predicted:
-    ``ln(1 + δ) S``) — RMS over the ride
-    for a time history, the change itself for a scalar (unit of the response); ``error``:
-    ``‖predicted − actual‖ / ‖actual‖`` (RMS norms for a history; 0 if nothing changed).
+    ``ln(1 + δ) S``), RMS over the ride for a time history, the change itself for a scalar
+    (unit of the response); ``error``: ``‖predicted − actual‖ / ‖actual‖`` (RMS norms for a
+    history; 0 if nothing changed).
     """
 
     variable: str

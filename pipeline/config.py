@@ -6,8 +6,9 @@ defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` al
 them. A design variable is either a stiffness group ``[group, component]`` of the vehicle, or a
 design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its rubber law
 (``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
-``length``); the parameter names are checked against the bushing file. The ``[quick]`` table uses the very same field types as the settings it replaces, so its
-values are checked exactly like theirs. Files that must exist are checked here too, before any
+``length``); the parameter names are checked against the bushing file. The ``[quick]`` table
+uses the very same field types as the settings it replaces, so its values are checked exactly
+like theirs. Files that must exist are checked here too, before any
 work. Every error is one line naming the file, the key and the value
 (:class:`PipelineConfigError`). SI units (speeds in m/s).
 """
@@ -240,8 +241,8 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
     bushing_files = {name: existing(f"fe.bushings.{name}", str(directory / f"{name}.toml"))
                      for name in fe.bushings}
     q = study.quick if quick else Quick()
-    variables = _design_variables(sens.design_variables, _pick(q.design_variables, None),
-                                  bushing_files, path)
+    variables = _design_variables(sens.design_variables, _pick(study.quick.design_variables, None),
+                                  bushing_files, path, quick)
     speeds = tuple(_pick(q.speeds, ride.speeds))
     return PipelineConfig(
         source=path, bushing_files=bushing_files, table_targets=dict(fe.bushings),
@@ -288,9 +289,10 @@ def _check_named_entries(doc: dict, path: Path) -> None:
 
 
 def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[str, Path],
-                      path: Path) -> tuple[DesignVariable | DesignParameter, ...]:
-    """The design variables of ``sensitivity.design_variables`` (those named in ``kept`` if
-    given, the ``[quick]`` subset), each design parameter checked against its bushing file."""
+                      path: Path, quick: bool) -> tuple[DesignVariable | DesignParameter, ...]:
+    """The design variables of ``sensitivity.design_variables``, each design parameter checked
+    against its bushing file; with ``quick``, only those named in ``kept`` (the ``[quick]``
+    subset, whose names are checked either way)."""
     for k, name in enumerate(kept or []):
         if name not in table:
             raise PipelineConfigError(f"{path}: key 'quick.design_variables[#{k + 1}]' = {name!r}: "
@@ -299,7 +301,7 @@ def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[s
     specs: dict[str, BushingSpec] = {}
     out = []
     for name, value in table.items():
-        if kept is not None and name not in kept:
+        if quick and kept is not None and name not in kept:
             continue
         if not isinstance(value, str):
             out.append(DesignVariable(name, *value))
@@ -309,7 +311,9 @@ def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[s
         if bushing not in bushing_files:
             raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {bushing!r} is not an FE "
                                       f"bushing of the study; valid: {', '.join(bushing_files)}")
-        spec = specs.setdefault(bushing, load_bushing(bushing_files[bushing]))
+        if bushing not in specs:
+            specs[bushing] = load_bushing(bushing_files[bushing])
+        spec = specs[bushing]
         found = design_parameters(spec)
         if parameter not in found:
             raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {parameter!r} is not a "

@@ -87,7 +87,7 @@ def test_bad_config_names_file_and_key(tmp_path, old, new, key):
 def test_bad_value_is_one_line_naming_file_key_value(tmp_path, old, new, message):
     path = copy_config(tmp_path, old, new)
     with pytest.raises(PipelineConfigError) as info:
-        load_config(path, quick="quick." in message)
+        load_config(path)
     assert str(info.value).startswith(f"{path}: {message}") and "\n" not in str(info.value)
     if "is not a constant" in message:          # names the bushing file and lists what is valid
         assert str(DATA / "bushings") in str(info.value)
