@@ -96,8 +96,10 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
     blocks = [Heading("Bushing stiffness and vehicle ride sensitivity", 1),
               Paragraph(f"Study {config.source.name}. "
                         "FE characterisation of the bushings, fitted stiffness tables, rides over the road "
-                        f"{config.road.name} with ideal and bushing joints, and finite-difference sensitivities "
-                        f"S = ∂ψ/∂ln k (stiffness × {1 + config.perturbation:g}, damping factor b unchanged).")]
+                        f"{config.road.name} with ideal and bushing joints, and sensitivities S = ∂ψ/∂ln p "
+                        f"by finite differences in the ride: to stiffness groups (stiffness × "
+                        f"{1 + config.perturbation:g}, damping factor b unchanged) and to bushing design "
+                        "parameters (the law moved along its exact FE derivative).")]
     if config.quick:
         blocks.append(Paragraph(SMOKE_TEST))
     facts: dict = {"quick": config.quick, "failures": [list(f) for f in record.failures]}

@@ -222,8 +222,8 @@ def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
     """FE, fit and adaptive rides, extending the FE ranges until they cover the rides (at most
     ``config.coverage_rounds`` times); then the sensitivity rides and the final coverage check."""
     record = runner.record
-    fe_code = code_version("fecharac", "bushride", "pipeline.stages")
-    ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages")
+    fe_code = code_version("fecharac", "bushride", "pipeline.stages", "pipeline.design")
+    ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages", "pipeline.design")
     specs = {name: load_bushing(file) for name, file in config.bushing_files.items()}
     record.ranges = {(name, c.case.value): (c.maximum, config.steps_override or c.steps)
                      for name, spec in specs.items() for c in spec.cases}
