@@ -49,7 +49,7 @@ def test_alternative_rankings_order_by_each_scheme_and_skip_missing_ones():
 
     def item(name, forward, central, tight):
         return Sensitivity(name, "chassis.z", t, forward * np.sin(t), central * np.sin(t),
-                           None if tight is None else tight * np.sin(t), 0.0)
+                           None if tight is None else tight * np.sin(t), 0.0, "stiffness group", {})
 
     items = [item("a", 3.0, 1.0, 3.0), item("b", 2.0, 2.0, 2.0), item("c", 1.0, 3.0, 1.0)]
     orders = alternative_rankings(items, "chassis.z")
