@@ -135,6 +135,15 @@ def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
     return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
 
 
+def used_cases(config: PipelineConfig) -> dict[str, set[str]]:
+    """FE bushing → the FE cases whose laws the vehicle uses (:func:`table_components`); the
+    validation rerun of a design parameter computes only these."""
+    used: dict[str, set[str]] = {name: set() for name in config.bushing_files}
+    for component in table_components(read_vehicle(config.vehicle), config.table_targets):
+        used[component.fe_bushing].add(component.case)
+    return used
+
+
 def reruns(config: PipelineConfig) -> list[DesignParameter]:
     """The design parameters validated by a rerun at p (1 + validation_step) (none if 0)."""
     return design_parameters(config) if config.validation_step else []
@@ -156,7 +165,8 @@ def planned_task_count(config: PipelineConfig) -> int:
     cached or not, when no FE range has to be extended."""
     cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
     validated = reruns(config)
-    fe = sum(cases.values()) + sum(cases[p.bushing] for p in validated)
+    used = used_cases(config)
+    fe = sum(cases.values()) + sum(len(used[p.bushing]) for p in validated)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
     return fe + len(config.bushing_files) + len(validated) + len(rides)
 
@@ -228,13 +238,14 @@ def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
     record.ranges = {(name, c.case.value): (c.maximum, config.steps_override or c.steps)
                      for name, spec in specs.items() for c in spec.cases}
     components = table_components(read_vehicle(config.vehicle), config.table_targets)
+    used = used_cases(config)
     wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
     adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
     for round_number in range(config.coverage_rounds + 1):
         record.rounds = round_number + 1
-        fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code))
+        fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code, used))
         record.fe = {k: e for k, e in fe.items() if not isinstance(k, RerunKey)}
-        tables = runner.stage("fit", _plan_fit(config, specs, record, fe, fe_code))
+        tables = runner.stage("fit", _plan_fit(config, specs, record, fe, fe_code, used))
         record.tables = {k: e for k, e in tables.items() if not isinstance(k, RerunKey)}
         record.reruns = {k.variable: e for k, e in tables.items() if isinstance(k, RerunKey)}
         rides = _RidePlan(config, record, ride_code)
@@ -248,10 +259,11 @@ def _study(config: PipelineConfig, runner: _Runner) -> StudyRecord:
     return record
 
 
-def _plan_fe(config, specs, ranges, fe_code) -> list:
+def _plan_fe(config, specs, ranges, fe_code, used) -> list:
     """One task per bushing and case, over the case's current range, with the derivatives of the
-    study's design parameters of that bushing; and the same cases of each design parameter's
-    bushing with the parameter at p (1 + validation_step) (keyed by :class:`RerunKey`)."""
+    study's design parameters of that bushing; and the cases the vehicle uses (``used``) of each
+    design parameter's bushing with the parameter at p (1 + validation_step) (keyed by
+    :class:`RerunKey`)."""
     derivatives = {name: sorted({p.parameter for p in design_parameters(config) if p.bushing == name})
                    for name in specs}
     variants = [(name, name, None, derivatives[name]) for name in specs]
@@ -262,6 +274,8 @@ def _plan_fe(config, specs, ranges, fe_code) -> list:
         spec = specs[name]
         for case_spec in spec.cases:
             case = case_spec.case.value
+            if design is not None and case not in used[name]:
+                continue
             maximum, steps = ranges[(name, case)]
             inputs = {"bushing": spec.sha256, "case": case, "mesh": config.mesh_override,
                       "maximum": maximum, "steps": steps, "code": fe_code}
@@ -278,14 +292,15 @@ def _plan_fe(config, specs, ranges, fe_code) -> list:
     return planned
 
 
-def _plan_fit(config, specs, record, fe, fe_code) -> list:
+def _plan_fit(config, specs, record, fe, fe_code, used) -> list:
     """One table per bushing whose every case converged (with the derivatives its FE computed),
-    and one per design parameter's FE rerun."""
+    and one per design parameter's FE rerun (the cases the vehicle uses)."""
     variants = [(name, name) for name in specs] + [(RerunKey(p.name), p.bushing)
                                                    for p in reruns(config)]
     planned = []
     for key, name in variants:
-        cases = [c.case.value for c in specs[name].cases]
+        cases = [c.case.value for c in specs[name].cases
+                 if isinstance(key, str) or c.case.value in used[name]]
         entries = {c: fe.get((name, c) if isinstance(key, str) else RerunKey(key.variable, c))
                    for c in cases}
         label = name if isinstance(key, str) else f"{name} ({key.variable} rerun)"

@@ -6,7 +6,7 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.config import PipelineConfigError, load_config
-from pipeline.study import planned_task_count, sensitivity_rides
+from pipeline.study import planned_task_count, sensitivity_rides, used_cases
 from pipeline_files import DATA, design_variables_table, study_file
 
 
@@ -161,18 +161,19 @@ def test_study_plans_frozen_step_sensitivity_rides():
     assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
     assert {k.variable for k in frozen if k.rerun} == {dv.name for dv in config.design_variables[7:]}
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
-    reruns_fe = 4 * 4 + 3 * 1        # rb1's four cases for four parameters, sb's one for three
+    reruns_fe = 3 * 4 + 1 * 3        # the cases the car uses, rb1's three (radial, axial,
+    assert used_cases(config)["rb1"] == {"radial", "axial", "conical"}    # conical) x 4, sb's x 3
     assert planned_task_count(config) == 13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
 
 
 def test_validation_step_zero_plans_no_rerun(tmp_path):
-    """validation_step = 0: no FE, fit or ride rerun of the seven design parameters (4 × 4 + 3
+    """validation_step = 0: no FE, fit or ride rerun of the seven design parameters (3 × 4 + 3
     FE cases, 7 fits, 7 rides fewer), their sensitivity rides unchanged."""
     shipped = load_config(DATA / "pipeline.toml")
     config = load_config(copy_config(tmp_path, "validation_step = 0.02", "validation_step = 0.0"))
     assert not any(k.rerun for k in sensitivity_rides(config))
     assert set(sensitivity_rides(config)) == {k for k in sensitivity_rides(shipped) if not k.rerun}
-    assert planned_task_count(shipped) - planned_task_count(config) == 19 + 7 + 7
+    assert planned_task_count(shipped) - planned_task_count(config) == 15 + 7 + 7
 
 
 def test_cli_help_states_defaults_and_an_example(capsys, monkeypatch):
