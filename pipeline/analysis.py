@@ -225,6 +225,37 @@ def validations(record: StudyRecord, config: PipelineConfig,
     return out
 
 
+@dataclass(frozen=True)
+class LawCheck:
+    """The FE part of a validation: one case of a design parameter's bushing, the first-order
+    law ``F + δ p ∂F/∂p`` against the law fitted to the FE rerun at ``p (1 + δ)``, on the knots
+    of the study's law; ``change``: largest ``|F_rerun − F|`` (N or N·m); ``error``: largest
+    ``|F + δ p ∂F/∂p − F_rerun|`` over it."""
+
+    variable: str
+    case: str
+    change: float
+    error: float
+
+
+def law_checks(record: StudyRecord, config: PipelineConfig) -> list[LawCheck]:
+    """Every case of every design parameter's FE rerun (the cases the vehicle uses)."""
+    out = []
+    for dv in config.design_variables:
+        rerun = record.reruns.get(dv.name)
+        if rerun is None or dv.bushing not in record.tables:
+            continue
+        base = read_table(record.tables[dv.bushing].directory / "table.json")
+        for case, law in read_table(rerun.directory / "table.json").laws.items():
+            f = base.laws[case].f
+            predicted = f + config.validation_step * dv.value * base.derivatives[case][dv.parameter].df
+            actual = law.force(base.laws[case].x)
+            change = float(np.abs(actual - f).max())
+            out.append(LawCheck(dv.name, case, change,
+                                float(np.abs(predicted - actual).max()) / change))
+    return out
+
+
 def _scalar_plus(record, v, variable, h, measure):
     """(ψ at 1 − h or None, ψ at 1 + h) of a scalar ``measure(columns, peaks)`` of the rides."""
     def at(factor):

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from pipeline.analysis import RESPONSE_LABELS, Sensitivity, Validation, ranking
+from pipeline.analysis import RESPONSE_LABELS, LawCheck, Sensitivity, Validation, ranking
 from pipeline.config import PipelineConfig
 from pipeline.document import Heading, Image, Paragraph, Table, save_figure
 
@@ -36,8 +36,8 @@ def effects(items: list[Sensitivity], responses: tuple[str, ...]) -> dict[str, d
     return out
 
 
-def design_blocks(items: list[Sensitivity], checks: list[Validation], config: PipelineConfig,
-                  figures: Path) -> tuple[list, dict]:
+def design_blocks(items: list[Sensitivity], checks: list[Validation], laws: list[LawCheck],
+                  config: PipelineConfig, figures: Path) -> tuple[list, dict]:
     """The report blocks and the facts (for summary.json) of the design variables; writes
     ``figures/ranking.png``."""
     if not items:
@@ -69,9 +69,9 @@ def design_blocks(items: list[Sensitivity], checks: list[Validation], config: Pi
     blocks += [Table(header, rows),
                Image("figures/ranking.png", "Effect of a 1 % change of each design variable")]
     blocks += _peak_blocks(items, order)
-    blocks += _validation_blocks(checks, config)
+    blocks += _validation_blocks(checks, laws, config)
     facts = {"effect_per_percent": {v: effect[v] for v in order}, "kinds": kinds,
-             "validation": [vars(c) for c in checks]}
+             "validation": [vars(c) for c in checks], "law_validation": [vars(c) for c in laws]}
     return blocks, facts
 
 
@@ -124,10 +124,12 @@ def _peak_blocks(items: list[Sensitivity], order: list[str]) -> list:
             Table(header, rows)]
 
 
-def _validation_blocks(checks: list[Validation], config: PipelineConfig) -> list:
+def _validation_blocks(checks: list[Validation], laws: list[LawCheck],
+                       config: PipelineConfig) -> list:
     if not checks:
         return []
     step = config.validation_step
+    law_rows = tuple((c.variable, c.case, f"{c.change:.4g}", f"{100 * c.error:.2g} %") for c in laws)
     rows = []
     for c in checks:
         unit, scale = DISPLAY.get(c.unit, (c.unit, 1.0))
@@ -146,4 +148,8 @@ def _validation_blocks(checks: list[Validation], config: PipelineConfig) -> list
                       "relative error of the change. The error holds the second-order terms in "
                       f"ln(1 + {step:g}) and the finite-difference error of S in the ride."),
             Table(("design parameter", "response", "S", "predicted change", "rerun change",
-                   "error"), tuple(rows))]
+                   "error"), tuple(rows)),
+            Paragraph(f"The FE part alone: each law of the rerun against the first-order law "
+                      f"F + {step:g} p ∂F/∂p on the knots of the study's law (largest deviation "
+                      "over the knots relative to the largest change of the law; N or N·m)."),
+            Table(("design parameter", "FE case", "largest change of F", "error"), law_rows)]

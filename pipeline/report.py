@@ -229,7 +229,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                    Table(("design variable", "∂a_wz/∂ln p (m/s²)"), tuple((k, f"{v:.3g}") for k, v in comfort))]
         facts["comfort_sensitivity"] = dict(comfort)
         design, design_facts = design_blocks(items, analysis.validations(record, config, items),
-                                             config, figures)
+                                             analysis.law_checks(record, config), config, figures)
         blocks += design
         facts.update(design_facts)
 

@@ -76,6 +76,12 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert all(row["variable"] == "rb1_C10" and row["error"] < 0.05 and row["actual"] != 0.0
                for row in checks.values()), checks
     assert "Validation: first-order prediction against a rerun at p × 1.02" in report
+    # its FE part alone: the forces are linear in C10 but for the bulk coupling (C10 D1 ~ 4e-4),
+    # so the first-order laws are those of the rerun to well below 0.1 % of the change; the
+    # rerun computed only the cases the car uses
+    laws = {row["case"]: row for row in facts["law_validation"]}
+    assert set(laws) == {"radial", "axial", "conical"}
+    assert all(row["change"] > 0.0 and row["error"] < 1e-3 for row in laws.values()), laws
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
                    "fig14_rb1", "fig15_sensitivity_chassis.z", "ranking"):
         assert (out / "figures" / f"{figure}.png").stat().st_size > 1000
