@@ -143,6 +143,17 @@ class ForceElement:
                 {key: np.array([x[1][key] for x in parts]) for key in (parts[0][1] if parts else {})})
 
 
+
+class ReportingElement(ForceElement):
+    """An element whose :meth:`report` gives its energy and outputs in one kernel pass (it must
+    override it): :meth:`energy` and :meth:`outputs` are read from the report."""
+
+    def energy(self, kin: Kinematics, t, args=None):
+        return self.report(kin, t, args)[0]
+
+    def outputs(self, kin: Kinematics, t, args=None):
+        return self.report(kin, t, args)[1]
+
 def pairs(element: ForceElement) -> np.ndarray:
     """Body pairs whose states both enter the loads of ``element`` (its ``coupled_pairs``, or
     every pair of its bodies when that is None), (p, 2)."""
@@ -307,7 +318,7 @@ class Gravity(ForceElement):
 
 
 @dataclass(frozen=True, eq=False)
-class SpringDamperSet(ForceElement):
+class SpringDamperSet(ReportingElement):
     """n translational spring–damper–actuators (module docstring); points in body coordinates.
     Parameters: ``<name>.spring.scale`` and ``<name>.damper.scale`` (factors s_s, s_d on the
     spring and damper laws, nominal 1) per element, in that order (all springs, then dampers)."""
@@ -363,12 +374,6 @@ class SpringDamperSet(ForceElement):
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
-
-    def energy(self, kin, t, args=None):
-        return self.report(kin, t, args)[0]
-
-    def outputs(self, kin, t, args=None):
-        return self.report(kin, t, args)[1]
 
     def report(self, kin, t, args=None):
         """Spring energy (J) and outputs ``length`` (m), ``force`` (N) from one kernel
@@ -526,7 +531,7 @@ class AppliedLoadSet(ForceElement):
 
 
 @dataclass(frozen=True, eq=False)
-class BushingForces(ForceElement):
+class BushingForces(ReportingElement):
     """The bushings of one :class:`mbsim.bushings.BushingSet` joining ``body_i`` and ``body_j``.
 
     Parameters, entry ``e = c n + m`` for component c (``COMPONENTS[kind]`` order) of bushing m:
@@ -627,12 +632,6 @@ class BushingForces(ForceElement):
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
-
-    def energy(self, kin, t, args=None):
-        return self.report(kin, t, args)[0]
-
-    def outputs(self, kin, t, args=None):
-        return self.report(kin, t, args)[1]
 
     def report(self, kin, t, args=None):
         """Energy and deformation outputs from one kernel evaluation (a state or a batch)."""

@@ -67,6 +67,10 @@ class SensitivityParameters:
     eq: Equations
     names: tuple[str, ...]
     followers: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    combined: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    """Further names: ``(label, members)``, a sensitivity parameter that moves all ``members``
+    (parameters or groups) together, each in its own measure (e.g. the law directions of every
+    bushing an FE design parameter feeds)."""
     """Parameters that move with the sensitivity parameters: ``(name, (∂p/∂θ_k for each k))``
     (e.g. the drive torque that keeps a steady state steady, :func:`equilibrium_sensitivity`)."""
     members: tuple[str, ...] = field(init=False)
@@ -74,7 +78,9 @@ class SensitivityParameters:
     """(k, len(members)): ∂p_member/∂(sensitivity parameter)."""
 
     def __post_init__(self):
-        slots = [self.eq.parameters.slots(name) for name in self.names]
+        combined = dict(self.combined)
+        slots = [np.unique(np.concatenate([self.eq.parameters.slots(m) for m in combined[name]]))
+                 if name in combined else self.eq.parameters.slots(name) for name in self.names]
         follow = [self.eq.parameters.slots(name) for name, _ in self.followers]
         used = np.unique(np.concatenate(slots + follow)) if slots else np.zeros(0, int)
         weights = np.zeros((len(self.names), used.size))

@@ -1,10 +1,16 @@
 """Small bushing files for the fecharac tests: the shipped layout on a coarse mesh."""
 
 
+MOONEY_RIVLIN = 'model = "mooney-rivlin"\nC10 = 0.5e6\nC01 = 0.125e6\nD1 = 2.0e-9'
+"""The coarse bushing's rubber (``[material]`` lines)."""
+
+
 def coarse_bushing(name: str = "coarse", *, axial_elements: int = 3, steps: int = 3,
-                   cases: tuple[str, ...] = ("radial", "axial", "torsional", "conical")) -> str:
-    """A cylindrical Mooney–Rivlin bushing file (SI units) of 2 × 10 × ``axial_elements``
-    hexahedra with the given load cases in ``steps`` increments each."""
+                   cases: tuple[str, ...] = ("radial", "axial", "torsional", "conical"),
+                   material: str = MOONEY_RIVLIN) -> str:
+    """A cylindrical bushing file (SI units) of 2 × 10 × ``axial_elements`` hexahedra with the
+    given load cases in ``steps`` increments each and the ``[material]`` lines ``material``
+    (default Mooney–Rivlin)."""
     maxima = {"radial": 0.003, "axial": 0.003, "torsional": 0.1745, "conical": 0.0873}
     lines = "".join(f"{case} = {{ max = {maxima[case]}, steps = {steps} }}\n" for case in cases)
     return f"""\
@@ -19,9 +25,6 @@ radial = 2
 circumferential = 10
 axial = {axial_elements}
 [material]
-model = "mooney-rivlin"
-C10 = 0.5e6
-C01 = 0.125e6
-D1 = 2.0e-9
+{material}
 [cases]
 {lines}"""

@@ -237,3 +237,21 @@ def test_ride_sensitivities_equal_central_differences_on_the_frozen_steps():
         central = (runs[0].columns[column] - runs[1].columns[column]) / (np.log1p(h) - np.log1p(-h))
         assert rms(central) > 0
         assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), column
+
+
+def test_a_combined_law_direction_equal_to_the_laws_is_their_scale_in_the_ride():
+    """RB1's radial law direction δF = F on both sides, as one combined sensitivity parameter,
+    gives the ride the sensitivities of the group RB1.radial.scale (to the difference quotients'
+    precision): directions, combined parameters and scales are one mechanism."""
+    from mbsim.laws import LawDirection
+    from mbsim.vehicle.ride import ride
+    car, road = _vehicle()
+    law = car.bushings["RB1"].laws["radial"]
+    names = tuple(f"RB1_{side}.radial.direction:law" for side in ("left", "right"))
+    res = ride(car, road, 25.0, "bushing", rtol=1e-4, atol=1e-6, t_end=0.7,
+               directions={n: LawDirection.of(law) for n in names},
+               sensitivity={"rb1.law": names, "RB1.radial.scale": ("RB1.radial.scale",)})
+    for column in ("chassis.z", "chassis.az", "RB1_left.radial"):
+        a, b = res.sensitivities[column, "rb1.law"], res.sensitivities[column, "RB1.radial.scale"]
+        assert np.max(np.abs(b)) > 0
+        assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b)), column

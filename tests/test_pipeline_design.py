@@ -14,6 +14,7 @@ from pipeline import stages
 from pipeline.design import law_direction, with_parameter
 from pipeline.sensitivity import agreement, forward_difference
 from pipeline.study import laws_digest
+from bushing_files import coarse_bushing
 from pipeline_files import DATA
 
 H = 0.01
@@ -23,24 +24,8 @@ C10 = 0.5e6
 def neo_hookean_bushing(folder, D1: float):
     """A coarse cylindrical neo-Hookean bushing file (SI units), radial case in 3 increments."""
     path = folder / f"neo_{D1:g}.toml"
-    path.write_text(f"""\
-name = "neo"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.050
-[mesh]
-radial = 2
-circumferential = 10
-axial = 3
-[material]
-model = "neo-hookean"
-C10 = {C10}
-D1 = {D1}
-[cases]
-radial = {{ max = 0.003, steps = 3 }}
-""")
+    path.write_text(coarse_bushing("neo", cases=("radial",),
+                                   material=f'model = "neo-hookean"\nC10 = {C10}\nD1 = {D1}'))
     return path
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from mbsim.forces import ForceElement, body_rows, load_array, slot_loads
+from mbsim.forces import ForceElement, ReportingElement, body_rows, load_array, slot_loads
 from mbsim.kernels.vec3 import JIT, add, column, cross, dot, mat, matvec, row, scale, sub
 from mbsim.parameters import Parameter
 from mbsim.state import Kinematics
@@ -22,7 +22,7 @@ from mbsim.vehicle.road import Road
 
 
 @dataclass(frozen=True, eq=False)
-class TireElement(ForceElement):
+class TireElement(ReportingElement):
     """Tyres on wheel bodies ``wheels`` (n,); the wheel CoM is the wheel centre and ``axis_body``
     (n, 3) the spin axis in wheel-body axes. Loads: :func:`mbsim.vehicle.tire.evaluate`.
     Outputs ``tire.<corner>.fz`` (N), ``.fx``, ``.fy`` (N), ``.kappa``, ``.alpha`` (rad),
@@ -77,12 +77,6 @@ class TireElement(ForceElement):
         out = self.contact(kin, args)
         return out.force, out.moment
 
-    def energy(self, kin, t, args=None):
-        return self.report(kin, t, args)[0]
-
-    def outputs(self, kin, t, args=None):
-        return self.report(kin, t, args)[1]
-
     def report(self, kin, t, args=None):
         """Elastic energy of the tyres (J) and the outputs, from one contact evaluation."""
         out = self.contact(kin, args)
@@ -95,7 +89,7 @@ class TireElement(ForceElement):
 
 
 @dataclass(frozen=True, eq=False)
-class AntiRollBarElement(ForceElement):
+class AntiRollBarElement(ReportingElement):
     """Torsion anti-roll bar acting between drop-link points on two bodies and the chassis.
 
     With ``e = A_c e_z`` (chassis vertical), ``z_s = e·(P_s − r_c)`` the height of drop-link point
@@ -154,12 +148,6 @@ class AntiRollBarElement(ForceElement):
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
-
-    def energy(self, kin, t, args=None):
-        return self.report(kin, t, args)[0]
-
-    def outputs(self, kin, t, args=None):
-        return self.report(kin, t, args)[1]
 
     def report(self, kin, t, args=None):
         """Bar energy (J) and outputs."""

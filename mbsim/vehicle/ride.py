@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from types import SimpleNamespace
 
@@ -45,6 +45,7 @@ from mbsim import rotations
 from mbsim.bushings import OUTPUT_NAMES
 from mbsim.dynamics import Equations, SingularConstraints, equations
 from mbsim.integrate import SimulationResult, Statistics, simulate
+from mbsim.laws import LawDirection
 from mbsim.sensitivity import Sensitivities, SensitivityParameters, equilibrium_sensitivity
 from mbsim.state import State, kinematics
 from mbsim.statics import EquilibriumError, static_equilibrium
@@ -198,7 +199,8 @@ def _balance(eq: Equations, vm: VehicleModel, speed, state, spin, torque, h=1e-3
 
 
 def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: float, *,
-                         parameters=None, guess: State | None = None) -> tuple[VehicleModel, Static]:
+                         parameters=None, guess: State | None = None,
+                         directions=None) -> tuple[VehicleModel, Static]:
     """The ride model at ``speed`` (m/s) and its equilibrium at speed (module docstring), at the
     parameter values ``parameters`` (name or group → value, :mod:`mbsim.parameters`; default
     nominal): the models are built once, the parameters only change the equations' p.
@@ -211,7 +213,7 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     ideal = build_vehicle(car, road, Joints.IDEAL, 0.0)
     steady = steady_loads(ideal, rest, driven)
     loaded = build_vehicle(car, road, joints, 0.0, steady=steady)
-    loaded_eq = equations(loaded.model).with_parameters(parameters)
+    loaded_eq = _equations(loaded, directions, parameters)
     start = rest if guess is None else State(0.0, guess.q.copy(), np.zeros_like(guess.u))
     eq = static_equilibrium(loaded_eq, start, fixed=loaded.neutral)
     state = eq.state
@@ -222,7 +224,7 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     spin = (speed + kappa * np.hypot(speed, tires.low_speed)) / out.rolling_radius
     torque = steady.drive_reaction
     model = build_vehicle(car, road, joints, speed)
-    at_speed = equations(model.model).with_parameters(parameters)
+    at_speed = _equations(model, directions, parameters)
     for _ in range(STEADY_ROUNDS):
         system = at_speed.with_parameters({TORQUE: torque})
         state, eq = _steady_round(system, model, speed, state, spin)
@@ -242,6 +244,15 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
                          equations=system)
 
 
+def _equations(vm: VehicleModel, directions, parameters) -> Equations:
+    """The equations of ``vm`` with the law ``directions`` registered (name → LawDirection)
+    and the ``parameters`` set."""
+    eq = equations(vm.model)
+    if directions:
+        eq = eq.with_directions(directions)
+    return eq.with_parameters(parameters)
+
+
 def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
     """Longest ride (s): until the rear axle is ``settling_distance`` past the road's last feature."""
     lo, hi = SPEED_RANGE
@@ -259,7 +270,8 @@ def ride_duration(car: Vehicle, road: Road, speed: float) -> float:
 def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales=None,
          parameters=None, rtol: float = RTOL, atol: float = ATOL, t_end: float | None = None,
          output_step: float = 0.002, method: str = "radau5", schedule: np.ndarray | None = None,
-         progress: bool = False, sensitivity: Sequence[str] | None = None) -> RideResult:
+         progress: bool = False, sensitivity: Sequence[str] | Mapping[str, Sequence[str]] | None = None,
+         directions: Mapping[str, LawDirection] | None = None) -> RideResult:
     """Ride ``car`` over ``road`` at ``speed`` (m/s) with ``joints`` = ideal | bushing.
 
     ``scales``: bushing stiffness factors ``{(group, component): factor}``
@@ -289,7 +301,8 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     wall0 = time.perf_counter()
     try:
         values = {**(parameters or {}), **scale_parameters(scales)}
-        model, static = equilibrium_at_speed(car, road, joints, speed, parameters=values)
+        model, static = equilibrium_at_speed(car, road, joints, speed, parameters=values,
+                                             directions=directions)
     except (EquilibriumError, SingularConstraints, np.linalg.LinAlgError) as exc:
         raise RideFailure(f"{joints.value} at {speed * 3.6:g} km/h ({speed:g} m/s): no equilibrium "
                           f"at speed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
@@ -297,7 +310,7 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     wall_static = time.perf_counter() - wall0
     run = dict(rtol=rtol, atol=atol, method=method, schedule=schedule, progress=progress)
     if sensitivity:
-        params, initial = _steady_sensitivity(model, static, tuple(sensitivity))
+        params, initial = _steady_sensitivity(model, static, sensitivity)
         run.update(sensitivity=params, initial_sensitivity=initial,
                    sensitivity_columns=lambda eq, t, q, u: _state_columns(model, eq, t, q, u))
     if t_end is not None or road.settling is None or schedule is not None:
@@ -320,7 +333,7 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     return RideResult(cols, summary, res.success, res.message, res.step_times, res.sensitivities)
 
 
-def _steady_sensitivity(vm: VehicleModel, static: Static, names: tuple[str, ...]):
+def _steady_sensitivity(vm: VehicleModel, static: Static, names):
     """The sensitivity parameters ``names`` of the ride, with the drive torque that follows each
     of them, and the change of the equilibrium at speed: positions, and the wheels' spins and
     the drive torque that keep it steady (:func:`mbsim.sensitivity.equilibrium_sensitivity`)."""
@@ -328,9 +341,13 @@ def _steady_sensitivity(vm: VehicleModel, static: Static, names: tuple[str, ...]
     spins = np.zeros((len(vm.wheels), vm.model.n_bodies, 6))
     rot = rotations.rotation_matrix(state.q[vm.wheels, 3:])
     spins[np.arange(len(vm.wheels)), vm.wheels, 3:] = rot @ SPIN_AXIS       # global spin axes
-    plain = SensitivityParameters(eq, names)
+    combined = tuple((label, tuple(members)) for label, members in names.items()) \
+        if isinstance(names, Mapping) else ()
+    names = tuple(names)
+    plain = SensitivityParameters(eq, names, combined=combined)
     xi, eta, torque = equilibrium_sensitivity(plain, state, vm.neutral, spins, (TORQUE,))
-    coupled = SensitivityParameters(eq, names, followers=((TORQUE, tuple(torque[:, 0])),))
+    coupled = SensitivityParameters(eq, names, followers=((TORQUE, tuple(torque[:, 0])),),
+                                    combined=combined)
     return coupled, (xi, eta)
 
 
