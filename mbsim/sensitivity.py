@@ -44,9 +44,10 @@ JVP_STEP = 1e-7
 this)."""
 SOLVE_TOLERANCE = 1e-9
 TOLERANCE_FACTOR = 1e-2
-"""Stage sensitivities are converged when the last increment is below the larger of
-``SOLVE_TOLERANCE`` and ``TOLERANCE_FACTOR × rtol`` of them (like the states' Newton iteration,
-to the integration tolerance), """
+"""Stage sensitivities are converged when the error left, estimated from the last increment
+and the contraction rate (``η |δ|``, ``η = ρ/(1 − ρ)``, as the states' Newton iteration and
+RADAU5 do), is below the larger of ``SOLVE_TOLERANCE`` and ``TOLERANCE_FACTOR × rtol`` of
+them, """
 NOISE_FLOOR = 1e-5
 """or below this fraction and no longer halving: the residual has reached the round-off of the
 difference quotients (about 1e-6 of the sensitivity in the vehicle, whose spinning wheels
@@ -125,6 +126,7 @@ class SensitiveRadauStepper(RadauStepper):
         self._sens_factors = None
         self._slow = False
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
+        self._eta_sens = 1.0                 # contraction estimate η = ρ/(1 − ρ), carried over
 
     # -- the variational equations at the stages ------------------------------------------------
     def _variational(self, qs, vs, acc, s, times):
@@ -185,6 +187,7 @@ class SensitiveRadauStepper(RadauStepper):
         s0 = np.concatenate([self.xi, self.eta], axis=-1)[:, None]
         ds = self._predicted(times)
         previous = np.inf
+        eta = self._eta_sens
         for it in range(SOLVE_ITERATIONS):
             g = self._variational(qs, vs, acc, s0 + ds, times) + fp
             r = ds - h * np.einsum("ij,kjnc->kinc", A, g)
@@ -192,8 +195,13 @@ class SensitiveRadauStepper(RadauStepper):
             ds += delta
             self.sensitivity_iterations += 1
             change = np.max(np.abs(delta)) / max(np.max(np.abs(s0 + ds)), 1e-300)
-            if change <= self._tolerance or (change <= NOISE_FLOOR and change > 0.5 * previous):
+            if it:
+                rate = change / previous
+                eta = rate / (1.0 - rate) if rate < 1.0 else np.inf
+            if (eta * change <= self._tolerance or change <= 1e-3 * self._tolerance
+                    or (change <= NOISE_FLOOR and change > 0.5 * previous)):
                 self._slow = it + 1 > REFRESH_AFTER
+                self._eta_sens = max(eta, 1e-3) if np.isfinite(eta) else 1.0
                 return ds
             previous = change
         raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
