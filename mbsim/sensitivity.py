@@ -37,7 +37,7 @@ from mbsim.dynamics import Equations
 from mbsim.results import column_table
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.kernels.newton import radau_stage_solve
-from mbsim.step_frames import compose, to_body, to_global
+from mbsim.step_frames import compose, stage_bodies, to_body, to_global
 
 JVP_STEP = 1e-7
 """Relative step of the difference quotients of the accelerations (states of unit size move by
@@ -138,9 +138,8 @@ class SensitiveRadauStepper(RadauStepper):
         size = np.max(np.abs(s).reshape(k, 3, -1), axis=2)
         scale = 1.0 + np.max(np.abs(np.concatenate([qs[..., :3], vs], axis=-1)).reshape(3, -1), axis=1)
         sigma = (JVP_STEP * scale[None, :] / np.where(size > 0, size, 1.0))[..., None, None]
-        q = compose(qs[None], sigma * s[..., :6])
-        v = vs[None] + sigma * s[..., 6:]
-        udot = self.eq.accelerations(q.reshape(-1, n, 7), to_body(q, v).reshape(-1, n, 6),
+        q, u = stage_bodies(qs, vs, sigma * s)            # compose and to_body in one pass
+        udot = self.eq.accelerations(q.reshape(-1, n, 7), u.reshape(-1, n, 6),
                                      np.broadcast_to(times, (k, 3)).ravel())[0]
         self.nfev += 3 * k
         out = np.empty(s.shape)
