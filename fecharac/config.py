@@ -26,15 +26,18 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import msgspec
+import numpy as np
 from msgspec import Meta
 
 from bushride.schema import InputError, decode, field_error, read_toml
-from fecharac.geometry import CylindricalGeometry, Geometry, GeometryKind, SphericalGeometry
+from fecharac.geometry import (CylindricalGeometry, Geometry, GeometryKind, MeshGeometry,
+                               SphericalGeometry)
 from fecharac.loadcases import CASES_OF_KIND, LoadCase
 from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
                                 ReducedPolynomial, Volumetric)
 from fecharac.mesh import BushingMesh, MeshError, MeshSpec, build_mesh
 from fecharac.newton import NewtonOptions
+from fecharac.usermesh import read_mesh
 
 MAX_LENGTH = 1.0
 """Largest length in a bushing file (m)."""
@@ -63,20 +66,55 @@ class ConfigError(InputError):
 Length = Annotated[float, Meta(gt=0, le=MAX_LENGTH, description="m")]
 
 
-class GeometryTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
-    """The rubber between the fixed inner part and the moving outer sleeve."""
+Vector = Annotated[tuple[float, float, float], Meta(description="x, y, z")]
+GENERATED_KEYS = ("inner_radius", "outer_radius", "length")
+MESH_KEYS = ("file", "units", "inner_set", "outer_set", "centre", "axis", "x_axis")
 
-    kind: Annotated[Literal["cylindrical", "spherical"], Meta(description=(
-        "cylindrical: annulus around the z axis; spherical: shell between a ball and a socket"))]
+
+class GeometryTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The rubber between the fixed inner part and the moving outer sleeve: a shape meshed here
+    (cylindrical, spherical) or the user's own mesh (docs/bushing-file.md#user-meshes)."""
+
+    kind: Annotated[Literal["cylindrical", "spherical", "mesh"], Meta(description=(
+        "cylindrical: annulus around the z axis; spherical: shell between a ball and a socket; "
+        "mesh: a hexahedral mesh read from a file"))]
     inner_radius: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
-        "m, radius of the bonded inner tube or ball"))]
+        "m, radius of the bonded inner tube or ball; cylindrical and spherical, required there"))] \
+        | None = None
     outer_radius: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
-        "m, radius of the bonded outer sleeve or socket; > inner_radius"))]
+        "m, radius of the bonded outer sleeve or socket; > inner_radius; cylindrical and "
+        "spherical, required there"))] | None = None
     length: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
         "m, axial length of the rubber (-L/2 <= z <= L/2); cylindrical only, required there"))] \
         | None = None
+    file: Annotated[str, Meta(min_length=1, description=(
+        "mesh: the mesh file (anything meshio reads: ABAQUS .inp, Gmsh .msh, VTU), relative to "
+        "the bushing file; first-order hexahedra"))] | None = None
+    units: Annotated[Literal["m", "mm"], Meta(description=(
+        "mesh: the length unit of the file's coordinates (and of centre)"))] | None = None
+    inner_set: Annotated[str, Meta(min_length=1, description=(
+        "mesh: the node set (or point or cell set, or Gmsh physical group) bonded to the fixed "
+        "inner part"))] | None = None
+    outer_set: Annotated[str, Meta(min_length=1, description=(
+        "mesh: the set bonded to the moving outer sleeve"))] | None = None
+    centre: Annotated[Vector, Meta(description=(
+        "mesh: origin of the bushing frame, in the file's units"))] | None = None
+    axis: Annotated[Vector, Meta(description=(
+        "mesh: the bushing frame's z axis (any length)"))] | None = None
+    x_axis: Annotated[Vector, Meta(description=(
+        "mesh: direction of the bushing frame's x axis (its part normal to axis); default: the "
+        "file's x axis, or its y axis if axis is along x"))] | None = None
 
     def __post_init__(self):
+        if self.kind == "mesh":
+            self._check_mesh_keys()
+            return
+        for key in MESH_KEYS:
+            if getattr(self, key) is not None:
+                raise ValueError(field_error(key, "applies only to kind = \"mesh\""))
+        for key in ("inner_radius", "outer_radius"):
+            if getattr(self, key) is None:
+                raise ValueError(field_error(key, f"is missing (a {self.kind} bushing needs it)"))
         if not self.inner_radius < self.outer_radius:
             raise ValueError(field_error("inner_radius", f"must be less than outer_radius "
                                          f"= {self.outer_radius!r}"))
@@ -84,6 +122,27 @@ class GeometryTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_
             raise ValueError(field_error("length", "is missing (a cylindrical bushing needs it)"))
         if self.kind == "spherical" and self.length is not None:
             raise ValueError(field_error("length", "applies only to a cylindrical bushing"))
+
+    def _check_mesh_keys(self):
+        for key in GENERATED_KEYS:
+            if getattr(self, key) is not None:
+                raise ValueError(field_error(key, "does not apply to kind = \"mesh\" (the mesh "
+                                             "file gives the shape)"))
+        for key in ("file", "units", "inner_set", "outer_set", "centre", "axis"):
+            if getattr(self, key) is None:
+                raise ValueError(field_error(key, "is missing (kind = \"mesh\" needs file, "
+                                             "units, inner_set, outer_set, centre, axis)"))
+        if self.inner_set == self.outer_set:
+            raise ValueError(field_error("outer_set", f"names the same set as inner_set "
+                                         f"({self.inner_set!r})"))
+        axis = np.asarray(self.axis, dtype=float)
+        if not np.linalg.norm(axis) > 0:
+            raise ValueError(field_error("axis", "must not be zero"))
+        if self.x_axis is not None:
+            x = np.asarray(self.x_axis, dtype=float)
+            normal = x - axis * (x @ axis) / (axis @ axis)
+            if not np.linalg.norm(normal) > 1e-9 * max(np.linalg.norm(x), 1e-300):
+                raise ValueError(field_error("x_axis", "must not be zero or along axis"))
 
 
 class MeshTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
@@ -278,6 +337,8 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
                 raise ValueError(field_error(f"cases.{case.value}", (
                     f"is not a load case of a {kind.value} bushing; valid: {', '.join(valid)}")))
         self._check_mesh(kind)
+        if kind is GeometryKind.MESH:
+            return                   # the ranges are checked against the mesh once it is read
         thickness = self.geometry.outer_radius - self.geometry.inner_radius
         for case in (LoadCase.RADIAL, LoadCase.SPHERICAL):
             entry = getattr(self.cases, case.value)
@@ -290,6 +351,12 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
                 f"must be less than the rubber's length {self.geometry.length!r} m")))
 
     def _check_mesh(self, kind: GeometryKind) -> None:
+        if kind is GeometryKind.MESH:
+            given = [k for k in ("radial", "circumferential", "axial") if getattr(self.mesh, k) is not None]
+            if given:
+                raise ValueError(field_error(f"mesh.{given[0]}", "does not apply to "
+                                             "geometry kind = \"mesh\" (the file is the mesh)"))
+            return
         if kind is GeometryKind.SPHERICAL:
             if self.mesh.axial is not None:
                 raise ValueError(field_error("mesh.axial", "applies only to a cylindrical "
@@ -308,8 +375,11 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
             raise ValueError(field_error("mesh", f"{formula} = {count} hexahedra; at most "
                                          f"{MAX_ELEMENTS}"))
 
-    def mesh_spec(self) -> MeshSpec:
-        """The element counts, the kind's defaults where the file gives none."""
+    def mesh_spec(self) -> MeshSpec | None:
+        """The element counts, the kind's defaults where the file gives none (None for a
+        user mesh)."""
+        if self.geometry.kind == GeometryKind.MESH.value:
+            return None
         default = DEFAULT_MESH[GeometryKind(self.geometry.kind)]
         return MeshSpec(self.mesh.radial or default.radial,
                         self.mesh.circumferential or default.circumferential,
@@ -343,9 +413,10 @@ class BushingSpec:
     ----------
     name : bushing name.
     source : the file it came from.
-    sha256 : hex digest of the file's bytes.
+    sha256 : hex digest of the file's bytes (and of the mesh file's, for a user mesh).
     document : the parsed TOML (for run records).
-    geometry, mesh, material, cases, solver : the validated parts.
+    geometry, mesh, material, cases, solver : the validated parts (``mesh`` None for a user
+        mesh).
     """
 
     name: str
@@ -353,7 +424,7 @@ class BushingSpec:
     sha256: str
     document: dict
     geometry: Geometry
-    mesh: MeshSpec
+    mesh: MeshSpec | None
     material: NearlyIncompressible
     cases: tuple[CaseSpec, ...]
     solver: NewtonOptions
@@ -376,13 +447,23 @@ def load_bushing(path: str | os.PathLike) -> BushingSpec:
     g = checked.geometry
     if g.kind == GeometryKind.CYLINDRICAL.value:
         geometry = CylindricalGeometry(g.inner_radius, g.outer_radius, g.length)
+    elif g.kind == GeometryKind.MESH.value:
+        file = path.parent / g.file
+        if not file.is_file():
+            raise ConfigError(f"{path}: key 'geometry.file' = {g.file!r}: no such file "
+                              f"({file})")
+        geometry = MeshGeometry.placed(file, g.units, g.inner_set, g.outer_set, g.centre, g.axis,
+                                       g.x_axis)
     else:
         geometry = SphericalGeometry(g.inner_radius, g.outer_radius)
     cases = tuple(CaseSpec(case, entry.max, entry.steps)
                   for case, entry in checked.cases.given().items())
     s = checked.solver
     solver = NewtonOptions(s.rtol, s.atol, s.max_iterations, s.max_cutbacks)
-    return BushingSpec(checked.name, path, hashlib.sha256(raw).hexdigest(), doc, geometry,
+    digest = hashlib.sha256(raw)
+    if isinstance(geometry, MeshGeometry):           # the mesh file is part of the input
+        digest.update(Path(geometry.file).read_bytes())
+    return BushingSpec(checked.name, path, digest.hexdigest(), doc, geometry,
                        checked.mesh_spec(), checked.material.law(), cases, solver)
 
 
@@ -404,7 +485,16 @@ def material_from_config(table: dict, source: str | os.PathLike) -> NearlyIncomp
 
 
 def mesh_bushing(spec: BushingSpec) -> BushingMesh:
-    """Build the spec's mesh; a mesh too coarse to be valid is a :class:`ConfigError`."""
+    """Build the spec's mesh (or read the user's); a mesh that cannot be used, or load ranges it
+    cannot carry, are a :class:`ConfigError` naming the file and key."""
+    if isinstance(spec.geometry, MeshGeometry):
+        try:
+            mesh = read_mesh(spec.geometry)
+        except MeshError as exc:
+            raise ConfigError(f"{spec.source}: key 'geometry.file' = {spec.document['geometry']['file']!r}: "
+                              f"{exc}") from None
+        _check_ranges(spec, mesh)
+        return mesh
     try:
         return build_mesh(spec.geometry, spec.mesh)
     except MeshError as exc:
@@ -412,3 +502,21 @@ def mesh_bushing(spec: BushingSpec) -> BushingMesh:
         if spec.mesh.axial is not None:
             shown["axial"] = spec.mesh.axial
         raise ConfigError(f"{spec.source}: key 'mesh' = {shown!r}: {exc}") from None
+
+
+def _check_ranges(spec: BushingSpec, mesh: BushingMesh) -> None:
+    """A user mesh's load ranges: a radial deflection below the smallest gap between the bonded
+    sets (the sleeve would reach the inner part), an axial one below the rubber's length along
+    the axis."""
+    from scipy.spatial import cKDTree
+    p = mesh.mesh.p.T
+    gap = float(cKDTree(p[mesh.inner]).query(p[mesh.outer])[0].min())
+    length = float(np.ptp(p[:, 2]))
+    for case in spec.cases:
+        if case.case is LoadCase.RADIAL and not case.maximum < gap:
+            raise ConfigError(f"{spec.source}: key 'cases.radial.max' = {case.maximum!r}: must be "
+                              f"less than the smallest gap between inner_set and outer_set, "
+                              f"{gap:.6g} m")
+        if case.case is LoadCase.AXIAL and not case.maximum < length:
+            raise ConfigError(f"{spec.source}: key 'cases.axial.max' = {case.maximum!r}: must be "
+                              f"less than the rubber's length along the axis, {length:.6g} m")

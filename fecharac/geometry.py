@@ -7,10 +7,12 @@ cylindrical bushing the axis along ``e_z``. The inner surface is bonded to the f
 part; the outer surface is bonded to the moving outer sleeve, whose rigid motion is taken
 about the centre ``c = 0``.
 
-Two kinds exist (resolved once through :data:`GEOMETRY_KINDS`):
+Three kinds exist (resolved once through :data:`GEOMETRY_KINDS`):
 
 - :class:`CylindricalGeometry`: annulus ``a ≤ r ≤ b``, ``−L/2 ≤ z ≤ L/2``.
 - :class:`SphericalGeometry`: shell ``a ≤ |X| ≤ b`` between an inner ball and an outer socket.
+- :class:`MeshGeometry`: the user's own hexahedral mesh, read from a file
+  (:func:`fecharac.mesh.read_mesh`) and placed in the bushing frame by its centre and axes.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ class GeometryKind(enum.Enum):
 
     CYLINDRICAL = "cylindrical"
     SPHERICAL = "spherical"
+    MESH = "mesh"
 
 
 @dataclass(frozen=True)
@@ -84,10 +87,60 @@ class SphericalGeometry:
         return 4.0 * np.pi * (self.outer_radius**3 - self.inner_radius**3) / 3.0
 
 
-Geometry = CylindricalGeometry | SphericalGeometry
+UNITS = {"m": 1.0, "mm": 1e-3}
+"""Length units a mesh file may declare → metres per unit."""
+
+
+@dataclass(frozen=True)
+class MeshGeometry:
+    """A user mesh of the rubber (a cylindrical bushing's load cases apply).
+
+    Parameters
+    ----------
+    file : the mesh file (absolute path).
+    units : its length unit (``"m"`` or ``"mm"``, :data:`UNITS`).
+    inner_set, outer_set : names of the sets bonded to the inner part and to the sleeve.
+    centre : origin of the bushing frame in the file's coordinates (file units).
+    axis : the bushing frame's z axis in the file's axes (unit vector).
+    x_axis : its x axis (unit vector normal to ``axis``).
+    """
+
+    file: str
+    units: str
+    inner_set: str
+    outer_set: str
+    centre: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    x_axis: tuple[float, float, float]
+
+    kind = GeometryKind.MESH
+
+    @classmethod
+    def placed(cls, file, units, inner_set, outer_set, centre, axis, x_axis=None) -> "MeshGeometry":
+        """With ``axis`` normalised and ``x_axis`` made normal to it (default: the file's x axis,
+        or its y axis when ``axis`` is along x)."""
+        z = np.asarray(axis, dtype=float)
+        z = z / np.linalg.norm(z)
+        if x_axis is None:
+            x_axis = (1.0, 0.0, 0.0) if abs(z[0]) < 0.9 else (0.0, 1.0, 0.0)
+        x = np.asarray(x_axis, dtype=float)
+        x = x - z * (x @ z)
+        x = x / np.linalg.norm(x)
+        return cls(str(file), units, inner_set, outer_set, tuple(map(float, centre)),
+                   tuple(map(float, z)), tuple(map(float, x)))
+
+    def to_frame(self, points: np.ndarray) -> np.ndarray:
+        """Points (n, 3) in the file's coordinates and units → bushing frame, m."""
+        z, x = np.asarray(self.axis), np.asarray(self.x_axis)
+        rotation = np.stack([x, np.cross(z, x), z])            # rows: the frame's axes
+        return UNITS[self.units] * (np.asarray(points, dtype=float) - self.centre) @ rotation.T
+
+
+Geometry = CylindricalGeometry | SphericalGeometry | MeshGeometry
 
 GEOMETRY_KINDS: dict[str, type] = {
     GeometryKind.CYLINDRICAL.value: CylindricalGeometry,
     GeometryKind.SPHERICAL.value: SphericalGeometry,
+    GeometryKind.MESH.value: MeshGeometry,
 }
 """Registry: the ``geometry.kind`` name in a bushing file → geometry class."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fecharac.geometry import CylindricalGeometry, Geometry
+from fecharac.geometry import CylindricalGeometry, Geometry, MeshGeometry
 from fecharac.mesh import MeshSpec, build_mesh
 
 STEP = 1e-3
@@ -48,6 +48,8 @@ def geometry_names(geometry: Geometry) -> tuple[str, ...]:
     """The dimensions of ``geometry`` that are design parameters."""
     if isinstance(geometry, CylindricalGeometry):
         return ("inner_radius", "outer_radius", "length")
+    if isinstance(geometry, MeshGeometry):
+        return ()                         # a user mesh has no dimensions as parameters
     return ("inner_radius", "outer_radius")
 
 

@@ -99,6 +99,7 @@ CASES_OF_KIND: dict[GeometryKind, tuple[LoadCase, ...]] = {
     GeometryKind.CYLINDRICAL: (LoadCase.RADIAL, LoadCase.AXIAL, LoadCase.TORSIONAL,
                                LoadCase.CONICAL),
     GeometryKind.SPHERICAL: (LoadCase.SPHERICAL,),
+    GeometryKind.MESH: (LoadCase.RADIAL, LoadCase.AXIAL, LoadCase.TORSIONAL, LoadCase.CONICAL),
 }
 """Registry: the load cases that apply to each kind of bushing."""
 

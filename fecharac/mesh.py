@@ -77,13 +77,13 @@ class BushingMesh:
     mesh : the skfem mesh (coordinates in m, bushing frame).
     inner : indices of the nodes on the inner bonded surface.
     outer : indices of the nodes on the outer bonded surface.
-    spec : the element counts it was built from.
+    spec : the element counts it was built from (None: a user mesh, :mod:`fecharac.usermesh`).
     """
 
     mesh: MeshHex
     inner: np.ndarray
     outer: np.ndarray
-    spec: MeshSpec
+    spec: MeshSpec | None
 
     @property
     def n_elements(self) -> int:
@@ -120,7 +120,7 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
     # (ξ, η, ζ) ↦ (r, θ, z) is right-handed: positive Jacobian without reordering.
     t = np.stack([node(er + di, et + dj, ez + dk) for di, dj, dk in _LOCAL])
     nodes = np.arange(p.shape[1]).reshape(nr + 1, nt, nz + 1)
-    return _finish(p, t, nodes[0].ravel(), nodes[-1].ravel(), spec)
+    return finish_mesh(p, t, nodes[0].ravel(), nodes[-1].ravel(), spec)
 
 
 def _cubed_sphere_shell(geometry: SphericalGeometry, spec: MeshSpec) -> BushingMesh:
@@ -154,11 +154,11 @@ def _cubed_sphere_shell(geometry: SphericalGeometry, spec: MeshSpec) -> BushingM
     quad_of = {(du, dv): q for (du, dv), q in zip(((0, 0), (1, 0), (0, 1), (1, 1)), quads)}
     t = np.stack([(quad_of[(di, dj)][None, :] + (layer[:, None] + dk) * n_surface).ravel()
                   for di, dj, dk in _LOCAL])
-    t = _orient(p, t)
-    return _finish(p, t, np.arange(n_surface), nr * n_surface + np.arange(n_surface), spec)
+    t = orient(p, t)
+    return finish_mesh(p, t, np.arange(n_surface), nr * n_surface + np.arange(n_surface), spec)
 
 
-def _orient(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+def orient(p: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Mirror the local ξ direction of elements whose Jacobian at the centre is negative."""
     mesh = MeshHex(np.ascontiguousarray(p), np.ascontiguousarray(t), validate=False)
     det = jacobians(mesh, np.full((3, 1), 0.5))[:, 0]
@@ -166,7 +166,9 @@ def _orient(p: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.where(det[None, :] < 0.0, t[mirror], t)
 
 
-def _finish(p, t, inner, outer, spec) -> BushingMesh:
+def finish_mesh(p, t, inner, outer, spec) -> BushingMesh:
+    """The :class:`BushingMesh` of nodes ``p`` (3, n) and hexahedra ``t`` (8, n_el), with its
+    Jacobians checked (:func:`check_jacobians`)."""
     mesh = MeshHex(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(t, dtype=np.int64),
                    validate=False)
     check_jacobians(mesh)

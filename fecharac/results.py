@@ -93,8 +93,10 @@ def run_record(spec: BushingSpec, bushing: BondedBushing, records: dict[str, dic
         "bushing": spec.name,
         "input_hash": spec.sha256,
         "input": {"path": str(spec.source), "sha256": spec.sha256, "document": spec.document},
-        "mesh": {"kind": spec.geometry.kind.value, "radial": mesh.spec.radial,
-                 "circumferential": mesh.spec.circumferential, "axial": mesh.spec.axial,
+        "mesh": {"kind": spec.geometry.kind.value,
+                 **({"radial": mesh.spec.radial, "circumferential": mesh.spec.circumferential,
+                     "axial": mesh.spec.axial} if mesh.spec is not None else
+                    {"file": spec.geometry.file}),
                  "elements": mesh.n_elements, "nodes": mesh.n_nodes,
                  "dofs": bushing.model.n_dofs, "free_dofs": int(bushing.assembler.free.size)},
         "material": {"law": repr(material.isochoric),
