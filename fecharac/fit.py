@@ -89,8 +89,7 @@ def fit_curve(curve: Curve) -> tuple[StiffnessLaw, float]:
     _check(curve)
     x, f = curve.abscissa.copy(), curve.values.copy()
     x[0] = f[0] = 0.0
-    mirrored = PchipInterpolator(np.concatenate([-x[:0:-1], x]), np.concatenate([-f[:0:-1], f]))
-    k = mirrored(x, 1)
+    k = pchip_slopes(x, f)
     if np.any(k <= 0):
         i = int(np.flatnonzero(k <= 0)[0])
         raise FitError(f"{_where(curve)}: the curve softens so abruptly at point {i} "
@@ -99,6 +98,65 @@ def fit_curve(curve: Curve) -> tuple[StiffnessLaw, float]:
     error = float(np.abs(law.force(curve.abscissa) - curve.values).max()
                   / np.abs(curve.values).max())
     return law, error
+
+
+def pchip_slopes(x: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The fit's slopes ``k_i = dF/dx`` at the knots: PCHIP on the odd-mirrored points.
+
+    Parameters
+    ----------
+    x : knots, ``x_0 = 0 < x_1 < … < x_n`` (m or rad).
+    f : values at the knots, ``f_0 = 0`` (N or N·m).
+
+    Returns
+    -------
+    The slopes (N/m or N·m/rad), shape of ``x``.
+    """
+    mirrored = PchipInterpolator(np.concatenate([-x[:0:-1], x]), np.concatenate([-f[:0:-1], f]))
+    return mirrored(x, 1)
+
+
+SLOPE_STEP = 1e-6
+"""Relative step of :func:`slope_derivative` (of the largest |f|)."""
+
+
+def slope_derivative(x: np.ndarray, f: np.ndarray, df: np.ndarray,
+                     step: float = SLOPE_STEP) -> np.ndarray:
+    r"""Derivative of the fit's slopes along a change ``df`` of the knot values.
+
+    The law fitted to the values ``f + ε df`` on the same knots has the slopes
+    ``k(f + ε df)`` (:func:`pchip_slopes`); this returns ``dk = ∂k/∂ε`` at ``ε = 0`` by the
+    central difference
+
+    .. math::
+
+        dk ≈ \frac{k(f + σ\,df) − k(f − σ\,df)}{2σ},
+        \qquad σ = \mathrm{step} \cdot \frac{\max|f|}{\max|df|},
+
+    so the values move by ``step`` of their scale. PCHIP slopes are smooth functions of the
+    values while every secant stays positive (a monotone law), with the error of the
+    difference O(σ²) and round-off about ``1e-16 / step`` relative. They are homogeneous of
+    degree one in the values, so ``df = f`` gives ``dk = k``. With ``df`` = ``p ∂f/∂p``, the
+    pair ``(df, dk)`` is the law direction of the design parameter ``p`` per ln p
+    (:class:`mbsim.laws.LawDirection`).
+
+    Parameters
+    ----------
+    x : knots, ``x_0 = 0 < x_1 < … < x_n`` (m or rad).
+    f : values at the knots of a monotone law, ``f_0 = 0`` (N or N·m).
+    df : the change of the values (N or N·m), ``df_0 = 0``.
+    step : σ relative to the scale of ``f`` (dimensionless).
+
+    Returns
+    -------
+    ``dk`` (N/m or N·m/rad), shape of ``x``; zeros if ``df`` is zero.
+    """
+    x, f, df = (np.asarray(a, dtype=float) for a in (x, f, df))
+    size = np.abs(df).max()
+    if size == 0.0:
+        return np.zeros_like(x)
+    sigma = step * np.abs(f).max() / size
+    return (pchip_slopes(x, f + sigma * df) - pchip_slopes(x, f - sigma * df)) / (2.0 * sigma)
 
 
 def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None) -> StiffnessTable:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fecharac.curve import Curve, write_curve_csv
-from fecharac.fit import FitError, fit_curve, fit_directory
+from fecharac.fit import FitError, fit_curve, fit_directory, slope_derivative
 from bushride.table import read_table, write_table
 
 K0, B, REACH = 2.0e6, 1.0e-3, 3.0e-3     # N/m, m, m
@@ -61,6 +61,24 @@ def test_fitted_law_is_odd_monotone_and_c1(law_fn):
         left = (law.force(x) - law.force(x - h)) / h
         assert right == pytest.approx(left, rel=1e-5)
         assert law.tangent(x) == pytest.approx(right, rel=1e-5)
+
+
+def test_slope_derivative_is_the_derivative_of_the_fitted_slopes():
+    """dk along a change df of the values: against a central difference of fit_curve itself
+    (another step, 1e-4 of the scale), and exactly the slopes for df = f (PCHIP slopes are
+    homogeneous of degree one in the values)."""
+    curve = sampled(12)
+    x, f = curve.abscissa, curve.values
+    df = x * np.cos(x / REACH) * K0          # a change that moves the curvature of the law
+    dk = slope_derivative(x, f, df)
+    eps = 1e-4 * np.abs(f).max() / np.abs(df).max()
+    plus, _ = fit_curve(Curve("radial", x, f + eps * df))
+    minus, _ = fit_curve(Curve("radial", x, f - eps * df))
+    by_fit = (plus.k - minus.k) / (2 * eps)
+    np.testing.assert_allclose(dk, by_fit, rtol=1e-6, atol=1e-9 * np.abs(by_fit).max())
+    law, _ = fit_curve(curve)
+    np.testing.assert_allclose(slope_derivative(x, f, f), law.k, rtol=1e-8)
+    assert np.all(slope_derivative(x, f, np.zeros_like(f)) == 0.0)
 
 
 def test_extrapolation_is_linear_with_the_last_slope():
