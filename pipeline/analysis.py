@@ -3,16 +3,24 @@ beyond reading the stage CSV/JSON files).
 
 * bushing stiffness at small and at full deflection, from the fitted tables;
 * peak responses and the ISO 2631-1 comfort figure of every ride;
-* relative sensitivities ``S = ∂ψ/∂ln k`` of each response to each design variable, as time
-  histories (forward and, when run, central differences; the tolerance study) and their RMS and
-  peak, ranked. Every difference is taken between rides on the same frozen step sequence (that of
-  the adaptive reference ride at the same tolerance), so it carries no step-size switching noise;
+* relative sensitivities ``S = ∂ψ/∂ln p`` of each response to each design variable, as time
+  histories: by direct differentiation (the reference ride carries them,
+  ``sensitivities.csv``) and, when run, by forward and central differences; the tolerance
+  study (direct, or forward without it); their RMS and peak, ranked. Every finite difference
+  is taken between rides on the same frozen step sequence (that of the adaptive reference ride
+  at the same tolerance), so it carries no step-size switching noise;
 * the same sensitivities of the peak deformation of every bushing component (the larger of the
-  two sides, from ``ride.json``'s ``deformation_ranges``) and of the ISO 2631-1 a_wz;
+  two sides, from ``ride.json``'s ``deformation_ranges``; direct: the sensitivity history at
+  the output time and side of the peak, signed as the deformation there) and of the ISO 2631-1
+  a_wz (direct: the chain rule on the history, :func:`comfort_sensitivity`);
 * for each design parameter of a bushing, the first-order prediction ``ψ₀ + ln(1 + δ) S`` (δ
-  the validation step, S = ∂ψ/∂ln p central where run, else forward; ``ln(1 + δ)`` is the
-  change of ln p, 1 % less than δ for δ = 0.02) against the ride on the FE rerun at
-  ``p (1 + δ)`` (same frozen steps), as the relative error of the predicted change.
+  the validation step, S = ∂ψ/∂ln p of the first scheme that ran among direct, central,
+  forward; ``ln(1 + δ)`` is the change of ln p, 1 % less than δ for δ = 0.02) against the ride
+  on the FE rerun at ``p (1 + δ)`` (same frozen steps), as the relative error of the predicted
+  change.
+
+Every figure derived from S (rankings, a_wz, peaks, validations) uses that one scheme
+(:attr:`Sensitivity.scheme`); the others are checks.
 """
 
 from __future__ import annotations
@@ -23,12 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fecharac.curve import is_rotation
 from bushride.table import read_table
+from fecharac.curve import is_rotation
+from mbsim.io import read_result_csv
 from pipeline.comfort import weighted_rms
 from pipeline.config import DesignParameter, PipelineConfig
 from pipeline.sensitivity import SensitivitySummary, agreement, central_difference, forward_difference
-from pipeline.study import RideKey, StudyRecord
+from pipeline.study import RideKey, StudyRecord, reference_ride
 
 RESPONSE_LABELS = {"chassis.z": ("CoM vertical position", "m"),
                    "chassis.az": ("CoM vertical acceleration", "m/s²"),
@@ -80,6 +89,13 @@ def _response(cols, name):
     return cols[name] - cols[name][0] if name == "chassis.z" else cols[name]
 
 
+def _direct_response(direct, name, variable):
+    """The direct sensitivity of the response ``_response(…, name)`` (chassis z from its value
+    at the start, which moves with the equilibrium at speed)."""
+    s = direct[name, variable]
+    return s - s[0] if name == "chassis.z" else s
+
+
 def peak_deformations(summary: dict) -> dict[str, tuple[float, str]]:
     """Peak deformation of each bushing component over a ride, the larger of the left and right
     bushing: ``"RB1.radial"`` → (peak, unit) (m or rad), from ``ride.json``'s
@@ -98,24 +114,73 @@ def kind(config: PipelineConfig, variable: str) -> str:
     return "design parameter" if isinstance(dv, DesignParameter) else "stiffness group"
 
 
+SCHEME_ORDER = ("direct", "central", "forward")
+"""The scheme the study's figures use: the first of these that ran."""
+
+
 @dataclass(frozen=True)
 class Sensitivity:
-    """One design variable's sensitivity of one response (unit of the response)."""
+    """One design variable's sensitivity ``S = ∂ψ/∂ln p`` of one response (unit of the
+    response), by every scheme that ran (None: not run)."""
 
     variable: str
     response: str
     time: np.ndarray
-    forward: np.ndarray
+    direct: np.ndarray | None
+    forward: np.ndarray | None
     central: np.ndarray | None
-    tight_forward: np.ndarray | None      # forward difference at the tightened tolerance
-    comfort_forward: float                # S of the ISO 2631-1 a_w (m/s²)
+    tight: np.ndarray | None              # the tolerance study's scheme at the tightened tolerance
+    comfort: float                        # S of the ISO 2631-1 a_wz (m/s²), by :attr:`scheme`
     kind: str                             # "stiffness group" or "design parameter"
-    peaks_forward: dict
-    """Component (``RB1.radial``) → S of its peak deformation (m or rad), forward differences."""
+    peaks: dict
+    """Component (``RB1.radial``) → S of its peak deformation (m or rad), by :attr:`scheme`."""
+
+    @property
+    def scheme(self) -> str:
+        """The scheme of :attr:`history`: direct, else central, else forward."""
+        return next(name for name in SCHEME_ORDER if getattr(self, name) is not None)
+
+    @property
+    def history(self) -> np.ndarray:
+        """S(t) by :attr:`scheme`."""
+        return getattr(self, self.scheme)
 
     @property
     def summary(self) -> SensitivitySummary:
-        return SensitivitySummary.of(self.forward)
+        return SensitivitySummary.of(self.history)
+
+
+def read_direct(directory: Path) -> dict[tuple[str, str], np.ndarray]:
+    """The ``sensitivities.csv`` of a ride folder: ``(column, design variable)`` → ∂column/∂ln p."""
+    found = read_result_csv(directory / "sensitivities.csv")
+    return {tuple(name.split("/", 1)): values for name, values in found.items() if name != "time"}
+
+
+def comfort_sensitivity(time, acceleration, sensitivity) -> float:
+    """∂a_w/∂ln p of the ISO 2631-1 weighted RMS from the acceleration's sensitivity history,
+    by the chain rule. ``a_w² = Q(a)`` is a quadratic form of the record (a linear weighting,
+    then the mean square), so ``∂a_w = B(a, S) / a_w`` with the bilinear form
+    ``B(a, S) = [Q(a + S) − Q(a − S)] / 4`` (polarisation: exact, no step); m/s²."""
+    a, s = np.asarray(acceleration, float), np.asarray(sensitivity, float)
+    aw = weighted_rms(time, a)
+    return (weighted_rms(time, a + s) ** 2 - weighted_rms(time, a - s) ** 2) / (4.0 * aw) \
+        if aw > 0 else 0.0
+
+
+def peak_sensitivities(columns: dict[str, np.ndarray], summary: dict,
+                       direct: dict[tuple[str, str], np.ndarray], variable: str) -> dict[str, float]:
+    """Component (``RB1.radial``) → ∂(peak deformation)/∂ln p by direct differentiation: the
+    sensitivity of the deformation ``d`` of the side and output time where ``|d|`` peaks, times
+    the sign of ``d`` there (the derivative of the peak while its time and side do not jump)."""
+    best: dict[str, tuple[float, float]] = {}
+    for column in summary.get("deformation_ranges", {}):
+        instance, output = column.split(".")
+        name = f"{instance.rsplit('_', 1)[0]}.{output}"
+        d = columns[column]
+        i = int(np.argmax(np.abs(d)))
+        if name not in best or abs(d[i]) > best[name][0]:
+            best[name] = (abs(d[i]), float(np.sign(d[i]) * direct[column, variable][i]))
+    return {name: s for name, (_, s) in sorted(best.items())}
 
 
 def sensitivities(record: StudyRecord, config: PipelineConfig) -> list[Sensitivity]:
@@ -124,39 +189,54 @@ def sensitivities(record: StudyRecord, config: PipelineConfig) -> list[Sensitivi
 
     def load(key):
         entry = record.rides.get(key)
-        return read_ride(entry.directory)[0] if entry is not None else None
+        return read_ride(entry.directory) if entry is not None else (None, None)
 
-    def peaks(key):
-        return peak_deformations(read_ride(record.rides[key].directory)[1])
-
-    reference = load(RideKey(v, "bushing", frozen=True))
+    base_key = reference_ride(config)
+    reference, summary = load(base_key)
     if reference is None:
         return []
-    reference_peaks = peaks(RideKey(v, "bushing", frozen=True))
-    tight_reference = load(RideKey(v, "bushing", tolerance=tol, frozen=True)) if tol else None
+    direct = read_direct(record.rides[base_key].directory) if base_key.direct else None
+    tight_key = reference_ride(config, tol) if tol else None
+    tight_reference = load(tight_key)[0] if tol else None
+    tight_direct = (read_direct(record.rides[tight_key].directory)
+                    if tol and tight_key.direct and tight_key in record.rides else None)
+    reference_peaks = peak_deformations(summary)
+    t = reference["time"]
     out = []
     for dv in config.design_variables:
-        plus = load(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
-        if plus is None:
+        plus, plus_summary = load(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
+        minus, minus_summary = (load(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
+                                if "central" in config.schemes else (None, None))
+        tight_plus = (load(RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True))[0]
+                      if tol and tight_direct is None else None)
+        if direct is not None:
+            comfort = comfort_sensitivity(t, reference["chassis.az"], direct["chassis.az", dv.name])
+            peak_s = peak_sensitivities(reference, summary, direct, dv.name)
+        elif plus is not None:
+            ends = ((minus, minus_summary, central_difference) if minus is not None
+                    else (reference, summary, forward_difference))
+            comfort = float(ends[2](weighted_rms(t, ends[0]["chassis.az"]),
+                                    weighted_rms(t, plus["chassis.az"]), h))
+            low, high = peak_deformations(ends[1]), peak_deformations(plus_summary)
+            peak_s = {c: float(ends[2](low[c][0], high[c][0], h)) for c in reference_peaks}
+        else:
             continue
-        minus = (load(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
-                 if "central" in config.schemes else None)
-        tight_plus = load(RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True)) if tol else None
-        t = reference["time"]
-        comfort = forward_difference(weighted_rms(t, reference["chassis.az"]),
-                                     weighted_rms(t, plus["chassis.az"]), h)
-        plus_peaks = peaks(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
-        peak_s = {c: float(forward_difference(reference_peaks[c][0], plus_peaks[c][0], h))
-                  for c in reference_peaks}
         for response in config.responses:
-            ref, pls = _response(reference, response), _response(plus, response)
-            central = (central_difference(_response(minus, response), pls, h)
-                       if minus is not None else None)
-            tight = (forward_difference(_response(tight_reference, response),
-                                        _response(tight_plus, response), h)
-                     if tight_reference is not None and tight_plus is not None else None)
-            out.append(Sensitivity(dv.name, response, t, forward_difference(ref, pls, h), central,
-                                   tight, float(comfort), kind(config, dv.name), peak_s))
+            ref = _response(reference, response)
+            pls = _response(plus, response) if plus is not None else None
+            if tight_direct is not None:
+                tight = _direct_response(tight_direct, response, dv.name)
+            elif tight_reference is not None and tight_plus is not None:
+                tight = forward_difference(_response(tight_reference, response),
+                                           _response(tight_plus, response), h)
+            else:
+                tight = None
+            out.append(Sensitivity(
+                dv.name, response, t,
+                _direct_response(direct, response, dv.name) if direct is not None else None,
+                forward_difference(ref, pls, h) if pls is not None else None,
+                central_difference(_response(minus, response), pls, h) if minus is not None else None,
+                tight, float(comfort), kind(config, dv.name), peak_s))
     return out
 
 
@@ -173,7 +253,7 @@ class Validation:
     variable: str
     response: str
     unit: str
-    scheme: str          # the sensitivity used: central or forward
+    scheme: str          # the sensitivity used: direct, central or forward
     predicted: float
     actual: float
     error: float
@@ -182,9 +262,10 @@ class Validation:
 def validations(record: StudyRecord, config: PipelineConfig,
                 items: list[Sensitivity]) -> list[Validation]:
     """For each design parameter: every response, the a_wz and the peak deformations of the
-    vehicle bushings its table feeds, predicted ``ψ₀ + ln(1 + δ) S`` against the rerun."""
-    v, h, step = config.sensitivity_speed, config.perturbation, config.validation_step
-    base = record.rides.get(RideKey(v, "bushing", frozen=True))
+    vehicle bushings its table feeds, predicted ``ψ₀ + ln(1 + δ) S`` against the rerun (S by
+    :attr:`Sensitivity.scheme`)."""
+    v, step = config.sensitivity_speed, config.validation_step
+    base = record.rides.get(reference_ride(config))
     if base is None:
         return []
     ref_cols, ref_summary = read_ride(base.directory)
@@ -197,30 +278,20 @@ def validations(record: StudyRecord, config: PipelineConfig,
             continue
         cols, summary = read_ride(entry.directory)
         rerun_peaks = peak_deformations(summary)
-        minus = (record.rides.get(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
-                 if "central" in config.schemes else None)
-        scheme = "central" if minus is not None else "forward"
         for s in mine:
-            slope = s.central if s.central is not None else s.forward
-            predicted = np.log1p(step) * slope
+            predicted = np.log1p(step) * s.history
             actual = _response(cols, s.response) - _response(ref_cols, s.response)
-            out.append(Validation(dv.name, s.response, _unit(s.response), scheme,
+            out.append(Validation(dv.name, s.response, _unit(s.response), s.scheme,
                                   _rms(predicted), _rms(actual), _relative(predicted, actual)))
         t = ref_cols["time"]
         scalars = {"a_wz": (weighted_rms(t, ref_cols["chassis.az"]),
-                            weighted_rms(t, cols["chassis.az"]), "m/s²")}
+                            weighted_rms(t, cols["chassis.az"]), "m/s²", mine[0].comfort)}
         targets = {b for fe, b in config.table_targets.items() if fe == dv.bushing}
-        scalars.update({c: (ref_peaks[c][0], rerun_peaks[c][0], ref_peaks[c][1])
+        scalars.update({c: (ref_peaks[c][0], rerun_peaks[c][0], ref_peaks[c][1], mine[0].peaks[c])
                         for c in ref_peaks if c.split(".")[0] in targets})
-        plus = {"a_wz": _scalar_plus(record, v, dv.name, h, lambda c, _: weighted_rms(t, c["chassis.az"]))}
-        plus.update({c: _scalar_plus(record, v, dv.name, h, lambda _, p, c=c: p[c][0])
-                     for c in scalars if c != "a_wz"})
-        for name, (psi0, psi, unit) in scalars.items():
-            ends = plus[name]
-            slope = (central_difference(ends[0], ends[1], h) if ends[0] is not None
-                     else forward_difference(psi0, ends[1], h))
+        for name, (psi0, psi, unit, slope) in scalars.items():
             predicted, actual = np.log1p(step) * float(slope), psi - psi0
-            out.append(Validation(dv.name, name, unit, scheme, predicted, actual,
+            out.append(Validation(dv.name, name, unit, mine[0].scheme, predicted, actual,
                                   _relative(predicted, actual)))
     return out
 
@@ -256,17 +327,6 @@ def law_checks(record: StudyRecord, config: PipelineConfig) -> list[LawCheck]:
     return out
 
 
-def _scalar_plus(record, v, variable, h, measure):
-    """(ψ at 1 − h or None, ψ at 1 + h) of a scalar ``measure(columns, peaks)`` of the rides."""
-    def at(factor):
-        entry = record.rides.get(RideKey(v, "bushing", variable, factor, frozen=True))
-        if entry is None:
-            return None
-        cols, summary = read_ride(entry.directory)
-        return measure(cols, peak_deformations(summary))
-    return at(1.0 - h), at(1.0 + h)
-
-
 def _unit(response: str) -> str:
     return RESPONSE_LABELS[response][1]
 
@@ -286,23 +346,29 @@ def ranking(items: list[Sensitivity], response: str) -> list[Sensitivity]:
 
 
 def alternative_rankings(items: list[Sensitivity], response: str) -> dict[str, list[str]]:
-    """The design variables of one response ordered by the RMS of S from the central differences
-    and from the tightened-tolerance study (where those rides ran), to check that the ranking
-    does not depend on the difference scheme or the tolerance."""
+    """The design variables of one response ordered by the RMS of S from each scheme other than
+    the one used and from the tolerance study (where those rides ran), to check that the ranking
+    does not depend on the scheme or the tolerance."""
     chosen = [s for s in items if s.response == response]
     out = {}
-    for name, attribute in (("central", "central"), ("tolerance", "tight_forward")):
-        if chosen and all(getattr(s, attribute) is not None for s in chosen):
-            out[name] = [s.variable for s in sorted(
-                chosen, key=lambda s: -SensitivitySummary.of(getattr(s, attribute)).rms)]
+    used = chosen[0].scheme if chosen else None
+    for name in (*(n for n in SCHEME_ORDER if n != used), "tight"):
+        if chosen and all(getattr(s, name) is not None for s in chosen):
+            out["tolerance" if name == "tight" else name] = [s.variable for s in sorted(
+                chosen, key=lambda s: -SensitivitySummary.of(getattr(s, name)).rms)]
     return out
 
 
-def scheme_agreement(s: Sensitivity) -> float | None:
-    """Relative RMS difference of forward and central sensitivities (None if not run)."""
-    return agreement(s.forward, s.central) if s.central is not None else None
+def scheme_agreements(s: Sensitivity) -> dict[str, float]:
+    """Relative RMS difference (:func:`pipeline.sensitivity.agreement`) of the sensitivity by
+    each other scheme that ran against that used: scheme → difference."""
+    return {name: agreement(s.history, getattr(s, name)) for name in SCHEME_ORDER
+            if name != s.scheme and getattr(s, name) is not None}
 
 
 def tolerance_agreement(s: Sensitivity) -> float | None:
-    """Relative RMS difference between the default and the tightened-tolerance sensitivity."""
-    return agreement(s.forward, s.tight_forward) if s.tight_forward is not None else None
+    """Relative RMS difference between the sensitivity at the default and at the tightened
+    tolerance, by the tolerance study's scheme (direct, or forward without it)."""
+    if s.tight is None:
+        return None
+    return agreement(s.direct if s.direct is not None else s.forward, s.tight)

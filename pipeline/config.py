@@ -28,7 +28,7 @@ from fecharac.config import BushingSpec, load_bushing
 from fecharac.geometry_parameters import geometry_names
 from fecharac.material_parameters import material_parameters
 
-SCHEMES = ("forward", "central")
+SCHEMES = ("direct", "forward", "central")
 JOINTS = ("ideal", "bushing")
 GROUP_COMPONENTS = {"front": ("radial", "axial", "angular"), "rear": ("radial", "axial", "angular"),
                     "spherical": ("radial",)}
@@ -47,10 +47,17 @@ Speeds = Annotated[list[Annotated[float, Meta(gt=0, le=100.0)]], Meta(
 Rtol = Annotated[float, Meta(gt=0, lt=1, description="relative tolerance of every ride's integrator")]
 Atol = Annotated[float, Meta(gt=0, le=1, description="absolute tolerance of every ride's integrator "
                                                      "(m, rad, m/s, rad/s)")]
-Schemes = Annotated[list[Literal["forward", "central"]], Meta(
-    min_length=1, description="finite-difference schemes (forward always runs)")]
+Schemes = Annotated[list[Literal["direct", "forward", "central"]], Meta(
+    min_length=1, description=(
+        "sensitivity schemes: direct (one ride carrying every design variable's sensitivity, "
+        "direct differentiation in the integrator), forward, central (finite differences, "
+        "checks: a ride at 1 + h per design variable, and at 1 - h for central; central also "
+        "gives forward). The rankings, a_wz, peak and validation figures use direct if listed, "
+        "else central, else forward; the tolerance study reruns the direct ride if direct is "
+        "listed, else the forward rides"))]
 ToleranceFactor = Annotated[float, Meta(ge=0, lt=1, description=(
-    "also run the reference and forward rides with rtol, atol × this factor; 0: no tolerance study"))]
+    "also run the sensitivity rides with rtol, atol × this factor (the direct ride if direct is "
+    "a scheme, else the reference and forward rides); 0: no tolerance study"))]
 Steps = Annotated[int, Meta(ge=1, le=1000, description="load increments of every FE case")]
 Duration = Annotated[float, Meta(gt=0, le=1000.0, description="s: every ride stops at this time")]
 VariableNames = Annotated[list[str], Meta(min_length=1, description=(
@@ -98,12 +105,12 @@ class Ride(_Table):
 
 class Sensitivity(_Table):
     """The sensitivities of the rides to the design variables (stiffness groups, bushing design
-    parameters): finite differences in the ride."""
+    parameters): direct differentiation in the ride, finite differences as checks."""
 
     speed: Annotated[float, Meta(gt=0, le=100.0, description="m/s, speed of the sensitivity rides")]
     perturbation: Annotated[float, Meta(gt=0, lt=1, description=(
-        "h: each stiffness function scaled by 1 + h (and 1 − h for central differences); "
-        "damping factor b unchanged"))]
+        "h of the finite-difference schemes: each stiffness function scaled by 1 + h (and "
+        "1 − h for central differences); damping factor b unchanged"))]
     responses: Annotated[list[Literal[RESPONSES]], Meta(min_length=1, description="responses ψ")]
     design_variables: Annotated[
         dict[str, tuple[Literal["front", "rear", "spherical"], Literal["radial", "axial", "angular"]]
@@ -113,7 +120,7 @@ class Sensitivity(_Table):
             "\"<FE bushing>.<parameter>\": a constant of the bushing's rubber law (C10, C01, mu_1, "
             "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length), whose exact FE "
             "derivative gives the law direction F + h p dF/dp"))]
-    schemes: Schemes = field(default_factory=lambda: ["forward"])
+    schemes: Schemes = field(default_factory=lambda: ["direct"])
     tolerance_factor: ToleranceFactor = 0.0
     validation_step: Annotated[float, Meta(ge=0, lt=1, description=(
         "each design parameter p is also rerun through FE, fit and ride at p (1 + this), to "

@@ -1,4 +1,5 @@
-r"""Bushing design parameters in the ride: the law direction of a parameter, and a bushing with
+r"""Bushing design parameters in the ride: the law direction of a parameter (as a perturbed
+table for finite differences, or as the law directions of the direct ride), and a bushing with
 a parameter changed (for the validation rerun).
 
 A design parameter ``p`` of an FE bushing (a constant of its rubber law, or a dimension) moves
@@ -17,6 +18,12 @@ curve ``f + h p ∂f/∂p`` would give. PCHIP slopes are homogeneous of degree o
 a law direction proportional to the law (``∂f/∂p = f/p``, e.g. the modulus of a law whose
 forces are linear in it) is exactly the scaled law ``(1 + h) F``.
 
+The direct ride (:func:`direct_parameters`) carries the same first-order change as a
+sensitivity parameter: the law direction ``δF = p ∂F/∂p`` on the law's knots, with the slopes'
+derivative ``δk = ∂k/∂ε`` of the fit along it (:func:`fecharac.fit.slope_derivative`), in every
+component of every vehicle bushing the table feeds (both sides), all moved by one amplitude ε, so
+that ``∂ψ/∂ε = ∂ψ/∂ln p``.
+
 A ride on ``F_h`` in place of ``F`` (every other law unchanged) is the ride at ``p (1 + h)`` to
 first order, and its finite difference with the reference ride (:mod:`pipeline.sensitivity`,
 with ``ln(1 ± h)`` as the step in ``ln p``) is the ride's sensitivity to ``ln p``: exact in the FE,
@@ -30,9 +37,13 @@ import dataclasses
 from bushride.table import StiffnessTable
 from fecharac.config import BushingSpec
 from fecharac.curve import Curve
-from fecharac.fit import fit_curve
+from fecharac.fit import fit_curve, slope_derivative
 from fecharac.geometry_parameters import geometry_names
 from fecharac.material_parameters import with_value
+from mbsim.bushings import DEFAULT_TABLE_CASE
+from mbsim.laws import LawDirection
+from mbsim.vehicle.build import SIDE_NAMES
+from mbsim.vehicle.data import Vehicle
 
 
 def law_direction(table: StiffnessTable, parameter: str, value: float,
@@ -76,3 +87,47 @@ def with_parameter(spec: BushingSpec, parameter: str, value: float) -> BushingSp
         return dataclasses.replace(spec, geometry=dataclasses.replace(
             spec.geometry, **{parameter: value}))
     return dataclasses.replace(spec, material=with_value(spec.material, parameter, value))
+
+
+def direct_parameters(car: Vehicle, tables: dict[str, StiffnessTable], variables: list
+                      ) -> tuple[dict[str, tuple[str, ...]], dict[str, LawDirection]]:
+    """The sensitivity parameters of the direct ride, one per design variable, labelled by its
+    name.
+
+    Parameters
+    ----------
+    car : the vehicle, its table-fed bushings on ``tables`` (:func:`pipeline.stages.vehicle_with_tables`).
+    tables : vehicle bushing (``RB1``, …) → its stiffness table, carrying the knot derivatives
+        of the design parameters of the FE bushing that feeds it.
+    variables : ``[name, "scale", group, component]`` (a stiffness group: the parameter
+        ``<group>.<component>.scale``) or ``[name, "direction", parameter, value, [vehicle
+        bushings]]`` (a design parameter of value ``p`` (SI) whose table feeds those bushings).
+
+    Returns
+    -------
+    ``(combined, directions)``: label → the parameter names it moves together
+    (``mbsim.vehicle.ride.ride(sensitivity=…)``), and the law directions
+    ``<bushing>_<side>.<component>.direction:<label>`` → ``LawDirection(x, p ∂f/∂p, δk)`` on
+    the knots of that component's law (per ln p, so ``∂/∂ε = ∂/∂ln p``).
+    """
+    combined, directions = {}, {}
+    for name, kind, *what in variables:
+        if kind == "scale":
+            group, component = what
+            combined[name] = (f"{group}.{component}.scale",)
+            continue
+        parameter, value, targets = what
+        members = []
+        for bushing in targets:
+            spec, table = car.bushings[bushing], tables[bushing]
+            for component in spec.laws:
+                case = DEFAULT_TABLE_CASE[(spec.kind, component)]
+                law = table.laws[case]
+                df = value * table.derivatives[case][parameter].df
+                df[0] = 0.0                  # the law passes through 0 at every p
+                direction = LawDirection(law.x, df, slope_derivative(law.x, law.f, df))
+                for side in SIDE_NAMES:
+                    members.append(f"{bushing}_{side}.{component}.direction:{name}")
+                    directions[members[-1]] = direction
+        combined[name] = tuple(members)
+    return combined, directions

@@ -17,6 +17,17 @@ from pipeline.analysis import RESPONSE_LABELS, LawCheck, Sensitivity, Validation
 from pipeline.config import PipelineConfig
 from pipeline.document import Heading, Image, Paragraph, Table, save_figure
 
+_HOW = {"direct": "direct differentiation (the sensitivity of the direction's amplitude, "
+                  "integrated with the reference ride)",
+        "central": "central differences (rides on F ± h p ∂F/∂p, the reference ride's frozen "
+                   "steps)",
+        "forward": "forward differences (a ride on F + h p ∂F/∂p, the reference ride's frozen "
+                   "steps)"}
+"""How the ride part of S is computed, by scheme."""
+_PEAK_HOW = {"direct": "direct differentiation (the sensitivity of the deformation at the time "
+                       "and side of its peak)",
+             "central": "central differences on the frozen steps",
+             "forward": "forward differences on the frozen steps"}
 PERCENT = 0.01
 """A 1 % change of a design variable: the effect of a 1 % change is about 0.01 S."""
 COLOURS = {"stiffness group": "tab:blue", "design parameter": "tab:orange"}
@@ -32,7 +43,7 @@ def effects(items: list[Sensitivity], responses: tuple[str, ...]) -> dict[str, d
         if s.response in responses:
             row = out.setdefault(s.variable, {})
             row[s.response] = PERCENT * s.summary.rms
-            row["a_wz"] = PERCENT * abs(s.comfort_forward)
+            row["a_wz"] = PERCENT * abs(s.comfort)
     return out
 
 
@@ -55,11 +66,10 @@ def design_blocks(items: list[Sensitivity], checks: list[Validation], laws: list
                   "increase is 0.01 × the RMS over the ride of S = ∂ψ/∂ln p for the time "
                   "histories, 0.01 × |S| for the ISO 2631-1 a_wz. For a design parameter p the "
                   "FE gives the exact derivatives ∂F/∂p of the bushing's laws on their knots "
-                  "(adjoint of the converged FE states), and the ride runs on the law direction "
-                  f"F + h p ∂F/∂p (h = {config.perturbation:g}) in every vehicle bushing that "
-                  "table feeds, every other law unchanged: exact in the FE, finite differences "
-                  "(forward, on the reference ride's frozen steps) only in the ride. Ordered by "
-                  "the first column.")]
+                  "(adjoint of the converged FE states), and the ride moves every law of every "
+                  "vehicle bushing that table feeds along the law direction p ∂F/∂p, every other "
+                  f"law unchanged: exact in the FE; in the ride by {_HOW[items[0].scheme]}. "
+                  "Ordered by the first column.")]
     if config.quick:
         blocks.append(Paragraph("Smoke test: the order below is not a finding."))
     header = ("design variable", "kind",
@@ -108,17 +118,17 @@ def _ranking_figure(path: Path, effect: dict, kinds: dict, columns: tuple[str, .
 def _peak_blocks(items: list[Sensitivity], order: list[str]) -> list:
     """0.01 S of each bushing component's peak deformation, per design variable."""
     first = {s.variable: s for s in items}
-    components = sorted({c for s in items for c in s.peaks_forward})
+    components = sorted({c for s in items for c in s.peaks})
     if not components:
         return []
     units = {c: DISPLAY["rad" if c.endswith(".angle") else "m"] for c in components}
     header = ("design variable", *(f"{c} ({units[c][0]})" for c in components))
-    rows = tuple((v, *(f"{PERCENT * first[v].peaks_forward[c] * units[c][1]:+.2g}"
+    rows = tuple((v, *(f"{PERCENT * first[v].peaks[c] * units[c][1]:+.2g}"
                        for c in components)) for v in order)
     return [Heading("Peak bushing deformation per 1 % change", 3),
             Paragraph("Change of each bushing component's peak deformation over the ride (the "
                       "larger of the left and right bushing) for a 1 % increase of each design "
-                      "variable: 0.01 S, forward differences on the frozen steps. A peak is a "
+                      f"variable: 0.01 S, by {_PEAK_HOW[items[0].scheme]}. A peak is a "
                       "maximum over the ride: where the time of the peak moves, its derivative "
                       "is only piecewise smooth."),
             Table(header, rows)]
@@ -141,12 +151,14 @@ def _validation_blocks(checks: list[Validation], laws: list[LawCheck],
             Paragraph(f"For each design parameter, FE, fit and ride were rerun with the parameter "
                       f"at p × {1 + step:g} (the ride on the reference ride's frozen steps), and "
                       f"the change of each response compared with the first-order prediction "
-                      f"ln(1 + {step:g}) × S = {np.log1p(step):.4g} S (S per ln p; its finite "
-                      f"differences in the ride are those of the column 'S'). For a time "
+                      f"ln(1 + {step:g}) × S = {np.log1p(step):.4g} S (S per ln p, by the scheme "
+                      f"of the column 'S'). For a time "
                       "history the changes are RMS over the ride and the error is "
                       "‖predicted − rerun‖ / ‖rerun‖ of the change histories; for a scalar the "
                       "relative error of the change. The error holds the second-order terms in "
-                      f"ln(1 + {step:g}) and the finite-difference error of S in the ride."),
+                      f"ln(1 + {step:g}) and the error of S in the ride (integration error for "
+                      "direct differentiation, also the difference error for finite "
+                      "differences)."),
             Table(("design parameter", "response", "S", "predicted change", "rerun change",
                    "error"), tuple(rows)),
             Paragraph(f"The FE part alone: each law of the rerun against the first-order law "

@@ -31,7 +31,9 @@ SMOKE_TEST = ("Smoke test (--quick): the whole chain on coarse meshes, few load 
               "shortened rides, to check that every stage runs and hands its results on. Its numbers "
               "are not results of the study: nothing here is ranked as a finding or compared with the "
               "paper; run the study without --quick for that.")
-RANKING_CHECKS = {"central": "central differences", "tolerance": "the tightened tolerances"}
+SCHEME_NAMES = {"direct": "direct differentiation", "forward": "forward differences",
+                "central": "central differences"}
+RANKING_CHECKS = {**SCHEME_NAMES, "tolerance": "the tightened tolerances"}
 
 
 def _overlay(path: Path, rows, column: str, ylabel: str, scale: float, relative: bool) -> None:
@@ -55,11 +57,13 @@ def _sensitivity_figure(path: Path, items, response: str) -> None:
     fig = Figure(figsize=(9, 4.5))
     ax = fig.add_subplot()
     for s in items:
-        ax.plot(s.time, s.forward, label=s.variable,
+        ax.plot(s.time, s.history, label=s.variable,
                 linestyle="-" if s.kind == "stiffness group" else "--")
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"∂({label})/∂ln p ({unit})")
-    ax.set_title(f"Sensitivity of the {label} to the bushings (dashed: design parameters)")
+    schemes = ", ".join(sorted({SCHEME_NAMES[s.scheme] for s in items}))
+    ax.set_title(f"Sensitivity of the {label} to the bushings ({schemes}; dashed: design "
+                 "parameters)", fontsize=10)
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -69,14 +73,13 @@ def _sensitivity_figure(path: Path, items, response: str) -> None:
 def _write_sensitivity_csv(path: Path, items) -> None:
     names, columns = ["time_s"], [items[0].time]
     for s in items:
-        names.append(f"{s.variable}.forward")
-        columns.append(s.forward)
-        if s.central is not None:
-            names.append(f"{s.variable}.central")
-            columns.append(s.central)
-        if s.tight_forward is not None:
-            names.append(f"{s.variable}.forward_tight")
-            columns.append(s.tight_forward)
+        for scheme in analysis.SCHEME_ORDER:
+            if getattr(s, scheme) is not None:
+                names.append(f"{s.variable}.{scheme}")
+                columns.append(getattr(s, scheme))
+        if s.tight is not None:
+            names.append(f"{s.variable}.{'direct' if s.direct is not None else 'forward'}_tight")
+            columns.append(s.tight)
     buf = io.StringIO()
     buf.write(",".join(names) + "\n")
     np.savetxt(buf, np.column_stack(columns), delimiter=",", fmt="%.10g")
@@ -97,9 +100,9 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
               Paragraph(f"Study {config.source.name}. "
                         "FE characterisation of the bushings, fitted stiffness tables, rides over the road "
                         f"{config.road.name} with ideal and bushing joints, and sensitivities S = ∂ψ/∂ln p "
-                        f"by finite differences in the ride: to stiffness groups (stiffness × "
-                        f"{1 + config.perturbation:g}, damping factor b unchanged) and to bushing design "
-                        "parameters (the law moved along its exact FE derivative).")]
+                        f"({', '.join(SCHEME_NAMES[n] for n in config.schemes)} in the ride) to "
+                        "stiffness groups (a law's scale; damping factor b unchanged) and to bushing "
+                        "design parameters (the laws moved along their exact FE derivative).")]
     if config.quick:
         blocks.append(Paragraph(SMOKE_TEST))
     facts: dict = {"quick": config.quick, "failures": [list(f) for f in record.failures]}
@@ -184,15 +187,26 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         blocks.append(Heading(f"Sensitivities at {config.sensitivity_speed * 3.6:.0f} km/h"))
         if config.quick:
             blocks.append(Paragraph("Smoke test: the sensitivities below only show that the "
-                                    "finite differences run; they are not ranked."))
-        blocks.append(Paragraph("S = ∂ψ/∂ln p in the unit of the response, p the stiffness of a "
-                                "group or a design parameter of a bushing: a 1 % increase of p moves "
-                                "ψ by about 0.01 S. Ordered by the RMS of S over the ride. Reference and "
-                                "perturbed rides replay the step sequence of the adaptive reference ride "
-                                f"(rtol {config.rtol:g}, atol {config.atol:g}), so the differences carry no "
-                                "step-size switching noise; the last columns compare forward with central "
-                                "differences and with the study at tolerances "
-                                f"×{config.tolerance_factor:g} (relative RMS difference)."))
+                                    "sensitivity rides run; they are not ranked."))
+        used = items[0].scheme
+        checked = [n for n in analysis.SCHEME_ORDER
+                   if n != used and any(getattr(s, n) is not None for s in items)]
+        tight = "direct" if used == "direct" else "forward"
+        blocks.append(Paragraph(
+            "S = ∂ψ/∂ln p in the unit of the response, p the stiffness of a group or a design "
+            "parameter of a bushing: a 1 % increase of p moves ψ by about 0.01 S. Ordered by the "
+            f"RMS of S over the ride. Every S below, and every figure derived from it, is by "
+            f"{SCHEME_NAMES[used]}"
+            + (" (one ride carrying the sensitivities of every design variable, integrated "
+               "with the ride on its own steps)" if used == "direct" else
+               f" (rides with each stiffness × 1 ± {config.perturbation:g})")
+            + ". Every ride replays the step sequence of the adaptive reference ride "
+            f"(rtol {config.rtol:g}, atol {config.atol:g}), so the finite differences carry no "
+            "step-size switching noise. "
+            + (f"The columns '{used} vs …' give the relative RMS difference of S by "
+               f"{' and by '.join(SCHEME_NAMES[n] for n in checked)} from it; " if checked else "")
+            + (f"the column 'tolerance' that of S by {SCHEME_NAMES[tight]} at tolerances "
+               f"×{config.tolerance_factor:g}." if config.tolerance_factor else "")))
         for number, response in zip((15, 16, 17, 18, 19), config.responses):
             label, unit = RESPONSE_LABELS[response]
             ranked = analysis.ranking(items, response)
@@ -200,8 +214,9 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             _sensitivity_figure(figures / f"fig{number}_sensitivity_{response}.png", ranked, response)
             rank = () if config.quick else ("rank",)     # a smoke test ranks nothing
             rows = tuple(((() if config.quick else (str(k + 1),)) + (
-                s.variable, s.kind, _fmt(s.summary.rms), _fmt(s.summary.peak),
-                _fmt(analysis.scheme_agreement(s), 2), _fmt(analysis.tolerance_agreement(s), 2)))
+                s.variable, s.kind, s.scheme, _fmt(s.summary.rms), _fmt(s.summary.peak),
+                *(_fmt(analysis.scheme_agreements(s).get(n), 2) for n in checked),
+                _fmt(analysis.tolerance_agreement(s), 2)))
                 for k, s in enumerate(ranked))
             order = [s.variable for s in ranked]
             others = analysis.alternative_rankings(items, response)
@@ -213,19 +228,24 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                               + " and ".join(RANKING_CHECKS[n] for n in same) + ".")
             checks += [f"With {RANKING_CHECKS[n]} the order is {', '.join(o)}." for n, o in moved.items()]
             blocks += [Heading(f"{label} ({unit})", 3),
-                       Table((*rank, "design variable", "kind", f"RMS S ({unit})", f"peak S ({unit})",
-                              "forward vs central", "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
+                       Table((*rank, "design variable", "kind", "scheme", f"RMS S ({unit})",
+                              f"peak S ({unit})", *(f"{used} vs {n}" for n in checked),
+                              "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
             if checks and not config.quick:
                 blocks.append(Paragraph(" ".join(checks)))
             blocks.append(Image(f"figures/fig{number}_sensitivity_{response}.png",
                                 f"Sensitivity of the {label} (paper Fig. {number})"))
             facts.setdefault("ranking_unchanged", {})[response] = {n: o == order for n, o in others.items()}
             facts["sensitivity"][response] = [
-                {"variable": s.variable, "kind": s.kind, "rms": s.summary.rms, "peak": s.summary.peak,
-                 "forward_vs_central": analysis.scheme_agreement(s),
+                {"variable": s.variable, "kind": s.kind, "scheme": s.scheme, "rms": s.summary.rms,
+                 "peak": s.summary.peak, "agreement": analysis.scheme_agreements(s),
                  "tolerance_agreement": analysis.tolerance_agreement(s)} for s in ranked]
-        comfort = sorted({s.variable: s.comfort_forward for s in items}.items(), key=lambda kv: -abs(kv[1]))
+        comfort = sorted({s.variable: s.comfort for s in items}.items(), key=lambda kv: -abs(kv[1]))
+        how = {"direct": "direct differentiation: the chain rule on the sensitivity history of the "
+                         "vertical acceleration",
+               "central": "central differences of a_wz", "forward": "forward differences of a_wz"}
         blocks += [Heading("Ride comfort (ISO 2631-1 W_k weighted RMS vertical acceleration)", 3),
+                   Paragraph(f"∂a_wz/∂ln p by {how[used]}."),
                    Table(("design variable", "∂a_wz/∂ln p (m/s²)"), tuple((k, f"{v:.3g}") for k, v in comfort))]
         facts["comfort_sensitivity"] = dict(comfort)
         design, design_facts = design_blocks(items, analysis.validations(record, config, items),

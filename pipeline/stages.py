@@ -25,12 +25,13 @@ from fecharac.mesh import MeshSpec
 from fecharac.plot import plot_curves
 from fecharac.results import case_record
 from mbsim.bushings import DEFAULT_TABLE_CASE, ROTATIONAL
+from mbsim.io import write_sensitivity_csv
 from mbsim.vehicle import output
 from mbsim.vehicle.data import Vehicle, read_vehicle
 from mbsim.vehicle.ride import RideFailure
 from mbsim.vehicle.ride import ride as ride_vehicle
 from mbsim.vehicle.road import read_road
-from pipeline.design import law_direction, with_parameter
+from pipeline.design import direct_parameters, law_direction, with_parameter
 
 
 class StageFailure(RuntimeError):
@@ -119,7 +120,8 @@ def vehicle_with_tables(car: Vehicle, tables: dict[str, str]) -> Vehicle:
 
 def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float, joints: str,
          scales: list, rtol: float, atol: float, output_step: float, duration: float | None,
-         out_dir: str, schedule_file: str | None = None, directions: list | None = None) -> dict:
+         out_dir: str, schedule_file: str | None = None, directions: list | None = None,
+         sensitivity: list | None = None) -> dict:
     """One ride → ``ride.csv``, ``ride.json``, ``steps.csv`` (end time of every accepted step, s),
     ``ride.png`` (and ``rb1.png``) in ``out_dir``.
 
@@ -129,8 +131,11 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
     finite-difference sensitivities). ``directions``: ``[[vehicle bushing, parameter, value,
     step], …]``: that bushing's table is replaced by its law direction
     (:func:`pipeline.design.law_direction`), written as ``<vehicle bushing>.table.json`` in
-    ``out_dir`` and read from there. A ride that fails keeps what it computed up to the failure
-    and raises :class:`StageFailure`.
+    ``out_dir`` and read from there. ``sensitivity``: the design variables whose sensitivities
+    the ride carries by direct differentiation (:func:`pipeline.design.direct_parameters`),
+    written to ``sensitivities.csv`` (``time``, ``<column>/<design variable>`` = ∂column/∂ln p,
+    :func:`mbsim.io.write_sensitivity_csv`). A ride that fails keeps what it computed up to the
+    failure and raises :class:`StageFailure`.
     """
     out = Path(out_dir)
     tables = dict(tables)
@@ -139,19 +144,25 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
         write_table(law_direction(read_table(tables[name]), parameter, value, step), path)
         tables[name] = str(path)
     car = vehicle_with_tables(read_vehicle(vehicle_file), tables)
+    combined, law_directions = (direct_parameters(car, {v: read_table(tables[v]) for v in tables},
+                                                  sensitivity) if sensitivity else (None, None))
     what = f"ride {joints} at {speed} m/s, scales {scales}" + (
-        f", law directions {directions}" if directions else "")
+        f", law directions {directions}" if directions else "") + (
+        f", direct sensitivities to {', '.join(combined)}" if combined else "")
     schedule = (np.loadtxt(schedule_file, delimiter=",", skiprows=1, ndmin=1)
                 if schedule_file else None)
     try:
         result = ride_vehicle(car, read_road(road_file), speed, joints,
                               scales={(g, c): f for g, c, f in scales}, rtol=rtol, atol=atol,
-                              t_end=duration, output_step=output_step, schedule=schedule)
+                              t_end=duration, output_step=output_step, schedule=schedule,
+                              sensitivity=combined, directions=law_directions)
     except RideFailure as exc:
         raise StageFailure(f"{what}: {exc}") from None
     output.write_csv(out / "ride.csv", result.columns)
     output.write_csv(out / "steps.csv", {"time": result.step_times})
     output.write_json(out / "ride.json", result.summary)
+    if result.sensitivities is not None:
+        write_sensitivity_csv(out / "sensitivities.csv", result.columns["time"], result.sensitivities)
     output.plot_ride(out / "ride.png", result.columns, result.summary)
     if joints == "bushing":
         output.plot_rb1(out / "rb1.png", result.columns, result.summary)

@@ -41,9 +41,11 @@ log = logging.getLogger("pipeline")
 
 @dataclass(frozen=True)
 class RideKey:
-    """One ride of the study: speed (m/s), joints variant, scaled design variable, tolerance, and
+    """One ride of the study: speed (m/s), joints variant, scaled design variable, tolerance,
     whether it replays the step sequence of the adaptive reference ride at that tolerance
-    (``frozen``; every sensitivity ride does, :mod:`mbsim.radau`)."""
+    (``frozen``; every sensitivity ride does, :mod:`mbsim.radau`), and whether it carries the
+    direct sensitivities of every design variable (``direct``; its outputs are those of the
+    same ride without them: the sensitivities take no part in the error control)."""
 
     speed: float
     joints: str
@@ -52,6 +54,7 @@ class RideKey:
     tolerance: float = 1.0        # rtol, atol multiplied by this
     frozen: bool = False
     rerun: bool = False           # on the table of an FE rerun at p × factor (a design parameter)
+    direct: bool = False          # with the direct sensitivities of every design variable
 
     @property
     def label(self) -> str:
@@ -62,6 +65,8 @@ class RideKey:
             text += f" tol x{self.tolerance:g}"
         if self.frozen:
             text += " (frozen steps)"
+        if self.direct:
+            text += " with direct sensitivities"
         return text
 
     @property
@@ -110,21 +115,37 @@ def validate_inputs(config: PipelineConfig) -> None:
     read_road(config.road)
 
 
+def reference_ride(config: PipelineConfig, tolerance: float = 1.0) -> RideKey:
+    """The reference of the sensitivities at a tolerance (factor on rtol, atol): the ride on the
+    frozen steps of the adaptive reference, with the direct sensitivities if ``direct`` is a
+    scheme (the finite differences then take their reference from it too)."""
+    return RideKey(config.sensitivity_speed, "bushing", tolerance=tolerance, frozen=True,
+                   direct="direct" in config.schemes)
+
+
+def differences(config: PipelineConfig) -> bool:
+    """Whether the study runs the finite-difference rides at 1 + h (forward or central)."""
+    return bool({"forward", "central"} & set(config.schemes))
+
+
 def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
     """Bushing rides at the sensitivity speed: the adaptive reference (whose steps the others
-    replay), the reference and the perturbed rides on its frozen steps, the same at the
-    tightened tolerance of the tolerance study (forward differences), and the ride on the
-    FE rerun of each design parameter (frozen steps)."""
+    replay), the reference on its frozen steps (:func:`reference_ride`, carrying the direct
+    sensitivities), the perturbed rides of the finite-difference schemes on its frozen steps,
+    the tolerance study at the tightened tolerance (the direct ride, or without it the forward
+    differences), and the ride on the FE rerun of each design parameter (frozen steps)."""
     h, v = config.perturbation, config.sensitivity_speed
-    keys = [RideKey(v, "bushing"), RideKey(v, "bushing", frozen=True)]
-    for dv in config.design_variables:
+    keys = [RideKey(v, "bushing"), reference_ride(config)]
+    for dv in config.design_variables if differences(config) else ():
         keys.append(RideKey(v, "bushing", dv.name, 1.0 + h, frozen=True))
         if "central" in config.schemes:
             keys.append(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
     if config.tolerance_factor:
         tol = config.tolerance_factor
-        keys += [RideKey(v, "bushing", tolerance=tol), RideKey(v, "bushing", tolerance=tol, frozen=True)]
-        keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True) for dv in config.design_variables]
+        keys += [RideKey(v, "bushing", tolerance=tol), reference_ride(config, tol)]
+        if "direct" not in config.schemes:
+            keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True)
+                     for dv in config.design_variables]
     keys += [RideKey(v, "bushing", p.name, 1.0 + config.validation_step, frozen=True, rerun=True)
              for p in reruns(config)]
     return keys
@@ -337,6 +358,8 @@ class _RidePlan:
         """(inputs, ride arguments) that perturb the ride by ``key``'s design variable: a
         stiffness scale, the law direction of a design parameter in every vehicle bushing its
         table feeds, or the table of its FE rerun."""
+        if key.direct:
+            return self._direct()
         if key.variable is None:
             return {"scales": []}, {"scales": []}
         dv = self.variables[key.variable]
@@ -358,6 +381,24 @@ class _RidePlan:
                                 for c, d in sorted(table.derivatives.items()) if dv.parameter in d})
         return ({"scales": [], "directions": directions, "derivative": derivative},
                 {"scales": [], "directions": directions})
+
+    def _direct(self) -> tuple[dict, dict]:
+        """(inputs, ride arguments) of the ride with the direct sensitivities of every design
+        variable (:func:`pipeline.design.direct_parameters`); the inputs hold the knot
+        derivatives of the design parameters, besides the laws."""
+        variables, derivatives = [], {}
+        for dv in self.config.design_variables:
+            if not isinstance(dv, DesignParameter):
+                variables.append([dv.name, "scale", dv.group, dv.component])
+                continue
+            targets = [v for fe, v in self.config.table_targets.items() if fe == dv.bushing]
+            variables.append([dv.name, "direction", dv.parameter, dv.value, targets])
+            table = read_table(self.record.tables[dv.bushing].directory / "table.json")
+            derivatives[dv.name] = input_key({c: d[dv.parameter].df.tolist()
+                                              for c, d in sorted(table.derivatives.items())
+                                              if dv.parameter in d})
+        return ({"scales": [], "sensitivity": variables, "derivatives": derivatives},
+                {"scales": [], "sensitivity": variables})
 
     def plan(self, keys) -> list:
         config, record = self.config, self.record

@@ -32,6 +32,7 @@ def test_shipped_config_is_valid_and_quick_overrides_apply(tmp_path):
     assert [dv.name for dv in quick.design_variables] == paper + ["rb1_C10"]
     assert quick.quick and quick.mesh_override["radial"] == 2 and quick.ride_duration > 0
     assert quick.rtol > config.rtol and quick.atol > config.atol
+    assert config.schemes == quick.schemes == ("direct",)
 
 
 @pytest.mark.parametrize("old, new, key", [
@@ -105,8 +106,8 @@ def test_bad_value_is_one_line_naming_file_key_value(tmp_path, old, new, message
      "must be an array of length >= 1"),
     ("speeds", "speeds = [16.666666666666668, 25.0, 33.333333333333336]", "speeds = [true]",
      "expected a number, got true or false"),
-    ("schemes", 'schemes = ["forward", "central"]', 'schemes = ["backward"]',
-     "is not valid; valid: central, forward"),
+    ("schemes", 'schemes = ["direct"] ', 'schemes = ["backward"] ',
+     "is not valid; valid: central, direct, forward"),
     ("tolerance_factor", "tolerance_factor = 0.1 ", "tolerance_factor = 1.0 ", "must be < 1.0"),
 ])
 @pytest.mark.parametrize("quick", [False, True])
@@ -149,14 +150,18 @@ def test_cli_bad_bushing_file_exits_2(tmp_path, capsys):
     assert "rb2.toml" in capsys.readouterr().err
 
 
-def test_study_plans_frozen_step_sensitivity_rides():
-    """14 design variables (7 of them bushing design parameters), forward + central, tolerance
-    study, a validation rerun per design parameter: every sensitivity ride replays the steps of
-    the adaptive reference at its own tolerance (which is planned as an adaptive ride)."""
+def test_study_plans_one_direct_ride_and_frozen_step_reruns():
+    """The shipped study (14 design variables, 7 of them bushing design parameters; direct
+    differentiation; tolerance study; a validation rerun per design parameter): one ride with
+    the direct sensitivities on the frozen steps at each tolerance, no finite-difference ride;
+    every frozen ride replays the steps of the adaptive reference at its own tolerance (which
+    is planned as an adaptive ride)."""
     config = load_config(DATA / "pipeline.toml")
     keys = sensitivity_rides(config)
     frozen = [k for k in keys if k.frozen]
-    assert len(frozen) == 1 + 2 * 14 + 1 + 14 + 7 and len(set(keys)) == len(keys)
+    assert len(frozen) == 1 + 1 + 7 and len(set(keys)) == len(keys)
+    assert [k.tolerance for k in frozen if k.direct] == [1.0, config.tolerance_factor]
+    assert not any(k.variable for k in frozen if not k.rerun)
     assert {k.schedule_source for k in frozen} <= {k for k in keys if not k.frozen}
     assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
     assert {k.variable for k in frozen if k.rerun} == {dv.name for dv in config.design_variables[7:]}
@@ -164,6 +169,20 @@ def test_study_plans_frozen_step_sensitivity_rides():
     reruns_fe = 3 * 4 + 1 * 3        # the cases the car uses, rb1's three (radial, axial,
     assert used_cases(config)["rb1"] == {"radial", "axial", "conical"}    # conical) x 4, sb's x 3
     assert planned_task_count(config) == 13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
+
+
+@pytest.mark.parametrize("schemes, per_variable, tight", [
+    ('["forward", "central"]', 2, 14),        # no direct: the tolerance study by forward rides
+    ('["central"]', 2, 14),                   # central brings the forward rides
+    ('["direct", "forward"]', 1, 0),          # the tolerance study by the direct ride
+])
+def test_finite_difference_schemes_add_their_rides(tmp_path, schemes, per_variable, tight):
+    """Forward/central as checks: a ride at 1 + h per design variable (and 1 − h for central)
+    on the frozen steps of the reference, which carries the direct sensitivities if listed."""
+    config = load_config(copy_config(tmp_path, 'schemes = ["direct"] ', f"schemes = {schemes} "))
+    frozen = [k for k in sensitivity_rides(config) if k.frozen]
+    assert len([k for k in frozen if k.variable and not k.rerun]) == 14 * per_variable + tight
+    assert [k.direct for k in frozen if k.variable is None] == ["direct" in schemes] * 2
 
 
 def test_validation_step_zero_plans_no_rerun(tmp_path):

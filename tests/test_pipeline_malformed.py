@@ -45,7 +45,7 @@ PIPELINE_CASES = [
     ("output-step-negative", ("output_step = 0.002", "output_step = -0.002"), ["ride.output_step", "-0.002"]),
     ("sensitivity-speed-string", ("speed = 25.0 ", 'speed = "90 km/h" '), ["sensitivity.speed", "90 km/h"]),
     ("perturbation-one", ("perturbation = 0.01", "perturbation = 1.5"), ["sensitivity.perturbation", "1.5"]),
-    ("scheme-unknown", ('schemes = ["forward", "central"]', 'schemes = ["backward"]'),
+    ("scheme-unknown", ('schemes = ["direct"] ', 'schemes = ["backward"] '),
      ["sensitivity.schemes", "backward"]),
     ("tolerance-factor-big", ("tolerance_factor = 0.1 ", "tolerance_factor = 10.0 "),
      ["sensitivity.tolerance_factor", "10.0"]),

@@ -12,7 +12,10 @@ import pytest
 
 from bushride.table import read_table
 from pipeline.cli import main
+from mbsim.vehicle.data import read_vehicle
 from pipeline.config import load_config
+from pipeline.design import direct_parameters
+from pipeline.stages import vehicle_with_tables
 from pipeline.study import run_study
 from pipeline_files import DATA, design_variables_table, quick_variables, study_file
 
@@ -48,26 +51,38 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
             assert np.radians(0.1) < r["peaks"]["RB1_left.angle"] < np.radians(5.0)
         ride = json.loads((out / "rides" / f"{r['joints']}_90kmh" / "ride.json").read_text())
         assert ride["static"]["sum_tire_loads_N"] == pytest.approx(ride["static"]["weight_N"], rel=1e-3)
-    # sensitivities: the seven stiffness groups and RB1's C10 for each response, finite, by RMS
+    # sensitivities: the seven stiffness groups and RB1's C10 for each response, finite, by RMS,
+    # all from the one direct ride (no finite-difference ride: 2 sensitivity rides, the direct
+    # one and the validation rerun)
     for response in ("chassis.z", "chassis.az", "chassis.roll_acc"):
         ranked = facts["sensitivity"][response]
-        assert len(ranked) == 8
+        assert len(ranked) == 8 and {s["scheme"] for s in ranked} == {"direct"}
         rms = [s["rms"] for s in ranked]
         assert rms == sorted(rms, reverse=True) and all(np.isfinite(rms)) and rms[-1] > 0.0
         assert (out / "sensitivities" / f"{response}.csv").is_file()
-        assert facts["ranking_unchanged"][response] == {}     # quick: forward differences only
-    # the design parameter: its law-direction ride read RB1's table moved along the exact FE
+        assert facts["ranking_unchanged"][response] == {}     # quick: direct only
+    assert any("stage sensitivity: 2 tasks, 0 cached" in line
+               for line in (out / "pipeline.log").read_text().splitlines())
+    (direct,) = [p.parent for p in (out / "cache" / "sensitivity").glob("*/sensitivities.csv")]
+    header = (direct / "sensitivities.csv").read_text().splitlines()[0].split(",")
+    assert {h.split("/")[1] for h in header[1:]} == set(facts["kinds"])
+    # the design parameter: its law directions are RB1's laws moved along the exact FE
     # derivative that the fitted table carries (C10 is 80 % of the modulus 2 (C10 + C01), so a
-    # 1 % change moves the forces by about 0.8 %, and the sensitivities lie between the scales')
+    # 1 % change moves the forces by about 0.8 %), in RB1's three components on both sides
     assert facts["kinds"]["rb1_C10"] == "design parameter"
-    (moved,) = [p for p in (out / "cache" / "sensitivity").glob("*/RB1.table.json")]
-    moved = read_table(moved)
-    base = read_table(moved.provenance["law_direction"]["table"])
+    (base,) = [t for t in map(read_table, (out / "cache" / "fit").glob("*/table.json"))
+               if t.bushing == "rb1" and t.derivatives]
     for case, law in base.laws.items():
-        df = base.derivatives[case]["C10"].df
-        ratio = 0.3955e6 * df[1:] / law.f[1:]
+        ratio = 0.3955e6 * base.derivatives[case]["C10"].df[1:] / law.f[1:]
         assert np.all((0.7 < ratio) & (ratio < 0.9)), (case, ratio)
-        np.testing.assert_allclose(moved.laws[case].f, law.f + 0.01 * 0.3955e6 * df, rtol=1e-15)
+    car = vehicle_with_tables(read_vehicle(DATA / "vehicle/small_car.toml"),
+                              {"RB1": str(base.source)})
+    combined, directions = direct_parameters(car, {"RB1": base}, [
+        ["rb1_C10", "direction", "C10", 0.3955e6, ["RB1"]], ["f", "scale", "front", "radial"]])
+    assert combined["f"] == ("front.radial.scale",) and len(combined["rb1_C10"]) == 6
+    radial = directions["RB1_left.radial.direction:rb1_C10"]
+    np.testing.assert_allclose(radial.f[1:], 0.3955e6 * base.derivatives["radial"]["C10"].df[1:],
+                               rtol=1e-15)
     # validation against the FE + fit + ride rerun at C10 x 1.02: the first-order prediction of
     # every change (responses, a_wz, RB1's peaks) within 5 % of the rerun's
     checks = {row["response"]: row for row in facts["validation"]}
@@ -104,6 +119,22 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     for stage, tasks in (("fe", "16"), ("rides", "2")):     # nothing computed, the cost remembered
         planned, computed, _, task_time = (c.strip() for c in run_rows[stage])
         assert (planned, computed) == (tasks, "0") and float(task_time) > 0.0
+    # central differences as a check: only their rides run (16: 1 ± h for each variable); the
+    # direct sensitivity of the front stiffness groups and of rb1_C10 equals the central
+    # difference on the same frozen steps within 2 % (RMS, every response)
+    config.write_text(config.read_text().replace('schemes = ["direct"]\n',
+                                                 'schemes = ["direct", "central"]\n'))
+    assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
+    log = (out / "pipeline.log").read_text().splitlines()[-8:]
+    assert any("stage sensitivity: 18 tasks, 2 cached" in line for line in log), log
+    facts = json.loads((out / "summary.json").read_text())
+    for response in ("chassis.z", "chassis.az", "chassis.roll_acc"):
+        rows = {s["variable"]: s for s in facts["sensitivity"][response]}
+        assert set(rows["front_radial"]["agreement"]) == {"central", "forward"}
+        for name in ("front_radial", "front_axial", "rb1_C10"):
+            assert rows[name]["scheme"] == "direct"
+            assert rows[name]["agreement"]["central"] < 0.02, (response, rows[name])
+    assert "| direct vs central | direct vs forward |" in (out / "report.md").read_text()
     # one bushing changed (same files elsewhere): only its FE cases, its fit and what uses the
     # tables rerun; the ideal-joint ride stays cached
     bushings = tmp_path / "bushings"

@@ -47,13 +47,18 @@ def test_alternative_rankings_order_by_each_scheme_and_skip_missing_ones():
 
     t = np.linspace(0.0, 1.0, 11)
 
-    def item(name, forward, central, tight):
-        return Sensitivity(name, "chassis.z", t, forward * np.sin(t), central * np.sin(t),
+    def item(name, forward, central, tight, direct=None):
+        return Sensitivity(name, "chassis.z", t, None if direct is None else direct * np.sin(t),
+                           forward * np.sin(t), central * np.sin(t),
                            None if tight is None else tight * np.sin(t), 0.0, "stiffness group", {})
 
     items = [item("a", 3.0, 1.0, 3.0), item("b", 2.0, 2.0, 2.0), item("c", 1.0, 3.0, 1.0)]
+    assert [s.scheme for s in items] == ["central"] * 3        # no direct: central is used
     orders = alternative_rankings(items, "chassis.z")
-    assert orders == {"central": ["c", "b", "a"], "tolerance": ["a", "b", "c"]}
+    assert orders == {"forward": ["a", "b", "c"], "tolerance": ["a", "b", "c"]}
     items[0] = item("a", 3.0, 1.0, None)        # one tolerance ride missing: no tolerance ranking
-    assert set(alternative_rankings(items, "chassis.z")) == {"central"}
+    assert set(alternative_rankings(items, "chassis.z")) == {"forward"}
     assert alternative_rankings(items, "chassis.az") == {}
+    items = [item(n, 1.0, 2.0, None, d) for n, d in (("a", 1.0), ("b", 3.0))]
+    assert [s.scheme for s in items] == ["direct"] * 2           # direct used where it ran
+    assert alternative_rankings(items, "chassis.z") == {"central": ["a", "b"], "forward": ["a", "b"]}
