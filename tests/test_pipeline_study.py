@@ -188,10 +188,11 @@ def test_dask_cluster_gives_identical_results(tmp_path):
                       dashboard_address=None, processes=True) as cluster:
         remote = run_study(config, tmp_path / "dask", scheduler=cluster.scheduler_address)
     assert not local.failures and not remote.failures
-    assert set(local.rides) == set(remote.rides) and len(local.rides) == 4   # + frozen reference
+    assert set(local.rides) == set(remote.rides) and len(local.rides) == 3   # + the direct ride
     for key, entry in local.rides.items():
-        a = (entry.directory / "ride.csv").read_text()
-        assert a == (remote.rides[key].directory / "ride.csv").read_text(), key
+        for name in ("ride.csv",) + (("sensitivities.csv",) if key.direct else ()):
+            a = (entry.directory / name).read_text()
+            assert a == (remote.rides[key].directory / name).read_text(), (key, name)
     for name, entry in local.tables.items():
         a = json.loads((entry.directory / "table.json").read_text())["cases"]
         assert a == json.loads((remote.tables[name].directory / "table.json").read_text())["cases"]
