@@ -192,6 +192,10 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         checked = [n for n in analysis.SCHEME_ORDER
                    if n != used and any(getattr(s, n) is not None for s in items)]
         tight = "direct" if used == "direct" else "forward"
+
+        def tolerance(s):       # the tolerance column, if there is a tolerance study
+            return (_fmt(analysis.tolerance_agreement(s), 2),) if config.tolerance_factor else ()
+
         blocks.append(Paragraph(
             "S = ∂ψ/∂ln p in the unit of the response, p the stiffness of a group or a design "
             "parameter of a bushing: a 1 % increase of p moves ψ by about 0.01 S. Ordered by the "
@@ -200,12 +204,13 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             + (" (one ride carrying the sensitivities of every design variable, integrated "
                "with the ride on its own steps)" if used == "direct" else
                f" (rides with each stiffness × 1 ± {config.perturbation:g})")
-            + ". Every ride replays the step sequence of the adaptive reference ride "
-            f"(rtol {config.rtol:g}, atol {config.atol:g}), so the finite differences carry no "
-            "step-size switching noise. "
+            + ". Every sensitivity ride replays the step sequence of the adaptive reference "
+            f"ride (rtol {config.rtol:g}, atol {config.atol:g})"
+            + (", so the finite differences carry no step-size switching noise" if checked else "")
+            + ". "
             + (f"The columns '{used} vs …' give the relative RMS difference of S by "
-               f"{' and by '.join(SCHEME_NAMES[n] for n in checked)} from it; " if checked else "")
-            + (f"the column 'tolerance' that of S by {SCHEME_NAMES[tight]} at tolerances "
+               f"{' and by '.join(SCHEME_NAMES[n] for n in checked)} from it. " if checked else "")
+            + (f"The column 'tolerance' gives that of S by {SCHEME_NAMES[tight]} at tolerances "
                f"×{config.tolerance_factor:g}." if config.tolerance_factor else "")))
         for number, response in zip((15, 16, 17, 18, 19), config.responses):
             label, unit = RESPONSE_LABELS[response]
@@ -216,7 +221,7 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             rows = tuple(((() if config.quick else (str(k + 1),)) + (
                 s.variable, s.kind, s.scheme, _fmt(s.summary.rms), _fmt(s.summary.peak),
                 *(_fmt(analysis.scheme_agreements(s).get(n), 2) for n in checked),
-                _fmt(analysis.tolerance_agreement(s), 2)))
+                *tolerance(s)))
                 for k, s in enumerate(ranked))
             order = [s.variable for s in ranked]
             others = analysis.alternative_rankings(items, response)
@@ -230,7 +235,8 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
             blocks += [Heading(f"{label} ({unit})", 3),
                        Table((*rank, "design variable", "kind", "scheme", f"RMS S ({unit})",
                               f"peak S ({unit})", *(f"{used} vs {n}" for n in checked),
-                              "tolerance ×" + f"{config.tolerance_factor:g}"), rows)]
+                              *(("tolerance ×" + f"{config.tolerance_factor:g}",)
+                                if config.tolerance_factor else ())), rows)]
             if checks and not config.quick:
                 blocks.append(Paragraph(" ".join(checks)))
             blocks.append(Image(f"figures/fig{number}_sensitivity_{response}.png",
