@@ -62,3 +62,31 @@ def test_alternative_rankings_order_by_each_scheme_and_skip_missing_ones():
     items = [item(n, 1.0, 2.0, None, d) for n, d in (("a", 1.0), ("b", 3.0))]
     assert [s.scheme for s in items] == ["direct"] * 2           # direct used where it ran
     assert alternative_rankings(items, "chassis.z") == {"central": ["a", "b"], "forward": ["a", "b"]}
+
+
+def test_comfort_sensitivity_is_the_derivative_of_the_weighted_rms():
+    """∂a_w/∂ε of a(t) + ε s(t) by the chain rule (polarisation) against a central difference of
+    weighted_rms itself, and exactly a_w for s = a (a_w is homogeneous of degree one)."""
+    from pipeline.analysis import comfort_sensitivity
+    from pipeline.comfort import weighted_rms
+
+    t = np.arange(0.0, 4.0, 0.002)
+    a = np.sin(2 * np.pi * 1.5 * t) + 0.3 * np.sin(2 * np.pi * 6.0 * t + 1.0)
+    s = 0.5 * np.cos(2 * np.pi * 4.0 * t) + 0.2 * t
+    eps = 1e-5
+    by_difference = (weighted_rms(t, a + eps * s) - weighted_rms(t, a - eps * s)) / (2 * eps)
+    assert comfort_sensitivity(t, a, s) == pytest.approx(by_difference, rel=1e-7)
+    assert comfort_sensitivity(t, a, a) == pytest.approx(weighted_rms(t, a), rel=1e-12)
+
+
+def test_peak_sensitivity_follows_the_side_and_sign_of_the_peak():
+    """The peak |d| over both sides: its sensitivity is that of the side and time where it lies,
+    signed as d there (a negative peak that grows in size has a positive sensitivity)."""
+    from pipeline.analysis import peak_sensitivities
+
+    columns = {"RB1_left.radial": np.array([0.0, 1.0, -3.0, 0.5]),
+               "RB1_right.radial": np.array([0.0, 2.0, 1.0, 0.0])}
+    direct = {("RB1_left.radial", "p"): np.array([0.0, 5.0, -0.7, 1.0]),
+              ("RB1_right.radial", "p"): np.array([9.0, 9.0, 9.0, 9.0])}
+    summary = {"deformation_ranges": {c: {} for c in columns}}
+    assert peak_sensitivities(columns, summary, direct, "p") == {"RB1.radial": pytest.approx(0.7)}
