@@ -2,8 +2,9 @@
 
 A design parameter of a bushing (:class:`pipeline.config.DesignParameter`) adds three things:
 the FE cases of its bushing also compute the curves' exact derivatives with respect to it (the
-fitted table carries them), its sensitivity rides replace that bushing's table by the law
-direction (:mod:`pipeline.design`) in every vehicle bushing the table feeds, and a validation
+fitted table carries them), the sensitivity rides move the laws of every vehicle bushing the
+table feeds along its law direction (:mod:`pipeline.design`: in the direct ride as a sensitivity
+parameter, in a finite-difference ride as a replaced table), and a validation
 rerun: FE and fit of the bushing with the parameter at ``p (1 + validation_step)``, planned in the
 same FE and fit stages as the study's own, and a ride on that table (with the sensitivity
 rides, on the same frozen steps).
