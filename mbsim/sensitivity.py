@@ -184,6 +184,19 @@ class SensitiveRadauStepper(RadauStepper):
         fp = np.zeros((self.xi.shape[0], 3, self.n, 12))
         fp[..., 6:] = to_global(qs[None], self.rates(qs, us, times))
         s0 = np.concatenate([self.xi, self.eta], axis=-1)[:, None]
+        for fresh in (False, True):
+            if fresh:                    # no convergence: a Jacobian at this step, once
+                self._slow = True
+            ds = self._iterate(h, qs, vs, acc, fp, s0, times)
+            if ds is not None:
+                return ds
+        raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
+                           f"iterations at t = {t0:.9g} s (step {h:.3g} s), with a fresh Jacobian")
+
+    def _iterate(self, h, qs, vs, acc, fp, s0, times):
+        """The stage iteration (module docstring) from the predicted sensitivities; the
+        converged ``S_i − S_0``, or None when it has not converged in :data:`SOLVE_ITERATIONS`
+        or stops contracting above :data:`NOISE_FLOOR`."""
         ds = self._predicted(times)
         previous = np.inf
         eta = self._eta_sens
@@ -194,6 +207,8 @@ class SensitiveRadauStepper(RadauStepper):
             ds += delta
             self.sensitivity_iterations += 1
             change = np.max(np.abs(delta)) / max(np.max(np.abs(s0 + ds)), 1e-300)
+            if not np.isfinite(change):
+                return None
             if it:
                 rate = change / previous
                 eta = rate / (1.0 - rate) if rate < 1.0 else np.inf
@@ -202,9 +217,10 @@ class SensitiveRadauStepper(RadauStepper):
                 self._slow = it + 1 > REFRESH_AFTER
                 self._eta_sens = max(eta, 1e-3) if np.isfinite(eta) else 1.0
                 return ds
+            if it >= 2 and change > NOISE_FLOOR and change > previous:
+                return None              # diverging: the iteration matrix is too far off
             previous = change
-        raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
-                           f"iterations at t = {t0:.9g} s (step {h:.3g} s)")
+        return None
 
     def _predicted(self, times):
         """Initial stage sensitivities: the previous step's polynomial continued to the stage
