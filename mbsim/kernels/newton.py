@@ -97,36 +97,41 @@ def radau_stage_solve(r, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_m
     one complex system (``μ_c = (α − iβ)/h``), each through :func:`reduced_solve`, then
     ``δ = (T ⊗ I) ζ``."""
     k, n = r.shape[0], r.shape[2]
-    r1x = np.empty((n, 6))
-    r1u = np.empty((n, 6))
-    rcx = np.empty((n, 6), dtype=np.complex128)
-    rcu = np.empty((n, 6), dtype=np.complex128)
-    d1x = np.empty((n, 6))
-    d1u = np.empty((n, 6))
-    dcx = np.empty((n, 6), dtype=np.complex128)
-    dcu = np.empty((n, 6), dtype=np.complex128)
+    res1 = np.empty((n, 12))
+    resc = np.empty((n, 12), dtype=np.complex128)
     for p in range(k):
         for b in range(n):
             for c in range(12):
                 g0 = ti_mat[0, 0] * r[p, 0, b, c] + ti_mat[0, 1] * r[p, 1, b, c] + ti_mat[0, 2] * r[p, 2, b, c]
                 g1 = ti_mat[1, 0] * r[p, 0, b, c] + ti_mat[1, 1] * r[p, 1, b, c] + ti_mat[1, 2] * r[p, 2, b, c]
                 g2 = ti_mat[2, 0] * r[p, 0, b, c] + ti_mat[2, 1] * r[p, 1, b, c] + ti_mat[2, 2] * r[p, 2, b, c]
-                real = -mu_r * g0
-                cplx = -mu_c * complex(g1, g2)
-                if c < 6:
-                    r1x[b, c], rcx[b, c] = real, cplx
-                else:
-                    r1u[b, c - 6], rcu[b, c - 6] = real, cplx
-        reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
-        reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
+                res1[b, c] = -mu_r * g0
+                resc[b, c] = -mu_c * complex(g1, g2)
+        d1, dc = solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx)
         for b in range(n):
             for c in range(12):
-                if c < 6:
-                    z0, zc = d1x[b, c], dcx[b, c]
-                else:
-                    z0, zc = d1u[b, c - 6], dcu[b, c - 6]
+                z0, zc = d1[b, c], dc[b, c]
                 for s in range(3):
                     out[p, s, b, c] = t_mat[s, 0] * z0 + t_mat[s, 1] * zc.real + t_mat[s, 2] * zc.imag
+
+
+@njit(**JIT)
+def solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx):
+    """The real and the complex reduced system of one Radau IIA iteration for the residuals
+    ``res1`` (n, 12) and ``resc`` (n, 12, complex), each ``(r_X, r_V)`` by body
+    (:func:`reduced_solve`); returns their solutions in the same layout."""
+    n = res1.shape[0]
+    d1 = np.empty((n, 12))
+    dc = np.empty((n, 12), dtype=np.complex128)
+    r1x, r1u = np.ascontiguousarray(res1[:, :6]), np.ascontiguousarray(res1[:, 6:])
+    rcx, rcu = np.ascontiguousarray(resc[:, :6]), np.ascontiguousarray(resc[:, 6:])
+    d1x, d1u = np.empty((n, 6)), np.empty((n, 6))
+    dcx, dcu = np.empty((n, 6), dtype=np.complex128), np.empty((n, 6), dtype=np.complex128)
+    reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
+    reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
+    d1[:, :6], d1[:, 6:] = d1x, d1u
+    dc[:, :6], dc[:, 6:] = dcx, dcu
+    return d1, dc
 
 
 @njit(**JIT)
@@ -155,35 +160,20 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
             r = dexp_inv_row(w[s, b, 3], w[s, b, 4], w[s, b, 5], v0[b, 3] + w[s, b, 9],
                              v0[b, 4] + w[s, b, 10], v0[b, 5] + w[s, b, 11])
             f[s, b, 3], f[s, b, 4], f[s, b, 5] = r[0], r[1], r[2]
-    r1x = np.empty((n, 6))
-    r1u = np.empty((n, 6))
-    rcx = np.empty((n, 6), dtype=np.complex128)
-    rcu = np.empty((n, 6), dtype=np.complex128)
+    res1 = np.empty((n, 12))
+    resc = np.empty((n, 12), dtype=np.complex128)
     for b in range(n):
         for k in range(12):
             g0 = ti_mat[0, 0] * f[0, b, k] + ti_mat[0, 1] * f[1, b, k] + ti_mat[0, 2] * f[2, b, k]
             g1 = ti_mat[1, 0] * f[0, b, k] + ti_mat[1, 1] * f[1, b, k] + ti_mat[1, 2] * f[2, b, k]
             g2 = ti_mat[2, 0] * f[0, b, k] + ti_mat[2, 1] * f[1, b, k] + ti_mat[2, 2] * f[2, b, k]
-            res1 = g0 - mu_r * z[0, b, k]
-            resc = complex(g1, g2) - mu_c * complex(z[1, b, k], z[2, b, k])
-            if k < 6:
-                r1x[b, k], rcx[b, k] = res1, resc
-            else:
-                r1u[b, k - 6], rcu[b, k - 6] = res1, resc
-    d1x = np.empty((n, 6))
-    d1u = np.empty((n, 6))
-    dcx = np.empty((n, 6), dtype=np.complex128)
-    dcu = np.empty((n, 6), dtype=np.complex128)
-    reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
-    reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
+            res1[b, k] = g0 - mu_r * z[0, b, k]
+            resc[b, k] = complex(g1, g2) - mu_c * complex(z[1, b, k], z[2, b, k])
+    d1, dc = solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx)
     total = 0.0
     for b in range(n):
         for k in range(12):
-            if k < 6:
-                e0, ec = d1x[b, k], dcx[b, k]
-            else:
-                e0, ec = d1u[b, k - 6], dcu[b, k - 6]
-            dz0, dz1, dz2 = e0, ec.real, ec.imag
+            dz0, dz1, dz2 = d1[b, k], dc[b, k].real, dc[b, k].imag
             z[0, b, k] += dz0
             z[1, b, k] += dz1
             z[2, b, k] += dz2
