@@ -71,6 +71,23 @@ def reverse_cuthill_mckee(coupled):
 
 
 @njit(**JIT)
+def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
+    """``jm[p, h] = M⁻¹`` times the 6 entries of constraint row ``p`` on its ``h``-th body
+    (``row_cols``; ``M⁻¹`` = 1/m and the inverse body-axis inertia), for state ``b``."""
+    for p in range(jac.shape[1]):
+        for h in range(2):
+            c = row_cols[p, h]
+            if c < 0:
+                continue
+            body = c // 6
+            for k in range(3):
+                jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
+                jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
+                                   + inv_inertia[body, k, 1] * jac[b, p, c + 4]
+                                   + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+
+
+@njit(**JIT)
 def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
                 two_alpha, beta2, udot, lam, worst):
     """Constrained accelerations of B states through the Schur complement (module docstring).
@@ -90,6 +107,7 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
     rhs = np.empty(nc)
     y = np.empty(nc)
     for b in range(a0.shape[0]):
+        _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
         for p in range(nc):
             vel = -nu[b, p]
             proj = 0.0
@@ -97,15 +115,9 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
                 c = row_cols[p, h]
                 if c < 0:
                     continue
-                body = c // 6
                 for k in range(6):
                     vel += jac[b, p, c + k] * u[b, c + k]
                     proj += jac[b, p, c + k] * a0[b, c + k]
-                for k in range(3):
-                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
-                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
-                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
-                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
             worst[0] = max(worst[0], abs(phi[b, p]))
             worst[1] = max(worst[1], abs(vel))
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
@@ -191,17 +203,7 @@ def schur_project(a0, jac, row_cols, order, first, inv_mass, inv_inertia, out):
     schur = np.zeros((nc, nc))
     y = np.empty(nc)
     for b in range(a0.shape[0]):
-        for p in range(nc):
-            for h in range(2):
-                c = row_cols[p, h]
-                if c < 0:
-                    continue
-                body = c // 6
-                for k in range(3):
-                    jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
-                    jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
-                                       + inv_inertia[body, k, 1] * jac[b, p, c + 4]
-                                       + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+        _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
         if not _factor(jac, b, jm, row_cols, order, first, schur):
             return False
         for r in range(a0.shape[1]):
