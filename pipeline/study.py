@@ -26,8 +26,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from bushride.schema import InputError
 from bushride.table import read_table
 from fecharac.config import load_bushing
+from fecharac.geometry import MeshGeometry
 from mbsim.vehicle.data import read_vehicle
 from mbsim.vehicle.road import read_road
 from pipeline import stages
@@ -111,7 +113,10 @@ class StudyRecord:
 def validate_inputs(config: PipelineConfig) -> None:
     """Load every input file once, so a bad bushing, vehicle or road fails before any work."""
     for file in config.bushing_files.values():
-        load_bushing(file)
+        if isinstance(load_bushing(file).geometry, MeshGeometry):
+            raise InputError(f"{file}: key 'geometry.kind' = 'mesh': the pipeline does not take "
+                             f"user meshes yet (its quick meshes and FE-range extensions need a "
+                             f"generated geometry); use fecharac curves and fit for this bushing")
     read_vehicle(config.vehicle)
     read_road(config.road)
 

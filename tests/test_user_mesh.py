@@ -131,3 +131,19 @@ def test_generated_mesh_keys_do_not_apply_to_a_user_mesh(tmp_path, reference, ca
     user.write_text(user.read_text().replace('kind = "mesh"', 'kind = "mesh"\ninner_radius = 0.01'))
     assert main(["curves", str(user), "--out", str(tmp_path / "out")]) == 2
     assert "'geometry.inner_radius'" in capsys.readouterr().err
+
+
+def test_the_pipeline_refuses_a_user_mesh_bushing_in_one_line(tmp_path, reference, capsys):
+    import shutil
+
+    from pipeline.cli import main as pipeline_main
+    from pipeline_files import DATA, study_file
+    bushings = tmp_path / "bushings"
+    shutil.copytree(DATA / "bushings", bushings)
+    user = _mesh_bushing(tmp_path, _mesh_file(tmp_path, reference[0], "inp"))
+    shutil.copy(tmp_path / "part.inp", bushings / "part.inp")
+    (bushings / "rb3.toml").write_text(user.read_text().replace('name = "user"', 'name = "rb3"'))
+    study = study_file(tmp_path, [(f'directory = "{DATA / "bushings"}"', f'directory = "{bushings}"')])
+    assert pipeline_main(["run", str(study), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "key 'geometry.kind' = 'mesh': the pipeline does not take" in err[0], err
