@@ -15,9 +15,10 @@ central differences on the frozen step sequence in the tests).
 
 Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + b_j)`` are iterated
 against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
-sensitivities' own difference Jacobian, re-evaluated after a slow step) until the increment is
-below ``1e-2 rtol`` of S (as the states' Newton iteration, :data:`TOLERANCE_FACTOR`), starting
-from the previous step's polynomial. The kinematic rows are exact; ``∂V̇/∂(q, v) · (ξ, η)`` are
+sensitivities' own difference Jacobian, re-evaluated after a slow step; a step whose iteration
+does not converge, or diverges, is retried once with a Jacobian at that step) until the error
+left, estimated from the contraction rate, is below ``1e-2 rtol`` of S (as the states' Newton
+iteration, :data:`TOLERANCE_FACTOR`), starting from the previous step's polynomial. The kinematic rows are exact; ``∂V̇/∂(q, v) · (ξ, η)`` are
 difference quotients of the compiled model along each sensitivity (relative step 1e-7, all
 parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`SensitivityParameters`. After
 the step the sensitivities are mapped through the derivative of the constraint projection
@@ -34,9 +35,9 @@ import numpy as np
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
-from mbsim.results import column_table
-from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.kernels.newton import radau_stage_solve
+from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
+from mbsim.results import column_table
 from mbsim.step_frames import compose, stage_bodies, to_body, to_global
 
 JVP_STEP = 1e-7
@@ -53,6 +54,7 @@ NOISE_FLOOR = 1e-5
 difference quotients (about 1e-6 of the sensitivity in the vehicle, whose spinning wheels
 set the step)."""
 SOLVE_ITERATIONS = 30
+"""Most iterations of one attempt at a step's stage sensitivities."""
 REFRESH_AFTER = 5
 """Iterations of a step's sensitivity solve after which the next step re-evaluates the
 sensitivities' Jacobian."""
