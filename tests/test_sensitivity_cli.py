@@ -49,9 +49,10 @@ def test_bad_sensitivity_options_are_input_errors(tmp_path, capsys, extra, messa
     assert not out.exists()
 
 
-def test_ride_writes_sensitivities_of_its_columns(tmp_path):
+def test_ride_writes_sensitivities_of_its_columns(tmp_path, capsys):
     out = tmp_path / "ride"
     assert main(VEHICLE + ["--out", str(out), "--t-end", "0.3", "--sensitivity", "rear.radial.scale"]) == 0
+    assert "--rtol 0.001: the sensitivities carry" in capsys.readouterr().err   # the default
     written = _read(out / "sensitivities.csv")
     ride = _read(out / "ride.csv")
     np.testing.assert_array_equal(written["time"], ride["time"])

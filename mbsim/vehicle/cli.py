@@ -32,6 +32,8 @@ if TYPE_CHECKING:
     from mbsim.vehicle.suspension import Joints
 
 PROG = "mbsim ride"
+SENSITIVITY_RTOL = 1e-4
+"""Loosest ``--rtol`` that ``--sensitivity`` runs without a warning."""
 KMH = 1.0 / 3.6
 SPEED_KMH = tuple(round(3.6 * v, 9) for v in SPEED_RANGE)
 """Speeds the command line accepts (km/h): :data:`mbsim.vehicle.limits.SPEED_RANGE`."""
@@ -99,6 +101,10 @@ def _rides(args, figures) -> int:
                              f"({t_end:g} s at {v:g} km/h)")
     if args.sensitivity:
         _check_sensitivity(car, road, args)
+        if args.rtol > SENSITIVITY_RTOL:
+            _warn(f"--rtol {args.rtol:g}: the sensitivities carry the ride's discretisation "
+                  f"error (several per cent for accelerations at 1e-3); --rtol "
+                  f"{SENSITIVITY_RTOL:g} or tighter is advised (docs/sensitivities.md)")
     single = len(args.speed) == 1 and len(args.joints) == 1
     runs, failures = [], []
     for joints in args.joints:
