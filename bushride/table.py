@@ -32,9 +32,9 @@ from msgspec import Meta
 from bushride.atomic import write_text_atomic
 from bushride.schema import InputError, decode, field_error, read_bytes
 
-TRANSLATION_CASES = ("radial", "axial", "spherical")
+TRANSLATION_CASES = ("radial", "radial_y", "axial", "spherical")
 """Load cases whose motion is a translation: x in m, F in N."""
-ROTATION_CASES = ("torsional", "conical")
+ROTATION_CASES = ("torsional", "conical", "conical_y")
 """Load cases whose motion is a rotation: x in rad, F in N·m."""
 
 FORMAT = "fecharac.stiffness-table"
@@ -301,11 +301,15 @@ class TableCases(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_onl
     """The laws by load case; at least one."""
 
     radial: Annotated[TranslationLaw, Meta(description="radial translation (m, N)")] | None = None
+    radial_y: Annotated[TranslationLaw, Meta(description=(
+        "radial translation along the bushing's y axis (m, N)"))] | None = None
     axial: Annotated[TranslationLaw, Meta(description="axial translation (m, N)")] | None = None
     torsional: Annotated[RotationLaw,
                          Meta(description="rotation about the axis (rad, N m)")] | None = None
     conical: Annotated[RotationLaw,
                        Meta(description="tilt about a diameter (rad, N m)")] | None = None
+    conical_y: Annotated[RotationLaw, Meta(description=(
+        "tilt about the bushing's y axis (rad, N m)"))] | None = None
     spherical: Annotated[TranslationLaw,
                          Meta(description="translation of the socket (m, N)")] | None = None
 

@@ -187,12 +187,17 @@ class CasesTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_onl
 
     radial: Annotated[TranslationCase | None, Meta(description=(
         "cylindrical: sleeve moved along x; max < outer_radius - inner_radius"))] = None
+    radial_y: Annotated[TranslationCase | None, Meta(description=(
+        "cylindrical: sleeve moved along y (a part that is not axisymmetric); max as radial"))] \
+        = None
     axial: Annotated[TranslationCase | None, Meta(description=(
         "cylindrical: sleeve moved along z; max < length"))] = None
     torsional: Annotated[TorsionCase | None, Meta(description=(
         "cylindrical: sleeve turned about z"))] = None
     conical: Annotated[TiltCase | None, Meta(description=(
         "cylindrical: sleeve tilted about x"))] = None
+    conical_y: Annotated[TiltCase | None, Meta(description=(
+        "cylindrical: sleeve tilted about y"))] = None
     spherical: Annotated[TranslationCase | None, Meta(description=(
         "spherical: socket moved along x; max < outer_radius - inner_radius"))] = None
 
@@ -340,7 +345,7 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
         if kind is GeometryKind.MESH:
             return                   # the ranges are checked against the mesh once it is read
         thickness = self.geometry.outer_radius - self.geometry.inner_radius
-        for case in (LoadCase.RADIAL, LoadCase.SPHERICAL):
+        for case in (LoadCase.RADIAL, LoadCase.RADIAL_Y, LoadCase.SPHERICAL):
             entry = getattr(self.cases, case.value)
             if entry is not None and not entry.max < thickness:
                 raise ValueError(field_error(f"cases.{case.value}.max", (
@@ -513,8 +518,8 @@ def _check_ranges(spec: BushingSpec, mesh: BushingMesh) -> None:
     gap = float(cKDTree(p[mesh.inner]).query(p[mesh.outer])[0].min())
     length = float(np.ptp(p[:, 2]))
     for case in spec.cases:
-        if case.case is LoadCase.RADIAL and not case.maximum < gap:
-            raise ConfigError(f"{spec.source}: key 'cases.radial.max' = {case.maximum!r}: must be "
+        if case.case in (LoadCase.RADIAL, LoadCase.RADIAL_Y) and not case.maximum < gap:
+            raise ConfigError(f"{spec.source}: key 'cases.{case.case.value}.max' = {case.maximum!r}: must be "
                               f"less than the smallest gap between inner_set and outer_set, "
                               f"{gap:.6g} m")
         if case.case is LoadCase.AXIAL and not case.maximum < length:

@@ -18,7 +18,7 @@ import numpy as np
 from bushride.atomic import write_text_atomic
 from bushride.table import ROTATION_CASES, TRANSLATION_CASES
 
-CASES = ("radial", "axial", "torsional", "conical", "spherical")
+CASES = ("radial", "radial_y", "axial", "torsional", "conical", "conical_y", "spherical")
 TRANSLATION_HEADER = ("displacement_m", "force_N")
 ROTATION_HEADER = ("angle_rad", "moment_Nm")
 

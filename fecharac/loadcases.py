@@ -54,9 +54,11 @@ class LoadCase(enum.Enum):
     """The five FE load cases (names as in the bushing file and the curve files)."""
 
     RADIAL = "radial"
+    RADIAL_Y = "radial_y"
     AXIAL = "axial"
     TORSIONAL = "torsional"
     CONICAL = "conical"
+    CONICAL_Y = "conical_y"
     SPHERICAL = "spherical"
 
 
@@ -88,18 +90,21 @@ class SleeveMotion:
 
 MOTIONS: dict[LoadCase, SleeveMotion] = {
     LoadCase.RADIAL: SleeveMotion(False, (1.0, 0.0, 0.0)),
+    LoadCase.RADIAL_Y: SleeveMotion(False, (0.0, 1.0, 0.0)),
     LoadCase.AXIAL: SleeveMotion(False, (0.0, 0.0, 1.0)),
     LoadCase.TORSIONAL: SleeveMotion(True, (0.0, 0.0, 1.0)),
     LoadCase.CONICAL: SleeveMotion(True, (1.0, 0.0, 0.0)),
+    LoadCase.CONICAL_Y: SleeveMotion(True, (0.0, 1.0, 0.0)),
     LoadCase.SPHERICAL: SleeveMotion(False, (1.0, 0.0, 0.0)),
 }
 """Registry: load case → sleeve motion."""
 
 CASES_OF_KIND: dict[GeometryKind, tuple[LoadCase, ...]] = {
-    GeometryKind.CYLINDRICAL: (LoadCase.RADIAL, LoadCase.AXIAL, LoadCase.TORSIONAL,
-                               LoadCase.CONICAL),
+    GeometryKind.CYLINDRICAL: (LoadCase.RADIAL, LoadCase.RADIAL_Y, LoadCase.AXIAL,
+                               LoadCase.TORSIONAL, LoadCase.CONICAL, LoadCase.CONICAL_Y),
     GeometryKind.SPHERICAL: (LoadCase.SPHERICAL,),
-    GeometryKind.MESH: (LoadCase.RADIAL, LoadCase.AXIAL, LoadCase.TORSIONAL, LoadCase.CONICAL),
+    GeometryKind.MESH: (LoadCase.RADIAL, LoadCase.RADIAL_Y, LoadCase.AXIAL, LoadCase.TORSIONAL,
+                        LoadCase.CONICAL, LoadCase.CONICAL_Y),
 }
 """Registry: the load cases that apply to each kind of bushing."""
 

@@ -33,12 +33,12 @@ Sha256 = Annotated[str, Meta(pattern="^[0-9a-f]{64}$", description="hex sha256")
 
 
 class CurveFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    file: Annotated[str, Meta(pattern=r"^[a-z]+\.csv$")]
+    file: Annotated[str, Meta(pattern=r"^[a-z_]+\.csv$")]
     sha256: Sha256
 
 
 class DerivativesFile(msgspec.Struct, frozen=True):
-    file: Annotated[str, Meta(pattern=r"^[a-z]+\.derivatives\.csv$")]
+    file: Annotated[str, Meta(pattern=r"^[a-z_]+\.derivatives\.csv$")]
     sha256: Sha256
 
 
@@ -55,7 +55,7 @@ class RunIndex(msgspec.Struct, frozen=True):
     version: Literal[1]
     bushing: Annotated[str, Meta(min_length=1)]
     input_hash: Sha256
-    cases: dict[Literal["radial", "axial", "torsional", "conical", "spherical"], CaseIndex]
+    cases: dict[Literal["radial", "radial_y", "axial", "torsional", "conical", "conical_y", "spherical"], CaseIndex]
 
 
 class RunMismatch(InputError):

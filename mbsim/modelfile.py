@@ -179,7 +179,7 @@ class Component(Struct, **_STRUCT):
 
     stiffness: Annotated[Stiffness, Meta(description="linear, N/m or N m/rad (0: free)")] | None = None
     table: Annotated[str, Meta(min_length=1, description="stiffness table file, relative to the model file")] | None = None
-    case: Annotated[Literal["radial", "axial", "torsional", "conical", "spherical"],
+    case: Annotated[Literal["radial", "radial_y", "axial", "torsional", "conical", "conical_y", "spherical"],
                     Meta(description="load case of the table (default by component)")] | None = None
     scale: Annotated[float, Meta(gt=0, le=1e3, description="multiplies force and stiffness")] | None = None
     damping: Annotated[float, Meta(ge=0, le=10.0, description="b of this component, s "

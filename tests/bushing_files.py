@@ -11,7 +11,8 @@ def coarse_bushing(name: str = "coarse", *, axial_elements: int = 3, steps: int 
     """A cylindrical bushing file (SI units) of 2 × 10 × ``axial_elements`` hexahedra with the
     given load cases in ``steps`` increments each and the ``[material]`` lines ``material``
     (default Mooney–Rivlin)."""
-    maxima = {"radial": 0.003, "axial": 0.003, "torsional": 0.1745, "conical": 0.0873}
+    maxima = {"radial": 0.003, "radial_y": 0.003, "axial": 0.003, "torsional": 0.1745,
+              "conical": 0.0873, "conical_y": 0.0873}
     lines = "".join(f"{case} = {{ max = {maxima[case]}, steps = {steps} }}\n" for case in cases)
     return f"""\
 name = "{name}"

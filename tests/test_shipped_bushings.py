@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from fecharac.config import load_bushing
-from fecharac.loadcases import CASES_OF_KIND, BondedBushing, run_case
+from fecharac.loadcases import CASES_OF_KIND, BondedBushing, LoadCase, run_case
 from fecharac.mesh import build_mesh
 from bushride.table import read_table
 
@@ -42,7 +42,9 @@ def test_shipped_table_is_current_and_in_range(path):
     assert table.bushing == spec.name
     assert table.provenance["input_hash"] == hashlib.sha256(path.read_bytes()).hexdigest(), \
         f"{path.name} changed since its table was made: regenerate it (docs/bushing-file.md)"
-    assert set(table.laws) == {c.value for c in CASES_OF_KIND[spec.geometry.kind]}
+    assert set(table.laws) == {c.case.value for c in spec.cases}       # every case, computed
+    axisymmetric = set(CASES_OF_KIND[spec.geometry.kind]) - {LoadCase.RADIAL_Y, LoadCase.CONICAL_Y}
+    assert {c.case for c in spec.cases} == axisymmetric                # the y cases repeat x
     for case in spec.cases:
         law = table.law(case.case.value)
         assert law.reach == pytest.approx(case.maximum)
