@@ -316,7 +316,8 @@ class Equations:
         if self.nc:
             c = self.constraints(kin, t)
             out = np.empty_like(da0)
-            ok = schur_project(da0, np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
+            ok = schur_project(da0, np.zeros((nb, count, self.nc)),
+                               np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
                                self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
             if not ok:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
@@ -372,8 +373,8 @@ class Equations:
             dx − M⁻¹ Φ_qᵀ S⁻¹ Φ_q dx,      du − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q du + ∂(Φ_q u − ν)/∂q · dx),
 
         (terms proportional to the constraint violation dropped); the directional derivative
-        ``∂(Φ_q u − ν)/∂q · dx`` is a difference quotient (relative step 1e-7). One batched
-        Schur-complement solve for all 2k columns."""
+        ``∂(Φ_q u − ν)/∂q · dx`` is a difference quotient (relative step 1e-7). S is factored
+        once for all 2k columns (:func:`mbsim.schur.schur_project`)."""
         k = dx.shape[0]
         if self.nc == 0 or k == 0:
             return dx, du
@@ -385,18 +386,15 @@ class Equations:
         c = self.constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
         residual = np.einsum("kij,j->ki", c.jac, u.ravel()) - c.nu
         rate = (residual[1:] - residual[:1]) / sigma[:, None]
-        jac = np.ascontiguousarray(np.broadcast_to(c.jac[:1], (2 * k, self.nc, m)))
-        a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])
-        gamma = np.concatenate([np.zeros((k, self.nc)), -rate])
-        zeros = np.zeros((2 * k, self.nc))
-        out = np.empty((2 * k, m))
-        ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2 * k, m)), self._row_cols,
-                          *self._order, self._inv_mass, self._inv_inertia, 0.0, 0.0, out,
-                          np.empty((2 * k, self.nc)), np.zeros(2))
+        a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])[None]
+        gamma = np.concatenate([np.zeros((k, self.nc)), -rate])[None]
+        out = np.empty_like(a0)
+        ok = schur_project(a0, gamma, np.ascontiguousarray(c.jac[:1]), self._row_cols,
+                           *self._order, self._inv_mass, self._inv_inertia, out)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                       "configuration of the joints)")
-        return out[:k].reshape(dx.shape), out[k:].reshape(du.shape)
+        return out[0, :k].reshape(dx.shape), out[0, k:].reshape(du.shape)
 
     # -- diagnostics ------------------------------------------------------------------------------
     def violations(self, q, u, t) -> tuple[float, float]:

@@ -136,21 +136,21 @@ def run_summary(model_path: str | os.PathLike, result: SimulationResult, *, rtol
 
 def write_result_csv(path: str | os.PathLike, model: Model, result: SimulationResult) -> Path:
     """Write the result CSV atomically (``%.10g``; SI units)."""
-    buf = _io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow(result_columns(model))
-    table = result_table(model, result)
-    row = ",".join(["%.10g"] * table.shape[1]) + "\n"        # one format per row: 2.5x faster
-    buf.writelines(row % tuple(values) for values in table.tolist())
-    return write_text_atomic(path, buf.getvalue())
+    return _write_table_csv(path, result_columns(model), result_table(model, result))
 
 
 def write_sensitivity_csv(path: str | os.PathLike, times: np.ndarray, sens) -> Path:
     """Write sensitivities atomically (``%.10g``): ``time``, then ``<column>/<parameter>``
     (:class:`mbsim.sensitivity.Sensitivities`, parameters fastest)."""
-    buf = _io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow(["time"] + sens.header())
     table = np.column_stack([np.asarray(times, dtype=float), sens.values.reshape(len(times), -1)])
-    row = ",".join(["%.10g"] * table.shape[1]) + "\n"
+    return _write_table_csv(path, ["time"] + sens.header(), table)
+
+
+def _write_table_csv(path, header: list[str], table: np.ndarray) -> Path:
+    """``header`` and the rows of ``table`` as CSV (``%.10g``), written atomically."""
+    buf = _io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(header)
+    row = ",".join(["%.10g"] * table.shape[1]) + "\n"        # one format per row: 2.5x faster
     buf.writelines(row % tuple(values) for values in table.tolist())
     return write_text_atomic(path, buf.getvalue())
 

@@ -193,11 +193,11 @@ def _substitute(schur, first, y):
 
 
 @njit(**JIT)
-def schur_project(a0, jac, row_cols, order, first, inv_mass, inv_inertia, out):
-    """``out[b, r] = a0[b, r] − M⁻¹ Φ_qᵀ S⁻¹ Φ_q a0[b, r]`` for the R right-hand sides ``a0``
-    (B, R, 6n) of each of B states (``jac`` (B, nc, 6n) as in :func:`schur_solve`): the
-    constrained response to extra accelerations, S factored once per state. Returns False if S
-    is singular."""
+def schur_project(a0, gamma, jac, row_cols, order, first, inv_mass, inv_inertia, out):
+    """``out[b, r] = a0[b, r] − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q a0[b, r] − γ[b, r])`` for the R right-hand
+    sides ``a0`` (B, R, 6n) and ``gamma`` (B, R, nc) of each of B states (``jac`` (B, nc, 6n) as
+    in :func:`schur_solve`): the response constrained to ``Φ_q out = γ`` (γ = 0: to extra
+    accelerations), S factored once per state. Returns False if S is singular."""
     nc = jac.shape[1]
     jm = np.zeros((nc, 2, 6))
     schur = np.zeros((nc, nc))
@@ -215,7 +215,7 @@ def schur_project(a0, jac, row_cols, order, first, inv_mass, inv_inertia, out):
                     if c >= 0:
                         for k in range(6):
                             proj += jac[b, p, c + k] * a0[b, r, c + k]
-                y[a] = proj
+                y[a] = proj - gamma[b, r, p]
             _substitute(schur, first, y)
             for k in range(a0.shape[2]):
                 out[b, r, k] = a0[b, r, k]

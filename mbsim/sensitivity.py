@@ -356,13 +356,12 @@ def equilibrium_sensitivity(params: SensitivityParameters, state, fixed=(), free
     stepper = RadauStepper(eq, state.t, state.flat(), state.t + 1.0)
     kx, ku = stepper.difference_jacobian()
     q, u = stepper.q, to_body(stepper.q, stepper.v)
+    bodies = np.arange(n)
     spin = np.zeros((n, 6, n, 6))                        # δv = (0, δφ × ω) at fixed body-frame u
+    spin[bodies, 3:, bodies, 3:] = -rotations.skew(stepper.v[:, 3:])
     to_body_axes = np.zeros((n, 6, n, 6))                # (δr, δπ') of a global (δr, δφ)
-    rot = rotations.rotation_matrix(q[:, 3:])            # body → global
-    for b in range(n):
-        spin[b, 3:, b, 3:] = -rotations.skew(stepper.v[b, 3:])
-        to_body_axes[b, :3, b, :3] = np.eye(3)
-        to_body_axes[b, 3:, b, 3:] = rot[b].T
+    to_body_axes[bodies, :3, bodies, :3] = np.eye(3)
+    to_body_axes[bodies, 3:, bodies, 3:] = np.swapaxes(rotations.rotation_matrix(q[:, 3:]), 1, 2)
     spin, to_body_axes = spin.reshape(6 * n, 6 * n), to_body_axes.reshape(6 * n, 6 * n)
     held = []
     if eq.nc:
