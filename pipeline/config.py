@@ -28,7 +28,7 @@ from msgspec import UNSET, Meta, Struct, UnsetType, field
 
 from bushride.schema import InputError, decode, read_toml
 from fecharac.config import BushingSpec, load_bushing
-from fecharac.geometry_parameters import geometry_names
+from fecharac.geometry_parameters import dimension, geometry_names
 from fecharac.material_parameters import material_parameters
 from pipeline.coverage import deformation_limit
 from pipeline.design import with_parameters
@@ -515,7 +515,7 @@ def design_parameters(spec: BushingSpec) -> dict[str, tuple[float, str]]:
     if getattr(spec.geometry, "sleeves", ()):
         return {}
     found = {n: (p.value, p.unit) for n, p in material_parameters(spec.material).items()}
-    found.update({n: (float(getattr(spec.geometry, n)), "m") for n in geometry_names(spec.geometry)})
+    found.update({n: dimension(spec.geometry, n) for n in geometry_names(spec.geometry)})
     return found
 
 

@@ -38,7 +38,7 @@ from bushride.table import StiffnessTable
 from fecharac.config import BushingSpec
 from fecharac.curve import Curve
 from fecharac.fit import fit_curve, slope_derivative
-from fecharac.geometry_parameters import geometry_names
+from fecharac.geometry_parameters import geometry_names, with_dimensions
 from fecharac.material_parameters import with_value
 from mbsim.bushings import DEFAULT_TABLE_CASE
 from mbsim.laws import LawDirection
@@ -90,7 +90,7 @@ def with_parameters(spec: BushingSpec, values: dict[str, float]) -> BushingSpec:
     for name, value in values.items():
         if name not in names:
             material = with_value(material, name, value)
-    geometry = dataclasses.replace(spec.geometry, **dimensions) if dimensions else spec.geometry
+    geometry = with_dimensions(spec.geometry, dimensions) if dimensions else spec.geometry
     return dataclasses.replace(spec, geometry=geometry, material=material)
 
 

@@ -11,7 +11,7 @@ from skfem import Basis, ElementHex1
 from bushride.table import TableKind, read_table
 from fecharac.cli import main
 from fecharac.geometry import CylindricalGeometry, Sleeve, Void
-from fecharac.geometry_parameters import geometry_names, geometry_parameter
+from fecharac.geometry_parameters import geometry_names, geometry_parameter, with_dimensions
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.materials import MooneyRivlin, NearlyIncompressible, Volumetric
 from fecharac.mesh import INTORDER, MeshSpec, build_mesh
@@ -118,7 +118,7 @@ def test_dimension_derivatives_of_a_voided_tapered_bushing_match_central_differe
     (geometry_parameters.py), still far inside the tolerance."""
     geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(KIDNEY,), inner_length=0.036)
     spec, tight = MeshSpec(2, 12, 2), NewtonOptions(rtol=1e-11, atol=1e-12)
-    assert geometry_names(geometry) == ("inner_radius", "outer_radius", "length")
+    assert geometry_names(geometry)[:3] == ("inner_radius", "outer_radius", "length")
     parameters = tuple(geometry_parameter(geometry, spec, n) for n in ("inner_radius", "length"))
     result = run_case(BondedBushing.build(build_mesh(geometry, spec), RUBBER), LoadCase.RADIAL_Y,
                       0.003, 1, tight, parameters=parameters)
@@ -189,3 +189,51 @@ def test_bad_voids_and_lengths_are_one_line_errors(tmp_path, capsys, extra, case
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err and str(path) in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_void_dimensions_are_design_parameters_with_a_linear_mesh_map():
+    """The void's radii and span are design parameters (m, m, rad); the mesh is linear in the
+    radii (the velocity the same at two step sizes), nodes on the tubes do not move with them,
+    and a span change turns the void edges by ± half of it (the node angles are linear in the
+    span, their coordinates not: its velocity at a step of 0.05 is off by about 0.05²/6)."""
+    geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(KIDNEY,))
+    spec = MeshSpec(2, 12, 2)
+    names = geometry_names(geometry)
+    assert names[3:] == ("void1_inner_radius", "void1_outer_radius", "void1_span")
+    for name in names[3:]:
+        p = geometry_parameter(geometry, spec, name)
+        assert p.unit == ("rad" if name.endswith("span") else "m")
+        error = 1e-9 if p.unit == "m" else 0.05**2 / 6.0 * 1.1
+        np.testing.assert_allclose(geometry_parameter(geometry, spec, name, step=0.05).velocity,
+                                   p.velocity, rtol=0, atol=error * np.abs(p.velocity).max())
+    X = build_mesh(geometry, spec).mesh.p.T
+    r, theta = np.hypot(X[:, 0], X[:, 1]), np.arctan2(X[:, 1], X[:, 0])
+    v = geometry_parameter(geometry, spec, "void1_inner_radius").velocity
+    np.testing.assert_allclose(v[np.isclose(r, KIDNEY.inner_radius)],
+                               X[np.isclose(r, KIDNEY.inner_radius)] * [1, 1, 0] / KIDNEY.inner_radius,
+                               atol=1e-9)
+    assert not v[np.isclose(r, 0.012) | np.isclose(r, 0.030)].any()
+    edge = np.isclose(np.abs(np.sin(theta)), np.sin(0.5 * KIDNEY.span)) & (r > 0.0121)
+    v = geometry_parameter(geometry, spec, "void1_span").velocity
+    tangential = np.abs(-np.sin(theta) * v[:, 0] + np.cos(theta) * v[:, 1]) / r
+    np.testing.assert_allclose(tangential[edge], 0.5, rtol=1e-6)
+
+
+@pytest.mark.parametrize("case", [LoadCase.RADIAL, LoadCase.RADIAL_Y])
+def test_void_dimension_derivatives_match_central_differences(case):
+    """dF/dθ of the void's radii and span through the adjoint against full runs on meshes at
+    θ(1 ± 1e-4), into the voids (radial) and across them (radial_y)."""
+    geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(KIDNEY,))
+    spec, tight = MeshSpec(2, 12, 2), NewtonOptions(rtol=1e-11, atol=1e-12)
+    names = ("void1_inner_radius", "void1_outer_radius", "void1_span")
+    parameters = tuple(geometry_parameter(geometry, spec, n) for n in names)
+    result = run_case(BondedBushing.build(build_mesh(geometry, spec), RUBBER), case, 0.003, 1,
+                      tight, parameters=parameters)
+    for p in parameters:
+        runs = [run_case(BondedBushing.build(build_mesh(with_dimensions(
+            geometry, {p.name: p.value * f}), spec), RUBBER), case, 0.003, 1,
+            tight).curve.values for f in (1 + 1e-4, 1 - 1e-4)]
+        fd = (runs[0] - runs[1]) / (2e-4 * p.value)
+        assert np.abs(fd).max() > 0.0
+        np.testing.assert_allclose(result.derivatives.column(p.name), fd, rtol=0,
+                                   atol=1e-4 * np.abs(fd).max())
