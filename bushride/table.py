@@ -181,7 +181,7 @@ class KnotDerivative:
 
     Parameters
     ----------
-    unit : SI unit of θ (``Pa``, ``Pa^-1``, ``m``, ``1`` for dimensionless).
+    unit : SI unit of θ (``Pa``, ``Pa^-1``, ``m``, ``rad``, ``1`` for dimensionless).
     df : ``∂f_i/∂θ`` at the law's knots (N or N·m per unit of θ), ``df[0] = 0``.
     """
 
@@ -290,7 +290,7 @@ def _knots(description: str, item):
 class DerivativeEntry(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """The derivatives of the knot values f with respect to one design parameter."""
 
-    unit: Annotated[Literal["Pa", "Pa^-1", "m", "1"], Meta(description=(
+    unit: Annotated[Literal["Pa", "Pa^-1", "m", "rad", "1"], Meta(description=(
         "SI unit of the parameter (1: dimensionless); df is in unit_f per this unit"))]
     df: _knots("df_i/dparameter at the knots, df[0] = 0", Annotated[float, Meta(
         ge=-1e30, le=1e30, description="derivative of f at a knot")])

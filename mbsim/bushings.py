@@ -118,6 +118,14 @@ case has it (a part that is not axisymmetric, e.g. read from a ``.bus`` file's Y
 
 
 
+def table_case(kind: BushingType, component: str, cases) -> str:
+    """The load case of a table by case (its case names ``cases``) that feeds ``component`` of
+    a ``kind`` bushing: :data:`DIRECTIONAL_CASE` if the table has it, else
+    :data:`DEFAULT_TABLE_CASE`."""
+    directional = DIRECTIONAL_CASE.get((kind, component))
+    return directional if directional in cases else DEFAULT_TABLE_CASE[(kind, component)]
+
+
 def table_key(kind: BushingType, component: str, table: StiffnessTable) -> str:
     """The law of ``table`` that feeds ``component`` of a ``kind`` bushing by default: the
     component's own law of a six-component table (general bushings only), else its load case
@@ -129,8 +137,7 @@ def table_key(kind: BushingType, component: str, table: StiffnessTable) -> str:
         a six-component table for another type than general (naming the file).
     """
     if not table.six_component:
-        directional = DIRECTIONAL_CASE.get((kind, component))
-        return directional if directional in table.laws else DEFAULT_TABLE_CASE[(kind, component)]
+        return table_case(kind, component, table.laws)
     if kind is not BushingType.GENERAL:
         where = f"{table.source}: " if table.source else ""
         raise TableError(f"{where}a six-component table (x, y, z, rx, ry, rz) feeds only a "

@@ -91,9 +91,13 @@ class Fe(_Table):
     """The bushings to characterise by FE."""
 
     bushings: Annotated[dict[str, Literal["RB1", "RB2", "RB3", "SB"]], Meta(min_length=1, description=(
-        "bushing file <directory>/<name>.toml = the vehicle bushing its table feeds"))]
+        "bushing file <directory>/<name>.toml (or files.<name>) = the vehicle bushing its "
+        "table feeds"))]
     directory: Annotated[str, Meta(description="folder of the bushing files, relative to the "
                                                "pipeline file")] = "."
+    files: Annotated[dict[str, str], Meta(description=(
+        "name = bushing file of that FE bushing, relative to the pipeline file, in place of "
+        "<directory>/<name>.toml (each name one of fe.bushings)"))] = field(default_factory=dict)
 
 
 class Ride(_Table):
@@ -240,7 +244,7 @@ class DesignParameter:
     bushing : the FE bushing (a key of ``fe.bushings``).
     parameter : the constant or dimension (``C10``, ``D1``, ``inner_radius``, …).
     value : its value in the bushing file (SI: Pa, 1/Pa, m, or dimensionless).
-    unit : its SI unit (``Pa``, ``Pa^-1``, ``m``, ``1``).
+    unit : its SI unit (``Pa``, ``Pa^-1``, ``m``, ``rad``, ``1``).
     """
 
     name: str
@@ -324,8 +328,13 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
             raise PipelineConfigError(f"{path}: key '{key}' = {relative!r}: file {file} does not exist")
         return file
 
+    for name, relative in fe.files.items():
+        if name not in fe.bushings:
+            raise PipelineConfigError(f"{path}: key 'fe.files.{name}' = {relative!r}: {name!r} "
+                                      f"is not one of fe.bushings ({', '.join(fe.bushings)})")
     directory = base / fe.directory
-    bushing_files = {name: existing(f"fe.bushings.{name}", str(directory / f"{name}.toml"))
+    bushing_files = {name: existing(f"fe.files.{name}", fe.files[name]) if name in fe.files
+                     else existing(f"fe.bushings.{name}", str(directory / f"{name}.toml"))
                      for name in fe.bushings}
     q = study.quick if quick else Quick()
     variables = _design_variables(sens.design_variables, _pick(study.quick.design_variables, None),

@@ -2,7 +2,7 @@
 
 A fitted law is the FE curve up to its last knot (``StiffnessLaw.reach``) and a linear
 extrapolation beyond it. For every component of every vehicle bushing whose law comes from a
-table (:data:`mbsim.bushings.DEFAULT_TABLE_CASE` says which FE case feeds which component), the
+table (:func:`mbsim.bushings.table_case` says which FE case feeds which component), the
 peak deformation of each ride — the largest ``|<bushing>_left|right.<output>|`` of its
 ``ride.csv``, as recorded in ``ride.json`` — is compared with the reach of that law. An FE case
 that falls short is extended to ``margin × peak``, rounded up to a whole 0.5 mm or degree, with
@@ -19,7 +19,7 @@ from fecharac.config import BushingSpec, mesh_bushing
 from fecharac.geometry import MeshGeometry
 from fecharac.usermesh import bonded_extent
 from fecharac.curve import is_rotation
-from mbsim.bushings import DEFAULT_TABLE_CASE, OUTPUT_NAMES
+from mbsim.bushings import OUTPUT_NAMES, table_case
 from mbsim.vehicle.data import Vehicle
 
 SIDES = ("left", "right")
@@ -68,13 +68,17 @@ class CoverageRow:
         return self.ratio <= 1.0
 
 
-def table_components(car: Vehicle, targets: dict[str, str]) -> list[Component]:
+def table_components(car: Vehicle, targets: dict[str, str],
+                     cases: dict[str, tuple[str, ...]]) -> list[Component]:
     """The components of the vehicle bushings fed by the FE bushings ``targets``
-    (FE bushing → vehicle bushing), as the pipeline builds them (default case per component)."""
+    (FE bushing → vehicle bushing), as the pipeline builds them: each the case
+    :func:`mbsim.bushings.table_case` picks among the FE bushing's ``cases`` (its bushing
+    file's; a general bushing's y and ry take radial_y and conical_y where the file has them)."""
     out = []
     for fe_bushing, name in targets.items():
         spec = car.bushings[name]
-        out += [Component(name, c, fe_bushing, DEFAULT_TABLE_CASE[(spec.kind, c)]) for c in spec.laws]
+        out += [Component(name, c, fe_bushing, table_case(spec.kind, c, cases[fe_bushing]))
+                for c in spec.laws]
     return out
 
 

@@ -40,7 +40,7 @@ from fecharac.curve import Curve
 from fecharac.fit import fit_curve, slope_derivative
 from fecharac.geometry_parameters import geometry_names, with_dimensions
 from fecharac.material_parameters import with_value
-from mbsim.bushings import DEFAULT_TABLE_CASE
+from mbsim.bushings import table_key
 from mbsim.laws import LawDirection
 from mbsim.vehicle.build import SIDE_NAMES
 from mbsim.vehicle.data import Vehicle
@@ -126,7 +126,7 @@ def direct_parameters(car: Vehicle, tables: dict[str, StiffnessTable], variables
         for bushing in targets:
             spec, table = car.bushings[bushing], tables[bushing]
             for component in spec.laws:
-                case = DEFAULT_TABLE_CASE[(spec.kind, component)]
+                case = table_key(spec.kind, component, table)
                 law = table.laws[case]
                 df = value * table.derivatives[case][parameter].df
                 df[0] = 0.0                  # the law passes through 0 at every p

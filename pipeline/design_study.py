@@ -36,17 +36,16 @@ from tqdm import tqdm
 
 from bushride.table import read_table
 from fecharac.config import load_bushing
-from mbsim.vehicle.data import read_vehicle
 from pipeline.analysis import (comfort_sensitivity, peak_deformations, peak_sensitivities,
                                read_direct, read_ride)
 from pipeline.cache import CacheEntry, StageCache, code_version
 from pipeline.comfort import weighted_rms
 from pipeline.config import PipelineConfig
-from pipeline.coverage import coverage, table_components
+from pipeline.coverage import coverage
 from pipeline.design import with_parameters
 from pipeline.search import Evaluation, Iterate, PointFailure, Problem, SearchResult, search
 from pipeline.study import (RideKey, RidePlan, StageRunner, StudyRecord, extend_ranges, fe_task,
-                            fit_task, used_cases)
+                            fit_task, used_cases, vehicle_components)
 
 log = logging.getLogger("pipeline")
 
@@ -114,7 +113,7 @@ class DesignPoints:
         self.variables = config.design.variables
         self.specs = {name: load_bushing(f) for name, f in config.bushing_files.items()}
         self.used = used_cases(config)
-        self.components = table_components(read_vehicle(config.vehicle), config.table_targets)
+        self.components = vehicle_components(config)
         self.fe_code = code_version("fecharac", "bushride", "pipeline.stages", "pipeline.design")
         self.ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages",
                                       "pipeline.design")

@@ -37,6 +37,15 @@ SCHEME_NAMES = {"direct": "direct differentiation", "forward": "forward differen
 RANKING_CHECKS = {**SCHEME_NAMES, "tolerance": "the tightened tolerances"}
 
 
+
+RB1_OUTPUTS = ("radial", "axial", "angle", "x", "y", "z", "rx", "ry", "rz")
+"""RB1's deformation outputs in the ride's peaks: a revolute bushing's, or a six-component
+part's (its x, y, z, rx, ry, rz)."""
+RB1_SCALE = {**{o: (1e3, "mm") for o in ("radial", "axial", "x", "y", "z")},
+             **{o: (180.0 / np.pi, "deg") for o in ("angle", "rx", "ry", "rz")}}
+"""Display factor and unit of each of those outputs (m → mm, rad → deg)."""
+
+
 def _overlay(path: Path, rows, column: str, ylabel: str, scale: float, relative: bool) -> None:
     fig = Figure(figsize=(9, 4.5))
     ax = fig.add_subplot()
@@ -155,16 +164,18 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
                            "(paper Fig. 13)")]
     rb1 = [r for r in ride_rows if r["joints"] == "bushing"]
     if rb1:
+        # RB1's own outputs: radial, axial, angle (revolute) or x ... rz (six-component part)
+        outputs = [o for o in RB1_OUTPUTS if f"RB1_left.{o}" in rb1[0]["peaks"]]
         rows = []
         for r in rb1:
             p = r["peaks"]
-            rows.append((f"{r['speed'] * 3.6:.0f}",
-                         f"{1e3 * max(p['RB1_left.radial'], p['RB1_right.radial']):.2f}",
-                         f"{1e3 * max(p['RB1_left.axial'], p['RB1_right.axial']):.2f}",
-                         f"{np.degrees(max(p['RB1_left.angle'], p['RB1_right.angle'])):.2f}"))
+            rows.append((f"{r['speed'] * 3.6:.0f}",) + tuple(
+                f"{RB1_SCALE[o][0] * max(p[f'RB1_left.{o}'], p[f'RB1_right.{o}']):.2f}"
+                for o in outputs))
         blocks += [Heading("RB1 peak deformations", 3),
-                   Table(("speed (km/h)", "radial (mm)", "axial (mm)", "angle (deg)"), tuple(rows))]
-        if not config.quick:
+                   Table(("speed (km/h)",) + tuple(f"{o} ({RB1_SCALE[o][1]})" for o in outputs),
+                         tuple(rows))]
+        if not config.quick and "radial" in outputs:
             blocks.append(Paragraph("The paper reports 2.13 mm radial, 1.34 mm tangential and "
                                     "1.34° at 90 km/h."))
         ref = RideKey(config.sensitivity_speed, "bushing")

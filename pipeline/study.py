@@ -39,8 +39,8 @@ from mbsim.vehicle.road import read_road
 from pipeline import stages
 from pipeline.cache import CacheEntry, StageCache, code_version, file_digest, input_key
 from pipeline.config import DesignParameter, PipelineConfig, PipelineConfigError
-from pipeline.coverage import (CoverageRow, deformation_limit, extended_range, table_components,
-                               coverage)
+from pipeline.coverage import (Component, CoverageRow, deformation_limit, extended_range,
+                               table_components, coverage)
 from pipeline.executor import Task, run_tasks
 
 if TYPE_CHECKING:
@@ -128,7 +128,7 @@ def validate_inputs(config: PipelineConfig) -> None:
     read_road(config.road)
     if config.design is not None:
         found = sorted(f"{c.bushing}.{OUTPUT_NAMES[c.component]}"
-                       for c in table_components(car, config.table_targets))
+                       for c in vehicle_components(config, car))
         if config.design.constraint not in found:
             raise PipelineConfigError(f"{config.source}: key 'design.constraint' = "
                              f"{config.design.constraint!r}: is not a deformation of a bushing "
@@ -180,9 +180,18 @@ def used_cases(config: PipelineConfig) -> dict[str, set[str]]:
     """FE bushing → the FE cases whose laws the vehicle uses (:func:`table_components`); the
     validation rerun of a design parameter computes only these."""
     used: dict[str, set[str]] = {name: set() for name in config.bushing_files}
-    for component in table_components(read_vehicle(config.vehicle), config.table_targets):
+    for component in vehicle_components(config):
         used[component.fe_bushing].add(component.case)
     return used
+
+
+def vehicle_components(config: PipelineConfig, car=None) -> list[Component]:
+    """The vehicle bushing components the study's FE tables feed, each with its FE case
+    (:func:`pipeline.coverage.table_components` over the cases of each bushing file); ``car``:
+    the study's vehicle if already read."""
+    cases = {name: tuple(c.case.value for c in load_bushing(file).cases)
+             for name, file in config.bushing_files.items()}
+    return table_components(car or read_vehicle(config.vehicle), config.table_targets, cases)
 
 
 def reruns(config: PipelineConfig) -> list[DesignParameter]:
@@ -279,7 +288,7 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
     specs = {name: load_bushing(file) for name, file in config.bushing_files.items()}
     record.ranges = {(name, c.case.value): (c.maximum, config.steps_override or c.steps)
                      for name, spec in specs.items() for c in spec.cases}
-    components = table_components(read_vehicle(config.vehicle), config.table_targets)
+    components = vehicle_components(config)
     used = used_cases(config)
     wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
     adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))

@@ -16,10 +16,14 @@ from pipeline_files import DATA
 RB2 = load_bushing(DATA / "bushings" / "rb2.toml")     # a = 12 mm, b = 32 mm, L = 56 mm
 
 
+CASES = ("radial", "axial", "torsional", "conical", "spherical")
+
+
 def test_components_take_their_default_case_and_both_instances():
     car = read_vehicle(DATA / "vehicle" / "small_car.toml")
     found = {(c.bushing, c.component): (c.fe_bushing, c.case)
-             for c in table_components(car, {"rb1": "RB1", "rb2": "RB2", "rb3": "RB3", "sb": "SB"})}
+             for c in table_components(car, {"rb1": "RB1", "rb2": "RB2", "rb3": "RB3", "sb": "SB"},
+                                       {n: CASES for n in ("rb1", "rb2", "rb3", "sb")})}
     for rb in ("RB1", "RB2", "RB3"):
         fe = rb.lower()
         assert found.pop((rb, "radial")) == (fe, "radial")
@@ -77,3 +81,15 @@ def test_extend_updates_the_range_or_refuses_beyond_the_thickness():
     # no rounds left: the component is reported, nothing extended
     assert not extend_ranges(config, specs, record, _short(8e-3), config.coverage_rounds)
     assert record.failures[-1][:2] == ("coverage", "RB2 radial")
+
+
+def test_a_general_bushings_y_and_ry_take_the_directional_cases_where_the_file_has_them():
+    """A six-component RB1 (the voided variant) fed by a table by case: y and ry take radial_y
+    and conical_y when the bushing file has them, as the ride's laws do
+    (mbsim.bushings.table_key), else radial and conical."""
+    car = read_vehicle(DATA / "vehicle" / "small_car_voided.toml")
+    six = ("radial", "radial_y", "axial", "torsional", "conical", "conical_y")
+    for cases, y, ry in ((six, "radial_y", "conical_y"), (CASES, "radial", "conical")):
+        found = {c.component: c.case for c in table_components(car, {"v": "RB1"}, {"v": cases})}
+        assert found == {"x": "radial", "y": y, "z": "axial", "rx": "conical", "ry": ry,
+                         "rz": "torsional"}

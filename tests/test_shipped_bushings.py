@@ -81,7 +81,8 @@ def _components():
     from pipeline.coverage import table_components
 
     car = read_vehicle(DATA.parent / "vehicle" / "small_car.toml")
-    return car, table_components(car, {fe: name for name, fe in FE_OF.items()})
+    cases = {fe: tuple(read_table(DATA / f"{fe}.table.json").laws) for fe in FE_OF.values()}
+    return car, table_components(car, {fe: name for name, fe in FE_OF.items()}, cases)
 
 
 def _reach(component):
