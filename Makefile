@@ -1,4 +1,5 @@
-# Two commands on a fresh machine: `make test` and `make pipeline`.
+# Two commands on a fresh machine: `make test` and `make pipeline` (`make pipeline-voided`: the
+# variant with a voided and a sleeved bushing).
 # Each creates .venv and installs the project (editable, with test extras) on first use.
 PYTHON ?= python3
 VENV   := .venv
@@ -27,6 +28,9 @@ test-e2e: $(STAMP) ## only the whole-pipeline tests (quick study, Dask cluster; 
 pipeline: $(STAMP) ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md
 	$(BIN)/python -m pipeline run data/pipeline.toml --out results/
 
+pipeline-voided: $(STAMP) ## the same study with a voided RB1 and a sleeved RB3 (data/pipeline_voided.toml) -> results/voided/report.md
+	$(BIN)/python -m pipeline run data/pipeline_voided.toml --out results/voided/
+
 curves: $(TABLES) ## FE curves, plots and fitted tables of every bushing in data/bushings/ into results/curves/
 
 # One real target per bushing: rerun only when its file changed.
@@ -43,6 +47,6 @@ clean: ## remove results/ (keeps .venv)
 	rm -rf results
 
 help: ## list the targets
-	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 12
+	@grep -E '^[a-z0-9-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 17
 
-.PHONY: venv test test-e2e pipeline curves benchmarks clean help
+.PHONY: venv test test-e2e pipeline pipeline-voided curves benchmarks clean help

@@ -6,7 +6,8 @@ defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` al
 them. A design variable is either a stiffness group ``[group, component]`` of the vehicle, or a
 design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its rubber law
 (``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
-``length``); the parameter names are checked against the bushing file. The ``[quick]`` table
+``length``, a void's ``void1_span``, …, :mod:`fecharac.geometry_parameters`); the parameter
+names are checked against the bushing file. The ``[quick]`` table
 uses the very same field types as the settings it replaces, so its values are checked exactly
 like theirs. The ``[design]`` table (the design search, :mod:`pipeline.search`) names 2–4 of the
 design parameters and is checked against them: bounds (span, Shore A range by Gent's relation,
@@ -128,7 +129,8 @@ class Sensitivity(_Table):
         Meta(min_length=1, description=(
             "name = [bushing group, component] whose stiffness is scaled, or name = "
             "\"<FE bushing>.<parameter>\": a constant of the bushing's rubber law (C10, C01, mu_1, "
-            "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length), whose exact FE "
+            "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length, a void's "
+            "void1_inner_radius, void1_outer_radius, void1_span, ...), whose exact FE "
             "derivative gives the law direction F + h p dF/dp"))]
     schemes: Schemes = field(default_factory=lambda: ["direct"])
     tolerance_factor: ToleranceFactor = 0.0
