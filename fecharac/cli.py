@@ -41,7 +41,6 @@ from fecharac.config import BushingSpec, load_bushing, mesh_bushing
 from fecharac.curve import write_curve_csv
 from fecharac.curve_derivatives import write_derivatives_csv
 from fecharac.fit import FitError, fit_curve, fit_directory
-from fecharac.geometry import CylindricalGeometry
 from fecharac.geometry_parameters import geometry_names, geometry_parameter
 from fecharac.loadcases import MOTIONS, BondedBushing, run_case
 from fecharac.material_parameters import material_parameters
@@ -159,9 +158,6 @@ def _selected(spec: BushingSpec, cases: str | None):
 def _parameters(spec: BushingSpec, names: str | None):
     if names is None:
         return ()
-    if isinstance(spec.geometry, CylindricalGeometry) and spec.geometry.sleeves:
-        raise InputError(f"--derivatives: {spec.source} has intermediate sleeves; design "
-                         f"derivatives of such a bushing are not available")
     material = material_parameters(spec.material)
     valid = tuple(material) + geometry_names(spec.geometry)
     chosen = []

@@ -37,8 +37,21 @@ moment arm in ``w`` (``w' = n × R V``). With ``s = ∂r/∂X·V + K [0; u_p']``
 
     \frac{dR}{dθ} = w·s_p − ψ·s_f + w'·r_p .
 
-The linear solve. The Newton iteration factorised ``K_ff`` at the iterate *before* the
-converged one (``M``); the converged state's tangent ``K_ff`` is assembled (one assembly, no
+Rigid intermediate sleeves. With sleeves the unknowns are ``y`` (:mod:`fecharac.rigid`:
+``δu_f = P δy``, the reduced residual ``r_y = Pᵀ r_f`` and its Hessian ``K_yy``, ``K_yp = Pᵀ K_fp``),
+so the adjoint is ``K_yy ψ_y = K_yp w`` and ``ψ = P ψ_y`` over the free dofs. Where a sleeve's
+nodes move with θ (its radii, the length), at a fixed rigid motion of the sleeve its nodes'
+displacements change by ``m`` and the moment rows of ``r_y`` by ``e``
+(:meth:`fecharac.rigid.RigidSleeves.design_terms`): ``s = ∂r/∂X·V + K [m; u_p']`` and
+
+.. math::
+
+    \frac{dR}{dθ} = w·s_p − ψ·s_f − ψ_y·e + w'·r_p .
+
+Without sleeves ``P = I`` and ``m = e = 0``.
+
+The linear solve. The Newton iteration factorised ``K_ff`` (``K_yy``) at the iterate *before*
+the converged one (``M``); the converged state's tangent is assembled (one assembly, no
 factorisation) and ``K_ff ψ = b`` is solved by iterative refinement preconditioned with ``M``,
 ``ψ ← ψ + M⁻¹(b − K_ff ψ)``, until the update is below :data:`REFINE_TOL` of ``ψ``. ``M``
 differs from ``K_ff`` by the last Newton correction, so this takes few sweeps (two to four per
@@ -111,8 +124,10 @@ class ReactionDerivatives:
             partial[geometric] = shape.reshape(len(geometric), -1)
         else:
             element_matrices = model.stiffness(u)
-        kff, kfp = assembler.matrices(element_matrices)
-        adjoint = self._adjoint(kff, solve, kfp @ w)
+        unknowns, flat_u, flat_r = self.bushing.unknowns, u.ravel(), r.ravel()
+        kyy, kyp = unknowns.tangent(*assembler.matrices(element_matrices), flat_u, flat_r)
+        reduced = self._adjoint(kyy, solve, kyp @ w)
+        adjoint = unknowns.expand(flat_u, reduced)
         explicit = np.zeros(len(self.parameters))
         material = [k for k, p in enumerate(self.parameters) if isinstance(p, MaterialParameter)]
         if material:
@@ -123,10 +138,12 @@ class ReactionDerivatives:
             for k in geometric:
                 du, dw = self.bushing.design_velocity_terms(self.motion, amplitude,
                                                             self.parameters[k].velocity)
+                sleeves, moments = unknowns.design_terms(flat_u, flat_r, self.parameters[k].velocity)
                 motion = np.zeros(model.n_dofs)
                 motion[assembler.prescribed] = du
+                motion[assembler.free] = sleeves
                 partial[k] += _element_product(element_matrices, model.dofs, motion)
-                explicit[k] = dw @ r.ravel()[assembler.prescribed]
+                explicit[k] = dw @ flat_r[assembler.prescribed] - reduced @ moments
         return (partial[:, assembler.prescribed] @ w - partial[:, assembler.free] @ adjoint
                 + explicit)
 

@@ -9,22 +9,24 @@ independent of θ. Nothing is re-meshed in the derivatives: ``V`` enters the sha
 of the element integrals (:meth:`fecharac.mixed.MixedHex.shape_forces`) and the sleeve's
 prescribed motion and moment arm (:mod:`fecharac.derivatives`).
 
-Names: ``inner_radius``, ``outer_radius`` (both kinds) and ``length`` (cylindrical), in m; and
-for the k-th ``[[geometry.void]]`` of a cylindrical bushing (k from 1) ``void<k>_inner_radius``,
-``void<k>_outer_radius`` (m) and ``void<k>_span`` (rad). The grid's radii between two radial
-cuts (the layer's faces, the voids' radii) are ``r_0 + (r_1 − r_0) i/n`` and its angles between
-two void edges ``θ_0 + (θ_1 − θ_0) j/n``, with ``n`` fixed and every cut and edge linear in the
-void's radii and span (the edges at ``direction ± span/2``): the node coordinates are linear in
-the void's radii (``V`` exact), and their angles linear in its span, so that ``V`` of a span is
-the central difference of ``(r cos θ, r sin θ)`` with its O(STEP²) ≈ 1e-7 relative error. A
-void's ``direction`` is no parameter (an angle of 0 has no relative step; it is the mounting,
-not the part). The element counts between cuts are rounded from the cut positions, so a step
-that moved a count would change the topology: that raises, and :data:`STEP` is far from it for
-any sensible mesh. A rubber whose end faces taper
-(``inner_length`` ≠ ``length``) has ``z ∝ (r − a)/(b − a)``, rational in the radii: ``V`` of
-``inner_radius`` and ``outer_radius`` is then the central difference with its O(STEP²) ≈ 1e-6
-relative error. A bushing with rigid intermediate sleeves has no design parameters (the
-derivatives of :mod:`fecharac.derivatives` do not reduce the sleeves' rigid motions).
+Names: ``inner_radius``, ``outer_radius`` (both kinds) and ``length`` (cylindrical), in m; for
+the k-th ``[[geometry.void]]`` of a cylindrical bushing (k from 1) ``void<k>_inner_radius``,
+``void<k>_outer_radius`` (m) and ``void<k>_span`` (rad), and for the k-th
+``[[geometry.sleeve]]`` ``sleeve<k>_inner_radius`` and ``sleeve<k>_outer_radius`` (m). The
+grid's radii between two radial cuts (the layers' faces, the voids' radii) are
+``r_0 + (r_1 − r_0) i/n`` and its angles between two void edges ``θ_0 + (θ_1 − θ_0) j/n``, with
+``n`` fixed and every cut and edge linear in the sleeves' and voids' radii and the voids' span
+(the edges at ``direction ± span/2``): the node coordinates are linear in every radius (``V``
+exact), and their angles linear in a span, so that ``V`` of a span is the central difference of
+``(r cos θ, r sin θ)`` with its O(STEP²) ≈ 1e-7 relative error. A void's ``direction`` is no
+parameter (an angle of 0 has no relative step; it is the mounting, not the part). The element
+counts between cuts are rounded from the cut positions, so a step that moved a count would
+change the topology: that raises, and :data:`STEP` is far from it for any sensible mesh. A
+rubber whose end faces taper (``inner_length`` ≠ ``length``) has ``z ∝ (r − a)/(b − a)``,
+rational in the radii: ``V`` of ``inner_radius`` and ``outer_radius`` is then the central
+difference with its O(STEP²) ≈ 1e-6 relative error. Where the nodes of a rigid intermediate
+sleeve move with θ (its radii, the length) the sleeve's rigid motion and moment arms change
+too (:meth:`fecharac.rigid.RigidSleeves.design_terms`, :mod:`fecharac.derivatives`).
 """
 
 from __future__ import annotations
@@ -60,18 +62,28 @@ class GeometryParameter:
     velocity: np.ndarray
 
 
-VOID_FIELDS = {"inner_radius": "m", "outer_radius": "m", "span": "rad"}
-"""The fields of a :class:`fecharac.geometry.Void` that are design parameters, and their units."""
-_VOID_NAME = re.compile(r"^void([1-9][0-9]*)_(" + "|".join(VOID_FIELDS) + r")$")
+MEMBER_FIELDS = {"void": {"inner_radius": "m", "outer_radius": "m", "span": "rad"},
+                 "sleeve": {"inner_radius": "m", "outer_radius": "m"}}
+"""The fields of a :class:`fecharac.geometry.Void` and a :class:`fecharac.geometry.Sleeve` that
+are design parameters, and their units."""
+_MEMBERS = {"void": "voids", "sleeve": "sleeves"}
+_MEMBER_NAME = re.compile(r"^(void|sleeve)([1-9][0-9]*)_(inner_radius|outer_radius|span)$")
+
+
+def _member(name: str):
+    """``(kind, index from 0, field)`` of a void's or sleeve's parameter name, or None."""
+    found = _MEMBER_NAME.match(name)
+    if found is None or found.group(3) not in MEMBER_FIELDS[found.group(1)]:
+        return None
+    return found.group(1), int(found.group(2)) - 1, found.group(3)
 
 
 def geometry_names(geometry: Geometry) -> tuple[str, ...]:
     """The dimensions of ``geometry`` that are design parameters."""
     if isinstance(geometry, CylindricalGeometry):
-        if geometry.sleeves:
-            return ()
         return ("inner_radius", "outer_radius", "length") + tuple(
-            f"void{k}_{f}" for k in range(1, len(geometry.voids) + 1) for f in VOID_FIELDS)
+            f"{kind}{k}_{f}" for kind, fields in MEMBER_FIELDS.items()
+            for k in range(1, len(getattr(geometry, _MEMBERS[kind])) + 1) for f in fields)
     if isinstance(geometry, MeshGeometry):
         return ()                         # a user mesh has no dimensions as parameters
     return ("inner_radius", "outer_radius")
@@ -79,11 +91,11 @@ def geometry_names(geometry: Geometry) -> tuple[str, ...]:
 
 def dimension(geometry: Geometry, name: str) -> tuple[float, str]:
     """``(value, SI unit)`` of the design parameter ``name`` of ``geometry`` (m or rad)."""
-    found = _VOID_NAME.match(name)
-    if found is None:
+    member = _member(name)
+    if member is None:
         return float(getattr(geometry, name)), "m"
-    k, field = int(found.group(1)), found.group(2)
-    return float(getattr(geometry.voids[k - 1], field)), VOID_FIELDS[field]
+    kind, k, field = member
+    return float(getattr(getattr(geometry, _MEMBERS[kind])[k], field)), MEMBER_FIELDS[kind][field]
 
 
 def with_dimensions(geometry: Geometry, values: dict[str, float]) -> Geometry:
@@ -92,16 +104,15 @@ def with_dimensions(geometry: Geometry, values: dict[str, float]) -> Geometry:
 
     Raises ValueError if the result is no valid geometry (e.g. a void outside the rubber).
     """
-    plain = {n: v for n, v in values.items() if _VOID_NAME.match(n) is None}
-    voids = list(getattr(geometry, "voids", ()))
+    changes = {n: v for n, v in values.items() if _member(n) is None}
+    members = {kind: list(getattr(geometry, attribute, ())) for kind, attribute in _MEMBERS.items()}
     for name, value in values.items():
-        found = _VOID_NAME.match(name)
-        if found is not None:
-            k = int(found.group(1)) - 1
-            voids[k] = dataclasses.replace(voids[k], **{found.group(2): value})
-    if len(plain) < len(values):
-        plain["voids"] = tuple(voids)
-    return dataclasses.replace(geometry, **plain) if plain else geometry
+        member = _member(name)
+        if member is not None:
+            kind, k, field = member
+            members[kind][k] = dataclasses.replace(members[kind][k], **{field: value})
+            changes[_MEMBERS[kind]] = tuple(members[kind])
+    return dataclasses.replace(geometry, **changes) if changes else geometry
 
 
 def geometry_parameter(geometry: Geometry, spec: MeshSpec, name: str,

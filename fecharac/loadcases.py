@@ -253,9 +253,6 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
     respect to them at every converged increment (:mod:`fecharac.derivatives`).
     """
     motion = MOTIONS[case]
-    if parameters and bushing.mesh.sleeves:
-        raise ValueError("design derivatives are not available for a bushing with intermediate "
-                         "sleeves")
     t0 = time.perf_counter()
     differentiate = (ReactionDerivatives(bushing, motion, amplitude, tuple(parameters))
                      if parameters else None)

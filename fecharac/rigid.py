@@ -74,6 +74,14 @@ class FreeDofs:
         u[self.free] += dy
         return u
 
+    def expand(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``P y`` over the free dofs: ``y`` itself."""
+        return y
+
+    def design_terms(self, u: np.ndarray, r: np.ndarray, velocity: np.ndarray):
+        """No rigid member moves with the design: zero ``m`` (n_free,) and ``e`` (n_free,)."""
+        return np.zeros(self.free.size), np.zeros(self.free.size)
+
 
 @dataclass(frozen=True)
 class RigidSleeves:
@@ -192,6 +200,30 @@ class RigidSleeves:
             R = Rotation.from_rotvec(q[3:] / rho).as_matrix()
             nodal[nodes] = centroid + q[:3] + arms @ R.T - self.reference[nodes]
         return u
+
+    def expand(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``P y`` (n_free,): a vector of the unknowns (an adjoint) over the free dofs at ``u``."""
+        return self.basis(u) @ y
+
+    def design_terms(self, u: np.ndarray, r: np.ndarray, velocity: np.ndarray):
+        """What the sleeves add to a design derivative when the nodes move with ``velocity``
+        ``V = dX/dθ`` (n_nodes, 3), at the state ``u`` with nodal residual ``r`` (n_dofs,):
+        ``(m, e)`` of :mod:`fecharac.derivatives`. At a fixed rigid motion ``(t_s, R_s)`` a
+        sleeve node sits at ``x_i = X̄_s + t_s + R_s (X_i − X̄_s)``, so its displacement changes
+        by ``m_i = (R_s − I)(V_i − V̄_s)`` (m per unit of θ; ``m`` over the free dofs, zero off
+        the sleeves) and its arm by ``a_i' = R_s (V_i − V̄_s)``: the reduced residual's moment
+        row ``Σ a_i × f_i / ρ_s`` changes by ``e = Σ a_i' × f_i / ρ_s`` (N per unit of θ;
+        ``e`` (n_unknowns,), on the sleeves' rotation rows; the change of ``ρ_s`` multiplies the
+        sleeve's net moment, zero at equilibrium)."""
+        m, e = np.zeros(self.free.size), np.zeros(self.n_unknowns)
+        f = r.reshape(-1, 3)
+        for s, ((R, _), nodes, slot, rho) in enumerate(zip(self.rigid_motion(u), self.sleeves,
+                                                           self.slots, self.radii)):
+            relative = velocity[nodes] - velocity[nodes].mean(axis=0)
+            m[slot] = relative @ (R - np.eye(3)).T
+            first = self.keep.size + 6 * s + 3
+            e[first:first + 3] = np.cross(relative @ R.T, f[nodes]).sum(axis=0) / rho
+        return m, e
 
     def rigid_motion(self, u: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per sleeve, its rotation ``R`` (3, 3) and the displacement of its centroid (3,) (m)

@@ -6,7 +6,8 @@ defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` al
 them. A design variable is either a stiffness group ``[group, component]`` of the vehicle, or a
 design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its rubber law
 (``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
-``length``, a void's ``void1_span``, …, :mod:`fecharac.geometry_parameters`); the parameter
+``length``, a void's ``void1_span``, a sleeve's ``sleeve1_inner_radius``, …,
+:mod:`fecharac.geometry_parameters`); the parameter
 names are checked against the bushing file. The ``[quick]`` table
 uses the very same field types as the settings it replaces, so its values are checked exactly
 like theirs. The ``[design]`` table (the design search, :mod:`pipeline.search`) names 2–4 of the
@@ -130,7 +131,8 @@ class Sensitivity(_Table):
             "name = [bushing group, component] whose stiffness is scaled, or name = "
             "\"<FE bushing>.<parameter>\": a constant of the bushing's rubber law (C10, C01, mu_1, "
             "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length, a void's "
-            "void1_inner_radius, void1_outer_radius, void1_span, ...), whose exact FE "
+            "void1_inner_radius, void1_outer_radius, void1_span, a sleeve's "
+            "sleeve1_inner_radius, sleeve1_outer_radius, ...), whose exact FE "
             "derivative gives the law direction F + h p dF/dp"))]
     schemes: Schemes = field(default_factory=lambda: ["direct"])
     tolerance_factor: ToleranceFactor = 0.0
@@ -421,9 +423,7 @@ def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[s
         if parameter not in found:
             raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {parameter!r} is not a "
                                       f"constant of the law or a dimension of {spec.source}; "
-                                      + (f"valid: {', '.join(found)}" if found else
-                                         "it has intermediate sleeves, whose FE design "
-                                         "derivatives are not available"))
+                                      f"valid: {', '.join(found)}")
         out.append(DesignParameter(name, bushing, parameter, *found[parameter]))
     return tuple(out)
 
@@ -521,10 +521,7 @@ def _check_corners(spec: BushingSpec, bushing: str, chosen, lower, upper, table:
 
 def design_parameters(spec: BushingSpec) -> dict[str, tuple[float, str]]:
     """Every design parameter of a bushing: name → (value, SI unit); the law's constants in
-    the law's order, then the dimensions. None for a bushing with intermediate sleeves (its FE
-    derivatives do not reduce the sleeves' rigid motions, :mod:`fecharac.geometry_parameters`)."""
-    if getattr(spec.geometry, "sleeves", ()):
-        return {}
+    the law's order, then the dimensions (:func:`fecharac.geometry_parameters.geometry_names`)."""
     found = {n: (p.value, p.unit) for n, p in material_parameters(spec.material).items()}
     found.update({n: dimension(spec.geometry, n) for n in geometry_names(spec.geometry)})
     return found

@@ -76,8 +76,8 @@ def test_the_vehicle_variant_is_small_car_but_for_rb1_and_rb3():
 
 def test_voided_study_is_valid_and_carries_the_void_dimensions():
     """The file resolves the voided parts from fe.files and the others from fe.directory; its
-    design parameters include the voids' radii and span with their units, none of the sleeved
-    part; RB1's y and ry come from radial_y and conical_y; every input file loads."""
+    design parameters include the voids' radii and span and the sleeve's radii with their
+    units; RB1's y and ry come from radial_y and conical_y; every input file loads."""
     config = load_config(DATA / "pipeline_voided.toml")
     assert config.bushing_files["rb1_voided"] == VOIDED / "rb1_voided.toml"
     assert config.bushing_files["rb3_sleeved"] == VOIDED / "rb3_sleeved.toml"
@@ -87,13 +87,14 @@ def test_voided_study_is_valid_and_carries_the_void_dimensions():
     assert found[("rb1_voided", "void1_span")] == (1.745, "rad")
     assert found[("rb1_voided", "void1_inner_radius")] == (0.0175, "m")
     assert found[("rb1_voided", "void1_outer_radius")] == (0.027, "m")
-    assert not any(b == "rb3_sleeved" for b, _ in found)
+    assert found[("rb3_sleeved", "sleeve1_inner_radius")] == (0.0215, "m")
+    assert found[("rb3_sleeved", "sleeve1_outer_radius")] == (0.023, "m")
     cases = {(c.bushing, c.component): c.case for c in vehicle_components(config)}
     assert [cases["RB1", c] for c in ("x", "y", "z", "rx", "ry", "rz")] == \
         ["radial", "radial_y", "axial", "conical", "conical_y", "torsional"]
     validate_inputs(config)
     quick = load_config(DATA / "pipeline_voided.toml", quick=True)
-    assert "rb1_void_span" in {dv.name for dv in quick.design_variables}
+    assert {"rb1_void_span", "rb3_sleeve_outer_radius"} <= {dv.name for dv in quick.design_variables}
 
 
 def _study(tmp_path, old, new):

@@ -7,7 +7,9 @@ from scipy.spatial.transform import Rotation
 
 from fecharac.cli import main
 from fecharac.geometry import CylindricalGeometry, Sleeve
+from fecharac.geometry_parameters import geometry_parameter, with_dimensions
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
+from fecharac.material_parameters import material_parameters, with_value
 from fecharac.materials import MooneyRivlin, NearlyIncompressible, NeoHooke, Volumetric
 from fecharac.mesh import MeshSpec, build_mesh
 from fecharac.newton import NewtonOptions
@@ -148,11 +150,46 @@ def test_bad_sleeves_are_one_line_errors_naming_the_key(tmp_path, capsys, kind, 
     assert not (tmp_path / "out").exists()
 
 
-def test_derivatives_of_a_sleeved_bushing_are_refused_in_one_line(tmp_path, capsys):
+SLEEVED = CylindricalGeometry(0.012, 0.030, 0.030, sleeves=(Sleeve(0.0195, 0.0215),))
+TIGHT = NewtonOptions(rtol=1e-11, atol=1e-12)
+
+
+@pytest.mark.parametrize("case, amplitude, names", [
+    (LoadCase.RADIAL, 0.003, ("sleeve1_inner_radius", "length", "C10")),
+    (LoadCase.TORSIONAL, 0.1, ("sleeve1_outer_radius", "inner_radius")),
+], ids=["radial", "torsional"])
+def test_sleeved_design_derivatives_match_central_differences(case, amplitude, names):
+    """dF/dθ through the reduced adjoint (the sleeve's rigid motion and moment arms moving with
+    its radii and the length, fecharac/rigid.py design_terms) against full FE runs at
+    θ(1 ± 1e-4) at the full amplitude, on a coarse mesh (2 per layer × 12 × 2) with a tight
+    Newton tolerance."""
+    spec = MeshSpec(2, 12, 2)
+    material = material_parameters(NEO_HOOKE)
+    parameters = tuple(material[n] if n in material else geometry_parameter(SLEEVED, spec, n)
+                       for n in names)
+    result = run_case(BondedBushing.build(build_mesh(SLEEVED, spec), NEO_HOOKE), case,
+                      amplitude, 1, TIGHT, parameters=parameters)
+    for p in parameters:
+        value = p.value
+        runs = []
+        for f in (1 + 1e-4, 1 - 1e-4):
+            if p.name in material:
+                geometry, law = SLEEVED, with_value(NEO_HOOKE, p.name, value * f)
+            else:
+                geometry, law = with_dimensions(SLEEVED, {p.name: value * f}), NEO_HOOKE
+            runs.append(run_case(BondedBushing.build(build_mesh(geometry, spec), law), case,
+                                 amplitude, 1, TIGHT).curve.values[-1])
+        fd = (runs[0] - runs[1]) / (2e-4 * value)      # at the full amplitude (the paths may
+        assert fd != 0.0                               # cut back differently on the way)
+        assert result.derivatives.column(p.name)[-1] == pytest.approx(fd, rel=1e-5), p.name
+
+
+def test_sleeve_radii_are_design_parameters_of_the_cli(tmp_path, capsys):
+    """--derivatives takes a sleeve's radii (and lists them among the valid names)."""
     path = tmp_path / "s.toml"
     path.write_text(BASE.format(kind="cylindrical", extra="length = 0.02\n[[geometry.sleeve]]\n"
                                 "inner_radius = 0.015\nouter_radius = 0.02", axial="axial = 1",
                                 case="radial"))
-    assert main(["curves", str(path), "--out", str(tmp_path / "out"), "--derivatives", "C10"]) == 2
+    assert main(["curves", str(path), "--out", str(tmp_path / "bad"), "--derivatives", "sleeve1_span"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "intermediate sleeves" in err, err
+    assert len(err.splitlines()) == 1 and "sleeve1_inner_radius, sleeve1_outer_radius" in err, err
