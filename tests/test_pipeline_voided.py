@@ -7,10 +7,12 @@ import hashlib
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bushride.table import read_table
 from fecharac.config import load_bushing
+from fecharac.geometry_parameters import dimension, geometry_names, with_dimensions
 from fecharac.mesh import build_mesh
 from fecharac.symmetry import is_axisymmetric
 from mbsim.bushings import BushingType
@@ -85,7 +87,7 @@ def test_voided_study_is_valid_and_carries_the_void_dimensions():
     found = {(p.bushing, p.parameter): (p.value, p.unit) for p in config.design_variables
              if isinstance(p, DesignParameter)}
     assert found[("rb1_voided", "void1_span")] == (1.745, "rad")
-    assert found[("rb1_voided", "void1_inner_radius")] == (0.0175, "m")
+    assert found[("rb1_voided", "void1_inner_radius")] == (0.017, "m")
     assert found[("rb1_voided", "void1_outer_radius")] == (0.027, "m")
     assert found[("rb3_sleeved", "sleeve1_inner_radius")] == (0.0215, "m")
     assert found[("rb3_sleeved", "sleeve1_outer_radius")] == (0.023, "m")
@@ -120,3 +122,16 @@ def test_bad_fe_files_are_one_line_errors(tmp_path, capsys, old, new, message):
     err = capsys.readouterr().err.strip()
     assert message in err and str(path) in err and "\n" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_validation_step_keeps_the_voided_parts_mesh():
+    """The pipeline reruns each design parameter at p × 1.02 (validation_step): for every
+    dimension of rb1_voided that rerun meshes to the same topology, so that it checks the
+    first-order prediction and not a change of discretisation (the counts through the wall are
+    rounded from the void's radii, fecharac/mesh.py)."""
+    spec = load_bushing(VOIDED / "rb1_voided.toml")
+    base = build_mesh(spec.geometry, spec.mesh).mesh.t
+    for name in geometry_names(spec.geometry):
+        value, _ = dimension(spec.geometry, name)
+        moved = with_dimensions(spec.geometry, {name: value * 1.02})
+        assert np.array_equal(build_mesh(moved, spec.mesh).mesh.t, base), name
