@@ -94,7 +94,7 @@ class ElevationGrid:
         return z.reshape(x.shape), zx.reshape(x.shape), zy.reshape(x.shape)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def grid_surface(x, y, x0, dx, ys, zs):
     """``(z, ∂z/∂x, ∂z/∂y)`` at one point of the grid ``zs`` (nu, nv) with cross sections at
     ``x0 + i dx`` and long sections at ``ys`` (compiled, callable from other kernels): bilinear
@@ -117,7 +117,7 @@ def grid_surface(x, y, x0, dx, ys, zs):
     return z, zx, zy
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def crg_surface(x, y, axes, zs):
     """:func:`grid_surface` of the packed grid ``axes = (x0, dx, y_0 … y_nv−1)``, ``zs``
     (:meth:`ElevationGrid.packed`); zero for the empty grid of a road without one."""
