@@ -38,7 +38,7 @@ from bushride.table import StiffnessLaw
 from mbsim.kernels.vec3 import JIT
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def law_at(m, x, starts, piece_start, blocks, first_row):
     """``(F, K, V)`` of law m at ``x`` (see the module docstring; arrays of a :class:`LawSet`).
 

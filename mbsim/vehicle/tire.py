@@ -185,7 +185,7 @@ def _unit(v):
     return scale(1.0 / norm(v), v)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _tire(params, offsets, weights, road_cols, road_ramp, road_grid, road_samples, crg_axes, crg_z,
           m, c, a, v, w, k_z, select, sensitivity):
     """The module docstring's equations for tyre m with centre ``c``, unit spin axis ``a``,
