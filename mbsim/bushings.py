@@ -420,7 +420,7 @@ def _transverse(c, rho, w_rel, d, e1, e2):
     return g, cross(d, g), -c * dot(rate, rate)
 
 
-@njit(**JIT)
+@njit(**JIT, inline="always")
 def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law):
     """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]``, ``s = scale_[v, e]``."""
     f, k, w = law_at(law[v, e], x, starts, piece_start, blocks, first_row)
@@ -441,7 +441,6 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
     zero = (0.0, 0.0, 0.0)
     n = body_i.shape[0]
     n_v = scale_.shape[0]
-    lw = (starts, piece_start, blocks, first_row, scale_, law)
     for st in range(pos.shape[0]):
         for vv in range(n_v):
             for m in range(n):
@@ -458,7 +457,7 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
                     delta = norm(d)
                     unit = scale(1.0 / positive(delta), d)
                     rate = dot(unit, rho)
-                    f, k, v = _law(vv, m, delta, *lw)
+                    f, k, v = _law(vv, m, delta, starts, piece_start, blocks, first_row, scale_, law)
                     b = damping[vv, m]
                     damp = b * k * rate
                     sec = _secant(f, k, delta)
@@ -482,8 +481,8 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
                     theta = math.atan2(sin_theta, dot(s_i, s_j))
                     u_m = scale(1.0 / positive(sin_theta), c)
                     rate_theta = dot(u_m, w_rel)
-                    f0, k0, v0 = _law(vv, m, delta_n, *lw)
-                    fa, ka, va = _law(vv, last * n + m, theta, *lw)
+                    f0, k0, v0 = _law(vv, m, delta_n, starts, piece_start, blocks, first_row, scale_, law)
+                    fa, ka, va = _law(vv, last * n + m, theta, starts, piece_start, blocks, first_row, scale_, law)
                     b0, ba = damping[vv, m], damping[vv, last * n + m]
                     damp0, damp_a = b0 * k0 * rate_n, ba * ka * rate_theta
                     sec0, sec_a = _secant(f0, k0, delta_n), _secant(fa, ka, theta)
@@ -501,7 +500,7 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
                     dissipated = damp0 * rate_n + damp_a * rate_theta
                     if axial:
                         rate_t = dot(s_j, rho)
-                        f1, k1, v1 = _law(vv, n + m, d_t, *lw)
+                        f1, k1, v1 = _law(vv, n + m, d_t, starts, piece_start, blocks, first_row, scale_, law)
                         damp1 = damping[vv, n + m] * k1 * rate_t
                         g = add(g, scale(elastic[vv, n + m] * f1 + damp1, s_j))
                         q_out[1, e], rate_out[1, e] = d_t, rate_t
@@ -523,7 +522,7 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
                     for c in range(6):
                         x = u[c] if c < 3 else phi[c - 3]
                         x_rate = u_rate[c] if c < 3 else phi_rate[c - 3]
-                        f, k, v = _law(vv, c * n + m, x, *lw)
+                        f, k, v = _law(vv, c * n + m, x, starts, piece_start, blocks, first_row, scale_, law)
                         damp = damping[vv, c * n + m] * k * x_rate
                         if c < 3:
                             load_u[c] = elastic[vv, c * n + m] * f + damp
