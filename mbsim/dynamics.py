@@ -277,12 +277,14 @@ class Equations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
 
-    def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False) -> np.ndarray:
+    def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False,
+                              weights: np.ndarray | None = None) -> np.ndarray:
         """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
         batch of states (leading axes of ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one
         time per state), positions and velocities held; with ``relative`` ``∂u̇/∂ln p`` instead
         (each parameter's column times its value: per unit relative change, for a group of all
-        its members together).
+        its members together); with ``weights`` (K, J) the K combinations ``Σ_j w_kj ∂u̇/∂p_j``
+        (..., K, n, 6) instead.
 
         The elements add the analytic ``∂(loads)/∂p`` of their own parameters
         (``add_parameter_loads``, compiled, batched over the parameters); with ``∂g/∂p =
@@ -292,10 +294,20 @@ class Equations:
             ∂u̇/∂p = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0,     S = Φ_q M⁻¹ Φ_qᵀ
 
         (S factored once per state, :func:`mbsim.schur.schur_project`). A group's derivative is the
-        sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``.
+        sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``. All of this is linear in
+        the loads' derivatives, so the columns are combined (groups, ``relative``, ``weights``)
+        right after the elements' ``∂(loads)/∂p``: the mass and constraint steps run once per
+        output column, not per parameter.
         """
         names = tuple(names)
         slots = np.unique(np.concatenate([self.parameters.slots(x) for x in names] or [np.zeros(0, int)]))
+        combine = np.zeros((len(names), slots.size))          # output column j ← slot columns
+        for j, x in enumerate(names):
+            combine[j, np.searchsorted(slots, self.parameters.slots(x))] = 1.0
+        if relative:
+            combine = combine * self.p[slots][None, :]
+        if weights is not None:
+            combine = np.asarray(weights, dtype=float) @ combine
         kin = kinematics(q, u)
         batch = q.shape[:-2]
         nb, n, count = kin.stacked[0].shape[0], self.n, slots.size
@@ -307,27 +319,25 @@ class Equations:
             self.elements[k].add_parameter_loads(kin, t, self._args[k], slots[sel] - self._bounds[k], part)
             dloads[:, sel] = part
         _, a, _, _, _ = kin.stacked
-        rot = np.repeat(a, count, axis=0)
-        flat = dloads.reshape(nb * count, n + 1, 2, 3)
-        dg, da0 = np.empty((nb * count, 6 * n)), np.empty((nb * count, 6 * n))
-        _body_forces(flat, rot, np.zeros((nb * count, n + 1, 3)), self._inertia, self._inv_mass,
+        cols = combine.shape[0]
+        rot = np.repeat(a, cols, axis=0)
+        flat = np.ascontiguousarray(np.einsum("jc,bc...->bj...", combine, dloads)).reshape(
+            nb * cols, n + 1, 2, 3)
+        dg, da0 = np.empty((nb * cols, 6 * n)), np.empty((nb * cols, 6 * n))
+        _body_forces(flat, rot, np.zeros((nb * cols, n + 1, 3)), self._inertia, self._inv_mass,
                      self._inv_inertia, dg, da0)
-        da0 = da0.reshape(nb, count, 6 * n)
+        da0 = da0.reshape(nb, cols, 6 * n)
         if self.nc:
             c = self.constraints(kin, t)
             out = np.empty_like(da0)
-            ok = schur_project(da0, np.zeros((nb, count, self.nc)),
+            ok = schur_project(da0, np.zeros((nb, cols, self.nc)),
                                np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
                                self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
             if not ok:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
                                           "configuration of the joints)")
             da0 = out
-        if relative:
-            da0 = da0 * self.p[slots][None, :, None]
-        columns = np.stack([da0[:, np.searchsorted(slots, self.parameters.slots(x))].sum(axis=1)
-                            for x in names], axis=1) if names else np.zeros((nb, 0, 6 * n))
-        return columns.reshape(batch + (len(names), n, 6))
+        return da0.reshape(batch + (cols, n, 6))
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``ẏ`` for ``y = [q.ravel(), u.ravel()]`` (the ODE the integrators solve)."""

@@ -103,8 +103,8 @@ class SensitivityParameters:
         """``∂u̇/∂(parameter)`` (k, ..., n, 6) at a state or a batch of states, positions and
         velocities held (body-frame accelerations, :meth:`mbsim.dynamics.Equations.
         parameter_derivatives`)."""
-        d = self.eq.parameter_derivatives(q, u, t, self.members)            # (..., M, n, 6)
-        return np.einsum("km,...mnc->k...nc", self.weights, d)
+        d = self.eq.parameter_derivatives(q, u, t, self.members, weights=self.weights)
+        return np.moveaxis(d, -3, 0)                                         # (k, ..., n, 6)
 
     def moved(self, k: int, step: float) -> Equations:
         """The equations with parameter ``k`` moved by ``step`` (in its own measure)."""
