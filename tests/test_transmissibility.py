@@ -18,27 +18,30 @@ F0 = 2.0              # Hz of the sinusoidal road at SPEED (wavelength 12.5 m)
 @pytest.fixture(scope="module")
 def result():
     car = read_vehicle("data/vehicle/small_car.toml")
-    return car, transmissibility(car, "bushing", SPEED, np.array([0.01, 0.05, F0, 10.0]))
+    return car, transmissibility(car, "bushing", SPEED, np.array([0.01, 0.03, 0.05, F0, 10.0]))
 
 
 def test_a_slow_rise_of_the_whole_road_lifts_the_car_with_it(result):
     """As ω → 0 the chassis follows a road rise under all four wheels (displacement ratio 1,
-    O(ω²) away); a rise under one path lifts the CoM by half (the rest is roll); the symmetric
-    car responds alike to either path, and the paths add."""
+    O(ω²) away); a rise under one path lifts the CoM by half (the rest is roll), checked at
+    0.03 Hz: the one-sided input also steers the car, and below about 0.03 Hz at 90 km/h the
+    difference quotients' round-off, amplified by the neutral heading and position modes, moves it
+    (0.43, 0.43 and 0.50 at 0.01 Hz with steps 1e-7, 1e-6 and 1e-5); the symmetric car responds alike to either path,
+    and the paths add."""
     _, tr = result
     assert abs(tr.displacement("both")[0]) == pytest.approx(1.0, abs=2e-3)
-    assert abs(tr.displacement("left")[0]) == pytest.approx(0.5, abs=1e-3)
-    np.testing.assert_allclose(tr.response["left"][1:], tr.response["right"][1:], rtol=1e-5)
+    assert abs(tr.displacement("left")[1]) == pytest.approx(0.5, abs=2e-3)
+    np.testing.assert_allclose(tr.response["left"][3:], tr.response["right"][3:], rtol=1e-5)
+    np.testing.assert_allclose(tr.response["left"][1:3], tr.response["right"][1:3], rtol=1e-3)
     np.testing.assert_allclose(tr.response["both"], tr.response["left"] + tr.response["right"], rtol=1e-12)
-    assert abs(tr.displacement("both")[1]) - 1.0 < 0.02          # still nearly rigid at 0.05 Hz
+    assert abs(tr.displacement("both")[2]) - 1.0 < 0.02          # still nearly rigid at 0.05 Hz
 
 
 def test_the_ride_over_a_small_sinusoidal_road_has_the_predicted_amplitude(result):
     """Both tracks carry z = A sin(2π x/λ) (A = 2 mm, λ = V/F0), faded in over the first 10 m;
     after 2.5 s the chassis's vertical acceleration oscillates at F0 with amplitude
-    |H_both(F0)| A. Measured: the linear model predicts it 5.3 % low (5.1 % at A = 0.5 mm: not an
-    amplitude effect; cause not found, docs/vehicle.md), so the check is at 8 %: the stated
-    accuracy, not the exact answer."""
+    |H_both(F0)| A (measured: 0.2 % above it; the linearisation in coordinates that turn with
+    the wheels was 5.6 % below, which this check at 1 % would catch)."""
     car, tr = result
     amplitude, wavelength = 2e-3, SPEED / F0
     x = np.arange(0.0, 130.0 + 1e-9, 0.025)
@@ -53,5 +56,5 @@ def test_the_ride_over_a_small_sinusoidal_road_has_the_predicted_amplitude(resul
     phase = 2 * np.pi * F0 * t[late]
     c, s = np.mean(az[late] * np.cos(phase)), np.mean(az[late] * np.sin(phase))
     measured = 2 * np.hypot(c, s)
-    predicted = abs(tr.response["both"][2]) * amplitude
-    assert measured == pytest.approx(predicted, rel=0.08), (measured, predicted)
+    predicted = abs(tr.response["both"][3]) * amplitude
+    assert measured == pytest.approx(predicted, rel=0.01), (measured, predicted)

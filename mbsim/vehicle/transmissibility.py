@@ -1,9 +1,26 @@
 r"""Transmissibility: the frequency response of the chassis's vertical acceleration to the road,
 from the model linearised about its equilibrium at speed.
 
-Linear model. About the equilibrium at speed (:func:`mbsim.vehicle.ride.equilibrium_at_speed`, a
-flat road) the ride's equations are linearised in independent coordinates
-(:func:`mbsim.modes.linearize`): ``ẋ = A x + B w`` with ``x = (z, ż)`` and ``w`` the road inputs.
+Linear model. About the steady motion at speed (:func:`mbsim.vehicle.ride.equilibrium_at_speed`,
+a flat road) the ride's equations are linearised in the integrator's global coordinates
+(:mod:`mbsim.step_frames`): every body's position change ``ξ = (δr, δφ)`` (``δφ`` a global rotation
+vector, ``p → exp(δφ) ⊗ p``) and velocity change ``η = (δṙ, δω)`` (global), with
+
+    ξ̇ = η + (0, ω × δφ),      η̇ = K_x ξ + K_u η + B w,
+
+``ω`` each body's angular velocity in the steady motion, ``K_x``, ``K_u`` central differences of
+the compiled model's global accelerations (constraint forces and Baumgarte terms included) and
+``w`` the road inputs: ``ẋ = A x + B w`` with ``x = (ξ, η)``, 12 n states, of which the 2 f that
+satisfy the linearised position and velocity constraints (an invariant subspace, orthonormal basis
+``N`` from the constraints' central differences; f independent coordinates) carry the response:
+``A_f = Nᵀ A N`` (2f, 2f). These coordinates do not
+turn with the spinning wheels, so the steady motion is a constant state of the linear model (the
+wheels are axisymmetric). Independent coordinates built from body-frame rotations
+(:func:`mbsim.modes.linearize`, right for a car at rest) turn with the wheels at ~80 rad/s; used
+here they under-predicted the nonlinear ride's response by 5 % at 2 Hz and 8 % at 1 Hz. The road
+does not excite the constraint-violating directions of the 12 n states (decaying Baumgarte modes:
+the full model's response is the same without the Baumgarte terms to 1e-8, and the same as the
+reduced one's).
 The road enters each tyre only through its effective height ``z_e`` and slope ``∂z_e/∂x`` (the
 enveloping window of :mod:`mbsim.vehicle.tire`), so each wheel m has two input columns: the
 accelerations' derivatives with respect to a uniform rise of the road under that wheel alone and
@@ -17,10 +34,10 @@ wheel m, its contact ``d_m`` behind the front axle, ``z_e = Z W(k) e^{−i k d_m
 ``w_j``). The response of the chassis CoM's vertical acceleration (global z) to a unit profile
 under one wheel path (left: FL and RL; right: FR and RR) is
 
-    H_path(ω) = Σ_{m ∈ path} c (iω − A)⁻¹ b_m(ω) W_m(k) e^{−i k d_m},
+    H_path(ω) = Σ_{m ∈ path} (c (iω − A)⁻¹ + d) b_m(ω) W_m(k) e^{−i k d_m},
 
-with ``b_m(ω) = B_m,height + i k B_m,slope`` and ``c`` the acceleration row (``c = a_z`` row of
-``A``'s velocity block and of ``B``), in (m/s²)/m. ``both`` is the in-phase input of both paths.
+with ``b_m(ω) = B_m,height + i k B_m,slope`` and ``c``, ``d`` the chassis's z̈ row of ``A`` and of
+the identity on ``B`` (the road's direct feed-through), in (m/s²)/m. ``both`` is the in-phase input of both paths.
 Its displacement response ``H/(−ω²)`` tends to 1 as ω → 0 (the car follows a slow rise of the
 whole road), which the tests check.
 
@@ -34,8 +51,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.dynamics import equations
-from mbsim.modes import linearize
+from mbsim.dynamics import Equations, equations
+from mbsim.modes import null_basis
+from mbsim.rotations import skew
+from mbsim.state import kinematics
+from mbsim.step_frames import compose, to_body, to_global
 from mbsim.vehicle.build import CORNERS, build_vehicle
 from mbsim.vehicle.crg import ElevationGrid
 from mbsim.vehicle.data import Vehicle
@@ -48,6 +68,8 @@ PATHS = {"left": ("FL", "RL"), "right": ("FR", "RR")}
 """Wheel paths: the corners whose tyres run on each track."""
 INPUT_STEP = 1e-4
 """Road rise (m) and slope of the central differences of the input columns."""
+STATE_STEP = 1e-5
+"""Position (m, rad) and velocity (m/s, rad/s) step of the central differences of ``K_x``, ``K_u``."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +82,7 @@ class Transmissibility:
     response: dict[str, np.ndarray]
     speed: float
     degrees_of_freedom: int
+    """Independent coordinates of the constrained model (the linear model has 12 n states)."""
 
     def displacement(self, path: str) -> np.ndarray:
         """The chassis's vertical displacement per unit profile (m/m): ``H/(−ω²)``."""
@@ -79,11 +102,54 @@ def _local_road(x_c: float, y_c: float, slope: float, rise: float) -> Road:
                 lateral_ramp=FLAT.lateral_ramp, crg=grid)
 
 
-def road_inputs(car: Vehicle, joints: Joints, speed: float, state, torque: float, wheels,
-                basis) -> dict:
-    """Per corner, the input columns ``(∂z̈/∂z_e, ∂z̈/∂(∂z_e/∂x))`` (f,) in the linearisation's
-    independent coordinates (``basis`` (6n, f)), by central differences of the ride's model
-    (``wheels``: the wheel bodies, in :data:`CORNERS` order)."""
+def global_accelerations(eq: Equations, q0, t, x, v) -> np.ndarray:
+    """Global accelerations (..., 6n) at the states ``q0 ⊕ x`` with global velocities ``v``
+    (x, v (..., n, 6)), in one batch."""
+    q = compose(q0, x)
+    return to_global(q, eq.accelerations(q, to_body(q, v), t)[0]).reshape(x.shape[:-2] + (-1,))
+
+
+def steady_linearization(eq: Equations, state) -> np.ndarray:
+    """``A`` (12n, 12n) of ``ẋ = A x`` about the steady motion ``state`` (module docstring), the
+    2 × 12 n perturbed states in one batch."""
+    n = eq.n
+    m = 6 * n
+    q0, v0 = state.q, to_global(state.q, state.u)
+    steps = STATE_STEP * np.concatenate([np.eye(m), -np.eye(m)]).reshape(2 * m, n, 6)
+    x = np.concatenate([steps, np.zeros_like(steps)])
+    v = np.concatenate([np.broadcast_to(v0, steps.shape), v0 + steps])
+    acc = global_accelerations(eq, q0, state.t, x, v).reshape(2, 2, m, m)
+    kx, ku = ((acc[:, 0] - acc[:, 1]) / (2 * STATE_STEP)).transpose(0, 2, 1)
+    turn = np.zeros((n, 6, n, 6))
+    turn[np.arange(n), 3:, np.arange(n), 3:] = skew(v0[:, 3:])          # δφ̇ ∋ ω × δφ
+    return np.block([[turn.reshape(m, m), np.eye(m)], [kx, ku]])
+
+
+def consistent_basis(eq: Equations, state) -> np.ndarray:
+    """Orthonormal basis ``N`` (12n, 12n − 2 nc) of the states ``(ξ, η)`` that satisfy the
+    linearised constraints ``δΦ = 0`` and ``δ(Φ_q u − ν) = 0`` about ``state`` (central
+    differences, the 2 × 12 n perturbed states in one batch; the model's constraints are
+    independent, so their linearisation has rank 2 nc)."""
+    n, nc = eq.n, eq.nc
+    m = 6 * n
+    q0, v0 = state.q, to_global(state.q, state.u)
+    steps = STATE_STEP * np.concatenate([np.eye(m), -np.eye(m)]).reshape(2 * m, n, 6)
+    x = np.concatenate([steps, np.zeros_like(steps)])
+    q = compose(q0, x)
+    u = to_body(q, np.concatenate([np.broadcast_to(v0, steps.shape), v0 + steps]))
+    c = eq.constraints(kinematics(q, u), state.t)
+    rate = np.einsum("bij,bj->bi", c.jac.reshape(-1, nc, m), u.reshape(-1, m)) - c.nu.reshape(-1, nc)
+    residual = np.concatenate([c.phi.reshape(-1, nc), rate], axis=1).reshape(2, 2, m, 2 * nc)
+    jac = ((residual[:, 0] - residual[:, 1]) / (2 * STATE_STEP)).transpose(2, 0, 1).reshape(2 * nc, 2 * m)
+    return np.linalg.svd(jac)[2][2 * nc:].T
+
+
+def road_inputs(car: Vehicle, joints: Joints, speed: float, state, torque: float, wheels) -> dict:
+    """Per corner, the input columns ``(∂V̇/∂z_e, ∂V̇/∂(∂z_e/∂x))`` (6n,) of the global
+    accelerations, by central differences of the ride's model (``wheels``: the wheel bodies, in
+    :data:`CORNERS` order)."""
+    q0, v0 = state.q, to_global(state.q, state.u)
+    still = np.zeros((state.q.shape[0], 6))
     out = {}
     for m, corner in enumerate(CORNERS):
         columns = []
@@ -95,8 +161,8 @@ def road_inputs(car: Vehicle, joints: Joints, speed: float, state, torque: float
                                    sign * slope, sign * rise)
                 eq = equations(build_vehicle(car, road, joints, speed).model).with_parameters(
                     {TORQUE: torque})
-                acc.append(eq.accelerations(state.q, state.u, state.t)[0].ravel())
-            columns.append(basis.T @ (acc[0] - acc[1]) / (2 * INPUT_STEP))
+                acc.append(global_accelerations(eq, q0, state.t, still, v0))
+            columns.append((acc[0] - acc[1]) / (2 * INPUT_STEP))
         out[corner] = tuple(columns)
     return out
 
@@ -106,33 +172,36 @@ def transmissibility(car: Vehicle, joints, speed: float, frequency_Hz) -> Transm
     frequencies ``frequency_Hz`` (Hz, > 0; module docstring)."""
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
     vm, static = equilibrium_at_speed(car, FLAT, joints, speed)
-    lin = linearize(static.equations, static.state)
-    a, basis = lin.matrix, lin.basis
-    f = basis.shape[1]
-    inputs = road_inputs(car, joints, speed, static.state, static.drive_torque, vm.wheels, basis)
-    row = basis[6 * vm.chassis + 2]                        # global z of the chassis CoM
+    a = steady_linearization(static.equations, static.state)
+    m = a.shape[0] // 2
+    basis = consistent_basis(static.equations, static.state)
+    reduced = basis.T @ a @ basis
+    inputs = road_inputs(car, joints, speed, static.state, static.drive_torque, vm.wheels)
+    row = m + 6 * vm.chassis + 2                           # η̇ of the chassis CoM's global z
+    output = a[row] @ basis
     tires = vm.tire.tires
-    offsets = {c: tires.offsets[m] for m, c in enumerate(CORNERS)}
-    weights = {c: tires.weights[m] for m, c in enumerate(CORNERS)}
     x_front = static.state.q[vm.wheels[:2], 0].mean()
-    behind = {c: float(x_front - static.state.q[vm.wheels[m], 0]) for m, c in enumerate(CORNERS)}
     freq = np.asarray(frequency_Hz, dtype=float)
-    response = {p: np.empty(freq.size, dtype=complex) for p in (*PATHS, "both")}
-    eye = np.eye(2 * f)
-    for i, fr in enumerate(freq):
-        omega = 2 * np.pi * fr
-        k = omega / speed
-        resolvent = eye * (1j * omega) - a
-        for path, corners in PATHS.items():
-            b = np.zeros(2 * f, dtype=complex)
-            for c in corners:
-                height, slope = inputs[c]
-                gain = np.sum(weights[c] * np.exp(1j * k * offsets[c])) * np.exp(-1j * k * behind[c])
-                b[f:] += (height + 1j * k * slope) * gain
-            x = np.linalg.solve(resolvent, b)
-            response[path][i] = row @ (a[f:] @ x + b[f:])
-        response["both"][i] = response["left"][i] + response["right"][i]
-    return Transmissibility(freq, response, float(speed), f)
+    omega = 2 * np.pi * freq
+    k = omega / speed
+    resolvent = 1j * omega[:, None, None] * np.eye(reduced.shape[0]) - reduced       # (F, 2f, 2f)
+    drive = np.zeros((freq.size, reduced.shape[0], len(PATHS)), dtype=complex)      # Nᵀ b
+    through = np.zeros((freq.size, len(PATHS)), dtype=complex)                      # b at the row
+    for p, corners in enumerate(PATHS.values()):
+        for c in corners:
+            w = CORNERS.index(c)
+            behind = float(x_front - static.state.q[vm.wheels[w], 0])
+            gain = (np.exp(1j * np.outer(k, tires.offsets[w])) @ tires.weights[w]) * np.exp(-1j * k * behind)
+            height, slope = inputs[c]
+            column = (height[None] + 1j * k[:, None] * slope[None]) * gain[:, None]   # (F, 6n): η̇
+            drive[:, :, p] += column @ basis[m:]
+            through[:, p] += column[:, row - m]
+    states = np.linalg.solve(resolvent, drive)                                      # (F, 2f, paths)
+    h = np.einsum("s,fsp->fp", output, states) + through
+    response = {path: h[:, p] for p, path in enumerate(PATHS)}
+    response["both"] = response["left"] + response["right"]
+    dof = null_basis(static.equations, static.state.q, static.state.t).shape[1]
+    return Transmissibility(freq, response, float(speed), dof)
 
 
 def write_outputs(folder, tr: Transmissibility, label: str) -> dict:
