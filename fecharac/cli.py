@@ -234,7 +234,7 @@ def _run(bushing, spec, case_spec, provenance, parameters):
             bar.update(lam * steps - bar.n)
             bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
         return run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
-                        spec.solver, progress, provenance, parameters)
+                        spec.solver, progress, provenance, parameters, case_spec.direction)
 
 
 def _laws(results):

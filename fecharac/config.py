@@ -223,6 +223,18 @@ class TranslationCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, k
     steps: Steps
 
 
+class RadialCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The radial case: a translation normal to the axis, along x or a stated direction."""
+
+    max: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description="m, largest deflection")]
+    steps: Steps
+    direction: Annotated[float, Meta(ge=-2 * math.pi, le=2 * math.pi, description=(
+        "rad, direction of the motion about the axis from the bushing x axis; default 0 "
+        "(along x). Along any other direction the curve is not the x component of a "
+        "six-component table (docs/bushing-file.md#radial-cases-along-a-stated-direction)"))] \
+        = 0.0
+
+
 class TorsionCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """The torsional case."""
 
@@ -240,8 +252,9 @@ class TiltCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=
 class CasesTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """The load cases to compute (at least one; those of the geometry's kind)."""
 
-    radial: Annotated[TranslationCase | None, Meta(description=(
-        "cylindrical: sleeve moved along x; max < outer_radius - inner_radius"))] = None
+    radial: Annotated[RadialCase | None, Meta(description=(
+        "cylindrical: sleeve moved along x, or along direction; max < outer_radius - "
+        "inner_radius"))] = None
     radial_y: Annotated[TranslationCase | None, Meta(description=(
         "cylindrical: sleeve moved along y (a part that is not axisymmetric); max as radial"))] \
         = None
@@ -466,11 +479,14 @@ class MaterialFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
 
 @dataclass(frozen=True)
 class CaseSpec:
-    """One requested load case: move from 0 to ``maximum`` (m or rad) in ``steps`` increments."""
+    """One requested load case: move from 0 to ``maximum`` (m or rad) in ``steps`` increments
+    (a radial case along ``direction``, :func:`fecharac.loadcases.case_motion`)."""
 
     case: LoadCase
     maximum: float
     steps: int
+    direction: float = 0.0
+    """rad, the radial case's direction about the axis from the x axis (0 for other cases)."""
 
 
 @dataclass(frozen=True)
@@ -524,7 +540,7 @@ def load_bushing(path: str | os.PathLike) -> BushingSpec:
                                        g.x_axis)
     else:
         geometry = SphericalGeometry(g.inner_radius, g.outer_radius)
-    cases = tuple(CaseSpec(case, entry.max, entry.steps)
+    cases = tuple(CaseSpec(case, entry.max, entry.steps, entry.direction if isinstance(entry, RadialCase) else 0.0)
                   for case, entry in checked.cases.given().items())
     s = checked.solver
     solver = NewtonOptions(s.rtol, s.atol, s.max_iterations, s.max_cutbacks)

@@ -24,6 +24,7 @@ A folder is fitted into a table by load case (an axisymmetric part) or a six-com
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from pathlib import Path
 
@@ -174,9 +175,11 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
     curve_dir : a folder written by ``fecharac curves`` (``<case>.csv``, ``run.json``); it must
         be one complete run (:func:`fecharac.runindex.converged_curves`).
     bushing_name : name stored in the table; default ``run.json``'s ``bushing``.
-    kind : :attr:`TableKind.CASES`, a law per converged case; :attr:`TableKind.SIX`, a law per
+    kind : :attr:`TableKind.CASES`, a law per converged case (a radial case along a stated
+        direction gives the radial law: on an axisymmetric part every direction's is the
+        same; the provenance records the direction); :attr:`TableKind.SIX`, a law per
         component x, y, z, rx, ry, rz from the cases radial, radial_y, axial, conical,
-        conical_y, torsional (all six must have converged). Default: the six-component table
+        conical_y, torsional (all six must have converged, radial along x). Default: the six-component table
         if ``run.json`` records the part as not axisymmetric (``axisymmetric = false``), else a
         table by case (also for a record written before the key existed).
 
@@ -191,7 +194,7 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
     FitError
         the folder is not one complete run (see ``converged_curves``), a curve cannot be
         fitted (see :func:`fit_curve`), or a six-component table lacks a converged case
-        (naming it).
+        (naming it) or has its radial case along a stated direction other than x.
     """
     curve_dir = Path(curve_dir)
     if not curve_dir.is_dir():
@@ -214,6 +217,8 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
         laws[case], errors[case] = fit_curve(curve)
         curves[case] = {"file": path.name, "sha256": index.cases[case].csv.sha256,
                         "points": int(curve.abscissa.size)}
+        if index.cases[case].direction_rad:
+            curves[case]["direction_rad"] = index.cases[case].direction_rad
         listed = index.cases[case].derivatives
         if listed is not None:
             derivatives[case] = _knot_derivatives(curve_dir / listed.file, curve, case)
@@ -241,7 +246,22 @@ def _six_cases(curve_dir: Path, index, paths: dict[str, Path]) -> dict[str, Path
         raise FitError(f"{curve_dir}: a six-component table needs the converged cases "
                        f"{', '.join(wanted)}; missing {', '.join(missing)} (run them, or fit a "
                        f"table by case with --components cases)")
+    turned = index.cases["radial"].direction_rad
+    if not is_x_direction(turned):
+        raise FitError(f"{curve_dir}: case radial runs along direction {turned!r} rad, not x: a "
+                       f"six-component table takes x from radial along x (direction 0); a "
+                       f"stated direction is a curve of its own (run it in another folder, or "
+                       f"fit a table by case with --components cases)")
     return {c: paths[c] for c in wanted}
+
+
+DIRECTION_TOLERANCE = 1e-12
+"""rad: a radial direction this close to a multiple of 2π is the x axis."""
+
+
+def is_x_direction(direction: float) -> bool:
+    """True if a radial case along ``direction`` (rad from the x axis) is the x axis's."""
+    return abs(math.remainder(direction, 2.0 * math.pi)) <= DIRECTION_TOLERANCE
 
 
 def _file_error(path: Path, exc: ValueError) -> FitError:

@@ -21,7 +21,10 @@ Cases (bushing frame, cylindrical axis ``e_z``), each scaled by the amplitude ``
 ============  =====================================  ========================
 case          sleeve motion                          curve value
 ============  =====================================  ========================
-radial        ``t = s e_x`` (normal to the axis)     ``F · e_x`` (N)
+radial        ``t = s n``, ``n = (cos φ, sin φ, 0)``  ``F · n`` (N)
+              normal to the axis (``direction`` φ,
+              default 0: along ``e_x``)
+radial_y      ``t = s e_y``                          ``F · e_y`` (N)
 axial         ``t = s e_z`` ("tangential")           ``F · e_z`` (N)
 torsional     ``R = exp(s ê_z)`` about the axis      ``M · e_z`` (N·m)
 conical       ``R = exp(s ê_x)``, tilt about a       ``M · e_x`` (N·m)
@@ -33,6 +36,7 @@ spherical     ``t = s e_x`` of the socket            ``F · e_x`` (N)
 from __future__ import annotations
 
 import enum
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -126,6 +130,22 @@ def sleeve_reaction(x: np.ndarray, f: np.ndarray, centre: np.ndarray,
     ``x`` current positions (n, 3) (m), ``f`` nodal forces (n, 3) (N).
     """
     return f.sum(axis=0), np.cross(x - centre - t, f).sum(axis=0)
+
+
+def radial_motion(direction: float) -> SleeveMotion:
+    """The radial translation along ``n = (cos φ, sin φ, 0)``, ``φ = direction`` (rad) about
+    ``e_z`` from the bushing x axis (φ = 0 is the ``radial`` case's default, along ``e_x``)."""
+    return SleeveMotion(False, (math.cos(direction), math.sin(direction), 0.0))
+
+
+def case_motion(case: LoadCase, direction: float = 0.0) -> SleeveMotion:
+    """The sleeve motion of ``case``; ``direction`` (rad) turns the ``radial`` case about
+    ``e_z`` (:func:`radial_motion`) and must be 0 for every other case."""
+    if case is LoadCase.RADIAL:
+        return radial_motion(direction) if direction else MOTIONS[case]
+    if direction:
+        raise ValueError(f"case {case.value!r} has no direction (only radial does)")
+    return MOTIONS[case]
 
 
 @dataclass(frozen=True)
@@ -223,6 +243,8 @@ class CaseResult:
     derivatives : ∂(curve value)/∂θ on the curve's abscissa, if parameters were asked for.
     adjoint_sweeps : refinement sweeps of each converged state's adjoint solve (see
         :class:`fecharac.derivatives.ReactionDerivatives`), if parameters were asked for.
+    direction : rad, the radial motion's direction about ``e_z`` from the x axis (0 for the
+        other cases; :func:`case_motion`).
     """
 
     case: LoadCase
@@ -233,6 +255,7 @@ class CaseResult:
     wall_time: float
     derivatives: CurveDerivatives | None = None
     adjoint_sweeps: tuple[int, ...] = ()
+    direction: float = 0.0
 
     @property
     def success(self) -> bool:
@@ -243,7 +266,8 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
              options: NewtonOptions = NewtonOptions(),
              on_increment: Callable[[float, int, float], None] | None = None,
              provenance: dict | None = None,
-             parameters: tuple[MaterialParameter | GeometryParameter, ...] = ()) -> CaseResult:
+             parameters: tuple[MaterialParameter | GeometryParameter, ...] = (),
+             direction: float = 0.0) -> CaseResult:
     """Move the sleeve from 0 to ``amplitude`` in ``steps`` increments; return the curve.
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
@@ -251,8 +275,12 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
     converged part (``result.success`` is False and ``result.path.message`` says where).
     With ``parameters`` (material constants, dimensions), also the curve's derivatives with
     respect to them at every converged increment (:mod:`fecharac.derivatives`).
+    ``direction`` (rad, radial only) turns the radial motion about ``e_z`` from the x axis
+    (:func:`case_motion`); the curve is then ``F · n`` along it, and ``reactions`` hold the
+    whole force (whose part normal to ``n`` is the cross-coupling of a part that is not
+    axisymmetric).
     """
-    motion = MOTIONS[case]
+    motion = case_motion(case, direction)
     if parameters and bushing.mesh.sleeves:
         raise ValueError("design derivatives are not available for a bushing with intermediate "
                          "sleeves")
@@ -272,4 +300,5 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
         case.value, abscissa, tuple(p.name for p in parameters),
         tuple(p.unit for p in parameters), path.derivatives)
     return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0,
-                      derivatives, () if differentiate is None else tuple(differentiate.sweeps))
+                      derivatives, () if differentiate is None else tuple(differentiate.sweeps),
+                      direction)

@@ -8,7 +8,8 @@ sha256, parsed document), ``axisymmetric`` (the part is axisymmetric,
 six-component table), ``mesh`` (kind, counts, elements, nodes, dofs), ``material``,
 ``versions`` (Python and packages), ``cases`` (per case: success, message, max, steps,
 load factors, Newton iterations and residual norms per increment, cut-backs, residual
-evaluations, tangent assemblies, factorisations and their wall times, reactions, and ``csv``:
+evaluations, tangent assemblies, factorisations and their wall times, reactions, for the
+radial case its ``direction_rad`` (the motion's direction from the x axis), and ``csv``:
 the curve file's name and sha256; with ``--derivatives`` also ``derivatives``: the
 derivatives file's name and sha256, the parameters, and the refinement sweeps of each state's
 adjoint solve, −1 where the tangent was factorised instead), ``success`` (every case
@@ -33,7 +34,7 @@ from skfem.io.meshio import to_meshio
 
 from bushride.atomic import atomic_path, write_text_atomic
 from fecharac.config import BushingSpec
-from fecharac.loadcases import BondedBushing, CaseResult
+from fecharac.loadcases import BondedBushing, CaseResult, LoadCase
 from fecharac.runindex import RUN_FORMAT, RUN_VERSION, sha256_of
 from fecharac.symmetry import is_axisymmetric
 
@@ -76,6 +77,8 @@ def case_record(result: CaseResult, steps: int, csv: Path | None = None,
         "reaction_force_N": result.reactions[:, :3].tolist(),
         "reaction_moment_Nm": result.reactions[:, 3:].tolist(),
     }
+    if result.case is LoadCase.RADIAL:
+        record["direction_rad"] = result.direction
     if csv is not None:
         record["csv"] = {"file": csv.name, "sha256": sha256_of(csv)}
     if derivatives is not None:

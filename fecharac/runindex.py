@@ -46,6 +46,8 @@ class CaseIndex(msgspec.Struct, frozen=True):
     success: bool
     csv: CurveFile
     derivatives: DerivativesFile | None = None
+    direction_rad: float = 0.0
+    """The radial case's direction from the x axis (rad); 0 in a record without the key."""
 
 
 class RunIndex(msgspec.Struct, frozen=True):

@@ -67,7 +67,7 @@ def fe_case(bushing_file: str, case: str, out_dir: str, mesh: dict | None = None
                        geometry_parameter(spec.geometry, spec.mesh, n) for n in derivatives or ())
     result = run_case(bushing, case_spec.case, maximum or case_spec.maximum, n_steps, spec.solver,
                       provenance={"bushing": spec.name, "input_hash": spec.sha256},
-                      parameters=parameters)
+                      parameters=parameters, direction=case_spec.direction)
     out = Path(out_dir)
     write_curve_csv(result.curve, out / f"{case}.csv")
     if result.derivatives is not None:

@@ -123,7 +123,12 @@ class StudyRecord:
 def validate_inputs(config: PipelineConfig) -> None:
     """Load every input file once, so a bad bushing, vehicle or road fails before any work."""
     for file in config.bushing_files.values():
-        load_bushing(file)
+        turned = [c for c in load_bushing(file).cases if c.direction]
+        if turned:
+            raise PipelineConfigError(f"{file}: key 'cases.radial.direction' = "
+                                      f"{turned[0].direction!r}: the study's tables take the "
+                                      f"radial case as the bushing's x (its radial law); run a "
+                                      f"stated direction with 'fecharac curves' alone")
     car = read_vehicle(config.vehicle)
     read_road(config.road)
     if config.design is not None:
