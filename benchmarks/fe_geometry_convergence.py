@@ -3,12 +3,17 @@
 Usage::
 
     .venv/bin/python benchmarks/fe_geometry_convergence.py [--mesh R C A] [--cases radial,...]
+        [--geometries plain,...] [--bushing FILE] [--refine radial|circumferential|axial|all]
 
 For each geometry, the small-strain stiffness of every cylindrical load case (one increment of
 10 µm or 1e-4 rad) on the mesh ``R × C × A`` (default: the bushing file's default 6 × 26 × 9)
 and on its 2× refinement, and their relative difference (the 2 % criterion of issue #11 §1).
 The rubber is the Mooney–Rivlin law of the issue §6 example (C10 = 0.5 MPa, C01 = 0.125 MPa,
-D1 = 2e-9 1/Pa).
+D1 = 2e-9 1/Pa). ``--bushing FILE`` takes the geometry and the law of a cylindrical bushing
+file instead (e.g. ``data/bushings/rb1.toml``); ``--refine DIRECTION`` doubles one count only
+(the others kept), to see which direction carries the discretisation error;
+``--axial-grading B`` grades the axial nodes toward the free end faces
+(:func:`fecharac.mesh.graded`).
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ import argparse
 import os
 import time
 
+from dataclasses import replace
+
+from fecharac.config import load_bushing
 from fecharac.geometry import CylindricalGeometry, Sleeve, Void
 from fecharac.loadcases import CASES_OF_KIND, BondedBushing, LoadCase, run_case
 from fecharac.materials import MooneyRivlin, NearlyIncompressible, Volumetric
@@ -42,6 +50,16 @@ def stiffness(bushing: BondedBushing, case: LoadCase) -> float:
     return float(result.curve.values[1] / motion)
 
 
+REFINEMENTS = ("all", "radial", "circumferential", "axial")
+
+
+def refined(spec: MeshSpec, direction: str) -> MeshSpec:
+    """``spec`` with every count (``all``) or the named one doubled."""
+    if direction == "all":
+        return spec.refined(2.0)
+    return replace(spec, **{direction: 2 * getattr(spec, direction)})
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mesh", type=int, nargs=3, default=(6, 26, 9), metavar=("R", "C", "A"))
@@ -49,20 +67,32 @@ def main(argv=None) -> int:
         c.value for c in CASES_OF_KIND[CylindricalGeometry.kind]))
     parser.add_argument("--geometries", default=",".join(GEOMETRIES),
                         help=f"comma-separated, of {', '.join(GEOMETRIES)}")
+    parser.add_argument("--bushing", help="a cylindrical bushing file: its geometry and law "
+                        "instead of --geometries")
+    parser.add_argument("--axial-grading", type=float, default=0.0, metavar="BETA",
+                        help="axial node grading toward the end faces, 0 <= BETA < 1 (fecharac."
+                        "mesh.graded; default 0, the uniform mesh of the bushing files)")
+    parser.add_argument("--refine", default="all", choices=REFINEMENTS,
+                        help="the count(s) doubled for the reference mesh (default all)")
     args = parser.parse_args(argv)
     cases = [LoadCase(c) for c in args.cases.split(",")]
-    base = MeshSpec(*args.mesh)
-    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    for name in args.geometries.split(","):
+    base = MeshSpec(*args.mesh, axial_grading=args.axial_grading)
+    fine = refined(base, args.refine)
+    geometries, rubber = {n: GEOMETRIES[n] for n in args.geometries.split(",")}, RUBBER
+    if args.bushing:
+        spec = load_bushing(args.bushing)
+        geometries, rubber = {spec.name: spec.geometry}, spec.material
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; reference: "
+          f"{args.refine} doubled")
+    for name, geometry in geometries.items():
         values = {}
-        for spec in (base, base.refined(2.0)):
+        for spec in (base, fine):
             t0 = time.perf_counter()
-            bushing = BondedBushing.build(build_mesh(GEOMETRIES[name], spec), RUBBER)
+            bushing = BondedBushing.build(build_mesh(geometry, spec), rubber)
             values[spec] = [stiffness(bushing, c) for c in cases]
             print(f"{name:8s} {spec.radial} x {spec.circumferential} x {spec.axial}: "
                   f"{bushing.mesh.n_elements} hex, {time.perf_counter() - t0:.1f} s", flush=True)
-        coarse, fine = values[base], values[base.refined(2.0)]
-        for case, k0, k1 in zip(cases, coarse, fine):
+        for case, k0, k1 in zip(cases, values[base], values[fine]):
             print(f"  {case.value:10s} {k0:12.5g} {k1:12.5g}  difference {k0 / k1 - 1:+.2%}")
     return 0
 

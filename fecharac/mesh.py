@@ -70,19 +70,24 @@ class MeshSpec:
     radial : elements through the rubber thickness.
     circumferential : elements around the axis (cylindrical) or around a great circle (spherical).
     axial : elements along the axis (cylindrical only; ``None`` for spherical).
+    axial_grading : β of the axial node distribution :func:`graded` (cylindrical; 0 =
+        uniform, what the bushing files get): element lengths ∝ ``1 − β cos(2πk/n_z)``,
+        shortest at the free end faces. ``benchmarks/fe_geometry_convergence.py`` measures it.
     """
 
     radial: int
     circumferential: int
     axial: int | None = None
+    axial_grading: float = 0.0
 
     def refined(self, factor: float) -> "MeshSpec":
-        """Counts multiplied by ``factor`` and rounded (to a multiple of 4 around a sphere)."""
+        """Counts multiplied by ``factor`` and rounded (to a multiple of 4 around a sphere),
+        the grading kept."""
         axial = None if self.axial is None else max(1, round(self.axial * factor))
         circ = round(self.circumferential * factor)
         if self.axial is None:
             circ = 4 * max(1, round(self.circumferential * factor / 4))
-        return MeshSpec(max(1, round(self.radial * factor)), circ, axial)
+        return MeshSpec(max(1, round(self.radial * factor)), circ, axial, self.axial_grading)
 
 
 @dataclass(frozen=True)
@@ -135,7 +140,8 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
                                  indexing="ij")
         r, th = r_layer[ir], theta[it]
         h = geometry.half_length(r)
-        z = -h + 2.0 * h * iz / nz          # = −L/2 + L k/n_z to the bit when untapered
+        z = -h + 2.0 * h * graded(iz / nz, spec.axial_grading)   # ungraded and untapered:
+        #                                                           −L/2 + L k/n_z to the bit
         points.append(np.stack([r * np.cos(th), r * np.sin(th), z]).reshape(3, -1))
 
         def node(i, j, k, nt=nt, offset=offset):
@@ -187,6 +193,13 @@ def _angles(geometry: CylindricalGeometry, n: int) -> np.ndarray:
         count = max(1, round(n * (end - start) / (2.0 * np.pi)))
         out.append(start + (end - start) * np.arange(count) / count)
     return np.concatenate(out)
+
+
+def graded(xi, beta: float):
+    """``g(ξ) = ξ − β sin(2πξ)/(2π)`` on ``[0, 1]`` (``0 ≤ β < 1``): spacing ∝ ``1 − β cos 2πξ``,
+    ``(1 − β)/(1 + β)`` of the middle one at both ends; ``β = 0`` returns ``ξ`` itself."""
+    xi = np.asarray(xi, dtype=float)
+    return xi if beta == 0.0 else xi - beta * np.sin(2.0 * np.pi * xi) / (2.0 * np.pi)
 
 
 def _layer_radii(geometry: CylindricalGeometry, n: int) -> list[np.ndarray]:

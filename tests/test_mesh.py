@@ -85,3 +85,19 @@ def test_refined_spec_keeps_sphere_counts_multiple_of_four():
     assert MeshSpec(6, 26, 9).refined(2) == MeshSpec(12, 52, 18)
     assert MeshSpec(4, 24).refined(1.5) == MeshSpec(6, 36, None)
     assert MeshSpec(3, 16).refined(1.5).circumferential % 4 == 0
+
+
+def test_axial_grading_shortens_the_end_elements_and_keeps_the_volume():
+    """g(ξ) = ξ − β sin(2πξ)/(2π): the axial planes of the graded mesh are g(k/n)·L − L/2, the
+    end spacing over the middle one tends to (1 − β)/(1 + β), and moving nodes along the
+    axis changes no element's cross-section, so the volume is the uniform mesh's to round-off."""
+    beta, n = 0.8, 80
+    uniform, graded = (build_mesh(CYL, MeshSpec(2, 12, n, b)) for b in (0.0, beta))
+    z = np.unique(np.round(graded.mesh.p[2], 15))
+    xi = np.arange(n + 1) / n
+    np.testing.assert_allclose(z, CYL.length * (xi - beta * np.sin(2 * np.pi * xi) / (2 * np.pi))
+                               - CYL.length / 2, atol=1e-15)
+    spacing = np.diff(z)
+    np.testing.assert_allclose(spacing[0] / spacing[n // 2], (1 - beta) / (1 + beta), rtol=0.01)
+    np.testing.assert_allclose(_volume(graded), _volume(uniform), rtol=1e-12)
+    assert MeshSpec(2, 12, n, beta).refined(2.0).axial_grading == beta
