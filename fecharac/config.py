@@ -95,7 +95,9 @@ class VoidTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only
     mirrored: Annotated[bool, Meta(description=(
         "a second void at direction + π (a pair of kidneys)"))] = True
     fillet: Annotated[float, Meta(ge=0, le=MAX_LENGTH, description=(
-        "m, radius of rounded void ends; only 0 (straight ends) is meshed so far"))] = 0.0
+        "m, radius rounding the four corners where the void's end faces meet its arcs; 0 = "
+        "straight ends; at most (outer_radius - inner_radius)/2, the void apart from the "
+        "bonded members; no design parameter"))] = 0.0
 MESH_KEYS = ("file", "units", "inner_set", "outer_set", "centre", "axis", "x_axis")
 
 

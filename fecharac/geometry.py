@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fecharac.fillets import corner_integral, corners, fillet_problem
+
 
 class GeometryKind(enum.Enum):
     """The kinds of bushing the FE model knows."""
@@ -56,7 +58,8 @@ class Void:
     span : its angular width (rad).
     direction : angle of its centre line about the axis, from the bushing's x axis (rad).
     mirrored : True for a second void at ``direction + π`` (a pair of kidneys).
-    fillet : radius of rounded ends (m); 0 = straight ends (the only value meshed so far).
+    fillet : radius of the rounded corners of its ends (m), where the end faces meet the
+        inner and outer arcs (:mod:`fecharac.fillets`); 0 = straight ends, sharp corners.
     """
 
     inner_radius: float
@@ -125,15 +128,18 @@ class CylindricalGeometry:
 
     @property
     def volume(self) -> float:
-        """Rubber volume ``∫ 2h(r) 2πr dr`` over the layers, less the voids' (m³)."""
-        def annulus(r0, r1, angle):          # ∫ 2 h(r) r dr · angle, h linear in r
-            inner = self.length if self.inner_length is None else self.inner_length
-            slope = (self.length - inner) / (self.outer_radius - self.inner_radius)
-            c0 = inner - slope * self.inner_radius
+        """Rubber volume ``∫ 2h(r) dA`` over the layers, less the voids' (m³); a void's
+        rounded corners give back the rubber of :func:`fecharac.fillets.corner_integral`."""
+        inner = self.length if self.inner_length is None else self.inner_length
+        slope = (self.length - inner) / (self.outer_radius - self.inner_radius)
+        c0 = inner - slope * self.inner_radius           # 2 h(r) = c0 + slope r
+
+        def annulus(r0, r1, angle):          # ∫ 2 h(r) r dr · angle
             return angle * (c0 * (r1**2 - r0**2) / 2.0 + slope * (r1**3 - r0**3) / 3.0)
         total = sum(annulus(r0, r1, 2.0 * np.pi) for r0, r1 in self.layers)
-        return total - sum(annulus(v.inner_radius, v.outer_radius, v.span) *
-                           (2 if v.mirrored else 1) for v in self.voids)
+        total -= sum(annulus(v.inner_radius, v.outer_radius, v.span) *
+                     (2 if v.mirrored else 1) for v in self.voids)
+        return total + sum(corner_integral(c, c0, slope) for v in self.voids for c in corners(v))
 
 
 def rubber_layers(a: float, b: float, sleeves: tuple[Sleeve, ...]) -> tuple[tuple[float, float], ...]:
@@ -176,9 +182,10 @@ def layout_problem(a: float, b: float, sleeves: tuple[Sleeve, ...],
         if not 0.0 < v.span < (np.pi if v.mirrored else 2.0 * np.pi):
             return "void", (f"void #{k}: span {v.span!r} rad must be positive and less than "
                             f"{'π (a mirrored pair)' if v.mirrored else '2π'}")
-        if v.fillet != 0.0:
-            return "void", (f"void #{k}: fillet {v.fillet!r} m: rounded void ends are not "
-                            f"meshed yet; give fillet = 0 (straight ends)")
+        layer = next((r0, r1) for r0, r1 in layers if r0 <= v.inner_radius and v.outer_radius <= r1)
+        problem = fillet_problem(v, layer)
+        if problem is not None:
+            return "void", f"void #{k}: {problem}"
         for j, w in enumerate(voids[:k - 1], start=1):
             radial = v.inner_radius < w.outer_radius and w.inner_radius < v.outer_radius
             if radial and _arcs_overlap(v.angular_ranges(), w.angular_ranges()):

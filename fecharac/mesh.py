@@ -8,7 +8,8 @@ Cylindrical annulus
     With intermediate sleeves each rubber layer between two members is meshed through its
     thickness by its own nodes (the layers share none); with voids the grid has radial lines at
     the voids' radii and circumferential lines at their angular edges, and the cells inside a
-    void are left out (with nodes no cell uses). Every layer gets ``radial`` elements through
+    void are left out (with nodes no cell uses); rounded void ends (``fillet``) move the void's
+    boundary nodes near its corners onto the fillet circles (:mod:`fecharac.fillets`). Every layer gets ``radial`` elements through
     its thickness; a layer cut by void radii into parts (ligaments) gives a part of thickness
     ``h`` of the layer's ``H`` ``max(MIN_SEGMENT, round(radial · h / H))`` elements, and an
     angular segment between void edges of angle ``Δθ`` gets
@@ -45,6 +46,7 @@ import numpy as np
 from skfem import ElementHex1, MeshHex
 from skfem.quadrature import get_quadrature
 
+from fecharac.fillets import round_void_ends
 from fecharac.geometry import CylindricalGeometry, Geometry, SphericalGeometry
 
 INTORDER = 3
@@ -157,6 +159,8 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
         last.append(nodes[-1].ravel())
         offset += points[-1].shape[1]
     p, t = np.hstack(points), np.hstack(cells)
+    if any(v.fillet for v in geometry.voids):
+        p = _rounded(geometry, p)
     r_mid = np.concatenate([rc for rc, _ in centres])
     j_cell = np.concatenate([j for _, j in centres])
     theta_mid = theta[j_cell] + 0.5 * np.diff(np.append(theta, theta[0] + 2.0 * np.pi))[j_cell]
@@ -171,6 +175,15 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
     sleeves = tuple(np.concatenate([kept(last[k]), kept(first[k + 1])])
                     for k in range(len(radii) - 1))
     return finish_mesh(p[:, used], renumber[t], kept(first[0]), kept(last[-1]), spec, sleeves)
+
+
+def _rounded(geometry: CylindricalGeometry, p: np.ndarray) -> np.ndarray:
+    """``p`` with the voids' rounded corners (:func:`fecharac.fillets.round_void_ends`), each
+    moved node's ``z`` scaled to the half-length at its new radius (tapered ends)."""
+    moved = round_void_ends(geometry.voids, p)
+    r_old, r_new = np.hypot(p[0], p[1]), np.hypot(moved[0], moved[1])
+    moved[2] = p[2] * geometry.half_length(r_new) / geometry.half_length(r_old)
+    return moved
 
 
 def grid_counts(geometry: CylindricalGeometry, spec: MeshSpec) -> tuple[int, int]:

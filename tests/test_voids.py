@@ -177,8 +177,8 @@ VOID = "[[geometry.void]]\ninner_radius = {0}\nouter_radius = {1}\nspan = {2}\nd
      "than π (a mirrored pair)"),
     (VOID.format(0.015, 0.02, 1.0, 0.0) + VOID.format(0.018, 0.025, 1.0, 0.9), "",
      "void #2 overlaps void #1"),
-    (VOID.format(0.015, 0.02, 1.0, 0.0) + "fillet = 0.002\n", "",
-     "rounded void ends are not meshed yet"),
+    (VOID.format(0.015, 0.02, 1.0, 0.0) + "fillet = 0.003\n", "",
+     "void #1: fillet 0.003 m must be at most half the void's radial thickness"),
     ("inner_length = 0.02", "axial = { max = 0.025, steps = 1 }",
      "key 'cases.axial.max' = 0.025: must be less than the rubber's shortest length 0.02 m"),
 ])

@@ -1,0 +1,163 @@
+"""Rounded void ends (``fillet``): the rubber the fillets add against the exact rounded kidney,
+the mesh's void boundary on the fillet circles, stiffness between the straight void and no void,
+the symmetry of test_voids.py kept, and bad fillets as one-line errors."""
+
+import math
+
+import numpy as np
+import pytest
+from skfem import Basis, ElementHex1
+
+from fecharac.cli import main
+from fecharac.fillets import corner_integral, corners
+from fecharac.geometry import CylindricalGeometry, Void
+from fecharac.loadcases import BondedBushing, LoadCase, run_case
+from fecharac.materials import MooneyRivlin, NearlyIncompressible, Volumetric
+from fecharac.mesh import INTORDER, MeshSpec, build_mesh
+
+RUBBER = NearlyIncompressible(MooneyRivlin(0.4e6, 0.1e6), Volumetric((2e-9,)))
+STRAIGHT = Void(0.017, 0.025, 1.6, 0.0)
+ROUNDED = Void(0.017, 0.025, 1.6, 0.0, fillet=0.003)
+LENGTH = 0.040
+
+
+def kidney_area(v: Void) -> float:
+    """Exact area of one rounded kidney (m²): the annular sector less, at each of its four
+    corners, the sector of the arc's circle out to the tangent point minus the triangle (axis,
+    end-face tangent point, fillet centre) and the fillet circle's sector between them; an
+    independent formula from the quadrature of fecharac.fillets.corner_integral."""
+    f = v.fillet
+
+    def outer(R):
+        x_c = math.sqrt((R - f) ** 2 - f ** 2)
+        alpha = math.atan2(f, x_c)
+        return 0.5 * R * R * alpha - 0.5 * x_c * f - 0.5 * f * f * (math.pi / 2 + alpha)
+
+    def inner(R):
+        x_c = math.sqrt((R + f) ** 2 - f ** 2)
+        beta = math.atan2(f, x_c)
+        return 0.5 * x_c * f - 0.5 * R * R * beta - 0.5 * f * f * (math.pi / 2 - beta)
+
+    return 0.5 * v.span * (v.outer_radius ** 2 - v.inner_radius ** 2) - 2.0 * (
+        outer(v.outer_radius) + inner(v.inner_radius))
+
+
+def _area(geometry, spec):
+    return Basis(build_mesh(geometry, spec).mesh, ElementHex1(), intorder=INTORDER).dx.sum() / LENGTH
+
+
+def test_the_corner_quadrature_is_the_exact_area():
+    added = sum(corner_integral(c, 1.0, 0.0) for c in corners(ROUNDED)) / 2   # one kidney
+    straight = 0.5 * ROUNDED.span * (ROUNDED.outer_radius ** 2 - ROUNDED.inner_radius ** 2)
+    np.testing.assert_allclose(straight - added, kidney_area(ROUNDED), rtol=1e-13)
+    geometry = CylindricalGeometry(0.012, 0.030, LENGTH, voids=(ROUNDED,))
+    np.testing.assert_allclose(geometry.volume / LENGTH, math.pi * (0.030 ** 2 - 0.012 ** 2)
+                               - 2 * kidney_area(ROUNDED), rtol=1e-13)
+
+
+def test_rounded_void_area_converges_to_the_exact_kidney():
+    """The rubber a fillet adds, measured as the filleted mesh's area less the straight one's on
+    the same grid (so the arcs' own chordal error cancels), tends to the exact corners at second
+    order (the fillet's polygon through nodes on its circle); the moved boundary nodes lie on
+    the fillet circles to round-off."""
+    rounded, straight = (CylindricalGeometry(0.012, 0.030, LENGTH, voids=(v,))
+                         for v in (ROUNDED, STRAIGHT))
+    exact = 2 * (kidney_area(STRAIGHT) - kidney_area(ROUNDED))
+    errors = []
+    for n in (48, 96, 192):
+        spec = MeshSpec(n // 6, n, 1)
+        errors.append(abs((_area(rounded, spec) - _area(straight, spec)) / exact - 1.0))
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.03, errors
+    np.testing.assert_allclose(np.log2(errors[1] / errors[2]), 2.0, atol=0.3)
+    p = build_mesh(rounded, MeshSpec(8, 48, 1)).mesh.p
+    moved = ~np.isin(np.round(p[:2].T, 12), np.round(build_mesh(
+        straight, MeshSpec(8, 48, 1)).mesh.p[:2].T, 12)).all(axis=1)
+    assert moved.sum() >= 8 * 2                        # every corner, both end planes
+    distance = np.full(moved.sum(), np.inf)
+    for c in corners(ROUNDED):
+        centre = c.to_frame(np.array(c.tangent_radius), np.array(c.fillet))
+        distance = np.minimum(distance, np.hypot(p[0, moved] - centre[0], p[1, moved] - centre[1]))
+    np.testing.assert_allclose(distance, ROUNDED.fillet, rtol=1e-12)
+
+
+def _reactions(geometry, case, amplitude, spec=MeshSpec(6, 26, 4)):
+    result = run_case(BondedBushing.build(build_mesh(geometry, spec), RUBBER), case, amplitude, 1)
+    assert result.success
+    return result.reactions[1]
+
+
+def test_rounded_voids_lie_between_straight_voids_and_none_and_keep_the_symmetry():
+    """Rounding gives rubber back to the corners (the filleted part holds the straight-voided
+    part's rubber and more, bonded to the same members), so along the voids (x) its radial
+    stiffness exceeds the straight voids' and stays below the solid annulus's; the rounded part
+    keeps the symmetries of test_voids.py: ±x equal and opposite, no x–y coupling (below 1 %
+    of the diagonal), along x softer than across."""
+    small = 1e-5
+    k = [_reactions(CylindricalGeometry(0.012, 0.030, LENGTH, voids=voids), LoadCase.RADIAL,
+                    small)[0] for voids in ((STRAIGHT,), (ROUNDED,), ())]
+    assert k[0] < k[1] < k[2], k
+    rounded = CylindricalGeometry(0.012, 0.030, LENGTH, voids=(ROUNDED,))
+    along, back, across = (_reactions(rounded, c, a) for c, a in (
+        (LoadCase.RADIAL, small), (LoadCase.RADIAL, -small), (LoadCase.RADIAL_Y, small)))
+    assert along[0] < 0.5 * across[1]
+    np.testing.assert_allclose(back[0], -along[0], rtol=1e-6)
+    assert abs(along[1]) < 0.01 * along[0] and abs(across[0]) < 0.01 * across[1]
+
+
+BASE = """\
+name = "f"
+[geometry]
+kind = "cylindrical"
+inner_radius = 0.012
+outer_radius = 0.030
+length = 0.03
+[[geometry.void]]
+inner_radius = {0}
+outer_radius = {1}
+span = {2}
+direction = 0.0
+fillet = {3}
+[material]
+model = "neo-hookean"
+C10 = 0.5e6
+D1 = 2e-9
+[cases]
+radial = {{ max = 0.002, steps = 1 }}
+"""
+
+
+@pytest.mark.parametrize("values, expected", [
+    ((0.015, 0.02, 1.0, 0.003), "void #1: fillet 0.003 m must be at most half the void's radial "
+     "thickness (outer_radius - inner_radius)/2 = 0.0025 m"),
+    ((0.015, 0.02, 0.1, 0.002), "is too large for the span 0.1 rad"),
+    ((0.012, 0.02, 1.0, 0.002), "a rounded void must not touch a bonded member"),
+    ((0.015, 0.02, 1.0, -0.001), "key 'geometry.void[#1].fillet' = -0.001"),
+])
+def test_bad_fillets_are_one_line_errors(tmp_path, capsys, values, expected):
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE.format(*values))
+    assert main(["curves", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err and str(path) in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_fillet_is_no_design_parameter(tmp_path, capsys):
+    path = tmp_path / "f.toml"
+    path.write_text(BASE.format(0.015, 0.022, 1.0, 0.002))
+    assert main(["curves", str(path), "--out", str(tmp_path / "out"), "--derivatives",
+                 "fillet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'fillet' is not a constant of the law or a " \
+        "dimension" in err, err
+
+
+def test_a_tapered_rounded_part_has_the_exact_volume_in_the_limit():
+    """Tapered ends scale a moved node's z to the half-length at its new radius; the mesh volume
+    tends to CylindricalGeometry.volume (whose corners integrate 2h(r) exactly)."""
+    geometry = CylindricalGeometry(0.012, 0.030, LENGTH, voids=(Void(0.016, 0.026, 1.745, 0.3,
+                                                                    fillet=0.004),),
+                                   inner_length=0.055)
+    errors = [abs(_area(geometry, MeshSpec(n // 6, n, 2)) * LENGTH / geometry.volume - 1.0)
+              for n in (48, 192)]
+    assert errors[1] < 0.1 * errors[0] and errors[1] < 2e-5, errors
