@@ -36,9 +36,12 @@ GEOMETRIES = {
     "sleeved": CylindricalGeometry(0.012, 0.030, 0.050, sleeves=(Sleeve(0.0195, 0.0215),)),
     "voided": CylindricalGeometry(0.012, 0.030, 0.050, voids=(Void(0.016, 0.026, 1.745, 0.0),)),
     "tapered": CylindricalGeometry(0.012, 0.030, 0.050, inner_length=0.060),
+    "rounded": CylindricalGeometry(0.012, 0.030, 0.050,
+                                   voids=(Void(0.016, 0.026, 1.745, 0.0, fillet=0.003),)),
 }
 """The control (the plain annulus of the issue §6 example); a 2 mm steel sleeve mid-rubber; a
-kidney pair of 100° along x; an inner tube 10 mm longer than the outer sleeve."""
+kidney pair of 100° along x; an inner tube 10 mm longer than the outer sleeve; the kidneys
+with their corners rounded (3 mm fillets)."""
 
 
 def stiffness(bushing: BondedBushing, case: LoadCase) -> float:

@@ -2,6 +2,7 @@
 the mesh's void boundary on the fillet circles, stiffness between the straight void and no void,
 the symmetry of test_voids.py kept, and bad fillets as one-line errors."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,9 +12,11 @@ from skfem import Basis, ElementHex1
 from fecharac.cli import main
 from fecharac.fillets import corner_integral, corners
 from fecharac.geometry import CylindricalGeometry, Void
+from fecharac.geometry_parameters import geometry_parameter
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.materials import MooneyRivlin, NearlyIncompressible, Volumetric
 from fecharac.mesh import INTORDER, MeshSpec, build_mesh
+from fecharac.newton import NewtonOptions
 
 RUBBER = NearlyIncompressible(MooneyRivlin(0.4e6, 0.1e6), Volumetric((2e-9,)))
 STRAIGHT = Void(0.017, 0.025, 1.6, 0.0)
@@ -161,3 +164,19 @@ def test_a_tapered_rounded_part_has_the_exact_volume_in_the_limit():
     errors = [abs(_area(geometry, MeshSpec(n // 6, n, 2)) * LENGTH / geometry.volume - 1.0)
               for n in (48, 192)]
     assert errors[1] < 0.1 * errors[0] and errors[1] < 2e-5, errors
+
+
+def test_dimension_derivatives_hold_with_rounded_voids():
+    """The fillet nodes depend on the void alone (fixed), so the design velocity of a dimension
+    stays the mesh difference and the adjoint derivative matches full runs at θ(1 ± 1e-4)."""
+    geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(ROUNDED,))
+    spec, tight = MeshSpec(3, 16, 2), NewtonOptions(rtol=1e-11, atol=1e-12)
+    parameter = geometry_parameter(geometry, spec, "inner_radius")
+    result = run_case(BondedBushing.build(build_mesh(geometry, spec), RUBBER), LoadCase.RADIAL,
+                      0.003, 1, tight, parameters=(parameter,))
+    runs = [run_case(BondedBushing.build(build_mesh(dataclasses.replace(
+        geometry, inner_radius=parameter.value * f), spec), RUBBER), LoadCase.RADIAL, 0.003, 1,
+        tight).curve.values for f in (1 + 1e-4, 1 - 1e-4)]
+    fd = (runs[0] - runs[1]) / (2e-4 * parameter.value)
+    np.testing.assert_allclose(result.derivatives.column("inner_radius"), fd, rtol=0,
+                               atol=1e-5 * np.abs(fd).max())
