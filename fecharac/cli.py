@@ -75,6 +75,8 @@ spherical shell) a table by load case (radial, axial, torsional, conical, ...); 
 user mesh) a six-component table: x <- radial, y <- radial_y, z <- axial, rx <- conical,
 ry <- conical_y, rz <- torsional, in the bushing frame, all six cases converged.
 --components states the kind instead (cases: e.g. a user mesh known to be axisymmetric).
+A radial case along a stated direction (cases.radial.direction) is the radial law of a table
+by case and no component of a six-component table (refused there).
 
 --format adams writes the laws as a bushing property file (TeimOrbit .bus, docs/bus-files.md)
 in mm, degrees and newtons, as the file declares: X radial, Y radial_y, Z axial, RX conical,
