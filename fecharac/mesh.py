@@ -8,7 +8,8 @@ Cylindrical annulus
     With intermediate sleeves each rubber layer between two members is meshed through its
     thickness by its own nodes (the layers share none); with voids the grid has radial lines at
     the voids' radii and circumferential lines at their angular edges, and the cells inside a
-    void are left out (with nodes no cell uses). Every layer gets ``radial`` elements through
+    void are left out (with nodes no cell uses); rounded void ends (``fillet``) move the void's
+    boundary nodes near its corners onto the fillet circles (:mod:`fecharac.fillets`). Every layer gets ``radial`` elements through
     its thickness; a layer cut by void radii into parts (ligaments) gives a part of thickness
     ``h`` of the layer's ``H`` ``max(MIN_SEGMENT, round(radial · h / H))`` elements, and an
     angular segment between void edges of angle ``Δθ`` gets
@@ -45,6 +46,7 @@ import numpy as np
 from skfem import ElementHex1, MeshHex
 from skfem.quadrature import get_quadrature
 
+from fecharac.fillets import round_void_ends
 from fecharac.geometry import CylindricalGeometry, Geometry, SphericalGeometry
 
 INTORDER = 3
@@ -70,19 +72,24 @@ class MeshSpec:
     radial : elements through the rubber thickness.
     circumferential : elements around the axis (cylindrical) or around a great circle (spherical).
     axial : elements along the axis (cylindrical only; ``None`` for spherical).
+    axial_grading : β of the axial node distribution :func:`graded` (cylindrical; 0 =
+        uniform, what the bushing files get): element lengths ∝ ``1 − β cos(2πk/n_z)``,
+        shortest at the free end faces. ``benchmarks/fe_geometry_convergence.py`` measures it.
     """
 
     radial: int
     circumferential: int
     axial: int | None = None
+    axial_grading: float = 0.0
 
     def refined(self, factor: float) -> "MeshSpec":
-        """Counts multiplied by ``factor`` and rounded (to a multiple of 4 around a sphere)."""
+        """Counts multiplied by ``factor`` and rounded (to a multiple of 4 around a sphere),
+        the grading kept."""
         axial = None if self.axial is None else max(1, round(self.axial * factor))
         circ = round(self.circumferential * factor)
         if self.axial is None:
             circ = 4 * max(1, round(self.circumferential * factor / 4))
-        return MeshSpec(max(1, round(self.radial * factor)), circ, axial)
+        return MeshSpec(max(1, round(self.radial * factor)), circ, axial, self.axial_grading)
 
 
 @dataclass(frozen=True)
@@ -135,7 +142,8 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
                                  indexing="ij")
         r, th = r_layer[ir], theta[it]
         h = geometry.half_length(r)
-        z = -h + 2.0 * h * iz / nz          # = −L/2 + L k/n_z to the bit when untapered
+        z = -h + 2.0 * h * graded(iz / nz, spec.axial_grading)   # ungraded and untapered:
+        #                                                           −L/2 + L k/n_z to the bit
         points.append(np.stack([r * np.cos(th), r * np.sin(th), z]).reshape(3, -1))
 
         def node(i, j, k, nt=nt, offset=offset):
@@ -151,6 +159,8 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
         last.append(nodes[-1].ravel())
         offset += points[-1].shape[1]
     p, t = np.hstack(points), np.hstack(cells)
+    if any(v.fillet for v in geometry.voids):
+        p = _rounded(geometry, p)
     r_mid = np.concatenate([rc for rc, _ in centres])
     j_cell = np.concatenate([j for _, j in centres])
     theta_mid = theta[j_cell] + 0.5 * np.diff(np.append(theta, theta[0] + 2.0 * np.pi))[j_cell]
@@ -165,6 +175,15 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
     sleeves = tuple(np.concatenate([kept(last[k]), kept(first[k + 1])])
                     for k in range(len(radii) - 1))
     return finish_mesh(p[:, used], renumber[t], kept(first[0]), kept(last[-1]), spec, sleeves)
+
+
+def _rounded(geometry: CylindricalGeometry, p: np.ndarray) -> np.ndarray:
+    """``p`` with the voids' rounded corners (:func:`fecharac.fillets.round_void_ends`), each
+    moved node's ``z`` scaled to the half-length at its new radius (tapered ends)."""
+    moved = round_void_ends(geometry.voids, p)
+    r_old, r_new = np.hypot(p[0], p[1]), np.hypot(moved[0], moved[1])
+    moved[2] = p[2] * geometry.half_length(r_new) / geometry.half_length(r_old)
+    return moved
 
 
 def grid_counts(geometry: CylindricalGeometry, spec: MeshSpec) -> tuple[int, int]:
@@ -187,6 +206,13 @@ def _angles(geometry: CylindricalGeometry, n: int) -> np.ndarray:
         count = max(1, round(n * (end - start) / (2.0 * np.pi)))
         out.append(start + (end - start) * np.arange(count) / count)
     return np.concatenate(out)
+
+
+def graded(xi, beta: float):
+    """``g(ξ) = ξ − β sin(2πξ)/(2π)`` on ``[0, 1]`` (``0 ≤ β < 1``): spacing ∝ ``1 − β cos 2πξ``,
+    ``(1 − β)/(1 + β)`` of the middle one at both ends; ``β = 0`` returns ``ξ`` itself."""
+    xi = np.asarray(xi, dtype=float)
+    return xi if beta == 0.0 else xi - beta * np.sin(2.0 * np.pi * xi) / (2.0 * np.pi)
 
 
 def _layer_radii(geometry: CylindricalGeometry, n: int) -> list[np.ndarray]:
