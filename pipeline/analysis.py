@@ -12,7 +12,7 @@ beyond reading the stage CSV/JSON files).
 * the same sensitivities of the peak deformation of every bushing component (the larger of the
   two sides, from ``ride.json``'s ``deformation_ranges``; direct: the sensitivity history at
   the output time and side of the peak, signed as the deformation there) and of the ISO 2631-1
-  a_wz (direct: the chain rule on the history, :func:`comfort_sensitivity`);
+  a_wz (direct: the chain rule on the history, :func:`pipeline.comfort.comfort_sensitivity`);
 * for each design parameter of a bushing, the first-order prediction ``ψ₀ + ln(1 + δ) S`` (δ
   the validation step, S = ∂ψ/∂ln p of the first scheme that ran among direct, central,
   forward; ``ln(1 + δ)`` is the change of ln p, 1 % less than δ for δ = 0.02) against the ride
@@ -34,7 +34,7 @@ import numpy as np
 from bushride.table import read_table
 from fecharac.curve import is_rotation
 from mbsim.io import read_result_csv
-from pipeline.comfort import weighted_rms
+from pipeline.comfort import comfort_sensitivity, weighted_rms
 from pipeline.config import DesignParameter, PipelineConfig
 from pipeline.sensitivity import SensitivitySummary, agreement, central_difference, forward_difference
 from pipeline.study import RideKey, StudyRecord, reference_ride
@@ -154,17 +154,6 @@ def read_direct(directory: Path) -> dict[tuple[str, str], np.ndarray]:
     """The ``sensitivities.csv`` of a ride folder: ``(column, design variable)`` → ∂column/∂ln p."""
     found = read_result_csv(directory / "sensitivities.csv")
     return {tuple(name.split("/", 1)): values for name, values in found.items() if name != "time"}
-
-
-def comfort_sensitivity(time, acceleration, sensitivity) -> float:
-    """∂a_w/∂ln p of the ISO 2631-1 weighted RMS from the acceleration's sensitivity history,
-    by the chain rule. ``a_w² = Q(a)`` is a quadratic form of the record (a linear weighting,
-    then the mean square), so ``∂a_w = B(a, S) / a_w`` with the bilinear form
-    ``B(a, S) = [Q(a + S) − Q(a − S)] / 4`` (polarisation: exact, no step); m/s²."""
-    a, s = np.asarray(acceleration, float), np.asarray(sensitivity, float)
-    aw = weighted_rms(time, a)
-    return (weighted_rms(time, a + s) ** 2 - weighted_rms(time, a - s) ** 2) / (4.0 * aw) \
-        if aw > 0 else 0.0
 
 
 def peak_sensitivities(columns: dict[str, np.ndarray], summary: dict,

@@ -8,7 +8,9 @@ design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its 
 (``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
 ``length``); the parameter names are checked against the bushing file. The ``[quick]`` table
 uses the very same field types as the settings it replaces, so its values are checked exactly
-like theirs. The ``[design]`` table (the design search, :mod:`pipeline.search`) names 2–4 of the
+like theirs. The ``[comfort]`` table (the comfort study, :mod:`pipeline.comfort_study`) names
+a road of its own (an ISO 8608 random profile, say) and its speeds; without it there is no
+comfort study. The ``[design]`` table (the design search, :mod:`pipeline.search`) names 2–4 of the
 design parameters and is checked against them: bounds (span, Shore A range by Gent's relation,
 :mod:`pipeline.hardness`, or explicit) that hold the baseline and keep the rubber a bushing whose
 FE cases fit within it at the thinnest corner; ``--quick`` checks it but never runs it. Files that must exist are checked here too, before any
@@ -18,6 +20,7 @@ work. Every error is one line naming the file, the key and the value
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -187,6 +190,37 @@ class Design(_Table):
         "small)"))] = 1e-6
 
 
+COMFORT_SENSITIVITIES = ("sensitivity_speed", "every_speed", "none")
+
+
+class Comfort(_Table):
+    """The comfort study: bushing (and ideal-joint) rides over a road of its own, an ISO 8608
+    random profile say, their ISO 2631-1 values per speed, and the sensitivities of a_wz, a_wd
+    and the vertical VDV to the design variables by direct differentiation
+    (:mod:`pipeline.comfort_study`)."""
+
+    road: Annotated[str, Meta(min_length=1, description=(
+        "road file of the comfort rides, relative to the pipeline file"))]
+    speeds: Speeds
+    joints: Annotated[list[Literal["ideal", "bushing"]], Meta(min_length=1, description=(
+        "joint variants ridden at every speed; the sensitivities need the bushing variant"))] = \
+        field(default_factory=lambda: ["ideal", "bushing"])
+    sensitivities: Annotated[Literal["sensitivity_speed", "every_speed", "none"], Meta(description=(
+        "which bushing rides carry the direct sensitivities of every design variable (one ride "
+        "each, in place of the plain ride: its outputs are the same): sensitivity_speed, the one "
+        "at sensitivity.speed, which must be one of comfort.speeds (side by side with the bump "
+        "study's a_wz sensitivities); every_speed; none"))] = "sensitivity_speed"
+
+
+class QuickComfort(_Table):
+    """``--quick`` settings of the comfort study (a key left out keeps the study's)."""
+
+    speeds: Speeds | UnsetType = UNSET
+    duration: Annotated[float, Meta(gt=0, le=1000.0, description=(
+        "s: every comfort ride stops at this time (default: quick.ride_duration, if given)"))] \
+        | UnsetType = UNSET
+
+
 class Quick(_Table):
     """``--quick``: settings replacing the study's, with the same types and bounds as the
     settings they replace (a key left out keeps the study's value); the whole chain on coarse
@@ -201,6 +235,8 @@ class Quick(_Table):
     schemes: Schemes | UnsetType = UNSET
     tolerance_factor: ToleranceFactor | UnsetType = UNSET
     design_variables: VariableNames | UnsetType = UNSET
+    comfort: Annotated[QuickComfort, Meta(description=(
+        "replaces comfort.speeds and the comfort rides' duration"))] | UnsetType = UNSET
 
 
 class PipelineFile(_Table):
@@ -212,6 +248,8 @@ class PipelineFile(_Table):
         "sensitivities to stiffness groups and bushing design parameters"))]
     coverage: Annotated[Coverage, Meta(description=(
         "FE ranges made to cover the rides' bushing deformations"))] = field(default_factory=Coverage)
+    comfort: Annotated[Comfort, Meta(description=(
+        "comfort study over a road of its own (absent: none)"))] | UnsetType = UNSET
     design: Annotated[Design, Meta(description=(
         "design search over bushing design parameters (off in --quick)"))] | UnsetType = UNSET
     quick: Annotated[Quick, Meta(description=(
@@ -277,6 +315,27 @@ class DesignSearch:
 
 
 @dataclass(frozen=True)
+class ComfortStudy:
+    """A validated ``[comfort]`` table.
+
+    Attributes
+    ----------
+    road : the comfort rides' road file (absolute).
+    speeds : m/s.
+    joints : the joint variants ridden at every speed.
+    direct_speeds : the speeds (m/s, of ``speeds``) whose bushing ride carries the direct
+        sensitivities of every design variable.
+    duration : s, every comfort ride stops then (``--quick``); None: the road's full ride.
+    """
+
+    road: Path
+    speeds: tuple[float, ...]
+    joints: tuple[str, ...]
+    direct_speeds: tuple[float, ...]
+    duration: float | None = None
+
+
+@dataclass(frozen=True)
 class PipelineConfig:
     """A validated study. Paths are absolute; speeds in m/s; tolerances relative/absolute."""
 
@@ -304,6 +363,7 @@ class PipelineConfig:
     ride_duration: float | None = None    # s; None: the road's full ride
     quick: bool = False
     design: DesignSearch | None = None    # None: no design search (no [design], off, or --quick)
+    comfort: ComfortStudy | None = None   # None: no comfort study (no [comfort])
 
 
 def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
@@ -331,16 +391,20 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
     variables = _design_variables(sens.design_variables, _pick(study.quick.design_variables, None),
                                   bushing_files, path, quick)
     speeds = tuple(_pick(q.speeds, ride.speeds))
+    sensitivity_speed = speeds[0] if q.speeds is not UNSET else sens.speed
+    vehicle, road = existing("ride.vehicle", ride.vehicle), existing("ride.road", ride.road)
+    comfort = (None if study.comfort is UNSET else
+               _comfort(study.comfort, q, sensitivity_speed, existing, path))
     design = None
     if study.design is not UNSET:      # checked even where it does not run
         design = _design_search(study.design, _design_variables(
             sens.design_variables, None, bushing_files, path, False), bushing_files, path)
     return PipelineConfig(
         source=path, bushing_files=bushing_files, table_targets=dict(fe.bushings),
-        vehicle=existing("ride.vehicle", ride.vehicle), road=existing("ride.road", ride.road),
+        vehicle=vehicle, road=road,
         speeds=speeds, joints=tuple(ride.joints),
         rtol=_pick(q.rtol, ride.rtol), atol=_pick(q.atol, ride.atol), output_step=ride.output_step,
-        sensitivity_speed=speeds[0] if q.speeds is not UNSET else sens.speed,
+        sensitivity_speed=sensitivity_speed,
         perturbation=sens.perturbation, schemes=tuple(_pick(q.schemes, sens.schemes)),
         tolerance_factor=_pick(q.tolerance_factor, sens.tolerance_factor),
         responses=tuple(sens.responses),
@@ -350,7 +414,35 @@ def load_config(path: str | os.PathLike, quick: bool = False) -> PipelineConfig:
                         "axial": q.mesh.axial} if q.mesh is not UNSET else None),
         steps_override=_pick(q.steps, None), ride_duration=_pick(q.ride_duration, None),
         quick=quick, design=design if design is not None and study.design.enabled and not quick
-        else None)
+        else None, comfort=comfort)
+
+
+def _comfort(table: Comfort, q: Quick, sensitivity_speed: float, existing, path: Path) -> ComfortStudy:
+    """The ``[comfort]`` table with the ``[quick]`` settings ``q`` applied: the speeds whose
+    bushing ride carries the direct sensitivities resolved, and checked (the bushing variant
+    ridden; the sensitivity speed one of the speeds)."""
+    quick = q.comfort if q.comfort is not UNSET else QuickComfort()
+    speeds = tuple(_pick(quick.speeds, table.speeds))
+    key = "quick.comfort.speeds" if quick.speeds is not UNSET else "comfort.speeds"
+    if table.sensitivities != "none" and "bushing" not in table.joints:
+        raise PipelineConfigError(f"{path}: key 'comfort.joints' = {table.joints!r}: the "
+                                  f"sensitivities (comfort.sensitivities = "
+                                  f"{table.sensitivities!r}) need the bushing variant")
+    if table.sensitivities == "every_speed":
+        direct = speeds
+    elif table.sensitivities == "sensitivity_speed":
+        direct = tuple(v for v in speeds if math.isclose(v, sensitivity_speed, rel_tol=1e-9))
+        if not direct:
+            raise PipelineConfigError(
+                f"{path}: key '{key}' = {list(speeds)}: does not hold the sensitivity speed "
+                f"{sensitivity_speed:.6g} m/s, at which comfort.sensitivities = "
+                f"'sensitivity_speed' computes the sensitivities")
+    else:
+        direct = ()
+    duration = _pick(quick.duration, _pick(q.ride_duration, None))
+    return ComfortStudy(existing("comfort.road", table.road), speeds, tuple(table.joints),
+                        direct[:1] if table.sensitivities == "sensitivity_speed" else direct,
+                        duration)
 
 
 def _check_named_entries(doc: dict, path: Path) -> None:

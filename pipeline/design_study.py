@@ -19,7 +19,7 @@ A point ``p`` (values of the searched design parameters, SI) is evaluated as fol
    does, and steps 1–3 are redone (at most ``coverage.rounds`` times). Every point starts from
    the study's ranges, so that its result depends on ``p`` alone.
 
-Then a_wz and its gradient (:func:`pipeline.analysis.comfort_sensitivity`), and the constrained
+Then a_wz and its gradient (:func:`pipeline.comfort.comfort_sensitivity`), and the constrained
 peak and its gradient (:func:`pipeline.analysis.peak_sensitivities`), all from that one ride.
 Each stage's tasks go through the cache (stages ``design-fe``, ``design-fit``,
 ``design-ride``), so a point met again, or the search of an unchanged study run again, costs
@@ -37,10 +37,9 @@ from tqdm import tqdm
 from bushride.table import read_table
 from fecharac.config import load_bushing
 from mbsim.vehicle.data import read_vehicle
-from pipeline.analysis import (comfort_sensitivity, peak_deformations, peak_sensitivities,
-                               read_direct, read_ride)
+from pipeline.analysis import peak_deformations, peak_sensitivities, read_direct, read_ride
 from pipeline.cache import CacheEntry, StageCache, code_version
-from pipeline.comfort import weighted_rms
+from pipeline.comfort import comfort_sensitivity, weighted_rms
 from pipeline.config import PipelineConfig
 from pipeline.coverage import coverage, table_components
 from pipeline.design import with_parameters

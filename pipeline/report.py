@@ -19,7 +19,8 @@ from matplotlib.figure import Figure  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bushride.atomic import write_text_atomic  # noqa: E402
-from pipeline import analysis  # noqa: E402
+from pipeline import analysis, comfort_study  # noqa: E402
+from pipeline.comfort_report import comfort_blocks  # noqa: E402
 from pipeline.design_report import design_blocks  # noqa: E402
 from pipeline.search_report import search_blocks  # noqa: E402
 from pipeline.document import (Heading, Image, Paragraph, Table, copy_file,  # noqa: E402
@@ -260,6 +261,13 @@ def write_report(record: StudyRecord, config: PipelineConfig, out: Path) -> dict
         blocks += design
         facts.update(design_facts)
 
+    if config.comfort is not None:
+        done = comfort_study.comfort_rides_done(record, config)
+        if done:
+            section, facts["comfort"] = comfort_blocks(
+                config, done, comfort_study.bump_comfort(record, config, items), out)
+            blocks += section
+
     if record.design is not None and config.design is not None:
         search, search_facts = search_blocks(config.design, record.design,
                                              config.sensitivity_speed, out)
@@ -297,9 +305,10 @@ def coverage_blocks(record: StudyRecord, config: PipelineConfig) -> list:
                         "right bushing), and in brackets that peak divided by the range of the FE "
                         "case its stiffness law comes from (the law's last knot). Above 1 a ride used the law beyond its FE range, "
                         "where it is only extrapolated linearly. Columns: the bushing ride at each "
-                        "speed, and the largest over every bushing ride of the study (sensitivity "
-                        "and tolerance rides included). FE ranges that fall short of a ride are "
-                        f"extended to {config.coverage_margin:g} × its peak and the study is rerun "
+                        "speed, and the largest over every bushing ride of the study (sensitivity, "
+                        "tolerance and comfort rides included). FE ranges that fall short of a ride over "
+                        f"the study's road are extended to {config.coverage_margin:g} × its peak "
+                        "and the study is rerun "
                         f"(at most {config.coverage_rounds} times; this run: {record.rounds} "
                         f"round{'s' if record.rounds != 1 else ''}).")]
     speeds = [v for v in config.speeds if any(RideKey(v, "bushing") in r.peaks for r in record.coverage)]

@@ -9,6 +9,12 @@ rerun: FE and fit of the bushing with the parameter at ``p (1 + validation_step)
 same FE and fit stages as the study's own, and a ride on that table (with the sensitivity
 rides, on the same frozen steps).
 
+The comfort study (``[comfort]``) rides the final tables over a road of its own, in a stage of
+its own after the sensitivity rides (:func:`comfort_rides`): the bushing ride at each speed of
+``direct_speeds`` carries the direct sensitivities of every design variable (its outputs are
+those of the plain ride, so no other ride is needed there); these rides take part in the final
+coverage check, not in the FE-range extension rounds.
+
 The design search (``[design]``, :mod:`pipeline.design_study`) runs after the study on its
 record, with the same :class:`StageRunner` and the task builders :func:`fe_task`,
 :func:`fit_task` and :class:`RidePlan`.
@@ -35,6 +41,7 @@ from bushride.table import read_table
 from fecharac.config import load_bushing
 from mbsim.bushings import OUTPUT_NAMES
 from mbsim.vehicle.data import read_vehicle
+from mbsim.vehicle.ride import ride_duration
 from mbsim.vehicle.road import read_road
 from pipeline import stages
 from pipeline.cache import CacheEntry, StageCache, code_version, file_digest, input_key
@@ -65,10 +72,11 @@ class RideKey:
     frozen: bool = False
     rerun: bool = False           # on the table of an FE rerun at p × factor (a design parameter)
     direct: bool = False          # with the direct sensitivities of every design variable
+    comfort: bool = False         # over the comfort study's road ([comfort] road) instead
 
     @property
     def label(self) -> str:
-        text = f"{self.joints} {self.speed * 3.6:.0f} km/h"
+        text = ("comfort road " if self.comfort else "") + f"{self.joints} {self.speed * 3.6:.0f} km/h"
         if self.variable:
             text += f" {self.variable} x{self.factor:g}" + (" (FE rerun)" if self.rerun else "")
         if self.tolerance != 1.0:
@@ -126,6 +134,10 @@ def validate_inputs(config: PipelineConfig) -> None:
         load_bushing(file)
     car = read_vehicle(config.vehicle)
     read_road(config.road)
+    if config.comfort is not None:
+        road = read_road(config.comfort.road)
+        for speed in config.comfort.speeds:     # the road is long enough for the ride
+            ride_duration(car, road, speed)
     if config.design is not None:
         found = sorted(f"{c.bushing}.{OUTPUT_NAMES[c.component]}"
                        for c in table_components(car, config.table_targets))
@@ -171,6 +183,18 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
     return keys
 
 
+def comfort_rides(config: PipelineConfig) -> list[RideKey]:
+    """The rides of the comfort study, every speed and joint variant over its road, those
+    carrying the direct sensitivities first (the longest tasks: started first, the short ones
+    fill the other workers); none without ``[comfort]``."""
+    comfort = config.comfort
+    if comfort is None:
+        return []
+    keys = [RideKey(v, j, comfort=True, direct=j == "bushing" and v in comfort.direct_speeds)
+            for v in comfort.speeds for j in comfort.joints]
+    return sorted(dict.fromkeys(keys), key=lambda k: (not k.direct, k.joints != "bushing"))
+
+
 def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
     """The study's design variables that are design parameters of a bushing."""
     return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
@@ -202,14 +226,15 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
 
 
 def planned_task_count(config: PipelineConfig) -> int:
-    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns),
+    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns,
+    the comfort rides),
     cached or not, when no FE range has to be extended."""
     cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
     validated = reruns(config)
     used = used_cases(config)
     fe = sum(cases.values()) + sum(len(used[p.bushing]) for p in validated)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
-    return fe + len(config.bushing_files) + len(validated) + len(rides)
+    return fe + len(config.bushing_files) + len(validated) + len(rides) + len(comfort_rides(config))
 
 
 @dataclass
@@ -272,7 +297,8 @@ class StageRunner:
 
 def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
     """FE, fit and adaptive rides, extending the FE ranges until they cover the rides (at most
-    ``config.coverage_rounds`` times); then the sensitivity rides and the final coverage check."""
+    ``config.coverage_rounds`` times); then the sensitivity rides, the comfort rides and the
+    final coverage check."""
     record = runner.record
     fe_code = code_version("fecharac", "bushride", "pipeline.stages", "pipeline.design")
     ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages", "pipeline.design")
@@ -297,6 +323,8 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
             break
         runner.overall.total += len(short) + len(adaptive)
     record.rides.update(runner.stage("sensitivity", rides.plan([k for k in wanted if k.frozen])))
+    if config.comfort is not None:
+        record.rides.update(runner.stage("comfort", rides.plan(comfort_rides(config))))
     record.coverage = _coverage(components, record)
     return record
 
@@ -392,6 +420,10 @@ class RidePlan:
             "vehicle": file_digest(config.vehicle), "road": file_digest(config.road),
             "tables": {k: laws_digest(p) for k, p in sorted(self.tables.items())},
             "output_step": config.output_step, "duration": config.ride_duration, "code": ride_code}
+        self.roads = {False: (config.road, config.ride_duration)}
+        """``RideKey.comfort`` → (road file, duration or None) of the ride."""
+        if config.comfort is not None:
+            self.roads[True] = (config.comfort.road, config.comfort.duration)
         self.complete_tables = len(self.tables) == len(config.bushing_files)
         self.variables = {dv.name: dv for dv in config.design_variables}
 
@@ -461,18 +493,21 @@ class RidePlan:
                 record.failures.append(("sensitivity", key.label, "skipped: the FE rerun of "
                                         f"{key.variable} failed"))
                 continue
+            road, duration = self.roads[key.comfort]
             inputs = {**self.vehicle_inputs, "speed": key.speed, "joints": key.joints,
                       **perturbation, "rtol": config.rtol * key.tolerance,
                       "atol": config.atol * key.tolerance,
                       "schedule": file_digest(schedule) if schedule else None}
+            if key.comfort:
+                inputs.update(road=file_digest(road), duration=duration)
             if key.joints == "ideal":
                 inputs.pop("tables")  # the ideal variant has no bushings
             planned.append((key, key.label, inputs, stages.ride,
-                            {"vehicle_file": str(config.vehicle), "road_file": str(config.road),
+                            {"vehicle_file": str(config.vehicle), "road_file": str(road),
                              "tables": self.tables, "speed": key.speed, "joints": key.joints,
                              "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
-                             "duration": config.ride_duration, "schedule_file": schedule,
+                             "duration": duration, "schedule_file": schedule,
                              **arguments}))
         return planned
 

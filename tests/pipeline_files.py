@@ -12,6 +12,7 @@ def study_file(folder: Path, edits=()) -> Path:
     text = text.replace('directory = "bushings"', f'directory = "{DATA / "bushings"}"')
     text = text.replace('"vehicle/small_car.toml"', f'"{DATA / "vehicle/small_car.toml"}"')
     text = text.replace('"roads/ten_bumps.toml"', f'"{DATA / "roads/ten_bumps.toml"}"')
+    text = text.replace('"roads/iso_c_100m.toml"', f'"{DATA / "roads/iso_c_100m.toml"}"')
     for old, new in edits:
         assert old in text, old
         text = text.replace(old, new)

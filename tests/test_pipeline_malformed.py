@@ -12,6 +12,8 @@ import pytest
 from pipeline.cli import main
 from pipeline_files import DATA, study_file
 
+COMFORT_SPEEDS = "speeds = [25.0]                    # m/s (90 km/h); 50-130 km/h: [13.9, 19.4, 25.0, 30.6, 36.1]"
+
 PIPELINE_CASES = [
     # (id, (old, new) edit of the shipped study, words the message must contain)
     ("unknown-top-level", ("[fe]\n", "colour = 1\n[fe]\n"), ["colour", "valid"]),
@@ -65,6 +67,27 @@ PIPELINE_CASES = [
     ("quick-mesh-zero", ("mesh = { radial = 2,", "mesh = { radial = 0,"), ["quick.mesh.radial", "0"]),
     ("quick-duration-huge", ("ride_duration = 0.8", "ride_duration = 1e9"), ["quick.ride_duration", "1000000000.0"]),
     ("quick-rtol-bool", ("rtol = 1.0e-3", "rtol = true"), ["quick.rtol", "True"]),
+    ("comfort-road-missing", ('"' + str(DATA / "roads/iso_c_100m.toml") + '"', '"/nonexistent/iso.toml"'),
+     ["comfort.road", "iso.toml"]),
+    ("comfort-road-number", ('"' + str(DATA / "roads/iso_c_100m.toml") + '"', "3"), ["comfort.road", "3"]),
+    ("comfort-unknown-key", ("[comfort]\n", "[comfort]\ncolour = 1\n"), ["comfort.colour", "valid"]),
+    ("comfort-speed-negative", (COMFORT_SPEEDS, "speeds = [-25.0]"), ["comfort.speeds", "-25"]),
+    ("comfort-speed-km/h", (COMFORT_SPEEDS, "speeds = [25.0, 130.0]"), ["comfort.speeds", "130"]),
+    ("comfort-speeds-string", (COMFORT_SPEEDS, 'speeds = ["90 km/h"]'), ["comfort.speeds", "90 km/h"]),
+    ("comfort-speeds-empty", (COMFORT_SPEEDS, "speeds = []"), ["comfort.speeds"]),
+    ("comfort-no-sensitivity-speed", (COMFORT_SPEEDS, "speeds = [30.0]"),
+     ["comfort.speeds", "[30.0]", "sensitivity speed 25 m/s"]),
+    ("comfort-joints-without-bushing", ('joints = ["ideal", "bushing"]\nsensitivities',
+                                        'joints = ["ideal"]\nsensitivities'),
+     ["comfort.joints", "ideal", "need the bushing variant"]),
+    ("comfort-sensitivities-unknown", ('sensitivities = "sensitivity_speed"', 'sensitivities = "always"'),
+     ["comfort.sensitivities", "always"]),
+    ("comfort-sensitivities-bool", ('sensitivities = "sensitivity_speed"', "sensitivities = true"),
+     ["comfort.sensitivities", "True"]),
+    ("quick-comfort-duration-zero", ("comfort = { duration = 0.8 }", "comfort = { duration = 0.0 }"),
+     ["quick.comfort.duration", "0.0"]),
+    ("quick-comfort-road", ("comfort = { duration = 0.8 }", 'comfort = { road = "x.toml" }'),
+     ["quick.comfort.road"]),
     ("not-toml", ("[fe]\n", "[fe\n"), ["TOML"]),
 ]
 

@@ -10,7 +10,10 @@ import shutil
 import numpy as np
 import pytest
 
+from bushride.comfort import Weighting, vibration_dose_value, weighted_rms
 from bushride.table import read_table
+from pipeline import stages
+from pipeline.analysis import read_ride
 from pipeline.cli import main
 from mbsim.vehicle.data import read_vehicle
 from pipeline.config import load_config
@@ -27,6 +30,37 @@ def quick_study(tmp_path, variables=None, duration=None):
     if duration is not None:
         edits.append(("ride_duration = 0.8 ", f"ride_duration = {duration} "))
     return study_file(tmp_path, edits)
+
+
+def check_comfort_sensitivities(config, out, rows, tmp_path):
+    """The comfort study's ∂ψ/∂ln p (``rows``: variable → ψ → value) against central differences
+    [ψ(1 + h) − ψ(1 − h)] / ln((1 + h)/(1 − h)) of rides over the comfort road on the steps of
+    the direct ride (same tables, tolerances and duration), within 2 %."""
+    (iso,) = [p.parent for p in (out / "cache" / "comfort").glob("*/sensitivities.csv")]
+    fitted = {}
+    for table in map(read_table, (out / "cache" / "fit").glob("*/table.json")):
+        if table.bushing not in fitted or table.derivatives:     # not the C10 rerun's table
+            fitted[table.bushing] = str(table.source)
+    tables = {config.table_targets[name]: path for name, path in fitted.items()}
+    h = config.perturbation
+    moves = {"front_radial": lambda f: {"scales": [["front", "radial", f]]},
+             "rb1_C10": lambda f: {"scales": [], "directions": [["RB1", "C10", 0.3955e6, f - 1.0]]}}
+    for name, move in moves.items():
+        found = {}
+        for f in (1.0 + h, 1.0 - h):
+            folder = tmp_path / f"comfort_{name}_{f}"
+            folder.mkdir()
+            stages.ride(str(config.vehicle), str(config.comfort.road), tables, 25.0, "bushing",
+                        rtol=config.rtol, atol=config.atol, output_step=config.output_step,
+                        duration=config.comfort.duration, out_dir=str(folder),
+                        schedule_file=str(iso / "steps.csv"), **move(f))
+            cols, _ = read_ride(folder)
+            t, az, ay = cols["time"], cols["chassis.az"], cols["chassis.ay"]
+            found[f] = {"a_wz": weighted_rms(t, az), "a_wy": weighted_rms(t, ay, Weighting.WD),
+                        "vdv_z": vibration_dose_value(t, az)}
+        for value in ("a_wz", "a_wy", "vdv_z"):
+            central = (found[1.0 + h][value] - found[1.0 - h][value]) / (np.log1p(h) - np.log1p(-h))
+            assert rows[name][value] == pytest.approx(central, rel=0.02), (name, value, central)
 
 
 @pytest.mark.e2e
@@ -102,6 +136,21 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     for figure in ("fig5_rb1", "fig12_vertical_displacement", "fig13_roll_acceleration",
                    "fig14_rb1", "fig15_sensitivity_chassis.z", "ranking"):
         assert (out / "figures" / f"{figure}.png").stat().st_size > 1000
+    # the comfort study over the ISO road (0.8 s rides: the smoke test's record): its section
+    # beside the bump study's, the files, and the direct sensitivities of a_wz, a_wy and VDV_z
+    # (chain rule on the sensitivity histories of the chassis accelerations) against central
+    # differences of rides at p (1 ± h) on the direct ride's own steps, for a stiffness group
+    # and a design parameter (its law moved along the exact FE derivative)
+    comfort = facts["comfort"]
+    assert [(r["speed"], r["joints"]) for r in comfort["rides"]] == [(25.0, "ideal"), (25.0, "bushing")]
+    assert "## Comfort over the ISO road" in report and "comfort road: ∂ln a_wz/∂ln p" in report
+    assert "bumps, 90 km/h: ∂a_wz/∂ln p (m/s²)" in report
+    assert (out / "comfort" / "comfort.png").stat().st_size > 1000
+    assert (out / "comfort" / "sensitivities.csv").read_text().count("\n") == 1 + 8
+    assert json.loads((out / "comfort" / "comfort.json").read_text()) == json.loads(json.dumps(comfort))
+    rows = {r["variable"]: r for r in comfort["sensitivities"]}
+    assert all(r["bump"]["a_wz"] == facts["comfort_sensitivity"][n] for n, r in rows.items())
+    check_comfort_sensitivities(load_config(config, quick=True), out, rows, tmp_path)
     # a smoke test: said so, no comparison with the paper, nothing ranked
     assert "Smoke test (--quick)" in report and "front_axial" in report
     assert "Comparison with the paper" not in report and "| rank |" not in report
@@ -115,6 +164,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     log = (out / "pipeline.log").read_text().splitlines()
     assert any("stage rides: 2 tasks, 2 cached" in line for line in log[-8:])
     assert any("stage fe: 16 tasks, 16 cached" in line for line in log[-8:])
+    assert any("stage comfort: 2 tasks, 2 cached" in line for line in log[-8:])
     run_rows = {row.split("|")[1].strip(): row.split("|")[2:6]
                 for row in (out / "report.md").read_text().splitlines() if row.startswith("| fe |")
                 or row.startswith("| rides |")}
@@ -129,6 +179,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
     assert any("stage sensitivity: 18 tasks, 2 cached" in line for line in log), log
+    assert any("stage comfort: 2 tasks, 2 cached" in line for line in log), log   # schemes: no input
     facts = json.loads((out / "summary.json").read_text())
     for response in ("chassis.z", "chassis.az", "chassis.roll_acc"):
         rows = {s["variable"]: s for s in facts["sensitivity"][response]}
@@ -147,7 +198,8 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
                                                  f'directory = "{bushings}"'))
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
-    for stage in ("fe: 16 tasks, 12 cached", "fit: 5 tasks, 4 cached", "rides: 2 tasks, 1 cached"):
+    for stage in ("fe: 16 tasks, 12 cached", "fit: 5 tasks, 4 cached", "rides: 2 tasks, 1 cached",
+                  "comfort: 2 tasks, 1 cached"):
         assert any(f"stage {stage}" in line for line in log), (stage, log)
 
 

@@ -64,19 +64,25 @@ def test_alternative_rankings_order_by_each_scheme_and_skip_missing_ones():
     assert alternative_rankings(items, "chassis.z") == {"central": ["a", "b"], "forward": ["a", "b"]}
 
 
-def test_comfort_sensitivity_is_the_derivative_of_the_weighted_rms():
-    """∂a_w/∂ε of a(t) + ε s(t) by the chain rule (polarisation) against a central difference of
-    weighted_rms itself, and exactly a_w for s = a (a_w is homogeneous of degree one)."""
-    from pipeline.analysis import comfort_sensitivity
-    from pipeline.comfort import weighted_rms
+def test_comfort_sensitivity_is_the_derivative_of_the_weighted_rms_and_the_vdv():
+    """∂a_w/∂ε and ∂VDV/∂ε of a(t) + ε s(t) by the chain rule (polarisation; the weighting's
+    linearity) against central differences of weighted_rms and vibration_dose_value themselves,
+    for W_k and W_d; and exactly a_w, VDV for s = a (both homogeneous of degree one)."""
+    from bushride.comfort import Weighting, vibration_dose_value
+    from pipeline.comfort import comfort_sensitivity, vdv_sensitivity, weighted_rms
 
     t = np.arange(0.0, 4.0, 0.002)
     a = np.sin(2 * np.pi * 1.5 * t) + 0.3 * np.sin(2 * np.pi * 6.0 * t + 1.0)
     s = 0.5 * np.cos(2 * np.pi * 4.0 * t) + 0.2 * t
     eps = 1e-5
-    by_difference = (weighted_rms(t, a + eps * s) - weighted_rms(t, a - eps * s)) / (2 * eps)
-    assert comfort_sensitivity(t, a, s) == pytest.approx(by_difference, rel=1e-7)
-    assert comfort_sensitivity(t, a, a) == pytest.approx(weighted_rms(t, a), rel=1e-12)
+    for w in Weighting:
+        by_difference = (weighted_rms(t, a + eps * s, w) - weighted_rms(t, a - eps * s, w)) / (2 * eps)
+        assert comfort_sensitivity(t, a, s, w) == pytest.approx(by_difference, rel=1e-7)
+        assert comfort_sensitivity(t, a, a, w) == pytest.approx(weighted_rms(t, a, w), rel=1e-12)
+        by_difference = (vibration_dose_value(t, a + eps * s, w)
+                         - vibration_dose_value(t, a - eps * s, w)) / (2 * eps)
+        assert vdv_sensitivity(t, a, s, w) == pytest.approx(by_difference, rel=1e-7)
+        assert vdv_sensitivity(t, a, a, w) == pytest.approx(vibration_dose_value(t, a, w), rel=1e-12)
 
 
 def test_peak_sensitivity_follows_the_side_and_sign_of_the_peak():
