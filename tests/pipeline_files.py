@@ -8,17 +8,21 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 def study_file(folder: Path, edits=()) -> Path:
     """Write ``folder/study.toml``: the shipped study with its paths made absolute and each
     ``(old, new)`` text replacement of ``edits`` applied (``old`` must occur)."""
-    text = (DATA / "pipeline.toml").read_text()
-    text = text.replace('directory = "bushings"', f'directory = "{DATA / "bushings"}"')
-    text = text.replace('"vehicle/small_car.toml"', f'"{DATA / "vehicle/small_car.toml"}"')
-    text = text.replace('"roads/ten_bumps.toml"', f'"{DATA / "roads/ten_bumps.toml"}"')
-    text = text.replace('"roads/iso_c_100m.toml"', f'"{DATA / "roads/iso_c_100m.toml"}"')
+    text = _absolute((DATA / "pipeline.toml").read_text())
     for old, new in edits:
         assert old in text, old
         text = text.replace(old, new)
     path = folder / "study.toml"
     path.write_text(text)
     return path
+
+
+def _absolute(text: str) -> str:
+    """The shipped study's text with its paths made absolute."""
+    text = text.replace('directory = "bushings"', f'directory = "{DATA / "bushings"}"')
+    text = text.replace('"vehicle/small_car.toml"', f'"{DATA / "vehicle/small_car.toml"}"')
+    text = text.replace('"roads/ten_bumps.toml"', f'"{DATA / "roads/ten_bumps.toml"}"')
+    return text.replace('"roads/iso_c_100m.toml"', f'"{DATA / "roads/iso_c_100m.toml"}"')
 
 
 def design_variables_table(variables: dict) -> tuple[str, str]:
@@ -48,4 +52,13 @@ def without_design() -> tuple[str, str]:
     text = (DATA / "pipeline.toml").read_text()
     start, end = text.index("# Design search:"), text.index("# --quick:")
     assert "[design]" in text[start:end] and text[start:end].count("\n[") == 1
+    return text[start:end], ""
+
+
+def without_comfort() -> tuple[str, str]:
+    """An edit removing the ``[comfort]`` table with its comment (for the tests about other
+    stages: its rides would only add time)."""
+    text = _absolute((DATA / "pipeline.toml").read_text())
+    start, end = text.index("# Comfort study:"), text.index("# Design search:")
+    assert "[comfort]" in text[start:end] and text[start:end].count("\n[") == 1
     return text[start:end], ""

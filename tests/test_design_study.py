@@ -20,7 +20,7 @@ from pipeline.config import load_config
 from pipeline.design_study import DesignPoints, run_design
 from pipeline.report import write_report
 from pipeline.study import StageRunner, reference_ride, run_study
-from pipeline_files import design_variables_table, quick_variables, study_file
+from pipeline_files import design_variables_table, quick_variables, study_file, without_comfort
 
 from tqdm import tqdm
 
@@ -28,6 +28,7 @@ from tqdm import tqdm
 @pytest.mark.e2e
 def test_design_search_on_the_quick_study(tmp_path):
     path = study_file(tmp_path, [
+        without_comfort(),
         design_variables_table({"rb1_C10": "rb1.C10", "rb1_length": "rb1.length"}),
         quick_variables(None),
         ('variables = ["rb1_C10", "rb1_length", "rb1_outer_radius"]',

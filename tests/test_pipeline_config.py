@@ -1,12 +1,13 @@
 """Pipeline file validation: every bad input is caught before any work, naming file and key."""
 
+import json
 import shutil
 
 import pytest
 
 from pipeline.cli import main
 from pipeline.config import PipelineConfigError, load_config
-from pipeline.study import planned_task_count, sensitivity_rides, used_cases
+from pipeline.study import comfort_rides, planned_task_count, sensitivity_rides, used_cases
 from pipeline_files import DATA, design_variables_table, study_file
 
 
@@ -150,6 +151,28 @@ def test_cli_bad_bushing_file_exits_2(tmp_path, capsys):
     assert "rb2.toml" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("road, words", [
+    ("not-a-road", ["rb1.toml"]),                          # a bushing file: not a road
+    ("too-short", ["short.toml", "road.length", "112.0", "shorter than the ride"]),
+])
+def test_cli_bad_comfort_road_exits_2_before_any_work(tmp_path, capsys, road, words):
+    """The comfort road is read, and checked long enough for every comfort speed, before any
+    work: one line naming the road file and its key."""
+    if road == "not-a-road":
+        file = DATA / "bushings" / "rb1.toml"
+    else:
+        file = tmp_path / "short.toml"
+        file.write_text((DATA / "roads/iso_c_100m.toml").read_text()
+                        .replace("length = 125.0 ", "length = 112.0 "))   # > the profile, < + wheelbase
+    path = copy_config(tmp_path, f'"{DATA / "roads/iso_c_100m.toml"}"', f'"{file}"')
+    out = tmp_path / "results"
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pipeline: error: ") and err.count("\n") == 1, err
+    assert all(word in err for word in words), err
+    assert not out.exists()
+
+
 def test_study_plans_one_direct_ride_and_frozen_step_reruns():
     """The shipped study (14 design variables, 7 of them bushing design parameters; direct
     differentiation; tolerance study; a validation rerun per design parameter): one ride with
@@ -168,7 +191,31 @@ def test_study_plans_one_direct_ride_and_frozen_step_reruns():
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
     reruns_fe = 3 * 4 + 1 * 3        # the cases the car uses, rb1's three (radial, axial,
     assert used_cases(config)["rb1"] == {"radial", "axial", "conical"}    # conical) x 4, sb's x 3
-    assert planned_task_count(config) == 13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
+    comfort = 2                      # the ISO road at 90 km/h, ideal and bushing joints
+    assert planned_task_count(config) == (13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
+                                          + comfort)
+
+
+@pytest.mark.parametrize("sensitivities, speeds, direct", [
+    ("sensitivity_speed", "[13.9, 25.0, 36.1]", [25.0]),
+    ("every_speed", "[13.9, 25.0, 36.1]", [13.9, 25.0, 36.1]),
+    ("none", "[25.0]", []),
+])
+def test_comfort_rides_carry_the_direct_sensitivities_where_asked(tmp_path, sensitivities, speeds,
+                                                                  direct):
+    """One ride per speed and variant over the comfort road; the bushing rides at the chosen
+    speeds carry the direct sensitivities (no other ride there), and start first; --quick
+    shortens them to its duration, a road of their own in the cache key."""
+    path = study_file(tmp_path, [('sensitivities = "sensitivity_speed"', f'sensitivities = "{sensitivities}"'),
+                                 ("speeds = [25.0]                    #", f"speeds = {speeds} #")])
+    config = load_config(path)
+    keys = comfort_rides(config)
+    assert len(keys) == 2 * len(json.loads(speeds)) and all(k.comfort and not k.frozen for k in keys)
+    assert [k.speed for k in keys if k.direct] == direct
+    assert all(k.joints == "bushing" for k in keys if k.direct) and keys[0].direct == bool(direct)
+    assert config.comfort.road == DATA / "roads/iso_c_100m.toml" and config.comfort.duration is None
+    assert load_config(path, quick=True).comfort.duration == 0.8
+    assert load_config(DATA / "pipeline.toml", quick=True).comfort.speeds == (25.0,)
 
 
 @pytest.mark.parametrize("schemes, per_variable, tight", [

@@ -21,12 +21,12 @@ from pipeline.design import direct_parameters
 from pipeline.stages import vehicle_with_tables
 from pipeline.study import run_study
 from pipeline_files import (DATA, design_variables_table, quick_variables, study_file,
-                            without_design)
+                            without_comfort, without_design)
 
 
 def quick_study(tmp_path, variables=None, duration=None):
     edits = [] if variables is None else [design_variables_table(variables), quick_variables(None),
-                                          without_design()]
+                                          without_design(), without_comfort()]
     if duration is not None:
         edits.append(("ride_duration = 0.8 ", f"ride_duration = {duration} "))
     return study_file(tmp_path, edits)
