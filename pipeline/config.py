@@ -190,13 +190,10 @@ class Design(_Table):
         "small)"))] = 1e-6
 
 
-COMFORT_SENSITIVITIES = ("sensitivity_speed", "every_speed", "none")
-
-
 class Comfort(_Table):
     """The comfort study: bushing (and ideal-joint) rides over a road of its own, an ISO 8608
-    random profile say, their ISO 2631-1 values per speed, and the sensitivities of a_wz, a_wd
-    and the vertical VDV to the design variables by direct differentiation
+    random profile say, their ISO 2631-1 values per speed, and the sensitivities of a_wz, a_wy
+    (W_d, lateral) and the vertical VDV to the design variables by direct differentiation
     (:mod:`pipeline.comfort_study`)."""
 
     road: Annotated[str, Meta(min_length=1, description=(

@@ -10,7 +10,8 @@ same FE and fit stages as the study's own, and a ride on that table (with the se
 rides, on the same frozen steps).
 
 The comfort study (``[comfort]``) rides the final tables over a road of its own, in a stage of
-its own after the sensitivity rides (:func:`comfort_rides`): the bushing ride at each speed of
+its own run together with the sensitivity rides, in one pool (:meth:`StageRunner.stages`;
+:func:`comfort_rides`): the bushing ride at each speed of
 ``direct_speeds`` carries the direct sensitivities of every design variable (its outputs are
 those of the plain ride, so no other ride is needed there); these rides take part in the final
 coverage check, not in the FE-range extension rounds.
@@ -227,8 +228,7 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
 
 def planned_task_count(config: PipelineConfig) -> int:
     """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns,
-    the comfort rides),
-    cached or not, when no FE range has to be extended."""
+    the comfort rides), cached or not, when no FE range has to be extended."""
     cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
     validated = reruns(config)
     used = used_cases(config)
@@ -251,29 +251,42 @@ class StageRunner:
     def stage(self, name: str, planned: list) -> dict:
         """Run the planned ``(key, label, inputs, function, kwargs)`` tasks of stage ``name``;
         return ``key → entry`` of every complete result (cached or computed now)."""
+        return self.stages({name: planned})[name]
+
+    def stages(self, plans: dict[str, list]) -> dict[str, dict]:
+        """Run the planned tasks of independent stages (name → planned tasks, as :meth:`stage`)
+        together, in one pool, so that the short tasks of one fill the workers while a long
+        task of another runs; return name → (key → entry). The wall time recorded for each
+        stage runs from the start to its last task's end."""
         cache, record = self.cache, self.record
         t0 = time.perf_counter()
-        entries, tasks, fresh = {}, [], []
-        seconds = 0.0
-        for key, label, inputs, function, kwargs in planned:
-            hit = None if self.force else cache.lookup(name, inputs)
-            if hit is not None:
-                entries[key] = hit
-                recorded = hit.metadata().get("seconds")
-                seconds = None if recorded is None or seconds is None else seconds + float(recorded)
-                continue
-            scratch = cache.scratch(name)
-            tasks.append(Task(label, function, {**kwargs, "out_dir": str(scratch.directory)}))
-            fresh.append((key, scratch, inputs))
-        log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
-        self.overall.update(len(planned) - len(tasks))
+        entries = {name: {} for name in plans}
+        seconds: dict[str, float | None] = {name: 0.0 for name in plans}
+        ends: dict[str, float] = {}
+        tasks, fresh = [], []
+        for name, planned in plans.items():
+            for key, label, inputs, function, kwargs in planned:
+                hit = None if self.force else cache.lookup(name, inputs)
+                if hit is not None:
+                    entries[name][key] = hit
+                    recorded = hit.metadata().get("seconds")
+                    seconds[name] = (None if recorded is None or seconds[name] is None
+                                     else seconds[name] + float(recorded))
+                    continue
+                scratch = cache.scratch(name)
+                tasks.append(Task(label, function, {**kwargs, "out_dir": str(scratch.directory)}))
+                fresh.append((name, key, scratch, inputs))
+            computed = sum(1 for f in fresh if f[0] == name)
+            log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - computed)
+            self.overall.update(len(planned) - computed)
+            ends[name] = time.perf_counter()          # its cache lookups done
 
         def done(k, outcome):
-            nonlocal seconds
-            key, scratch, inputs = fresh[k]
-            seconds = None if seconds is None else seconds + outcome.seconds
+            name, key, scratch, inputs = fresh[k]
+            seconds[name] = None if seconds[name] is None else seconds[name] + outcome.seconds
+            ends[name] = time.perf_counter()
             if outcome.ok:
-                entries[key] = cache.commit(scratch, name, inputs, {
+                entries[name][key] = cache.commit(scratch, name, inputs, {
                     "inputs": inputs, "result": outcome.value, "seconds": outcome.seconds},
                     replace=self.force)
             else:
@@ -282,16 +295,19 @@ class StageRunner:
                 record.failures.append((name, outcome.label, outcome.error))
 
         try:
-            run_tasks(tasks, self.jobs, self.scheduler, name, self.overall, on_done=done)
+            run_tasks(tasks, self.jobs, self.scheduler, " + ".join(plans), self.overall,
+                      on_done=done)
         finally:                 # interrupted: the scratch folders of unfinished tasks go
-            for _, scratch, _ in fresh:
+            for _, _, scratch, _ in fresh:
                 if scratch.directory.exists():
                     cache.discard(scratch)
-        record.stage_seconds[name] = record.stage_seconds.get(name, 0.0) + time.perf_counter() - t0
-        record.computed[name] = record.computed.get(name, 0) + len(tasks)
-        record.planned[name] = record.planned.get(name, 0) + len(planned)
-        before = record.task_seconds.get(name, 0.0)
-        record.task_seconds[name] = None if before is None or seconds is None else before + seconds
+        for name, planned in plans.items():
+            record.stage_seconds[name] = record.stage_seconds.get(name, 0.0) + ends[name] - t0
+            record.computed[name] = record.computed.get(name, 0) + sum(1 for f in fresh if f[0] == name)
+            record.planned[name] = record.planned.get(name, 0) + len(planned)
+            before = record.task_seconds.get(name, 0.0)
+            record.task_seconds[name] = (None if before is None or seconds[name] is None
+                                         else before + seconds[name])
         return entries
 
 
@@ -322,9 +338,10 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
         if record.failures or not short or not extend_ranges(config, specs, record, short, round_number):
             break
         runner.overall.total += len(short) + len(adaptive)
-    record.rides.update(runner.stage("sensitivity", rides.plan([k for k in wanted if k.frozen])))
-    if config.comfort is not None:
-        record.rides.update(runner.stage("comfort", rides.plan(comfort_rides(config))))
+    plans = {"comfort": rides.plan(comfort_rides(config))} if config.comfort is not None else {}
+    plans["sensitivity"] = rides.plan([k for k in wanted if k.frozen])
+    for found in runner.stages(plans).values():    # the comfort stage's long ride starts first
+        record.rides.update(found)
     record.coverage = _coverage(components, record)
     return record
 
