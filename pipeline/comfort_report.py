@@ -24,28 +24,21 @@ from pipeline.comfort_study import UNITS, BumpComfort, ComfortRide
 from pipeline.config import PipelineConfig
 from pipeline.document import Heading, Image, Paragraph, Table, copy_file, save_figure
 
-SENSITIVITY_LABELS = {"a_wz": "∂a_wz/∂ln p (m/s²)", "a_wy": "∂a_wy/∂ln p (m/s²)",
-                      "vdv_z": "∂VDV_z/∂ln p (m/s^1.75)"}
-
-
-def road_description(path: Path) -> tuple[str, dict]:
-    """A sentence on the comfort road, and its facts (name, ISO class or G_d(n₀), lengths, m)."""
+def road_description(path: Path) -> tuple[str, str, dict]:
+    """The section's title (over the ISO road, or over the named road if it has no random
+    profile), a sentence on the comfort road, and its facts (name, ISO class or G_d(n₀),
+    lengths in m)."""
     road = read_road(path)
     facts = {"file": str(path), "name": road.name}
     p = road.profile
     if p is None:
-        return f"the road {road.name} ({path.name})", facts
+        return f"Comfort over the road {road.name}", f"the road {road.name} ({path.name})", facts
     facts.update(iso8608_class=p.label or None, gd0_m3=p.gd0, waviness=p.waviness,
                  profile_length_m=p.length, seed=p.seed, coherence=p.coherence.value)
     grade = f"class {p.label}" if p.label else f"G_d(n₀) = {p.gd0:.3g} m³"
-    return (f"the ISO 8608 road {road.name} ({path.name}: {grade}, waviness {p.waviness:g}, "
-            f"{p.length:g} m of profile, seed {p.seed}, {p.coherence.value} wheel tracks)"), facts
-
-
-def heading(path: Path) -> str:
-    """The section's title: over the ISO road, or over the named road if it has no profile."""
-    road = read_road(path)
-    return "Comfort over the ISO road" if road.profile is not None else f"Comfort over the road {road.name}"
+    return ("Comfort over the ISO road",
+            f"the ISO 8608 road {road.name} ({path.name}: {grade}, waviness {p.waviness:g}, "
+            f"{p.length:g} m of profile, seed {p.seed}, {p.coherence.value} wheel tracks)", facts)
 
 
 def elasticity(slope: float, value: float | None) -> float | None:
@@ -113,8 +106,8 @@ def comfort_blocks(config: PipelineConfig, rides: list[ComfortRide], bump: BumpC
     folder = out / "comfort"
     folder.mkdir(parents=True, exist_ok=True)
     comfort = config.comfort
-    text, road = road_description(comfort.road)
-    blocks = [Heading(heading(comfort.road)),
+    title, text, road = road_description(comfort.road)
+    blocks = [Heading(title),
               Paragraph(f"Rides over {text} at {', '.join(f'{3.6 * v:.0f}' for v in comfort.speeds)} "
                         f"km/h with {' and '.join(comfort.joints)} joints, on the study's fitted "
                         "tables and tolerances. ISO 2631-1 values of the chassis centre-of-mass "
