@@ -9,6 +9,13 @@ rerun: FE and fit of the bushing with the parameter at ``p (1 + validation_step)
 same FE and fit stages as the study's own, and a ride on that table (with the sensitivity
 rides, on the same frozen steps).
 
+The comfort study (``[comfort]``) rides the final tables over a road of its own, in a stage of
+its own run together with the sensitivity rides, in one pool (:meth:`StageRunner.stages`;
+:func:`comfort_rides`): the bushing ride at each speed of
+``direct_speeds`` carries the direct sensitivities of every design variable (its outputs are
+those of the plain ride, so no other ride is needed there); these rides take part in the final
+coverage check, not in the FE-range extension rounds.
+
 The design search (``[design]``, :mod:`pipeline.design_study`) runs after the study on its
 record, with the same :class:`StageRunner` and the task builders :func:`fe_task`,
 :func:`fit_task` and :class:`RidePlan`.
@@ -35,6 +42,7 @@ from bushride.table import read_table
 from fecharac.config import load_bushing
 from mbsim.bushings import OUTPUT_NAMES
 from mbsim.vehicle.data import read_vehicle
+from mbsim.vehicle.ride import ride_duration
 from mbsim.vehicle.road import read_road
 from pipeline import stages
 from pipeline.cache import CacheEntry, StageCache, code_version, file_digest, input_key
@@ -65,10 +73,11 @@ class RideKey:
     frozen: bool = False
     rerun: bool = False           # on the table of an FE rerun at p × factor (a design parameter)
     direct: bool = False          # with the direct sensitivities of every design variable
+    comfort: bool = False         # over the comfort study's road ([comfort] road) instead
 
     @property
     def label(self) -> str:
-        text = f"{self.joints} {self.speed * 3.6:.0f} km/h"
+        text = ("comfort road " if self.comfort else "") + f"{self.joints} {self.speed * 3.6:.0f} km/h"
         if self.variable:
             text += f" {self.variable} x{self.factor:g}" + (" (FE rerun)" if self.rerun else "")
         if self.tolerance != 1.0:
@@ -123,9 +132,18 @@ class StudyRecord:
 def validate_inputs(config: PipelineConfig) -> None:
     """Load every input file once, so a bad bushing, vehicle or road fails before any work."""
     for file in config.bushing_files.values():
-        load_bushing(file)
+        turned = [c for c in load_bushing(file).cases if c.direction]
+        if turned:
+            raise PipelineConfigError(f"{file}: key 'cases.radial.direction' = "
+                                      f"{turned[0].direction!r}: the study's tables take the "
+                                      f"radial case as the bushing's x (its radial law); run a "
+                                      f"stated direction with 'fecharac curves' alone")
     car = read_vehicle(config.vehicle)
     read_road(config.road)
+    if config.comfort is not None:
+        road = read_road(config.comfort.road)
+        for speed in config.comfort.speeds:     # the road is long enough for the ride
+            ride_duration(car, road, speed)
     if config.design is not None:
         found = sorted(f"{c.bushing}.{OUTPUT_NAMES[c.component]}"
                        for c in vehicle_components(config, car))
@@ -171,6 +189,18 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
     return keys
 
 
+def comfort_rides(config: PipelineConfig) -> list[RideKey]:
+    """The rides of the comfort study, every speed and joint variant over its road, those
+    carrying the direct sensitivities first (the longest tasks: started first, the short ones
+    fill the other workers); none without ``[comfort]``."""
+    comfort = config.comfort
+    if comfort is None:
+        return []
+    keys = [RideKey(v, j, comfort=True, direct=j == "bushing" and v in comfort.direct_speeds)
+            for v in comfort.speeds for j in comfort.joints]
+    return sorted(dict.fromkeys(keys), key=lambda k: (not k.direct, k.joints != "bushing"))
+
+
 def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
     """The study's design variables that are design parameters of a bushing."""
     return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
@@ -211,14 +241,14 @@ def run_study(config: PipelineConfig, out: Path, jobs: int = 1, scheduler: str |
 
 
 def planned_task_count(config: PipelineConfig) -> int:
-    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns),
-    cached or not, when no FE range has to be extended."""
+    """Tasks of a whole study (FE cases, fits, rides, sensitivity rides, the validation reruns,
+    the comfort rides), cached or not, when no FE range has to be extended."""
     cases = {name: len(load_bushing(f).cases) for name, f in config.bushing_files.items()}
     validated = reruns(config)
     used = used_cases(config)
     fe = sum(cases.values()) + sum(len(used[p.bushing]) for p in validated)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
-    return fe + len(config.bushing_files) + len(validated) + len(rides)
+    return fe + len(config.bushing_files) + len(validated) + len(rides) + len(comfort_rides(config))
 
 
 @dataclass
@@ -235,29 +265,42 @@ class StageRunner:
     def stage(self, name: str, planned: list) -> dict:
         """Run the planned ``(key, label, inputs, function, kwargs)`` tasks of stage ``name``;
         return ``key → entry`` of every complete result (cached or computed now)."""
+        return self.stages({name: planned})[name]
+
+    def stages(self, plans: dict[str, list]) -> dict[str, dict]:
+        """Run the planned tasks of independent stages (name → planned tasks, as :meth:`stage`)
+        together, in one pool, so that the short tasks of one fill the workers while a long
+        task of another runs; return name → (key → entry). The wall time recorded for each
+        stage runs from the start to its last task's end."""
         cache, record = self.cache, self.record
         t0 = time.perf_counter()
-        entries, tasks, fresh = {}, [], []
-        seconds = 0.0
-        for key, label, inputs, function, kwargs in planned:
-            hit = None if self.force else cache.lookup(name, inputs)
-            if hit is not None:
-                entries[key] = hit
-                recorded = hit.metadata().get("seconds")
-                seconds = None if recorded is None or seconds is None else seconds + float(recorded)
-                continue
-            scratch = cache.scratch(name)
-            tasks.append(Task(label, function, {**kwargs, "out_dir": str(scratch.directory)}))
-            fresh.append((key, scratch, inputs))
-        log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - len(tasks))
-        self.overall.update(len(planned) - len(tasks))
+        entries = {name: {} for name in plans}
+        seconds: dict[str, float | None] = {name: 0.0 for name in plans}
+        ends: dict[str, float] = {}
+        tasks, fresh = [], []
+        for name, planned in plans.items():
+            for key, label, inputs, function, kwargs in planned:
+                hit = None if self.force else cache.lookup(name, inputs)
+                if hit is not None:
+                    entries[name][key] = hit
+                    recorded = hit.metadata().get("seconds")
+                    seconds[name] = (None if recorded is None or seconds[name] is None
+                                     else seconds[name] + float(recorded))
+                    continue
+                scratch = cache.scratch(name)
+                tasks.append(Task(label, function, {**kwargs, "out_dir": str(scratch.directory)}))
+                fresh.append((name, key, scratch, inputs))
+            computed = sum(1 for f in fresh if f[0] == name)
+            log.info("stage %s: %d tasks, %d cached", name, len(planned), len(planned) - computed)
+            self.overall.update(len(planned) - computed)
+            ends[name] = time.perf_counter()          # its cache lookups done
 
         def done(k, outcome):
-            nonlocal seconds
-            key, scratch, inputs = fresh[k]
-            seconds = None if seconds is None else seconds + outcome.seconds
+            name, key, scratch, inputs = fresh[k]
+            seconds[name] = None if seconds[name] is None else seconds[name] + outcome.seconds
+            ends[name] = time.perf_counter()
             if outcome.ok:
-                entries[key] = cache.commit(scratch, name, inputs, {
+                entries[name][key] = cache.commit(scratch, name, inputs, {
                     "inputs": inputs, "result": outcome.value, "seconds": outcome.seconds},
                     replace=self.force)
             else:
@@ -266,22 +309,26 @@ class StageRunner:
                 record.failures.append((name, outcome.label, outcome.error))
 
         try:
-            run_tasks(tasks, self.jobs, self.scheduler, name, self.overall, on_done=done)
+            run_tasks(tasks, self.jobs, self.scheduler, " + ".join(plans), self.overall,
+                      on_done=done)
         finally:                 # interrupted: the scratch folders of unfinished tasks go
-            for _, scratch, _ in fresh:
+            for _, _, scratch, _ in fresh:
                 if scratch.directory.exists():
                     cache.discard(scratch)
-        record.stage_seconds[name] = record.stage_seconds.get(name, 0.0) + time.perf_counter() - t0
-        record.computed[name] = record.computed.get(name, 0) + len(tasks)
-        record.planned[name] = record.planned.get(name, 0) + len(planned)
-        before = record.task_seconds.get(name, 0.0)
-        record.task_seconds[name] = None if before is None or seconds is None else before + seconds
+        for name, planned in plans.items():
+            record.stage_seconds[name] = record.stage_seconds.get(name, 0.0) + ends[name] - t0
+            record.computed[name] = record.computed.get(name, 0) + sum(1 for f in fresh if f[0] == name)
+            record.planned[name] = record.planned.get(name, 0) + len(planned)
+            before = record.task_seconds.get(name, 0.0)
+            record.task_seconds[name] = (None if before is None or seconds[name] is None
+                                         else before + seconds[name])
         return entries
 
 
 def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
     """FE, fit and adaptive rides, extending the FE ranges until they cover the rides (at most
-    ``config.coverage_rounds`` times); then the sensitivity rides and the final coverage check."""
+    ``config.coverage_rounds`` times); then the sensitivity rides, the comfort rides and the
+    final coverage check."""
     record = runner.record
     fe_code = code_version("fecharac", "bushride", "pipeline.stages", "pipeline.design")
     ride_code = code_version("mbsim", "fecharac", "bushride", "pipeline.stages", "pipeline.design")
@@ -305,7 +352,10 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
         if record.failures or not short or not extend_ranges(config, specs, record, short, round_number):
             break
         runner.overall.total += len(short) + len(adaptive)
-    record.rides.update(runner.stage("sensitivity", rides.plan([k for k in wanted if k.frozen])))
+    plans = {"comfort": rides.plan(comfort_rides(config))} if config.comfort is not None else {}
+    plans["sensitivity"] = rides.plan([k for k in wanted if k.frozen])
+    for found in runner.stages(plans).values():    # the comfort stage's long ride starts first
+        record.rides.update(found)
     record.coverage = _coverage(components, record)
     return record
 
@@ -401,6 +451,10 @@ class RidePlan:
             "vehicle": file_digest(config.vehicle), "road": file_digest(config.road),
             "tables": {k: laws_digest(p) for k, p in sorted(self.tables.items())},
             "output_step": config.output_step, "duration": config.ride_duration, "code": ride_code}
+        self.roads = {False: (config.road, config.ride_duration)}
+        """``RideKey.comfort`` → (road file, duration or None) of the ride."""
+        if config.comfort is not None:
+            self.roads[True] = (config.comfort.road, config.comfort.duration)
         self.complete_tables = len(self.tables) == len(config.bushing_files)
         self.variables = {dv.name: dv for dv in config.design_variables}
 
@@ -470,18 +524,21 @@ class RidePlan:
                 record.failures.append(("sensitivity", key.label, "skipped: the FE rerun of "
                                         f"{key.variable} failed"))
                 continue
+            road, duration = self.roads[key.comfort]
             inputs = {**self.vehicle_inputs, "speed": key.speed, "joints": key.joints,
                       **perturbation, "rtol": config.rtol * key.tolerance,
                       "atol": config.atol * key.tolerance,
                       "schedule": file_digest(schedule) if schedule else None}
+            if key.comfort:
+                inputs.update(road=file_digest(road), duration=duration)
             if key.joints == "ideal":
                 inputs.pop("tables")  # the ideal variant has no bushings
             planned.append((key, key.label, inputs, stages.ride,
-                            {"vehicle_file": str(config.vehicle), "road_file": str(config.road),
+                            {"vehicle_file": str(config.vehicle), "road_file": str(road),
                              "tables": self.tables, "speed": key.speed, "joints": key.joints,
                              "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
-                             "duration": config.ride_duration, "schedule_file": schedule,
+                             "duration": duration, "schedule_file": schedule,
                              **arguments}))
         return planned
 
