@@ -24,7 +24,9 @@ counts between cuts are rounded from the cut positions, so a step that moved a c
 change the topology: that raises, and :data:`STEP` is far from it for any sensible mesh. A
 rubber whose end faces taper (``inner_length`` ≠ ``length``) has ``z ∝ (r − a)/(b − a)``,
 rational in the radii: ``V`` of ``inner_radius`` and ``outer_radius`` is then the central
-difference with its O(STEP²) ≈ 1e-6 relative error. Where the nodes of a rigid intermediate
+difference with its O(STEP²) ≈ 1e-6 relative error, and so is it where rounded void ends
+(``fillet`` > 0) move the nodes near a void's corners onto circles (:mod:`fecharac.fillets`;
+the fillet radius itself is no parameter). Where the nodes of a rigid intermediate
 sleeve move with θ (its radii, the length) the sleeve's rigid motion and moment arms change
 too (:meth:`fecharac.rigid.RigidSleeves.design_terms`, :mod:`fecharac.derivatives`).
 """
