@@ -7,7 +7,8 @@ import pytest
 from scipy import integrate, signal, stats
 from scipy.interpolate import CubicHermiteSpline
 
-from mbsim.vehicle.iso8608 import CLASS_GD0, Coherence, RandomProfile, band_variance, psd
+from mbsim.vehicle.iso8608 import (CLASS_GD0, Coherence, RandomProfile, band_variance, phase_spread,
+                                   psd)
 from mbsim.vehicle.road import Bump, Road, read_road
 
 DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "data" / "roads"
@@ -115,6 +116,32 @@ def test_coherence():
     assert resultant < np.sqrt(-np.log(1e-4) / unit.size)       # Rayleigh: P(R > r) ≈ e^{−K r²}
     angles = np.angle(np.fft.rfft(same, axis=1)[:, 1:-1])
     assert np.abs(np.exp(1j * (angles[0] - angles[1])).mean()) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("rho", [0.3, 0.8])
+def test_correlated_tracks_keep_the_class_spectrum_and_have_coherence_rho(rho):
+    """Correlated: the right track's phases are the left's turned by δ_k uniform in [−a, a]
+    with sin(a)/a = ρ. Each track's periodogram is still its bins' ∫G_d exactly; the mean of
+    cos δ_k over the K harmonics is ρ within 4 standard errors, and of sin δ_k 0; ρ = 1 is the
+    identical profile."""
+    p = _profile(length=200.0, coherence=Coherence.CORRELATED, correlation=rho)
+    a = phase_spread(rho)
+    assert np.sinc(a / np.pi) == pytest.approx(rho, abs=1e-14)
+    z = p.tracks_samples
+    n, pxx = signal.periodogram(z, fs=1.0 / p.resolution, window="boxcar", detrend=False, axis=1)
+    dn, k = 1.0 / p.length, np.arange(1, p.n_samples // 2)
+    expected = band_variance(n[k] - dn / 2, n[k] + dn / 2, p.gd0, p.waviness) / dn
+    assert np.allclose(pxx[:, k], expected, rtol=1e-9, atol=0)
+    spec = np.fft.rfft(z, axis=1)[:, 1:-1]
+    turn = np.angle(spec[1] * np.conj(spec[0]))
+    assert np.abs(turn).max() <= a + 1e-9
+    var_cos = 0.5 * (1.0 + np.sin(2 * a) / (2 * a)) - rho ** 2
+    stderr = np.sqrt(var_cos / turn.size)
+    assert abs(np.cos(turn).mean() - rho) < 4 * stderr
+    assert abs(np.sin(turn).mean()) < 4 * np.sqrt((0.5 - 0.5 * np.sin(2 * a) / (2 * a)) / turn.size)
+    one = _profile(length=200.0, coherence=Coherence.CORRELATED, correlation=1.0).tracks_samples
+    assert np.allclose(one[0], one[1], rtol=0, atol=1e-15) and np.array_equal(one[0], z[0])
+    assert phase_spread(0.0) == pytest.approx(np.pi)
 
 
 def _road(profile, bumps=()):

@@ -40,7 +40,17 @@ Reproducibility: the phases are one draw of shape ``(2, K)`` from
 algorithm, so the phases are the same on every machine, and the profile is a fixed function of
 them (machines may differ in the FFT's last bits, ~1e-18 m; same machine: bitwise). Coherence of the two tracks: ``"independent"``: the left track takes row 0 of the draw and
 the right track row 1; ``"identical"``: both take row 0 (so the left track is the same as for
-``"independent"`` with that seed). No partial-coherence model is offered.
+``"independent"`` with that seed); ``"correlated"`` with a correlation ``ρ`` in [0, 1]: the
+right track's phases are the left's turned by ``δ_k = a (u_k/π − 1)``, ``u_k`` row 1 of the draw
+(``δ_k`` uniform in ``[−a, a)``), with ``sin(a)/a = ρ`` (:func:`phase_spread`). Each track keeps
+the class's spectrum exactly, and the expected cross-spectrum is ``ρ G_d(n)`` at every ``n``
+(``E cos δ = ρ``, ``E sin δ = 0``): the tracks' correlation coefficient and their coherence
+``|G_LR|/G_d`` are ``ρ`` on average, as for two profiles mixed as ``ρ z₁ + √(1 − ρ²) z₂`` (the
+``correlation_rl`` of the TeimOrbit/COSIN ``stochastic_uneven`` road type), whose single
+realisations would not keep the deterministic amplitudes. ``ρ = 1`` is ``"identical"``; ``ρ = 0``
+spreads the turn over the whole circle, independent tracks in distribution (not the same draw
+as ``"independent"``). The coherence does not fall with spatial frequency, as measured roads'
+does: a frequency-independent model, stated as such.
 
 Lengths in m, spatial frequencies in cycles/m, PSD in m³ (m² per cycle/m).
 """
@@ -64,6 +74,17 @@ class Coherence(enum.Enum):
 
     INDEPENDENT = "independent"
     IDENTICAL = "identical"
+    CORRELATED = "correlated"
+
+
+def phase_spread(correlation: float) -> float:
+    """Half-width ``a`` (rad, in [0, π]) of the uniform phase turn with ``E cos δ = sin(a)/a =
+    correlation`` (``correlation`` in [0, 1]; bisection to round-off, ``sin(a)/a`` decreasing)."""
+    lo, hi = 0.0, np.pi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sinc(mid / np.pi) > correlation else (lo, mid)
+    return 0.5 * (lo + hi)
 
 
 def psd(n, gd0: float, waviness: float) -> np.ndarray:
@@ -100,6 +121,7 @@ class RandomProfile:
     tracks : ``(y_left, y_right)``, lateral positions of the two tracks (m), ``y_left > y_right``.
     coherence : :class:`Coherence`.
     label : class letter, or ``""`` for a profile given by ``gd0``.
+    correlation : ``ρ`` of ``Coherence.CORRELATED`` (–, in [0, 1]).
     """
 
     gd0: float
@@ -112,6 +134,7 @@ class RandomProfile:
     tracks: tuple[float, float]
     coherence: Coherence
     label: str = ""
+    correlation: float = 0.0
 
     @property
     def n_samples(self) -> int:
@@ -144,7 +167,12 @@ class RandomProfile:
         n_harm = self.amplitudes()[0].size
         draw = np.random.Generator(np.random.PCG64(self.seed)).uniform(0.0, 2.0 * np.pi,
                                                                        size=(2, n_harm))
-        return draw[[0, 0]] if self.coherence is Coherence.IDENTICAL else draw
+        if self.coherence is Coherence.IDENTICAL:
+            return draw[[0, 0]]
+        if self.coherence is Coherence.CORRELATED:
+            turn = phase_spread(self.correlation) * (draw[1] / np.pi - 1.0)
+            return np.stack([draw[0], draw[0] + turn])
+        return draw
 
     @functools.cached_property
     def tracks_samples(self) -> np.ndarray:

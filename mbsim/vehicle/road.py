@@ -268,7 +268,7 @@ def _profile_of(p) -> RandomProfile:
                          waviness=p.waviness, start=p.start, length=p.length,
                          resolution=p.resolution, taper=p.taper, seed=p.seed,
                          tracks=tuple(p.tracks), coherence=Coherence(p.coherence),
-                         label=p.class_ or "")
+                         label=p.class_ or "", correlation=p.correlation or 0.0)
 
 
 def road_from_dict(doc: dict, source: str = "<road>") -> Road:

@@ -421,9 +421,12 @@ class ProfileTable(_Table, kw_only=True):
     tracks: Annotated[tuple[Coordinate, Coordinate], Meta(description=(
         "[y_left, y_right], m, lateral positions of the two wheel tracks, y_left > y_right, "
         "each within ±10"))] = (0.74, -0.74)
-    coherence: Annotated[Literal["independent", "identical"], Meta(description=(
+    coherence: Annotated[Literal["independent", "identical", "correlated"], Meta(description=(
         "independent: the tracks' phases are independent draws; identical: one profile on "
-        "both tracks"))] = "independent"
+        "both tracks; correlated: the right track's phases are the left's turned at random, so "
+        "that the tracks' expected coherence is 'correlation' at every spatial frequency"))] = "independent"
+    correlation: Annotated[float, Meta(ge=0.0, le=1.0, description=(
+        "–, coherence of the two tracks with coherence = 'correlated' (only then)"))] | None = None
 
     def __post_init__(self):
         if (self.class_ is None) == (self.gd0 is None):
@@ -431,6 +434,9 @@ class ProfileTable(_Table, kw_only=True):
                                          "give exactly one of 'class' (A-H) or 'gd0' (m³)"))
         if not self.tracks[0] > self.tracks[1]:
             raise ValueError(field_error("tracks", "y_left (first) must exceed y_right (second)"))
+        if (self.coherence == "correlated") != (self.correlation is not None):
+            raise ValueError(field_error("correlation", "give it with coherence = 'correlated', "
+                                                        "and only then"))
         if self.resolution * 8 > self.length:
             raise ValueError(field_error("resolution", f"must be at most length/8 = "
                                                        f"{self.length / 8:g} m"))
