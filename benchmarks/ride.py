@@ -60,15 +60,18 @@ LOOKUP_ROADS = ("flat.toml", "ten_bumps.toml", "iso_c.toml", "single_bump.crg")
 
 def lookup_cost(road, points=20_000, repeat=20) -> float:
     """ns per point of the compiled road kernel (height and gradient) over ``points`` points
-    along the two wheel tracks (x over the first 200 m, y within 5 cm of ±0.74 m)."""
+    along the two wheel tracks (x over the first 200 m, y within 5 cm of ±0.74 m), the fastest
+    of ``repeat`` calls."""
     rng = np.random.default_rng(0)
     x = np.sort(rng.uniform(0.0, min(200.0, road.length), points))
     y = np.where(rng.random(points) < 0.5, 0.74, -0.74) + rng.uniform(-0.05, 0.05, points)
     road.height_and_gradient(x, y)
-    t0 = time.perf_counter()
-    for _ in range(repeat):
+    best = np.inf
+    for _ in range(repeat):            # the fastest of the repeats: the least disturbed by load
+        t0 = time.perf_counter()
         road.height_and_gradient(x, y)
-    return (time.perf_counter() - t0) / (repeat * points) * 1e9
+        best = min(best, time.perf_counter() - t0)
+    return best / points * 1e9
 
 
 ACCURACY = {"chassis.z": "z", "chassis.az": "az", "chassis.roll_acc": "roll acc",
