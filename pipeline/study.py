@@ -13,8 +13,9 @@ The comfort study (``[comfort]``) rides the final tables over a road of its own,
 its own run together with the sensitivity rides, in one pool (:meth:`StageRunner.stages`;
 :func:`comfort_rides`): the bushing ride at each speed of
 ``direct_speeds`` carries the direct sensitivities of every design variable (its outputs are
-those of the plain ride, so no other ride is needed there); these rides take part in the final
-coverage check, not in the FE-range extension rounds.
+those of the plain ride). The plain bushing rides over the comfort road take part in the
+FE-range extension rounds with the bump rides (:func:`comfort_coverage_rides`), so the ranges
+cover them too; the comfort stage rides what those rounds have not.
 
 The design search (``[design]``, :mod:`pipeline.design_study`) runs after the study on its
 record, with the same :class:`StageRunner` and the task builders :func:`fe_task`,
@@ -201,6 +202,17 @@ def comfort_rides(config: PipelineConfig) -> list[RideKey]:
     return sorted(dict.fromkeys(keys), key=lambda k: (not k.direct, k.joints != "bushing"))
 
 
+def comfort_coverage_rides(config: PipelineConfig) -> list[RideKey]:
+    """The comfort study's bushing rides without sensitivities, one per speed: they take part
+    in the FE-range extension rounds with the bump rides, so that no comfort result rests on a
+    law beyond its FE range (where the comfort stage rides with the sensitivities instead, this
+    plain ride is one more task); none without ``[comfort]``."""
+    comfort = config.comfort
+    if comfort is None or "bushing" not in comfort.joints:
+        return []
+    return [RideKey(v, "bushing", comfort=True) for v in comfort.speeds]
+
+
 def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
     """The study's design variables that are design parameters of a bushing."""
     return [dv for dv in config.design_variables if isinstance(dv, DesignParameter)]
@@ -248,7 +260,8 @@ def planned_task_count(config: PipelineConfig) -> int:
     used = used_cases(config)
     fe = sum(cases.values()) + sum(len(used[p.bushing]) for p in validated)
     rides = {RideKey(v, j) for v in config.speeds for j in config.joints} | set(sensitivity_rides(config))
-    return fe + len(config.bushing_files) + len(validated) + len(rides) + len(comfort_rides(config))
+    comfort = set(comfort_rides(config)) | set(comfort_coverage_rides(config))
+    return fe + len(config.bushing_files) + len(validated) + len(rides) + len(comfort)
 
 
 @dataclass
@@ -338,7 +351,7 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
     components = vehicle_components(config)
     used = used_cases(config)
     wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
-    adaptive = list(dict.fromkeys(k for k in wanted if not k.frozen))
+    adaptive = list(dict.fromkeys([k for k in wanted if not k.frozen] + comfort_coverage_rides(config)))
     for round_number in range(config.coverage_rounds + 1):
         record.rounds = round_number + 1
         fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code, used))
@@ -352,7 +365,8 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
         if record.failures or not short or not extend_ranges(config, specs, record, short, round_number):
             break
         runner.overall.total += len(short) + len(adaptive)
-    plans = {"comfort": rides.plan(comfort_rides(config))} if config.comfort is not None else {}
+    later = [k for k in comfort_rides(config) if k not in record.rides]     # not ridden above
+    plans = {"comfort": rides.plan(later)} if config.comfort is not None else {}
     plans["sensitivity"] = rides.plan([k for k in wanted if k.frozen])
     for found in runner.stages(plans).values():    # the comfort stage's long ride starts first
         record.rides.update(found)

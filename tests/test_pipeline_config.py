@@ -191,7 +191,8 @@ def test_study_plans_one_direct_ride_and_frozen_step_reruns():
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
     reruns_fe = 3 * 4 + 1 * 3        # the cases the car uses, rb1's three (radial, axial,
     assert used_cases(config)["rb1"] == {"radial", "axial", "conical"}    # conical) x 4, sb's x 3
-    comfort = 2                      # the ISO road at 90 km/h, ideal and bushing joints
+    comfort = 3                      # the ISO road at 90 km/h: ideal, bushing with the direct
+    #                                  sensitivities, and bushing plain (in the range rounds)
     assert planned_task_count(config) == (13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
                                           + comfort)
 

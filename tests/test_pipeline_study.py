@@ -162,13 +162,13 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     # warm rerun: everything from the cache
     assert main(["run", str(config), "--out", str(out), "--quick"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()
-    assert any("stage rides: 2 tasks, 2 cached" in line for line in log[-8:])
+    assert any("stage rides: 3 tasks, 3 cached" in line for line in log[-8:])   # + the plain comfort ride
     assert any("stage fe: 16 tasks, 16 cached" in line for line in log[-8:])
     assert any("stage comfort: 2 tasks, 2 cached" in line for line in log[-8:])
     run_rows = {row.split("|")[1].strip(): row.split("|")[2:6]
                 for row in (out / "report.md").read_text().splitlines() if row.startswith("| fe |")
                 or row.startswith("| rides |")}
-    for stage, tasks in (("fe", "16"), ("rides", "2")):     # nothing computed, the cost remembered
+    for stage, tasks in (("fe", "16"), ("rides", "3")):     # nothing computed, the cost remembered
         planned, computed, _, task_time = (c.strip() for c in run_rows[stage])
         assert (planned, computed) == (tasks, "0") and float(task_time) > 0.0
     # central differences as a check: only their rides run (16: 1 ± h for each variable); the
@@ -198,7 +198,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
                                                  f'directory = "{bushings}"'))
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
-    for stage in ("fe: 16 tasks, 12 cached", "fit: 5 tasks, 4 cached", "rides: 2 tasks, 1 cached",
+    for stage in ("fe: 16 tasks, 12 cached", "fit: 5 tasks, 4 cached", "rides: 3 tasks, 1 cached",
                   "comfort: 2 tasks, 1 cached"):
         assert any(f"stage {stage}" in line for line in log), (stage, log)
 
