@@ -69,7 +69,10 @@ def null_basis(eq, q, t) -> np.ndarray:
 @single_threaded
 def linearize(system: Model | Equations, state: State, h: float = 1e-6) -> Linearization:
     """Linearised state equations and modes about ``state`` (usually a static equilibrium) of a
-    model, or of its equations at their parameter values."""
+    model, or of its equations at their parameter values. The independent coordinates rotate
+    with the bodies (body-frame rotation increments), so about a state with spinning bodies (a
+    car at speed) the linear model is not time-invariant; there use the global-coordinate
+    linearisation of :func:`mbsim.vehicle.transmissibility.steady_linearization`."""
     eq = as_equations(system)
     t = state.t
     basis = null_basis(eq, state.q, t)
