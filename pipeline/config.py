@@ -304,19 +304,20 @@ class DesignSearch:
     bound_sources : how each variable's bounds came about (for the report).
     constraint : ``<vehicle bushing>.<output>`` (``RB1.radial``) whose peak deformation is limited.
     peak_limit : the limit (m or rad); None: the baseline ride's peak.
-    method, penalty, max_iterations, tolerance : of the optimiser (:class:`Design`).
+    method, penalty, max_iterations, tolerance : of the optimiser (:class:`Design`, whose
+        defaults they take).
     """
 
     variables: tuple[DesignParameter, ...]
     lower: tuple[float, ...]
     upper: tuple[float, ...]
     bound_sources: tuple[str, ...]
-    constraint: str = "RB1.radial"
-    peak_limit: float | None = None
-    method: str = "SLSQP"
-    penalty: float = 100.0
-    max_iterations: int = 10
-    tolerance: float = 1e-6
+    constraint: str
+    peak_limit: float | None
+    method: str
+    penalty: float
+    max_iterations: int
+    tolerance: float
 
 
 @dataclass(frozen=True)
