@@ -52,7 +52,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.dynamics import Equations, equations
-from mbsim.modes import null_basis
 from mbsim.rotations import skew
 from mbsim.state import kinematics
 from mbsim.step_frames import compose, to_body, to_global
@@ -109,17 +108,31 @@ def global_accelerations(eq: Equations, q0, t, x, v) -> np.ndarray:
     return to_global(q, eq.accelerations(q, to_body(q, v), t)[0]).reshape(x.shape[:-2] + (-1,))
 
 
+def _perturbed_states(state) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``q0``, the global velocities ``v0`` of ``state`` and the 2 × 12 n states of the central
+    differences: ``x`` (position changes) and ``v`` (global velocities), (2, 2, 6n, n, 6) flattened
+    to (24 n, n, 6): positions then velocities, +step then −step, each coordinate."""
+    n = state.q.shape[0]
+    q0, v0 = state.q, to_global(state.q, state.u)
+    steps = STATE_STEP * np.concatenate([np.eye(6 * n), -np.eye(6 * n)]).reshape(12 * n, n, 6)
+    x = np.concatenate([steps, np.zeros_like(steps)])
+    v = np.concatenate([np.broadcast_to(v0, steps.shape), v0 + steps])
+    return q0, v0, x, v
+
+
+def _central(values: np.ndarray, m: int) -> np.ndarray:
+    """``(∂/∂ξ, ∂/∂η)`` (2, k, m) of ``values`` (24 n, k) at :func:`_perturbed_states`."""
+    values = values.reshape(2, 2, m, -1)
+    return ((values[:, 0] - values[:, 1]) / (2 * STATE_STEP)).transpose(0, 2, 1)
+
+
 def steady_linearization(eq: Equations, state) -> np.ndarray:
     """``A`` (12n, 12n) of ``ẋ = A x`` about the steady motion ``state`` (module docstring), the
     2 × 12 n perturbed states in one batch."""
     n = eq.n
     m = 6 * n
-    q0, v0 = state.q, to_global(state.q, state.u)
-    steps = STATE_STEP * np.concatenate([np.eye(m), -np.eye(m)]).reshape(2 * m, n, 6)
-    x = np.concatenate([steps, np.zeros_like(steps)])
-    v = np.concatenate([np.broadcast_to(v0, steps.shape), v0 + steps])
-    acc = global_accelerations(eq, q0, state.t, x, v).reshape(2, 2, m, m)
-    kx, ku = ((acc[:, 0] - acc[:, 1]) / (2 * STATE_STEP)).transpose(0, 2, 1)
+    q0, v0, x, v = _perturbed_states(state)
+    kx, ku = _central(global_accelerations(eq, q0, state.t, x, v), m)
     turn = np.zeros((n, 6, n, 6))
     turn[np.arange(n), 3:, np.arange(n), 3:] = skew(v0[:, 3:])          # δφ̇ ∋ ω × δφ
     return np.block([[turn.reshape(m, m), np.eye(m)], [kx, ku]])
@@ -130,18 +143,14 @@ def consistent_basis(eq: Equations, state) -> np.ndarray:
     linearised constraints ``δΦ = 0`` and ``δ(Φ_q u − ν) = 0`` about ``state`` (central
     differences, the 2 × 12 n perturbed states in one batch; the model's constraints are
     independent, so their linearisation has rank 2 nc)."""
-    n, nc = eq.n, eq.nc
-    m = 6 * n
-    q0, v0 = state.q, to_global(state.q, state.u)
-    steps = STATE_STEP * np.concatenate([np.eye(m), -np.eye(m)]).reshape(2 * m, n, 6)
-    x = np.concatenate([steps, np.zeros_like(steps)])
+    nc, m = eq.nc, 6 * eq.n
+    q0, _, x, v = _perturbed_states(state)
     q = compose(q0, x)
-    u = to_body(q, np.concatenate([np.broadcast_to(v0, steps.shape), v0 + steps]))
+    u = to_body(q, v)
     c = eq.constraints(kinematics(q, u), state.t)
     rate = np.einsum("bij,bj->bi", c.jac.reshape(-1, nc, m), u.reshape(-1, m)) - c.nu.reshape(-1, nc)
-    residual = np.concatenate([c.phi.reshape(-1, nc), rate], axis=1).reshape(2, 2, m, 2 * nc)
-    jac = ((residual[:, 0] - residual[:, 1]) / (2 * STATE_STEP)).transpose(2, 0, 1).reshape(2 * nc, 2 * m)
-    return np.linalg.svd(jac)[2][2 * nc:].T
+    by_x, by_v = _central(np.concatenate([c.phi.reshape(-1, nc), rate], axis=1), m)
+    return np.linalg.svd(np.concatenate([by_x, by_v], axis=1))[2][2 * nc:].T
 
 
 def road_inputs(car: Vehicle, joints: Joints, speed: float, state, torque: float, wheels) -> dict:
@@ -200,8 +209,7 @@ def transmissibility(car: Vehicle, joints, speed: float, frequency_Hz) -> Transm
     h = np.einsum("s,fsp->fp", output, states) + through
     response = {path: h[:, p] for p, path in enumerate(PATHS)}
     response["both"] = response["left"] + response["right"]
-    dof = null_basis(static.equations, static.state.q, static.state.t).shape[1]
-    return Transmissibility(freq, response, float(speed), dof)
+    return Transmissibility(freq, response, float(speed), basis.shape[1] // 2)
 
 
 def write_outputs(folder, tr: Transmissibility, label: str) -> dict:
