@@ -7,8 +7,8 @@ import pytest
 from scipy import integrate, signal, stats
 from scipy.interpolate import CubicHermiteSpline
 
-from mbsim.vehicle.iso8608 import (CLASS_GD0, Coherence, RandomProfile, band_variance, phase_spread,
-                                   psd)
+from mbsim.vehicle.iso8608 import (CLASS_GD0, Coherence, RandomProfile, band_variance,
+                                   isotropic_coherence, phase_spread, psd)
 from mbsim.vehicle.road import Bump, Road, read_road
 
 DATA = __import__("pathlib").Path(__file__).resolve().parents[1] / "data" / "roads"
@@ -143,6 +143,54 @@ def test_correlated_tracks_keep_the_class_spectrum_and_have_coherence_rho(rho):
     assert np.allclose(one[0], one[1], rtol=0, atol=1e-15) and np.array_equal(one[0], z[0])
     assert phase_spread(0.0) == pytest.approx(np.pi)
 
+
+
+@pytest.mark.parametrize("w", [1.0, 2.0, 2.7, 4.0])
+def test_isotropic_coherence_is_the_ratio_of_the_surfaces_line_integrals(w):
+    """γ(n) = ∫ S(√(n²+m²)) cos(2πmB) dm / ∫ S(√(n²+m²)) dm with S(κ) = κ^−(w+1), by quadrature
+    (Fourier-weighted QUADPACK, in u = m/n), against the Bessel closed form; and its two
+    elementary cases."""
+    spacing = 1.48
+
+    def ratio(n):
+        s = lambda u: (1.0 + u * u) ** (-(w + 1) / 2)
+        cross, _ = integrate.quad(s, 0.0, np.inf, weight="cos", wvar=2 * np.pi * n * spacing)
+        auto, _ = integrate.quad(s, 0.0, np.inf)
+        return cross / auto
+
+    n = np.array([0.01, 0.05, 0.1, 0.3, 0.6])
+    assert np.allclose(isotropic_coherence(n, spacing, w), [ratio(v) for v in n], rtol=1e-6,
+                       atol=1e-9)
+    x = 2 * np.pi * n * spacing
+    if w == 1.0:
+        assert np.allclose(isotropic_coherence(n, spacing, w), np.exp(-x), rtol=1e-12)
+    if w == 2.0:
+        from scipy.special import k1
+        assert np.allclose(isotropic_coherence(n, spacing, w), x * k1(x), rtol=1e-12)
+
+
+def test_isotropic_tracks_keep_the_class_spectrum_and_have_the_isotropic_coherence():
+    """Isotropic: harmonic k's phase turn is uniform in [−a_k, a_k] with sin(a_k)/a_k = γ(n_k).
+    Each track's periodogram is its bins' ∫G_d exactly; Σ_k (cos δ_k − γ_k) is 0 within 4 standard
+    errors (its variance Σ var cos δ_k); the turns stay within their spreads; and the band-averaged
+    coherence estimate follows γ: above 0.9 in the first harmonics, below 0.05 beyond 1 cycle/m."""
+    p = _profile(length=400.0, coherence=Coherence.ISOTROPIC)
+    z = p.tracks_samples
+    n, pxx = signal.periodogram(z, fs=1.0 / p.resolution, window="boxcar", detrend=False, axis=1)
+    dn, k = 1.0 / p.length, np.arange(1, p.n_samples // 2)
+    expected = band_variance(n[k] - dn / 2, n[k] + dn / 2, p.gd0, p.waviness) / dn
+    assert np.allclose(pxx[:, k], expected, rtol=1e-9, atol=0)
+    spec = np.fft.rfft(z, axis=1)[:, 1:-1]
+    turn = np.angle(spec[1] * np.conj(spec[0]))
+    gamma = isotropic_coherence(n[k], 1.48, 2.0)
+    a = phase_spread(gamma)
+    assert np.sinc(a / np.pi) == pytest.approx(gamma, abs=1e-12)
+    assert np.all(np.abs(turn) <= a + 1e-9)
+    var_cos = 0.5 * (1.0 + np.sinc(2 * a / np.pi)) - gamma ** 2
+    assert abs(np.sum(np.cos(turn) - gamma)) < 4 * np.sqrt(var_cos.sum())
+    assert np.cos(turn[:8]).mean() > 0.9
+    beyond = n[k] > 1.0
+    assert abs(np.exp(1j * turn[beyond]).mean()) < 0.05
 
 def _road(profile, bumps=()):
     return Road(name="t", length=2000.0, settling_distance=0.0, lateral_ramp=0.1, bumps=bumps,

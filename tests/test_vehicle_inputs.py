@@ -193,6 +193,8 @@ ROADS = [
     (ROAD_HEAD + PROFILE + 'coherence = "partial"\n', r"profile\.coherence", "partial"),
     (ROAD_HEAD + PROFILE + 'coherence = "correlated"\n', r"profile\.correlation", "correlated"),
     (ROAD_HEAD + PROFILE + "correlation = 0.5\n", r"profile\.correlation", "only then"),
+    (ROAD_HEAD + PROFILE + 'coherence = "isotropic"\ncorrelation = 0.5\n', r"profile\.correlation",
+     "only then"),
     (ROAD_HEAD + PROFILE + 'coherence = "correlated"\ncorrelation = 1.5\n', r"profile\.correlation",
      "1.5"),
     (ROAD_HEAD + PROFILE.replace('"iso8608"', '"sine"'), r"profile\.kind", "sine"),

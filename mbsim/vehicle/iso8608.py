@@ -49,8 +49,24 @@ the class's spectrum exactly, and the expected cross-spectrum is ``ρ G_d(n)`` a
 ``correlation_rl`` of the TeimOrbit/COSIN ``stochastic_uneven`` road type), whose single
 realisations would not keep the deterministic amplitudes. ``ρ = 1`` is ``"identical"``; ``ρ = 0``
 spreads the turn over the whole circle, independent tracks in distribution (not the same draw
-as ``"independent"``). The coherence does not fall with spatial frequency, as measured roads'
-does: a frequency-independent model, stated as such.
+as ``"independent"``). This coherence does not fall with spatial frequency.
+
+``"isotropic"``: the coherence of a homogeneous, isotropic surface (Dodds & Robson, "The
+description of road surface roughness", J. Sound Vib. 31 (1973) 175–183), which falls with
+spatial frequency as measured roads' does. Its two-dimensional spectrum depends on the
+wavenumber's magnitude alone; for the class's line spectrum ``G_d ∝ n^(−w)`` it is
+``S(κ) ∝ κ^(−(w+1))``, and the cross-spectrum of two parallel tracks a distance ``B`` apart is the
+line integral ``∫ S(√(n² + m²)) cos(2π m B) dm``. Divided by the auto-spectrum (``B = 0``), with
+Basset's integral for ``K_ν`` (Abramowitz & Stegun 9.6.25), the coherence is real and
+
+    γ(n) = 2 (x/2)^ν K_ν(x) / Γ(ν),    x = 2π n B,  ν = w/2     (:func:`isotropic_coherence`),
+
+``γ = x K₁(x)`` for ``w = 2`` and ``e^(−x)`` for ``w = 1``; ``γ → 1`` as ``n → 0``. The right
+track's phases are the left's turned by ``δ_k`` uniform in ``[−a_k, a_k)`` with
+``sin(a_k)/a_k = γ(n_k)``, harmonic by harmonic (the ``"correlated"`` construction with a
+correlation that depends on ``n``), so each track keeps the class spectrum and the expected
+cross-spectrum is ``γ(n) G_d(n)``. For the default tracks (``B`` = 1.48 m) and ``w = 2``,
+``γ`` = 0.63 at 0.1 cycles/m, 0.14 at 0.3 and 3.6·10⁻⁴ at 1 cycle/m.
 
 Lengths in m, spatial frequencies in cycles/m, PSD in m³ (m² per cycle/m).
 """
@@ -75,16 +91,32 @@ class Coherence(enum.Enum):
     INDEPENDENT = "independent"
     IDENTICAL = "identical"
     CORRELATED = "correlated"
+    ISOTROPIC = "isotropic"
 
 
-def phase_spread(correlation: float) -> float:
+def phase_spread(correlation):
     """Half-width ``a`` (rad, in [0, π]) of the uniform phase turn with ``E cos δ = sin(a)/a =
-    correlation`` (``correlation`` in [0, 1]; bisection to round-off, ``sin(a)/a`` decreasing)."""
-    lo, hi = 0.0, np.pi
+    correlation`` (``correlation`` in [0, 1], a number or an array; bisection to round-off,
+    ``sin(a)/a`` decreasing)."""
+    target = np.asarray(correlation, dtype=float)
+    lo, hi = np.zeros_like(target), np.full_like(target, np.pi)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if np.sinc(mid / np.pi) > correlation else (lo, mid)
-    return 0.5 * (lo + hi)
+        above = np.sinc(mid / np.pi) > target
+        lo, hi = np.where(above, mid, lo), np.where(above, hi, mid)
+    spread = 0.5 * (lo + hi)
+    return float(spread) if spread.ndim == 0 else spread
+
+
+def isotropic_coherence(n, spacing: float, waviness: float) -> np.ndarray:
+    """Coherence ``γ(n) = 2 (x/2)^ν K_ν(x)/Γ(ν)``, ``x = 2π n B``, ``ν = w/2`` (–) of two parallel
+    tracks ``spacing = B`` (m) apart on an isotropic surface whose line spectrum has waviness
+    ``w``, at spatial frequencies ``n`` (cycles/m, > 0) (module docstring)."""
+    from scipy.special import gamma, kv
+
+    nu = 0.5 * waviness
+    x = 2.0 * np.pi * np.asarray(n, dtype=float) * spacing
+    return 2.0 * (0.5 * x) ** nu * kv(nu, x) / gamma(nu)
 
 
 def psd(n, gd0: float, waviness: float) -> np.ndarray:
@@ -169,10 +201,18 @@ class RandomProfile:
                                                                        size=(2, n_harm))
         if self.coherence is Coherence.IDENTICAL:
             return draw[[0, 0]]
-        if self.coherence is Coherence.CORRELATED:
-            turn = phase_spread(self.correlation) * (draw[1] / np.pi - 1.0)
-            return np.stack([draw[0], draw[0] + turn])
-        return draw
+        if self.coherence is Coherence.INDEPENDENT:
+            return draw
+        turn = phase_spread(self.track_coherence()) * (draw[1] / np.pi - 1.0)
+        return np.stack([draw[0], draw[0] + turn])
+
+    def track_coherence(self) -> np.ndarray | float:
+        """The tracks' expected coherence at every harmonic ``n_k`` (–): ``correlation`` for
+        ``"correlated"``, ``γ(n_k)`` (:func:`isotropic_coherence`) for ``"isotropic"``."""
+        if self.coherence is Coherence.ISOTROPIC:
+            return isotropic_coherence(self.amplitudes()[0], self.tracks[0] - self.tracks[1],
+                                       self.waviness)
+        return self.correlation
 
     @functools.cached_property
     def tracks_samples(self) -> np.ndarray:

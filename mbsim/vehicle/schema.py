@@ -421,10 +421,14 @@ class ProfileTable(_Table, kw_only=True):
     tracks: Annotated[tuple[Coordinate, Coordinate], Meta(description=(
         "[y_left, y_right], m, lateral positions of the two wheel tracks, y_left > y_right, "
         "each within ±10"))] = (0.74, -0.74)
-    coherence: Annotated[Literal["independent", "identical", "correlated"], Meta(description=(
-        "independent: the tracks' phases are independent draws; identical: one profile on "
-        "both tracks; correlated: the right track's phases are the left's turned at random, so "
-        "that the tracks' expected coherence is 'correlation' at every spatial frequency"))] = "independent"
+    coherence: Annotated[Literal["independent", "identical", "correlated", "isotropic"], Meta(
+        description=(
+            "independent: the tracks' phases are independent draws; identical: one profile on "
+            "both tracks; correlated: the right track's phases are the left's turned at random, "
+            "so that the tracks' expected coherence is 'correlation' at every spatial frequency; "
+            "isotropic: the same with the coherence of an isotropic surface, falling with "
+            "spatial frequency and the tracks' spacing (docs/vehicle.md#random-profiles-iso-8608)"))] \
+        = "independent"
     correlation: Annotated[float, Meta(ge=0.0, le=1.0, description=(
         "–, coherence of the two tracks with coherence = 'correlated' (only then)"))] | None = None
 
