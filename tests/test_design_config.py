@@ -23,7 +23,7 @@ def test_shipped_design_search_bounds_and_quick_turns_it_off():
         assert 2 * (bound + c01) == pytest.approx(young_modulus(hardness) / 3, rel=1e-12)
     assert design.lower[1:] == pytest.approx((0.056, 0.024)) and design.upper[1:] == pytest.approx(
         (0.084, 0.036))
-    assert design.constraint == "RB1.radial" and design.peak_limit is None
+    assert design.constraint == "RB1.angle" and design.peak_limit is None
     assert design.method == "SLSQP" and design.bound_sources[0].startswith("Shore A 50")
     assert load_config(DATA / "pipeline.toml", quick=True).design is None
 
@@ -64,7 +64,7 @@ def test_explicit_bounds_win_and_enabled_false_keeps_it_checked_but_off(tmp_path
      "(inner_radius = 0.0295 m, length = 0.084 m) of the bounds leaves the rubber too thin for "
      "its radial case (0.003 > 0.0005)"),
     ("span = 0.2 ", "span = 0.6 ", "key 'design.span' = 0.6"),
-    ('constraint = "RB1.radial"', 'constraint = "RB1.twist"', "key 'design.constraint' = 'RB1.twist'"),
+    ('constraint = "RB1.angle"', 'constraint = "RB1.twist"', "key 'design.constraint' = 'RB1.twist'"),
     ('method = "SLSQP"', 'method = "Nelder-Mead"', "key 'design.method' = 'Nelder-Mead'"),
     ("max_iterations = 10", "max_iterations = 0", "key 'design.max_iterations' = 0"),
 ])
@@ -77,7 +77,7 @@ def test_bad_design_table_is_one_line_naming_file_key_value(tmp_path, old, new, 
 
 
 def test_a_constraint_the_ride_does_not_write_exits_2_before_any_work(tmp_path, capsys):
-    path = study_file(tmp_path, [('constraint = "RB1.radial"', 'constraint = "SB.axial"')])
+    path = study_file(tmp_path, [('constraint = "RB1.angle"', 'constraint = "SB.axial"')])
     with pytest.raises(Exception, match="key 'design.constraint' = 'SB.axial': is not a "
                                         "deformation of a bushing whose laws the FE gives"):
         validate_inputs(load_config(path))

@@ -34,6 +34,10 @@ def test_design_search_on_the_quick_study(tmp_path):
         ('variables = ["rb1_C10", "rb1_length", "rb1_outer_radius"]',
          'variables = ["rb1_C10", "rb1_length"]'),
         ("max_iterations = 10", "max_iterations = 2"),
+        # over C10 and length alone the gradients of a_wz and of the angular peak are parallel at
+        # the baseline (both stiffen RB1): the shipped constraint makes it a KKT point at once;
+        # the radial peak lets the search move
+        ('constraint = "RB1.angle"', 'constraint = "RB1.radial"'),
         ('joints = ["ideal", "bushing"]', 'joints = ["bushing"]'),
         ("validation_step = 0.02 ", "validation_step = 0.0 ")])
     config = load_config(path, quick=True)
