@@ -5,11 +5,15 @@ over a sinusoidal road."""
 import numpy as np
 import pytest
 
+import tomllib
+from pathlib import Path
+
 from mbsim.vehicle.crg import ElevationGrid
-from mbsim.vehicle.data import read_vehicle
+from mbsim.vehicle.data import read_vehicle, vehicle_from_dict
+from mbsim.vehicle.iso8608 import Coherence, RandomProfile
 from mbsim.vehicle.ride import ride
 from mbsim.vehicle.road import Road
-from mbsim.vehicle.transmissibility import transmissibility
+from mbsim.vehicle.transmissibility import profile_response, transmissibility
 
 SPEED = 25.0          # m/s
 F0 = 2.0              # Hz of the sinusoidal road at SPEED (wavelength 12.5 m)
@@ -58,3 +62,27 @@ def test_the_ride_over_a_small_sinusoidal_road_has_the_predicted_amplitude(resul
     measured = 2 * np.hypot(c, s)
     predicted = abs(tr.response["both"][3]) * amplitude
     assert measured == pytest.approx(predicted, rel=0.01), (measured, predicted)
+
+
+def test_a_ride_over_a_small_random_road_follows_the_linear_response_to_its_harmonics():
+    """A random profile on independent tracks (RMS 0.3 mm: the linear regime), the car's dampers
+    made linear and symmetric (their rebound/bump split is a kink at zero velocity that no
+    amplitude makes small: with it the same check reads 9 %): once both axles are on the profile
+    and the start-up has decayed (t ≥ 1.5 s), the ride's chassis vertical acceleration equals the
+    linear model's steady response to the profile's own harmonics (every path, phase and delay),
+    measured 1.6 % RMS apart (time domain, all frequencies up to 60 Hz)."""
+    path = Path("data/vehicle/small_car.toml")
+    doc = tomllib.loads(path.read_text())
+    for axle, rate in (("front", 1900.0), ("rear", 1500.0)):      # the files' linear equivalents
+        doc[axle]["damper"] = {"velocity": [-1.0, 0.0, 1.0], "force": [-rate, 0.0, rate]}
+    car = vehicle_from_dict(doc, str(path), path.parent)
+    prof = RandomProfile(gd0=2.56e-8, waviness=2.0, start=6.0, length=60.0, resolution=0.05,
+                         taper=5.0, seed=11, tracks=(0.74, -0.74), coherence=Coherence.INDEPENDENT)
+    road = Road(name="small", length=120.0, settling_distance=0.0, lateral_ramp=0.1, profile=prof)
+    res = ride(car, road, SPEED, "bushing", t_end=2.7, output_step=0.002)
+    t, az = res.columns["time"], res.columns["chassis.az"]
+    predicted, x = profile_response(car, "bushing", SPEED, prof, res.columns["chassis.x"], 60.0)
+    keep = (t >= 1.5) & (x - car.wheelbase >= prof.start) & (x <= prof.start + prof.length)
+    assert t[keep][-1] - t[keep][0] > 1.0                        # over a second of record
+    error = np.sqrt(np.mean((az[keep] - predicted[keep]) ** 2) / np.mean(az[keep] ** 2))
+    assert error < 0.03, error

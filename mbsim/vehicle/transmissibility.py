@@ -42,7 +42,9 @@ Its displacement response ``H/(−ω²)`` tends to 1 as ω → 0 (the car follow
 whole road), which the tests check.
 
 Random road. For independent tracks of displacement PSD ``G_d(n)`` (ISO 8608), the chassis
-acceleration PSD at frequency f is ``Σ_path |H_path(2πf)|² G_d(f/V)/V``.
+acceleration PSD at frequency f is ``Σ_path |H_path(2πf)|² G_d(f/V)/V``. For one generated
+profile, whose harmonics are known, :func:`profile_response` gives the response itself, to
+compare with a ride over that profile on the same record.
 """
 
 from __future__ import annotations
@@ -82,6 +84,9 @@ class Transmissibility:
     speed: float
     degrees_of_freedom: int
     """Independent coordinates of the constrained model (the linear model has 12 n states)."""
+    front_offset: float = 0.0
+    """m: the front axle's x (mean of the front wheel centres) minus the chassis CoM's x in the
+    steady motion: the front axle's road position is ``chassis.x + front_offset``."""
 
     def displacement(self, path: str) -> np.ndarray:
         """The chassis's vertical displacement per unit profile (m/m): ``H/(−ω²)``."""
@@ -209,7 +214,32 @@ def transmissibility(car: Vehicle, joints, speed: float, frequency_Hz) -> Transm
     h = np.einsum("s,fsp->fp", output, states) + through
     response = {path: h[:, p] for p, path in enumerate(PATHS)}
     response["both"] = response["left"] + response["right"]
-    return Transmissibility(freq, response, float(speed), basis.shape[1] // 2)
+    return Transmissibility(freq, response, float(speed), basis.shape[1] // 2,
+                            float(x_front - static.state.q[vm.chassis, 0]))
+
+
+def profile_response(car: Vehicle, joints, speed: float, profile, chassis_x,
+                     max_frequency_Hz: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """The linear model's steady response of the chassis CoM's vertical acceleration to the very
+    harmonics of a random profile (:class:`mbsim.vehicle.iso8608.RandomProfile`), with the
+    chassis CoM at road positions ``chassis_x`` (m, (T,)): ``(acceleration (m/s²), x_front (m))``,
+    both (T,), ``x_front`` the front axle's road position (``chassis_x + front_offset``). Valid
+    where both axles are on the class section.
+
+    Track j is ``z_j(x) = Σ_k a_k cos(2π n_k (x − start) + φ_kj)`` (its own amplitudes and
+    phases), so the response is ``Σ_j Σ_k Re[H_j(n_k V) a_k e^{i(2π n_k (x_front − start) + φ_kj)}]``
+    (``H_left``, ``H_right`` of :func:`transmissibility`), over the harmonics up to
+    ``max_frequency_Hz`` at ``speed``. A nonlinear ride over the same profile compares with it on
+    the same record, with no statistics in between (the harmonics are the realisation's own)."""
+    n, a = profile.amplitudes()
+    phases = profile.phases()
+    use = n * speed <= max_frequency_Hz
+    tr = transmissibility(car, joints, speed, n[use] * speed)
+    x_front = np.asarray(chassis_x, dtype=float) + tr.front_offset
+    carrier = np.exp(2j * np.pi * np.outer(x_front - profile.start, n[use]))
+    acceleration = sum(np.real(carrier @ (tr.response[path] * a[use] * np.exp(1j * phases[j, use])))
+                       for j, path in enumerate(("left", "right")))
+    return acceleration, x_front
 
 
 def write_outputs(folder, tr: Transmissibility, label: str) -> dict:
