@@ -47,7 +47,8 @@ def field_error(field: str, reason: str) -> str:
     """The message a ``__post_init__`` raises (as ``ValueError``) to blame one of its fields.
 
     ``field`` may be a dotted path into a nested table (``"cases.radial.max"``), for checks
-    that need the fields of several nested tables.
+    that need the fields of several nested tables; a segment of digits is the (0-based) index
+    of an array item (``"cases.radial_along.1.name"``).
     """
     return f"@{field}: {reason}"
 
@@ -106,7 +107,9 @@ def explain(exc: msgspec.ValidationError, doc: Any, schema: type, source: str | 
     msg, segments = match["msg"], _segments(match["path"] or "")
     own = _FIELD_PREFIX.match(msg)
     if own:                                   # a __post_init__ blaming one of its fields
-        segments, msg = segments + own["field"].split("."), own["msg"]
+        segments = segments + [int(part) if part.isdigit() else part
+                               for part in own["field"].split(".")]
+        msg = own["msg"]
     unknown = re.match(r"Object contains unknown field `(.+)`$", msg)
     missing = re.match(r"Object missing required field `(.+)`$", msg)
     if unknown:

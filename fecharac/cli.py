@@ -75,7 +75,10 @@ user mesh) a six-component table: x <- radial, y <- radial_y, z <- axial, rx <- 
 ry <- conical_y, rz <- torsional, in the bushing frame, all six cases converged.
 --components states the kind instead (cases: e.g. a user mesh known to be axisymmetric).
 A radial case along a stated direction (cases.radial.direction) is the radial law of a table
-by case and no component of a six-component table (refused there).
+by case and no component of a six-component table (refused there). Named radial cases
+([[cases.radial_along]]) are no laws of either kind; a six-component fit reports how well its
+x and y laws predict each (small-load stiffness k_x cos²φ + k_y sin²φ and the whole curve, in
+the table's provenance.named_radial_cases and on stdout).
 
 --format adams writes the laws as a bushing property file (TeimOrbit .bus, docs/bus-files.md)
 in mm, degrees and newtons, as the file declares: X radial, Y radial_y, Z axial, RX conical,
@@ -146,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
 def _selected(spec: BushingSpec, cases: str | None):
     if cases is None:
         return spec.cases
-    available = {c.case.value: c for c in spec.cases}
+    available = {c.name: c for c in spec.cases}
     chosen = []
     for name in cases.split(","):
         if name not in available:
@@ -199,7 +202,7 @@ def _curves(args) -> int:
     with atomic_folder(out) as tmp:
         for case_spec in cases:
             result = _run(bushing, spec, case_spec, provenance, parameters)
-            name = case_spec.case.value
+            name = case_spec.name
             results.append(result)
             csv = write_curve_csv(result.curve, tmp / f"{name}.csv")
             derivatives = None if result.derivatives is None else write_derivatives_csv(
@@ -225,14 +228,15 @@ def _curves(args) -> int:
 
 
 def _run(bushing, spec, case_spec, provenance, parameters):
-    name = case_spec.case.value
+    name = case_spec.name
     with tqdm(total=case_spec.steps, desc=f"{spec.name} {name}", unit="inc", file=sys.stderr,
               bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}] {postfix}") as bar:
         def progress(lam, iterations, residual, bar=bar, steps=case_spec.steps):
             bar.update(lam * steps - bar.n)
             bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
         return run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
-                        spec.solver, progress, provenance, parameters, case_spec.direction)
+                        spec.solver, progress, provenance, parameters, case_spec.direction,
+                        name)
 
 
 def _laws(results):
@@ -269,4 +273,12 @@ def _fit(args) -> int:
     note = f"; left out (failed): {', '.join(left_out)}" if left_out else ""
     what = "six components" if table.six_component else "cases"
     print(f"{PROG}: wrote {out} ({what} {', '.join(table.laws)}{note})")
+    for case, entry in (table.provenance.get("named_radial_cases") or {}).items():
+        check = entry.get("table_check")
+        print(f"{PROG}: {case} (radial along {entry['direction_rad']:.6g} rad): " + (
+            "no law of the table" if check is None else
+            f"no law; the table's x, y laws give its small-load stiffness "
+            f"{check['stiffness_table_N_per_m']:.6g} N/m, FE {check['stiffness_fe_N_per_m']:.6g} "
+            f"N/m ({100 * check['stiffness_error']:+.3g} %), its curve within "
+            f"{100 * check['curve_error']:.3g} % of its largest force"))
     return 0

@@ -32,6 +32,7 @@ from msgspec import Meta
 from bushride.schema import InputError, decode, field_error, read_toml
 from fecharac.geometry import (CylindricalGeometry, Geometry, GeometryKind, MeshGeometry,
                                Sleeve, SphericalGeometry, Void, layout_problem)
+from fecharac.curve import CASE_NAME_PATTERN, CASES, MAX_CASE_NAME
 from fecharac.loadcases import CASES_OF_KIND, LoadCase
 from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
                                 ReducedPolynomial, Volumetric)
@@ -237,6 +238,30 @@ class RadialCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_onl
         = 0.0
 
 
+MAX_NAMED_RADIAL = 36
+"""Most named radial cases of one file."""
+
+
+class NamedRadialCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A radial case of its own along a stated direction, besides radial and radial_y
+    (docs/bushing-file.md#named-radial-cases)."""
+
+    name: Annotated[str, Meta(max_length=MAX_CASE_NAME, pattern=CASE_NAME_PATTERN,
+                              description=(
+        "the case's name (its curve file <name>.csv): lower-case letters, digits and _, from "
+        "a letter; unique, and no built-in case name (radial, radial_y, axial, ...)"))]
+    direction: Annotated[float, Meta(ge=-2 * math.pi, le=2 * math.pi, description=(
+        "rad, direction of the motion about the axis from the bushing x axis"))]
+    max: Annotated[float, Meta(gt=0, le=MAX_LENGTH, description=(
+        "m, largest deflection; as radial"))]
+    steps: Steps
+
+    def __post_init__(self):
+        if self.name in CASES:
+            raise ValueError(field_error("name", f"is a built-in case name; give another (not "
+                                         f"{', '.join(CASES)})"))
+
+
 class TorsionCase(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """The torsional case."""
 
@@ -270,10 +295,20 @@ class CasesTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_onl
         "cylindrical: sleeve tilted about y"))] = None
     spherical: Annotated[TranslationCase | None, Meta(description=(
         "spherical: socket moved along x; max < outer_radius - inner_radius"))] = None
+    radial_along: Annotated[list[NamedRadialCase], Meta(max_length=MAX_NAMED_RADIAL, description=(
+        "[[cases.radial_along]]: named radial cases along stated directions, each a curve of "
+        "its own; cylindrical and mesh"))] | None = None
 
     def __post_init__(self):
-        if not self.given():
-            raise ValueError(f"is empty; give any of {', '.join(c.value for c in LoadCase)}")
+        if not self.given() and not self.radial_along:
+            raise ValueError(f"is empty; give any of {', '.join(c.value for c in LoadCase)} "
+                             f"or radial_along")
+        seen = set()
+        for i, case in enumerate(self.radial_along or ()):
+            if case.name in seen:
+                raise ValueError(field_error(f"radial_along.{i}.name", (
+                    "is the name of an earlier radial_along case; names must be unique")))
+            seen.add(case.name)
 
     def given(self) -> dict[LoadCase, object]:
         """Load case → its table, for the cases the file gives."""
@@ -411,6 +446,9 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
             if case.value not in valid:
                 raise ValueError(field_error(f"cases.{case.value}", (
                     f"is not a load case of a {kind.value} bushing; valid: {', '.join(valid)}")))
+        if self.cases.radial_along and kind is GeometryKind.SPHERICAL:
+            raise ValueError(field_error("cases.radial_along", (
+                f"is not a load case of a {kind.value} bushing; valid: {', '.join(valid)}")))
         self._check_mesh(kind)
         if kind is GeometryKind.MESH:
             return                   # the ranges are checked against the mesh once it is read
@@ -421,6 +459,11 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
             entry = getattr(self.cases, case.value)
             if entry is not None and not entry.max < thickness:
                 raise ValueError(field_error(f"cases.{case.value}.max", (
+                    f"must be less than the rubber thickness (outer_radius - inner_radius, "
+                    f"less the sleeves') = {thickness:.6g} m")))
+        for i, entry in enumerate(self.cases.radial_along or ()):
+            if not entry.max < thickness:
+                raise ValueError(field_error(f"cases.radial_along.{i}.max", (
                     f"must be less than the rubber thickness (outer_radius - inner_radius, "
                     f"less the sleeves') = {thickness:.6g} m")))
         if self.cases.axial is None:
@@ -489,6 +532,19 @@ class CaseSpec:
     steps: int
     direction: float = 0.0
     """rad, the radial case's direction about the axis from the x axis (0 for other cases)."""
+    name: str = ""
+    """The case's name: ``case.value``, or a named radial case's (``[[cases.radial_along]]``,
+    whose ``case`` is radial)."""
+
+    def __post_init__(self):
+        if not self.name:
+            object.__setattr__(self, "name", self.case.value)
+
+    @property
+    def key(self) -> str:
+        """The file's key of this case (``cases.radial``, ``cases.radial_along["fore"]``)."""
+        return (f"cases.{self.name}" if self.name == self.case.value else
+                f'cases.radial_along["{self.name}"]')
 
 
 @dataclass(frozen=True)
@@ -543,7 +599,9 @@ def load_bushing(path: str | os.PathLike) -> BushingSpec:
     else:
         geometry = SphericalGeometry(g.inner_radius, g.outer_radius)
     cases = tuple(CaseSpec(case, entry.max, entry.steps, entry.direction if isinstance(entry, RadialCase) else 0.0)
-                  for case, entry in checked.cases.given().items())
+                  for case, entry in checked.cases.given().items()) + tuple(
+        CaseSpec(LoadCase.RADIAL, entry.max, entry.steps, entry.direction, entry.name)
+        for entry in checked.cases.radial_along or ())
     s = checked.solver
     solver = NewtonOptions(s.rtol, s.atol, s.max_iterations, s.max_cutbacks)
     digest = hashlib.sha256(raw)
@@ -598,7 +656,7 @@ def _check_ranges(spec: BushingSpec, mesh: BushingMesh) -> None:
     gap, length = extent.gap, extent.length
     for case in spec.cases:
         if case.case in (LoadCase.RADIAL, LoadCase.RADIAL_Y) and not case.maximum < gap:
-            raise ConfigError(f"{spec.source}: key 'cases.{case.case.value}.max' = {case.maximum!r}: must be "
+            raise ConfigError(f"{spec.source}: key '{case.key}.max' = {case.maximum!r}: must be "
                               f"less than the smallest gap between inner_set and outer_set, "
                               f"{gap:.6g} m")
         if case.case is LoadCase.AXIAL and not case.maximum < length:

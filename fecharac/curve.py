@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,15 +20,32 @@ from bushride.atomic import write_text_atomic
 from bushride.table import ROTATION_CASES, TRANSLATION_CASES
 
 CASES = ("radial", "radial_y", "axial", "torsional", "conical", "conical_y", "spherical")
+"""The built-in load cases."""
+CASE_NAME_PATTERN = "^[a-z][a-z0-9_]*$"
+"""A named radial case's name (``[[cases.radial_along]]``): lower-case letters, digits and
+``_``, from a letter; it names the files ``<name>.csv``, ``<name>.vtu``,
+``<name>.derivatives.csv``."""
+MAX_CASE_NAME = 40
+"""Longest name of a named radial case."""
 TRANSLATION_HEADER = ("displacement_m", "force_N")
 ROTATION_HEADER = ("angle_rad", "moment_Nm")
 
 
+def is_named_radial(case: str) -> bool:
+    """True for the name of a named radial case: a valid name that is no built-in case."""
+    return (case not in CASES and len(case) <= MAX_CASE_NAME
+            and re.fullmatch(CASE_NAME_PATTERN, case) is not None)
+
+
 def is_rotation(case: str) -> bool:
-    """True for the load cases whose motion is a rotation (torsional, conical)."""
-    if case not in CASES:
-        raise ValueError(f"unknown load case {case!r}; valid: {', '.join(CASES)}")
-    return case in ROTATION_CASES
+    """True for the load cases whose motion is a rotation (torsional, conical); a named radial
+    case is a translation."""
+    if case in CASES:
+        return case in ROTATION_CASES
+    if is_named_radial(case):
+        return False
+    raise ValueError(f"unknown load case {case!r}; valid: {', '.join(CASES)}, or the name of a "
+                     f"named radial case")
 
 
 @dataclass(frozen=True)
@@ -36,7 +54,7 @@ class Curve:
 
     Attributes
     ----------
-    case : load case name, one of :data:`CASES`.
+    case : load case name, one of :data:`CASES` or a named radial case's name.
     abscissa : prescribed motion per converged increment, from 0 (m or rad).
     values : reaction along the motion on the moving sleeve (N or N·m).
     provenance : free-form facts about where the curve came from (bushing, input hash, ...).

@@ -34,8 +34,9 @@ from scipy.interpolate import PchipInterpolator
 from bushride.schema import InputError
 from bushride.table import (COMPONENT_CASES, KnotDerivative, StiffnessLaw, StiffnessTable,
                             TableKind)
-from fecharac.curve import Curve, read_curve_csv
+from fecharac.curve import Curve, is_named_radial, read_curve_csv
 from fecharac.curve_derivatives import read_derivatives_csv
+from fecharac.directional_check import directional_check
 from fecharac.runindex import RunMismatch, converged_curves
 
 START_TOLERANCE = 1e-9
@@ -185,7 +186,10 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
 
     The table's provenance records the folder, each fitted curve file's sha256 and number of
     points, a combined ``curves_hash``, the bushing file's ``input_hash`` and the cases left
-    out because they failed. A case with a derivatives file (``curves --derivatives``) carries
+    out because they failed. Named radial cases (``[[cases.radial_along]]``) are no laws of
+    either kind of table: ``named_radial_cases`` lists the converged ones (file, sha256,
+    direction) and, for a six-component table, ``table_check``: how well its x and y laws
+    predict each (:func:`fecharac.directional_check.directional_check`). A case with a derivatives file (``curves --derivatives``) carries
     its derivatives into the table on the same knots (the law's knots are the curve's points),
     and the provenance records that file's sha256.
 
@@ -206,8 +210,13 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
         raise FitError(str(exc)) from None
     if kind is None:
         kind = TableKind.SIX if index.axisymmetric is False else TableKind.CASES
+    named = {c: p for c, p in paths.items() if is_named_radial(c)}
+    paths = {c: p for c, p in paths.items() if c not in named}
     if kind is TableKind.SIX:
         paths = _six_cases(curve_dir, index, paths)
+    elif not paths:
+        raise FitError(f"{curve_dir}: only named radial cases ({', '.join(named)}) converged; "
+                       f"they are no laws of a table")
     laws, errors, curves, derivatives = {}, {}, {}, {}
     for case, path in paths.items():
         try:
@@ -228,6 +237,8 @@ def fit_directory(curve_dir: str | os.PathLike, bushing_name: str | None = None,
                   "curves_hash": combined.hexdigest(), "fit": FIT_METHOD,
                   "input_hash": index.input_hash,
                   "failed_cases": sorted(c for c, e in index.cases.items() if not e.success)}
+    if named:
+        provenance["named_radial_cases"] = _named_cases(curve_dir, index, named, laws, kind)
     if kind is TableKind.SIX:
         provenance["components"] = dict(COMPONENT_CASES)
         by_case = {case: component for component, case in COMPONENT_CASES.items()}
@@ -253,6 +264,27 @@ def _six_cases(curve_dir: Path, index, paths: dict[str, Path]) -> dict[str, Path
                        f"stated direction is a curve of its own (run it in another folder, or "
                        f"fit a table by case with --components cases)")
     return {c: paths[c] for c in wanted}
+
+
+def _named_cases(curve_dir: Path, index, named: dict[str, Path], laws: dict, kind: TableKind
+                 ) -> dict[str, dict]:
+    """Named radial case → its curve file (name, sha256, direction) and, for a six-component
+    table, how well the table's x and y laws predict it (:func:`directional_check`). They are
+    no laws of the table."""
+    out = {}
+    for case, path in named.items():
+        entry = index.cases[case]
+        out[case] = {"file": path.name, "sha256": entry.csv.sha256,
+                     "direction_rad": entry.direction_rad}
+        if kind is TableKind.SIX:
+            try:
+                curve = read_curve_csv(path, case)
+            except ValueError as exc:
+                raise _file_error(path, exc) from None
+            _check(curve)
+            out[case]["table_check"] = directional_check(laws["radial"], laws["radial_y"],
+                                                         curve, entry.direction_rad)
+    return out
 
 
 DIRECTION_TOLERANCE = 1e-12

@@ -245,6 +245,7 @@ class CaseResult:
         :class:`fecharac.derivatives.ReactionDerivatives`), if parameters were asked for.
     direction : rad, the radial motion's direction about ``e_z`` from the x axis (0 for the
         other cases; :func:`case_motion`).
+    name : the case's name, the curve's (``case.value``, or a named radial case's).
     """
 
     case: LoadCase
@@ -256,6 +257,11 @@ class CaseResult:
     derivatives: CurveDerivatives | None = None
     adjoint_sweeps: tuple[int, ...] = ()
     direction: float = 0.0
+    name: str = ""
+
+    def __post_init__(self):
+        if not self.name:
+            object.__setattr__(self, "name", self.case.value)
 
     @property
     def success(self) -> bool:
@@ -267,7 +273,7 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
              on_increment: Callable[[float, int, float], None] | None = None,
              provenance: dict | None = None,
              parameters: tuple[MaterialParameter | GeometryParameter, ...] = (),
-             direction: float = 0.0) -> CaseResult:
+             direction: float = 0.0, name: str | None = None) -> CaseResult:
     """Move the sleeve from 0 to ``amplitude`` in ``steps`` increments; return the curve.
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
@@ -278,8 +284,10 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
     ``direction`` (rad, radial only) turns the radial motion about ``e_z`` from the x axis
     (:func:`case_motion`); the curve is then ``F · n`` along it, and ``reactions`` hold the
     whole force (whose part normal to ``n`` is the cross-coupling of a part that is not
-    axisymmetric).
+    axisymmetric). ``name`` names the curve (default ``case.value``; a named radial case's
+    name, :func:`fecharac.curve.is_named_radial`).
     """
+    name = name or case.value
     motion = case_motion(case, direction)
     t0 = time.perf_counter()
     differentiate = (ReactionDerivatives(bushing, motion, amplitude, tuple(parameters))
@@ -291,11 +299,11 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
         differentiate, bushing.unknowns)
     reactions = path.observations
     abscissa = path.load_factors * amplitude
-    curve = Curve(case.value, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),
+    curve = Curve(name, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),
                   dict(provenance or {}))
     derivatives = None if differentiate is None else CurveDerivatives(
-        case.value, abscissa, tuple(p.name for p in parameters),
+        name, abscissa, tuple(p.name for p in parameters),
         tuple(p.unit for p in parameters), path.derivatives)
     return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0,
                       derivatives, () if differentiate is None else tuple(differentiate.sweeps),
-                      direction)
+                      direction, name)

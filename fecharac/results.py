@@ -9,7 +9,9 @@ six-component table), ``mesh`` (kind, counts, elements, nodes, dofs), ``material
 ``versions`` (Python and packages), ``cases`` (per case: success, message, max, steps,
 load factors, Newton iterations and residual norms per increment, cut-backs, residual
 evaluations, tangent assemblies, factorisations and their wall times, reactions, for the
-radial case its ``direction_rad`` (the motion's direction from the x axis), and ``csv``:
+radial case and each named radial case (``[[cases.radial_along]]``, listed under its name) its
+``direction_rad`` (the motion's direction from the x axis), for a named case ``load_case``
+(``"radial"``), and ``csv``:
 the curve file's name and sha256; with ``--derivatives`` also ``derivatives``: the
 derivatives file's name and sha256, the parameters, and the refinement sweeps of each state's
 adjoint solve, −1 where the tangent was factorised instead), ``success`` (every case
@@ -79,6 +81,8 @@ def case_record(result: CaseResult, steps: int, csv: Path | None = None,
     }
     if result.case is LoadCase.RADIAL:
         record["direction_rad"] = result.direction
+    if result.name != result.case.value:
+        record["load_case"] = result.case.value
     if csv is not None:
         record["csv"] = {"file": csv.name, "sha256": sha256_of(csv)}
     if derivatives is not None:

@@ -21,7 +21,7 @@ import msgspec
 from msgspec import Meta
 
 from bushride.schema import InputError, decode
-from fecharac.curve import CASES
+from fecharac.curve import CASE_NAME_PATTERN, CASES, MAX_CASE_NAME
 
 RUN_FILE = "run.json"
 RUN_FORMAT = "fecharac.curves"
@@ -33,12 +33,12 @@ Sha256 = Annotated[str, Meta(pattern="^[0-9a-f]{64}$", description="hex sha256")
 
 
 class CurveFile(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    file: Annotated[str, Meta(pattern=r"^[a-z_]+\.csv$")]
+    file: Annotated[str, Meta(pattern=r"^[a-z][a-z0-9_]*\.csv$")]
     sha256: Sha256
 
 
 class DerivativesFile(msgspec.Struct, frozen=True):
-    file: Annotated[str, Meta(pattern=r"^[a-z_]+\.derivatives\.csv$")]
+    file: Annotated[str, Meta(pattern=r"^[a-z][a-z0-9_]*\.derivatives\.csv$")]
     sha256: Sha256
 
 
@@ -48,6 +48,8 @@ class CaseIndex(msgspec.Struct, frozen=True):
     derivatives: DerivativesFile | None = None
     direction_rad: float = 0.0
     """The radial case's direction from the x axis (rad); 0 in a record without the key."""
+    load_case: Literal["radial"] | None = None
+    """``"radial"`` for a named radial case (listed under its own name), else None."""
 
 
 class RunIndex(msgspec.Struct, frozen=True):
@@ -57,7 +59,10 @@ class RunIndex(msgspec.Struct, frozen=True):
     version: Literal[1]
     bushing: Annotated[str, Meta(min_length=1)]
     input_hash: Sha256
-    cases: dict[Literal["radial", "radial_y", "axial", "torsional", "conical", "conical_y", "spherical"], CaseIndex]
+    cases: dict[Annotated[str, Meta(pattern=CASE_NAME_PATTERN, max_length=MAX_CASE_NAME)],
+                CaseIndex]
+    """By case name: a built-in case (:data:`fecharac.curve.CASES`) or a named radial case
+    (its entry's ``load_case`` is ``"radial"``)."""
     axisymmetric: bool | None = None
     """The part is axisymmetric (:func:`fecharac.symmetry.is_axisymmetric`); None in a record
     written before the key existed."""
@@ -104,7 +109,8 @@ def read_run(folder: str | os.PathLike) -> tuple[RunIndex, dict]:
 
 def converged_curves(folder: str | os.PathLike) -> tuple[RunIndex, dict, dict[str, Path]]:
     """Check that ``folder`` is one complete run; return (index, run document, case → CSV path
-    of the converged cases, in :data:`CASES` order).
+    of the converged cases, the built-in ones in :data:`CASES` order, then the named radial
+    cases in the record's order).
 
     Raises
     ------
@@ -119,6 +125,9 @@ def converged_curves(folder: str | os.PathLike) -> tuple[RunIndex, dict, dict[st
     listed.update({entry.derivatives.file: case for case, entry in index.cases.items()
                    if entry.derivatives is not None})
     for case, entry in index.cases.items():
+        if (case in CASES) != (entry.load_case is None):
+            raise RunMismatch(f"{run_path}: key 'cases.{case}.load_case' = {entry.load_case!r}: "
+                              f"a built-in case has none, a named radial case has \"radial\"")
         if entry.csv.file != f"{case}.csv":
             raise RunMismatch(f"{run_path}: key 'cases.{case}.csv.file' = {entry.csv.file!r}: "
                               f"must be {case + '.csv'!r}")
@@ -142,8 +151,8 @@ def converged_curves(folder: str | os.PathLike) -> tuple[RunIndex, dict, dict[st
                 raise RunMismatch(f"{path}: sha256 {actual[:12]}… differs from "
                                   f"{listed_file.sha256[:12]}… recorded in {run_path}; the file "
                                   f"changed after the run")
-    converged = {c: folder / index.cases[c].csv.file for c in CASES
-                 if c in index.cases and index.cases[c].success}
+    order = [c for c in CASES if c in index.cases] + [c for c in index.cases if c not in CASES]
+    converged = {c: folder / index.cases[c].csv.file for c in order if index.cases[c].success}
     if not converged:
         raise RunMismatch(f"{run_path}: key 'cases': no case converged; nothing to fit")
     return index, doc, converged

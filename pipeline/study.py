@@ -133,7 +133,13 @@ class StudyRecord:
 def validate_inputs(config: PipelineConfig) -> None:
     """Load every input file once, so a bad bushing, vehicle or road fails before any work."""
     for file in config.bushing_files.values():
-        turned = [c for c in load_bushing(file).cases if c.direction]
+        cases = load_bushing(file).cases
+        named = [c for c in cases if c.name != c.case.value]
+        if named:
+            raise PipelineConfigError(f"{file}: key '{named[0].key}': named radial cases are no "
+                                      f"laws of the study's tables; run them with 'fecharac "
+                                      f"curves' alone")
+        turned = [c for c in cases if c.direction]
         if turned:
             raise PipelineConfigError(f"{file}: key 'cases.radial.direction' = "
                                       f"{turned[0].direction!r}: the study's tables take the "

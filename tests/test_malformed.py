@@ -37,6 +37,11 @@ spherical = { max = 0.002, steps = 2 }
 """
 
 
+TORSIONAL = "torsional = { max = 0.1745, steps = 3 }\n"
+NAMED = '[[cases.radial_along]]\nname = "{}"\ndirection = {}\n{}\nsteps = 2\n'
+"""A named radial case: name, direction, the max line."""
+
+
 def snapshot(folder):
     """Relative path → modification time (ns) of everything under ``folder``."""
     out = {}
@@ -137,6 +142,25 @@ BUSHING = [
      "radial = { max = 0.003, steps = 3, unit = 'mm' }", ["'cases.radial.unit'", "'mm'"]),
     ("case-not-table", CYLINDRICAL, "radial = { max = 0.003, steps = 3 }", "radial = 0.003",
      ["'cases.radial'", "0.003"]),
+    ("named-duplicate", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format("fore", 0.4, "max = 0.003")
+     + NAMED.format("fore", 0.9, "max = 0.003"),
+     ["key 'cases.radial_along[\"fore\"].name' = 'fore'", "unique"]),
+    ("named-built-in", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format("radial_y", 0.4,
+                                                                         "max = 0.003"),
+     ["key 'cases.radial_along[\"radial_y\"].name' = 'radial_y'", "built-in"]),
+    ("named-bad-name", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format("Fore 1", 0.4,
+                                                                         "max = 0.003"),
+     ["key 'cases.radial_along[\"Fore 1\"].name' = 'Fore 1'"]),
+    ("named-direction", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format("fore", 7.0,
+                                                                          "max = 0.003"),
+     ["key 'cases.radial_along[\"fore\"].direction' = 7.0"]),
+    ("named-max-missing", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format("fore", 0.4, ""),
+     ["key 'cases.radial_along[\"fore\"].max' is missing"]),
+    ("named-beyond-thickness", CYLINDRICAL, TORSIONAL, TORSIONAL + NAMED.format(
+        "fore", 0.4, "max = 0.018"), ["key 'cases.radial_along[\"fore\"].max' = 0.018",
+                                      "thickness"]),
+    ("named-spherical", SPHERICAL, "steps = 2 }\n", "steps = 2 }\n" + NAMED.format(
+        "fore", 0.4, "max = 0.001"), ["key 'cases.radial_along'", "spherical"]),
     ("solver-rtol", CYLINDRICAL, "[cases]", "[solver]\nrtol = -1\n[cases]",
      ["'solver.rtol'", "-1"]),
     ("solver-unknown", CYLINDRICAL, "[cases]", "[solver]\ntolerance = 1e-6\n[cases]",
