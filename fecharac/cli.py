@@ -116,7 +116,8 @@ def _parser() -> ArgumentParser:
                         help="also write DIR/<case>.derivatives.csv: the curve's derivatives "
                         "(SI) with respect to these constants of the file's law (C10, C01, ..., "
                         "mu_1, alpha_1, ..., D1, ...) or dimensions (inner_radius, "
-                        "outer_radius, length)")
+                        "outer_radius, length, void1_inner_radius, void1_outer_radius, "
+                        "void1_span, void1_fillet, sleeve1_inner_radius, ...)")
     fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table",
                          description="Fit the converged curves of a 'fecharac curves' folder "
                          "into one stiffness table (odd, monotone, C1 laws).", epilog=FIT_EPILOG)
@@ -172,8 +173,16 @@ def _parameters(spec: BushingSpec, names: str | None):
                              f"dimension of {spec.source}; valid: {', '.join(valid)}")
         if name not in chosen:
             chosen.append(name)
-    return tuple(material[n] if n in material else
-                 geometry_parameter(spec.geometry, spec.mesh, n) for n in chosen)
+    parameters = []
+    for name in chosen:
+        if name in material:
+            parameters.append(material[name])
+            continue
+        try:
+            parameters.append(geometry_parameter(spec.geometry, spec.mesh, name))
+        except ValueError as exc:
+            raise InputError(f"--derivatives: {name!r} of {spec.source}: {exc}") from None
+    return tuple(parameters)
 
 
 def _replaceable(out: Path, bushing: Path) -> Path:

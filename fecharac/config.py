@@ -98,7 +98,7 @@ class VoidTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only
     fillet: Annotated[float, Meta(ge=0, le=MAX_LENGTH, description=(
         "m, radius rounding the four corners where the void's end faces meet its arcs; 0 = "
         "straight ends; at most (outer_radius - inner_radius)/2, the void apart from the "
-        "bonded members; no design parameter"))] = 0.0
+        "bonded members; a design parameter (void<k>_fillet) when > 0"))] = 0.0
 MESH_KEYS = ("file", "units", "inner_set", "outer_set", "centre", "axis", "x_axis")
 
 

@@ -6,7 +6,7 @@ defaults, ``docs/keys/pipeline.md`` and ``docs/schemas/pipeline.schema.json`` al
 them. A design variable is either a stiffness group ``[group, component]`` of the vehicle, or a
 design parameter ``"<FE bushing>.<name>"`` of a bushing file: a constant of its rubber law
 (``C10``, ``C01``, ``mu_1``, ``D1``, …) or a dimension (``inner_radius``, ``outer_radius``,
-``length``, a void's ``void1_span``, a sleeve's ``sleeve1_inner_radius``, …,
+``length``, a void's ``void1_span`` or ``void1_fillet`` (> 0), a sleeve's ``sleeve1_inner_radius``, …,
 :mod:`fecharac.geometry_parameters`); the parameter
 names are checked against the bushing file. The ``[quick]`` table
 uses the very same field types as the settings it replaces, so its values are checked exactly
@@ -33,7 +33,7 @@ from msgspec import UNSET, Meta, Struct, UnsetType, field
 
 from bushride.schema import InputError, decode, read_toml
 from fecharac.config import BushingSpec, load_bushing
-from fecharac.geometry_parameters import dimension, geometry_names
+from fecharac.geometry_parameters import dimension, geometry_names, parameter_problem
 from fecharac.material_parameters import material_parameters
 from pipeline.coverage import deformation_limit
 from pipeline.design import with_parameters
@@ -134,7 +134,7 @@ class Sensitivity(_Table):
             "name = [bushing group, component] whose stiffness is scaled, or name = "
             "\"<FE bushing>.<parameter>\": a constant of the bushing's rubber law (C10, C01, mu_1, "
             "alpha_1, D1, ...) or a dimension (inner_radius, outer_radius, length, a void's "
-            "void1_inner_radius, void1_outer_radius, void1_span, a sleeve's "
+            "void1_inner_radius, void1_outer_radius, void1_span, void1_fillet (> 0), a sleeve's "
             "sleeve1_inner_radius, sleeve1_outer_radius, ...), whose exact FE "
             "derivative gives the law direction F + h p dF/dp"))]
     schemes: Schemes = field(default_factory=lambda: ["direct"])
@@ -514,6 +514,10 @@ def _design_variables(table: dict, kept: list[str] | None, bushing_files: dict[s
             raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {parameter!r} is not a "
                                       f"constant of the law or a dimension of {spec.source}; "
                                       f"valid: {', '.join(found)}")
+        problem = parameter_problem(spec.geometry, parameter)
+        if problem is not None:
+            raise PipelineConfigError(f"{path}: key '{key}' = {value!r}: {problem} in "
+                                      f"{spec.source}")
         out.append(DesignParameter(name, bushing, parameter, *found[parameter]))
     return tuple(out)
 

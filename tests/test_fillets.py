@@ -12,7 +12,7 @@ from skfem import Basis, ElementHex1
 from fecharac.cli import main
 from fecharac.fillets import corner_integral, corners
 from fecharac.geometry import CylindricalGeometry, Void
-from fecharac.geometry_parameters import geometry_parameter
+from fecharac.geometry_parameters import geometry_parameter, with_dimensions
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
 from fecharac.materials import MooneyRivlin, NearlyIncompressible, Volumetric
 from fecharac.mesh import INTORDER, MeshSpec, build_mesh
@@ -145,14 +145,73 @@ def test_bad_fillets_are_one_line_errors(tmp_path, capsys, values, expected):
     assert not (tmp_path / "out").exists()
 
 
-def test_a_fillet_is_no_design_parameter(tmp_path, capsys):
+@pytest.mark.parametrize("fillet, name, expected", [
+    (0.0, "void1_fillet", "void1_fillet = 0 m (straight ends): a fillet is a design parameter "
+     "only when > 0"),
+    (0.002, "fillet", "'fillet' is not a constant of the law or a dimension"),
+    (0.0025, "void1_fillet", "fillet 0.0025025 m must be at most half the void's radial "
+     "thickness"),                                    # at its bound: no geometry at f(1 + h)
+])
+def test_a_fillet_parameter_that_cannot_be_is_one_line(tmp_path, capsys, fillet, name, expected):
     path = tmp_path / "f.toml"
-    path.write_text(BASE.format(0.015, 0.022, 1.0, 0.002))
+    path.write_text(BASE.format(0.015, 0.02, 1.0, fillet))
     assert main(["curves", str(path), "--out", str(tmp_path / "out"), "--derivatives",
-                 "fillet"]) == 2
+                 name]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "'fillet' is not a constant of the law or a " \
-        "dimension" in err, err
+    assert len(err.splitlines()) == 1 and expected in err and str(path) in err, err
+    assert not (tmp_path / "out").exists()
+
+
+WIDE = Void(0.016, 0.026, 1.6, 0.0, fillet=0.004)
+"""A kidney whose fillets hold grid nodes of the 6 × 48 mesh besides the corners (on the end
+faces and the arcs: 48 nodes move with the fillet, not only the 8 corners × 2 layers)."""
+
+
+def test_the_fillet_velocity_moves_only_the_rounded_nodes_and_is_the_map_derivative():
+    """V of void1_fillet is zero off the void's boundary near its corners, and the central
+    difference of the node map at two steps agrees to O(step²) (measured 6.5e-5 between the
+    relative steps 1e-3 and 1e-2, the 1e-2 step's own error)."""
+    geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(WIDE,))
+    spec = MeshSpec(6, 48, 1)
+    p = geometry_parameter(geometry, spec, "void1_fillet")
+    assert p.unit == "m" and p.value == 0.004
+    moving = np.abs(p.velocity).max(axis=1) > 0
+    assert moving.sum() == 48
+    X = build_mesh(geometry, spec).mesh.p.T[moving]
+    r = np.hypot(X[:, 0], X[:, 1])
+    assert np.all((r >= WIDE.inner_radius - 1e-12) & (r <= WIDE.outer_radius + 1e-12))
+    assert np.all(np.abs(p.velocity[:, 2]) == 0.0)              # untapered: z stays
+    coarse = geometry_parameter(geometry, spec, "void1_fillet", step=1e-2).velocity
+    assert np.abs(coarse - p.velocity).max() < 1e-4 * np.abs(p.velocity).max()
+
+
+@pytest.mark.parametrize("case, amplitude", [(LoadCase.RADIAL, 0.003), (LoadCase.TORSIONAL, 0.1)])
+def test_fillet_derivatives_match_central_differences_of_full_runs(case, amplitude):
+    """dF/df through the adjoint with the fillet's design velocity against full FE runs on
+    meshes at f (1 ± 1e-4), into the voids and in torsion: within 1e-4 (measured 9.6e-7 and
+    4.6e-7: the O(step²) of the node map's difference); the fillet raises the stiffness
+    (f/F dF/df ≈ 0.13 radially, 0.08 in torsion)."""
+    geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(WIDE,))
+    spec, tight = MeshSpec(6, 48, 1), NewtonOptions(rtol=1e-11, atol=1e-12)
+    parameter = geometry_parameter(geometry, spec, "void1_fillet")
+    result = run_case(BondedBushing.build(build_mesh(geometry, spec), RUBBER), case, amplitude, 1,
+                      tight, parameters=(parameter,))
+    runs = [run_case(BondedBushing.build(build_mesh(with_dimensions(
+        geometry, {"void1_fillet": parameter.value * f}), spec), RUBBER), case, amplitude, 1,
+        tight).curve.values for f in (1 + 1e-4, 1 - 1e-4)]
+    fd = (runs[0] - runs[1]) / (2e-4 * parameter.value)
+    assert fd[-1] > 0.05 * result.curve.values[-1] / parameter.value
+    np.testing.assert_allclose(result.derivatives.column("void1_fillet")[1:], fd[1:], rtol=1e-4)
+
+
+def test_a_grid_node_at_a_tangent_point_is_refused():
+    """At f = (R² − r²)/2R the outer fillet touches the end face at the grid radius r: the node
+    there moves at f(1 + h) and not at f(1 − h), a kink of the node map."""
+    r, R = 0.016 + 0.010 * 2 / 3, 0.026                  # a grid radius of the 6 × 48 mesh
+    kinked = dataclasses.replace(WIDE, fillet=(R * R - r * r) / (2 * R))
+    with pytest.raises(ValueError, match="tangent point"):
+        geometry_parameter(CylindricalGeometry(0.012, 0.030, 0.030, voids=(kinked,)),
+                           MeshSpec(6, 48, 1), "void1_fillet")
 
 
 def test_a_tapered_rounded_part_has_the_exact_volume_in_the_limit():

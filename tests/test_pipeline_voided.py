@@ -135,3 +135,29 @@ def test_the_validation_step_keeps_the_voided_parts_mesh():
         value, _ = dimension(spec.geometry, name)
         moved = with_dimensions(spec.geometry, {name: value * 1.02})
         assert np.array_equal(build_mesh(moved, spec.mesh).mesh.t, base), name
+
+
+def test_a_void_fillet_is_a_design_variable_when_the_void_has_one(tmp_path):
+    """rb1_voided.void1_fillet: refused in one line naming file and key while the shipped void
+    has straight ends (fillet 0, where the derivative is one-sided), accepted (value, unit)
+    once the copy's void has a fillet."""
+    import shutil
+    data = tmp_path / "data"
+    shutil.copytree(DATA, data)
+    study = data / "pipeline_voided.toml"
+    text = study.read_text()
+    old = 'rb1_void_span = "rb1_voided.void1_span"'
+    assert old in text
+    study.write_text(text.replace(old, old + '\nrb1_void_fillet = "rb1_voided.void1_fillet"'))
+    with pytest.raises(PipelineConfigError) as info:
+        load_config(study)
+    message = str(info.value)
+    assert ("key 'sensitivity.design_variables.rb1_void_fillet' = 'rb1_voided.void1_fillet': "
+            "void1_fillet = 0 m (straight ends)") in message and str(study) in message
+    assert "\n" not in message
+    part = data / "bushings" / "voided" / "rb1_voided.toml"
+    part.write_text(part.read_text().replace("mirrored = true", "mirrored = true\nfillet = 0.002"))
+    config = load_config(study)
+    found = {p.parameter: (p.value, p.unit) for p in config.design_variables
+             if isinstance(p, DesignParameter) and p.bushing == "rb1_voided"}
+    assert found["void1_fillet"] == (0.002, "m")

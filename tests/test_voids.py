@@ -199,8 +199,9 @@ def test_void_dimensions_are_design_parameters_with_a_linear_mesh_map():
     geometry = CylindricalGeometry(0.012, 0.030, 0.030, voids=(KIDNEY,))
     spec = MeshSpec(2, 12, 2)
     names = geometry_names(geometry)
-    assert names[3:] == ("void1_inner_radius", "void1_outer_radius", "void1_span")
-    for name in names[3:]:
+    assert names[3:] == ("void1_inner_radius", "void1_outer_radius", "void1_span",
+                         "void1_fillet")             # the fillet (0 here): tests/test_fillets.py
+    for name in names[3:6]:
         p = geometry_parameter(geometry, spec, name)
         assert p.unit == ("rad" if name.endswith("span") else "m")
         error = 1e-9 if p.unit == "m" else 0.05**2 / 6.0 * 1.1
