@@ -18,9 +18,11 @@ axisymmetric part, a six-component table (x, y, z, rx, ry, rz in the bushing fra
 (``run.json``'s ``axisymmetric``), or the kind ``--components`` states; with ``--format adams``
 the same laws as a bushing property file (``.bus``, docs/bus-files.md).
 
-Exit status (:mod:`bushride.cli`): 0 done; 1 a case failed (``DIR`` is still a complete run,
-with run.json marking the case failed and the run partial); 2 bad input (one line, nothing
-written); 130 interrupted (``DIR`` as it was before).
+Exit status (:mod:`bushride.cli`): 0 done; 1 a case failed, or was stopped where the faces of
+a void touch (no contact is modelled, :mod:`fecharac.void_closure`; ``DIR`` is still a complete
+run, with run.json marking the case failed (``success`` false, ``stopped`` true for a closure)
+and the run partial, the curve kept up to the last state before); 2 bad input (one line,
+nothing written); 130 interrupted (``DIR`` as it was before).
 """
 
 from __future__ import annotations
@@ -221,7 +223,8 @@ def _curves(args) -> int:
                 write_vtu(bushing, result.path.u, tmp / f"{name}.vtu")
             if not result.success:
                 unit = "rad" if MOTIONS[case_spec.case].rotation else "m"
-                print(f"{PROG}: {spec.source}: case {name!r} failed (last converged motion "
+                what = "stopped" if result.path.stopped else "failed"
+                print(f"{PROG}: {spec.source}: case {name!r} {what} (last converged motion "
                       f"{result.curve.abscissa[-1]:.6g} {unit} of {case_spec.maximum:g} {unit}): "
                       f"{result.path.message}", file=sys.stderr)
         if args.plot:
@@ -231,7 +234,8 @@ def _curves(args) -> int:
                        tmp / RUN_FILE)
         written = sorted(p.name for p in tmp.iterdir())
     failed = [r.curve.case for r in results if not r.success]
-    state = f"partial: {', '.join(failed)} failed" if failed else "all cases converged"
+    state = (f"partial: {', '.join(failed)} failed or stopped" if failed else
+             "all cases converged")
     print(f"{PROG}: wrote {out}/ ({state}): {', '.join(written)}")
     return 1 if failed else 0
 

@@ -32,7 +32,7 @@ from msgspec import Meta
 from bushride.schema import InputError, decode, field_error, read_toml
 from fecharac.geometry import (CylindricalGeometry, Geometry, GeometryKind, MeshGeometry,
                                Sleeve, SphericalGeometry, Void, layout_problem)
-from fecharac.curve import CASE_NAME_PATTERN, CASES, MAX_CASE_NAME
+from fecharac.curve import CASE_NAME_PATTERN, CASES, MAX_CASE_NAME, case_key
 from fecharac.loadcases import CASES_OF_KIND, LoadCase
 from fecharac.materials import (MooneyRivlin, NearlyIncompressible, NeoHooke, Ogden, Polynomial,
                                 ReducedPolynomial, Volumetric)
@@ -543,8 +543,7 @@ class CaseSpec:
     @property
     def key(self) -> str:
         """The file's key of this case (``cases.radial``, ``cases.radial_along["fore"]``)."""
-        return (f"cases.{self.name}" if self.name == self.case.value else
-                f'cases.radial_along["{self.name}"]')
+        return case_key(self.name)
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,12 @@ def is_named_radial(case: str) -> bool:
             and re.fullmatch(CASE_NAME_PATTERN, case) is not None)
 
 
+def case_key(case: str) -> str:
+    """The bushing file's key of a case: ``cases.radial``, or ``cases.radial_along["name"]``
+    for a named radial case."""
+    return f"cases.{case}" if case in CASES else f'cases.radial_along["{case}"]'
+
+
 def is_rotation(case: str) -> bool:
     """True for the load cases whose motion is a rotation (torsional, conical); a named radial
     case is a translation."""

@@ -45,7 +45,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fecharac.assembly import PartitionedAssembler
-from fecharac.curve import Curve
+from fecharac.curve import Curve, case_key
 from fecharac.curve_derivatives import CurveDerivatives
 from fecharac.derivatives import ReactionDerivatives
 from fecharac.geometry import GeometryKind
@@ -268,6 +268,26 @@ class CaseResult:
         return self.path.success
 
 
+def closure_stop(bushing: BondedBushing, motion: SleeveMotion, amplitude: float, name: str
+                 ) -> Callable[[float, np.ndarray], str | None] | None:
+    """The check that ends a case where the faces of a void touch (None without voids):
+    ``(λ, u) ↦`` the one-line reason, naming the void, the motion and the file's key to
+    reduce (:mod:`fecharac.void_closure`)."""
+    outline = bushing.mesh.void_outline
+    if outline is None:
+        return None
+    X = bushing.mesh.mesh.p.T
+    unit = "rad" if motion.rotation else "m"
+
+    def stop(lam: float, u: np.ndarray) -> str | None:
+        void = outline.closed(X + u)
+        if void is None:
+            return None
+        return (f"void {void + 1} faces touch at {lam * amplitude:.6g} {unit} (load factor "
+                f"{lam:.6g}); contact is not modelled; reduce {case_key(name)}.max")
+    return stop
+
+
 def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: int,
              options: NewtonOptions = NewtonOptions(),
              on_increment: Callable[[float, int, float], None] | None = None,
@@ -278,7 +298,9 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
     and its values the reaction component along the motion (N or N·m). A failed path keeps its
-    converged part (``result.success`` is False and ``result.path.message`` says where).
+    converged part (``result.success`` is False and ``result.path.message`` says where); so
+    does a case stopped where the faces of a void touch (no contact is modelled: the increments
+    before it are kept, :func:`closure_stop`).
     With ``parameters`` (material constants, dimensions), also the curve's derivatives with
     respect to them at every converged increment (:mod:`fecharac.derivatives`).
     ``direction`` (rad, radial only) turns the radial motion about ``e_z`` from the x axis
@@ -296,7 +318,7 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
         bushing.model, bushing.assembler,
         lambda lam: bushing.prescribed_values(motion, lam * amplitude), steps,
         lambda lam, u, r: bushing.reaction(motion, lam * amplitude, u, r), options, on_increment,
-        differentiate, bushing.unknowns)
+        differentiate, bushing.unknowns, closure_stop(bushing, motion, amplitude, name))
     reactions = path.observations
     abscissa = path.load_factors * amplitude
     curve = Curve(name, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),

@@ -40,6 +40,7 @@ mesh; integration uses its absolute value).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,7 @@ from skfem.quadrature import get_quadrature
 
 from fecharac.fillets import round_void_ends
 from fecharac.geometry import CylindricalGeometry, Geometry, SphericalGeometry
+from fecharac.void_closure import VoidOutline
 
 INTORDER = 3
 """Quadrature order of the hexahedra: 2-point Gauss per direction (2 × 2 × 2 = 8 points)."""
@@ -103,6 +105,8 @@ class BushingMesh:
     outer : indices of the nodes on the outer bonded surface.
     spec : the element counts it was built from (None: a user mesh, :mod:`fecharac.usermesh`).
     sleeves : per rigid intermediate sleeve, the indices of the nodes on its two faces.
+    void_outline : the voids' outlines, for the closure check (:mod:`fecharac.void_closure`);
+        None without voids (and for a user mesh, whose voids are not known).
     """
 
     mesh: MeshHex
@@ -110,6 +114,7 @@ class BushingMesh:
     outer: np.ndarray
     spec: MeshSpec | None
     sleeves: tuple[np.ndarray, ...] = ()
+    void_outline: VoidOutline | None = None
 
     @property
     def n_elements(self) -> int:
@@ -135,7 +140,7 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
     nt = theta.size
     radii = _layer_radii(geometry, spec.radial)
     points, cells, offset, first, last = [], [], 0, [], []
-    centres = []
+    centres, outline = [], []
     for r_layer in radii:
         nr = r_layer.size - 1
         ir, it, iz = np.meshgrid(np.arange(nr + 1), np.arange(nt), np.arange(nz + 1),
@@ -154,6 +159,7 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
         # (ξ, η, ζ) ↦ (r, θ, z) is right-handed: positive Jacobian without reordering.
         cells.append(np.stack([node(er + di, et + dj, ez + dk) for di, dj, dk in _LOCAL]))
         centres.append((0.5 * (r_layer[er] + r_layer[er + 1]), et))
+        outline.append(_outline_segments(geometry, r_layer, theta, nz, node))
         nodes = offset + np.arange(points[-1].shape[1]).reshape(nr + 1, nt, nz + 1)
         first.append(nodes[0].ravel())
         last.append(nodes[-1].ravel())
@@ -174,7 +180,60 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
 
     sleeves = tuple(np.concatenate([kept(last[k]), kept(first[k + 1])])
                     for k in range(len(radii) - 1))
-    return finish_mesh(p[:, used], renumber[t], kept(first[0]), kept(last[-1]), spec, sleeves)
+    mesh = finish_mesh(p[:, used], renumber[t], kept(first[0]), kept(last[-1]), spec, sleeves)
+    if not geometry.voids:
+        return mesh
+    segments, hole, void, level = (np.concatenate(parts) for parts in zip(*outline))
+    known = (renumber[segments] >= 0).all(axis=1)       # a bonded member's face: left out
+    return dataclasses.replace(mesh, void_outline=VoidOutline.build(
+        renumber[segments[known]], hole[known], void[known], level[known], p[:, used].T))
+
+
+def _outline_segments(geometry: CylindricalGeometry, r_layer: np.ndarray, theta: np.ndarray,
+                      nz: int, node) -> tuple[np.ndarray, ...]:
+    """The void outline segments of one rubber layer (:mod:`fecharac.void_closure`): the
+    in-plane edges, at every axial level 0..nz, of the faces between a void cell and a rubber
+    cell (or the layer's bonded face), each from its first node to its second with the void
+    on its left; as (node pairs (n, 2) by ``node(i, j, k)``, kidney, void, level), each
+    (n,)."""
+    nr, nt = r_layer.size - 1, theta.size
+    r_mid = 0.5 * (r_layer[:-1] + r_layer[1:])
+    widths = np.diff(np.append(theta, theta[0] + 2.0 * np.pi))
+    hole, void = _void_of(geometry, r_mid[:, None], (theta + 0.5 * widths)[None, :])
+    edges = []                               # (i_a, j_a, i_b, j_b) of each face, and its cell
+    i, j = np.nonzero(hole >= 0)
+    # each face from a to b with its void cell on the left (counterclockwise about the void)
+    for di, dj, face in ((1, 0, ((1, 0), (1, 1))), (-1, 0, ((0, 1), (0, 0))),
+                         (0, 1, ((1, 1), (0, 1))), (0, -1, ((0, 0), (1, 0)))):
+        ni, nj = i + di, (j + dj) % nt
+        inside = (ni >= 0) & (ni < nr)
+        neighbour = np.full(i.shape, -1)
+        neighbour[inside] = hole[ni[inside], nj[inside]]
+        free = neighbour != hole[i, j]
+        (ai, aj), (bi, bj) = face
+        edges.append((i[free] + ai, j[free] + aj, i[free] + bi, j[free] + bj, i[free], j[free]))
+    ia, ja, ib, jb, ci, cj = (np.concatenate(c) for c in zip(*edges))
+    k = np.arange(nz + 1)[:, None]
+    segments = np.stack([node(ia[None], ja[None], k), node(ib[None], jb[None], k)], axis=-1)
+    count = ia.size * (nz + 1)
+    return (segments.reshape(count, 2), np.tile(hole[ci, cj], nz + 1),
+            np.tile(void[ci, cj], nz + 1), np.repeat(np.arange(nz + 1), ia.size))
+
+
+def _void_of(geometry: CylindricalGeometry, r: np.ndarray, theta: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The kidney (numbered over the voids in order, a mirrored void's two in turn) and the
+    void (from 0) holding each point at radius ``r`` (m), angle ``theta`` (rad); −1 outside."""
+    shape = np.broadcast(r, theta).shape
+    hole, void = np.full(shape, -1), np.full(shape, -1)
+    count = 0
+    for k, v in enumerate(geometry.voids):
+        radial = (v.inner_radius < r) & (r < v.outer_radius)
+        for start, _ in v.angular_ranges():
+            inside = radial & (np.mod(theta - start, 2.0 * np.pi) < v.span)
+            hole[inside], void[inside] = count, k
+            count += 1
+    return hole, void
 
 
 def _rounded(geometry: CylindricalGeometry, p: np.ndarray) -> np.ndarray:

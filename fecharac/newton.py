@@ -31,7 +31,8 @@ inverted element or a non-finite residual, or whose tangent cannot be factorised
 the last converged state with half the load step, at most ``max_cutbacks`` times in a row;
 after a converged increment the step doubles again up to the nominal ``1/steps``. The nominal
 levels ``k/steps`` are always hit, so curves with and without cut-backs share their points. A
-path that gives up keeps every converged increment in its :class:`PathResult`.
+path that gives up keeps every converged increment in its :class:`PathResult`; so does one that
+``stop`` ends at a converged state that is not physical (that state is left out).
 """
 
 from __future__ import annotations
@@ -98,6 +99,8 @@ class PathResult:
     t_residual, t_assembly, t_solve : their total wall times (s).
     derivatives : ``differentiate(λ, u, r, solve)`` at each converged state, (n_inc + 1, ...),
         if :func:`solve_path` was given ``differentiate``; else ``None``.
+    stopped : True if ``stop`` ended the path at a converged state that is not physical
+        (``message`` says why), False if it reached the full load or an increment failed.
     """
 
     success: bool
@@ -115,6 +118,7 @@ class PathResult:
     t_assembly: float
     t_solve: float
     derivatives: np.ndarray | None = None
+    stopped: bool = False
 
 
 class _IncrementFailed(Exception):
@@ -149,7 +153,8 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
                options: NewtonOptions = NewtonOptions(),
                on_increment: Callable[[float, int, float], None] | None = None,
                differentiate: Callable | None = None,
-               unknowns: FreeDofs | RigidSleeves | None = None) -> PathResult:
+               unknowns: FreeDofs | RigidSleeves | None = None,
+               stop: Callable[[float, np.ndarray], str | None] | None = None) -> PathResult:
     """Follow ``u_p = prescribed(λ)`` from ``λ = 0`` to 1 in ``steps`` nominal increments.
 
     Parameters
@@ -169,6 +174,9 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
         :mod:`fecharac.derivatives`).
     unknowns : the reduction of the free dofs to the unknowns (:mod:`fecharac.rigid`); default
         every free dof of ``assembler``.
+    stop : ``(λ, u) ↦`` None, or why the state just converged at ``λ`` (``u`` (n_nodes, 3), m)
+        is not physical: the path then ends before it (not recorded, ``success`` False, the
+        reason as ``message``), e.g. void faces that touch (:mod:`fecharac.void_closure`).
     """
     unknowns = FreeDofs(assembler.free) if unknowns is None else unknowns
     if not (isinstance(steps, int) and steps >= 1):
@@ -185,7 +193,7 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
     observations = [observe(0.0, u.reshape(-1, 3), r.reshape(-1, 3))]
     derivatives = [] if differentiate is None else [
         differentiate(0.0, u.reshape(-1, 3), r.reshape(-1, 3), state.solve)]
-    message = "converged to the full load"
+    message, stopped = "converged to the full load", False
     while lam < 1.0:
         next_level = min(1.0, (np.floor(lam / nominal + 1e-9) + 1.0) * nominal)
         target = min(lam + step, next_level)
@@ -205,6 +213,10 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
             cutbacks += 1
             step = 0.5 * (target - lam)
             continue
+        reason = None if stop is None else stop(float(target), state_new.u.reshape(-1, 3))
+        if reason is not None:
+            message, stopped = reason, True
+            break
         state, lam = state_new, float(target)
         halvings = 0
         step = min(2.0 * step, nominal)
@@ -222,7 +234,7 @@ def solve_path(model: MixedHex, assembler: PartitionedAssembler,
                       state.u.reshape(-1, 3).copy(), cutbacks, counters.n_residuals,
                       counters.n_assemblies, counters.n_solves, counters.t_residual,
                       counters.t_assembly, counters.t_solve,
-                      None if differentiate is None else np.array(derivatives))
+                      None if differentiate is None else np.array(derivatives), stopped)
 
 
 def _residual(model, u, counters):

@@ -6,7 +6,9 @@ Both are written atomically (temporary file in the destination folder, then rena
 sha256, parsed document), ``axisymmetric`` (the part is axisymmetric,
 :func:`fecharac.symmetry.is_axisymmetric`: ``fecharac fit`` then makes a table by case, else a
 six-component table), ``mesh`` (kind, counts, elements, nodes, dofs), ``material``,
-``versions`` (Python and packages), ``cases`` (per case: success, message, max, steps,
+``versions`` (Python and packages), ``cases`` (per case: success, message, ``stopped`` (the
+case was ended where a void's faces touch, :mod:`fecharac.void_closure`: not a solver failure,
+the curve is physical up to its last point), max, steps,
 load factors, Newton iterations and residual norms per increment, cut-backs, residual
 evaluations, tangent assemblies, factorisations and their wall times, reactions, for the
 radial case and each named radial case (``[[cases.radial_along]]``, listed under its name) its
@@ -62,6 +64,7 @@ def case_record(result: CaseResult, steps: int, csv: Path | None = None,
     record = {
         "success": path.success,
         "message": path.message,
+        "stopped": path.stopped,
         "max": result.amplitude,
         "steps": steps,
         "increments": int(path.iterations.size),
