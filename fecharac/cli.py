@@ -18,9 +18,11 @@ axisymmetric part, a six-component table (x, y, z, rx, ry, rz in the bushing fra
 (``run.json``'s ``axisymmetric``), or the kind ``--components`` states; with ``--format adams``
 the same laws as a bushing property file (``.bus``, docs/bus-files.md).
 
-Exit status (:mod:`bushride.cli`): 0 done; 1 a case failed (``DIR`` is still a complete run,
-with run.json marking the case failed and the run partial); 2 bad input (one line, nothing
-written); 130 interrupted (``DIR`` as it was before).
+Exit status (:mod:`bushride.cli`): 0 done; 1 a case failed, or was stopped where the faces of
+a void touch (no contact is modelled, :mod:`fecharac.void_closure`; ``DIR`` is still a complete
+run, with run.json marking the case failed (``success`` false, ``stopped`` true for a closure)
+and the run partial, the curve kept up to the last state before); 2 bad input (one line,
+nothing written); 130 interrupted (``DIR`` as it was before).
 """
 
 from __future__ import annotations
@@ -75,7 +77,10 @@ user mesh) a six-component table: x <- radial, y <- radial_y, z <- axial, rx <- 
 ry <- conical_y, rz <- torsional, in the bushing frame, all six cases converged.
 --components states the kind instead (cases: e.g. a user mesh known to be axisymmetric).
 A radial case along a stated direction (cases.radial.direction) is the radial law of a table
-by case and no component of a six-component table (refused there).
+by case and no component of a six-component table (refused there). Named radial cases
+([[cases.radial_along]]) are no laws of either kind; a six-component fit reports how well its
+x and y laws predict each (small-load stiffness k_x cos²φ + k_y sin²φ and the whole curve, in
+the table's provenance.named_radial_cases and on stdout).
 
 --format adams writes the laws as a bushing property file (TeimOrbit .bus, docs/bus-files.md)
 in mm, degrees and newtons, as the file declares: X radial, Y radial_y, Z axial, RX conical,
@@ -113,7 +118,8 @@ def _parser() -> ArgumentParser:
                         help="also write DIR/<case>.derivatives.csv: the curve's derivatives "
                         "(SI) with respect to these constants of the file's law (C10, C01, ..., "
                         "mu_1, alpha_1, ..., D1, ...) or dimensions (inner_radius, "
-                        "outer_radius, length)")
+                        "outer_radius, length, void1_inner_radius, void1_outer_radius, "
+                        "void1_span, void1_fillet, sleeve1_inner_radius, ...)")
     fit = sub.add_parser("fit", help="fit the curves of a folder into a stiffness table",
                          description="Fit the converged curves of a 'fecharac curves' folder "
                          "into one stiffness table (odd, monotone, C1 laws).", epilog=FIT_EPILOG)
@@ -146,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
 def _selected(spec: BushingSpec, cases: str | None):
     if cases is None:
         return spec.cases
-    available = {c.case.value: c for c in spec.cases}
+    available = {c.name: c for c in spec.cases}
     chosen = []
     for name in cases.split(","):
         if name not in available:
@@ -169,8 +175,16 @@ def _parameters(spec: BushingSpec, names: str | None):
                              f"dimension of {spec.source}; valid: {', '.join(valid)}")
         if name not in chosen:
             chosen.append(name)
-    return tuple(material[n] if n in material else
-                 geometry_parameter(spec.geometry, spec.mesh, n) for n in chosen)
+    parameters = []
+    for name in chosen:
+        if name in material:
+            parameters.append(material[name])
+            continue
+        try:
+            parameters.append(geometry_parameter(spec.geometry, spec.mesh, name))
+        except ValueError as exc:
+            raise InputError(f"--derivatives: {name!r} of {spec.source}: {exc}") from None
+    return tuple(parameters)
 
 
 def _replaceable(out: Path, bushing: Path) -> Path:
@@ -199,7 +213,7 @@ def _curves(args) -> int:
     with atomic_folder(out) as tmp:
         for case_spec in cases:
             result = _run(bushing, spec, case_spec, provenance, parameters)
-            name = case_spec.case.value
+            name = case_spec.name
             results.append(result)
             csv = write_curve_csv(result.curve, tmp / f"{name}.csv")
             derivatives = None if result.derivatives is None else write_derivatives_csv(
@@ -209,7 +223,8 @@ def _curves(args) -> int:
                 write_vtu(bushing, result.path.u, tmp / f"{name}.vtu")
             if not result.success:
                 unit = "rad" if MOTIONS[case_spec.case].rotation else "m"
-                print(f"{PROG}: {spec.source}: case {name!r} failed (last converged motion "
+                what = "stopped" if result.path.stopped else "failed"
+                print(f"{PROG}: {spec.source}: case {name!r} {what} (last converged motion "
                       f"{result.curve.abscissa[-1]:.6g} {unit} of {case_spec.maximum:g} {unit}): "
                       f"{result.path.message}", file=sys.stderr)
         if args.plot:
@@ -219,20 +234,22 @@ def _curves(args) -> int:
                        tmp / RUN_FILE)
         written = sorted(p.name for p in tmp.iterdir())
     failed = [r.curve.case for r in results if not r.success]
-    state = f"partial: {', '.join(failed)} failed" if failed else "all cases converged"
+    state = (f"partial: {', '.join(failed)} failed or stopped" if failed else
+             "all cases converged")
     print(f"{PROG}: wrote {out}/ ({state}): {', '.join(written)}")
     return 1 if failed else 0
 
 
 def _run(bushing, spec, case_spec, provenance, parameters):
-    name = case_spec.case.value
+    name = case_spec.name
     with tqdm(total=case_spec.steps, desc=f"{spec.name} {name}", unit="inc", file=sys.stderr,
               bar_format="{l_bar}{bar}| {n:.2f}/{total} [{elapsed}] {postfix}") as bar:
         def progress(lam, iterations, residual, bar=bar, steps=case_spec.steps):
             bar.update(lam * steps - bar.n)
             bar.set_postfix(newton=iterations, residual=f"{residual:.1e}N")
         return run_case(bushing, case_spec.case, case_spec.maximum, case_spec.steps,
-                        spec.solver, progress, provenance, parameters, case_spec.direction)
+                        spec.solver, progress, provenance, parameters, case_spec.direction,
+                        name)
 
 
 def _laws(results):
@@ -269,4 +286,12 @@ def _fit(args) -> int:
     note = f"; left out (failed): {', '.join(left_out)}" if left_out else ""
     what = "six components" if table.six_component else "cases"
     print(f"{PROG}: wrote {out} ({what} {', '.join(table.laws)}{note})")
+    for case, entry in (table.provenance.get("named_radial_cases") or {}).items():
+        check = entry.get("table_check")
+        print(f"{PROG}: {case} (radial along {entry['direction_rad']:.6g} rad): " + (
+            "no law of the table" if check is None else
+            f"no law; the table's x, y laws give its small-load stiffness "
+            f"{check['stiffness_table_N_per_m']:.6g} N/m, FE {check['stiffness_fe_N_per_m']:.6g} "
+            f"N/m ({100 * check['stiffness_error']:+.3g} %), its curve within "
+            f"{100 * check['curve_error']:.3g} % of its largest force"))
     return 0

@@ -45,7 +45,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fecharac.assembly import PartitionedAssembler
-from fecharac.curve import Curve
+from fecharac.curve import Curve, case_key
 from fecharac.curve_derivatives import CurveDerivatives
 from fecharac.derivatives import ReactionDerivatives
 from fecharac.geometry import GeometryKind
@@ -245,6 +245,7 @@ class CaseResult:
         :class:`fecharac.derivatives.ReactionDerivatives`), if parameters were asked for.
     direction : rad, the radial motion's direction about ``e_z`` from the x axis (0 for the
         other cases; :func:`case_motion`).
+    name : the case's name, the curve's (``case.value``, or a named radial case's).
     """
 
     case: LoadCase
@@ -256,10 +257,35 @@ class CaseResult:
     derivatives: CurveDerivatives | None = None
     adjoint_sweeps: tuple[int, ...] = ()
     direction: float = 0.0
+    name: str = ""
+
+    def __post_init__(self):
+        if not self.name:
+            object.__setattr__(self, "name", self.case.value)
 
     @property
     def success(self) -> bool:
         return self.path.success
+
+
+def closure_stop(bushing: BondedBushing, motion: SleeveMotion, amplitude: float, name: str
+                 ) -> Callable[[float, np.ndarray], str | None] | None:
+    """The check that ends a case where the faces of a void touch (None without voids):
+    ``(λ, u) ↦`` the one-line reason, naming the void, the motion and the file's key to
+    reduce (:mod:`fecharac.void_closure`)."""
+    outline = bushing.mesh.void_outline
+    if outline is None:
+        return None
+    X = bushing.mesh.mesh.p.T
+    unit = "rad" if motion.rotation else "m"
+
+    def stop(lam: float, u: np.ndarray) -> str | None:
+        void = outline.closed(X + u)
+        if void is None:
+            return None
+        return (f"void {void + 1} faces touch at {lam * amplitude:.6g} {unit} (load factor "
+                f"{lam:.6g}); contact is not modelled; reduce {case_key(name)}.max")
+    return stop
 
 
 def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: int,
@@ -267,19 +293,23 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
              on_increment: Callable[[float, int, float], None] | None = None,
              provenance: dict | None = None,
              parameters: tuple[MaterialParameter | GeometryParameter, ...] = (),
-             direction: float = 0.0) -> CaseResult:
+             direction: float = 0.0, name: str | None = None) -> CaseResult:
     """Move the sleeve from 0 to ``amplitude`` in ``steps`` increments; return the curve.
 
     The curve's abscissa is the prescribed motion ``λ · amplitude`` of each converged increment
     and its values the reaction component along the motion (N or N·m). A failed path keeps its
-    converged part (``result.success`` is False and ``result.path.message`` says where).
+    converged part (``result.success`` is False and ``result.path.message`` says where); so
+    does a case stopped where the faces of a void touch (no contact is modelled: the increments
+    before it are kept, :func:`closure_stop`).
     With ``parameters`` (material constants, dimensions), also the curve's derivatives with
     respect to them at every converged increment (:mod:`fecharac.derivatives`).
     ``direction`` (rad, radial only) turns the radial motion about ``e_z`` from the x axis
     (:func:`case_motion`); the curve is then ``F · n`` along it, and ``reactions`` hold the
     whole force (whose part normal to ``n`` is the cross-coupling of a part that is not
-    axisymmetric).
+    axisymmetric). ``name`` names the curve (default ``case.value``; a named radial case's
+    name, :func:`fecharac.curve.is_named_radial`).
     """
+    name = name or case.value
     motion = case_motion(case, direction)
     t0 = time.perf_counter()
     differentiate = (ReactionDerivatives(bushing, motion, amplitude, tuple(parameters))
@@ -288,14 +318,14 @@ def run_case(bushing: BondedBushing, case: LoadCase, amplitude: float, steps: in
         bushing.model, bushing.assembler,
         lambda lam: bushing.prescribed_values(motion, lam * amplitude), steps,
         lambda lam, u, r: bushing.reaction(motion, lam * amplitude, u, r), options, on_increment,
-        differentiate, bushing.unknowns)
+        differentiate, bushing.unknowns, closure_stop(bushing, motion, amplitude, name))
     reactions = path.observations
     abscissa = path.load_factors * amplitude
-    curve = Curve(case.value, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),
+    curve = Curve(name, abscissa, motion.component(reactions[:, :3], reactions[:, 3:]),
                   dict(provenance or {}))
     derivatives = None if differentiate is None else CurveDerivatives(
-        case.value, abscissa, tuple(p.name for p in parameters),
+        name, abscissa, tuple(p.name for p in parameters),
         tuple(p.unit for p in parameters), path.derivatives)
     return CaseResult(case, amplitude, curve, reactions, path, time.perf_counter() - t0,
                       derivatives, () if differentiate is None else tuple(differentiate.sweeps),
-                      direction)
+                      direction, name)
