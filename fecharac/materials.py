@@ -194,7 +194,7 @@ def _power(x: np.ndarray, n: int) -> np.ndarray:
     return x ** n if n >= 0 else np.zeros_like(x)
 
 
-class _PolynomialFamily(_IsochoricLaw):
+class PolynomialFamily(_IsochoricLaw):
     """W_iso = Σ C_ij (Ī₁ − 3)^i (Ī₂ − 3)^j; a subclass provides ``terms`` {(i, j): C_ij}."""
 
     terms: Mapping
@@ -264,7 +264,7 @@ class _PolynomialFamily(_IsochoricLaw):
 
 
 @dataclass(frozen=True)
-class Polynomial(_PolynomialFamily):
+class Polynomial(PolynomialFamily):
     """General polynomial law W_iso = Σ C_ij (Ī₁ − 3)^i (Ī₂ − 3)^j, 1 ≤ i + j ≤ 3.
 
     Parameters
@@ -289,7 +289,7 @@ class Polynomial(_PolynomialFamily):
 
 
 @dataclass(frozen=True)
-class NeoHooke(_PolynomialFamily):
+class NeoHooke(PolynomialFamily):
     """Neo-Hooke, W_iso = C10 (Ī₁ − 3); μ₀ = 2 C10 (C10 in Pa)."""
 
     C10: float
@@ -300,7 +300,7 @@ class NeoHooke(_PolynomialFamily):
 
 
 @dataclass(frozen=True)
-class MooneyRivlin(_PolynomialFamily):
+class MooneyRivlin(PolynomialFamily):
     """Mooney–Rivlin, W_iso = C10 (Ī₁ − 3) + C01 (Ī₂ − 3); μ₀ = 2(C10 + C01) (Pa)."""
 
     C10: float
@@ -312,7 +312,7 @@ class MooneyRivlin(_PolynomialFamily):
 
 
 @dataclass(frozen=True)
-class ReducedPolynomial(_PolynomialFamily):
+class ReducedPolynomial(PolynomialFamily):
     """Reduced polynomial (Yeoh), W_iso = C10 (Ī₁ − 3) + C20 (Ī₁ − 3)² + C30 (Ī₁ − 3)³ (Pa)."""
 
     C10: float

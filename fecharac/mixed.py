@@ -72,7 +72,8 @@ from dataclasses import dataclass
 import numpy as np
 from skfem import CellBasis, ElementHex1
 
-from fecharac.materials import NearlyIncompressible
+from fecharac import element_kernels
+from fecharac.materials import NearlyIncompressible, PolynomialFamily
 from fecharac.mesh import INTORDER, BushingMesh
 
 
@@ -156,9 +157,7 @@ class MixedHex:
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         """Nodal internal forces ``r = ∂Π/∂u`` (N), (n_nodes, 3)."""
-        s = self.state(u)
-        _, g = self._spatial_gradients(s)
-        return self._scatter(self._element_forces(s, g))
+        return self._scatter(self._element_forces(self.state(u)))
 
     def stiffness(self, u: np.ndarray) -> np.ndarray:
         """Condensed element matrices ``K_e[3a+i, 3b+k] = ∂r_{ai}/∂u_{bk}`` (N/m), (n_el, 24, 24).
@@ -166,15 +165,40 @@ class MixedHex:
         ``K_e = ∫ ∇_X N_a Ā ∇_X N_b dV + ∫ p J (∇N_a ⊗ ∇N_b − ∇N_b ⊗ ∇N_a)ᵀ dV
         + (U''/V_e) g_e ⊗ g_e``, with ``∇N_a = F^{-T} ∇_X N_a`` the spatial gradients: the
         geometric pressure term ``p ∂²J/∂F∂F`` contracted with the shape functions.
+        Integrated point by point in :mod:`fecharac.element_kernels`.
         """
-        s = self.state(u)
-        return self._stiffness(s, *self._spatial_gradients(s))
+        return self._element_matrices(self.state(u))
 
     def assemble(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual (n_nodes, 3) and condensed element matrices (n_el, 24, 24) at ``u``."""
         s = self.state(u)
-        spatial, g = self._spatial_gradients(s)
-        return self._scatter(self._element_forces(s, g)), self._stiffness(s, spatial, g)
+        return self._scatter(self._element_forces(s)), self._element_matrices(s)
+
+    @property
+    def _compiled_law(self) -> bool:
+        """Whether the isochoric law's chain rule runs compiled (the polynomial family)."""
+        return isinstance(self.material.isochoric, PolynomialFamily)
+
+    def _invariant_derivatives(self, s: ElementState) -> tuple[np.ndarray, np.ndarray]:
+        """``W_a`` (e, q, 2) and ``(W₁₁, W₁₂, W₂₂)`` (e, q, 3) of a polynomial-family law (Pa)."""
+        i1, i2 = element_kernels.isochoric_invariants(s.F, s.J)
+        _, dW, ((w11, w12), (_, w22)) = self.material.isochoric.invariant_derivatives(i1, i2)
+        return np.stack(dW, axis=-1), np.stack((w11, w12, w22), axis=-1)
+
+    def _element_matrices(self, s: ElementState, tangent: np.ndarray | None = None) -> np.ndarray:
+        """Condensed element matrices at ``s``. Polynomial family: the compiled chain rule from
+        ``W_a``, ``W_ab``; other laws (Ogden): their NumPy tangent ``Ā`` (3, 3, 3, 3, q, e),
+        ``tangent`` if already known, contracted by the compiled kernel."""
+        bulk = self.material.volumetric.d2U(s.J_bar) / self.volume
+        if self._compiled_law:
+            dW, d2W = self._invariant_derivatives(s)
+            return element_kernels.polynomial_element_matrices(
+                s.F, s.J, self.grad, self.dV, s.pressure, bulk, dW, d2W)
+        if tangent is None:
+            tangent = self.material.isochoric.tangent(s.F_material)
+        tangent = np.ascontiguousarray(tangent.transpose(5, 4, 0, 1, 2, 3))
+        return element_kernels.tangent_element_matrices(
+            s.F, s.J, self.grad, self.dV, s.pressure, bulk, tangent)
 
     def _spatial_gradients(self, s: ElementState) -> tuple[np.ndarray, np.ndarray]:
         """``∇N_a = F^{-T} ∇_X N_a`` (e, q, a, i) and ``g_e = Σ_q J ∇N_a dV`` (e, a, i)."""
@@ -232,9 +256,9 @@ class MixedHex:
                                    velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the material tangent."""
         s = self.state(u)
-        spatial, g = self._spatial_gradients(s)
+        _, g = self._spatial_gradients(s)
         A = self.material.isochoric.tangent(s.F_material)
-        return self._stiffness(s, spatial, g, A), self._shape_forces(s, g, A, velocities)
+        return self._element_matrices(s, A), self._shape_forces(s, g, A, velocities)
 
     def _shape_forces(self, s: ElementState, g: np.ndarray, A: np.ndarray,
                       velocities: np.ndarray) -> np.ndarray:
@@ -265,8 +289,14 @@ class MixedHex:
             out[k] = self._scatter(forces)
         return out
 
-    def _element_forces(self, s: ElementState, g: np.ndarray) -> np.ndarray:
-        """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``."""
+    def _element_forces(self, s: ElementState) -> np.ndarray:
+        """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``, compiled for the
+        polynomial family."""
+        if self._compiled_law:
+            dW, _ = self._invariant_derivatives(s)
+            return element_kernels.polynomial_element_forces(s.F, s.J, self.grad, self.dV,
+                                                             s.pressure, dW)
+        _, g = self._spatial_gradients(s)
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
         return self._stress_forces(P) + s.pressure[:, None, None] * g
 
@@ -280,31 +310,6 @@ class MixedHex:
         per_point = np.matmul(self.grad, T.transpose(0, 1, 3, 2))       # (e, q, a, i)
         forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
         return forces.reshape(n_el, 8, 3)
-
-    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray,
-                   A: np.ndarray | None = None) -> np.ndarray:
-        """Condensed element matrices; ``A`` the isochoric tangent at ``s`` if already known."""
-        n_el, n_qp = self.dV.shape
-        if A is None:
-            A = self.material.isochoric.tangent(s.F_material)
-        # isochoric material tangent as (e, q, J, i, k, L), weighted by dV
-        A = A.transpose(5, 4, 1, 0, 2, 3)
-        A = A * self.dV[:, :, None, None, None, None]
-        # T[e, q, J, i, k, b] = Σ_L A[e, q, J, i, k, L] ∂N_b/∂X_L
-        T = np.matmul(A.reshape(n_el, n_qp, 27, 3), self.grad.transpose(0, 1, 3, 2))
-        # K[e, a, i, k, b] = Σ_{q, J} ∂N_a/∂X_J T[e, q, J, i, k, b]
-        G = self.grad.transpose(0, 2, 1, 3).reshape(n_el, 8, n_qp * 3)
-        K = np.matmul(G, T.reshape(n_el, n_qp * 3, 72)).reshape(n_el, 8, 3, 3, 8)
-        K = K.transpose(0, 1, 2, 4, 3).reshape(n_el, 24, 24)
-        # geometric pressure term: p J (∇N_a,i ∇N_b,k − ∇N_a,k ∇N_b,i)
-        flat = spatial.reshape(n_el, n_qp, 24)
-        weighted = flat * (s.pressure[:, None] * s.J * self.dV)[:, :, None]
-        M = np.matmul(weighted.transpose(0, 2, 1), flat).reshape(n_el, 8, 3, 8, 3)
-        K += (M - M.transpose(0, 1, 4, 3, 2)).reshape(n_el, 24, 24)
-        g = g.reshape(n_el, 24)
-        K += (self.material.volumetric.d2U(s.J_bar) / self.volume)[:, None, None] \
-            * g[:, :, None] * g[:, None, :]
-        return K
 
     def _scatter(self, element_forces: np.ndarray) -> np.ndarray:
         r = np.bincount(self.dofs.ravel(), weights=element_forces.ravel(), minlength=self.n_dofs)
