@@ -3,6 +3,7 @@ r"""Compiled (numba) element kernels of the condensed mixed hexahedron (:mod:`fe
 The hot path of a Newton iteration, per quadrature point and fused with the element
 integration so that no per-point tensor is stored for the whole mesh:
 
+* :func:`deformation_gradients` — ``F = I + Σ_a u_a ⊗ ∇_X N_a`` and ``J = det F``;
 * :func:`isochoric_invariants` — ``Ī₁ = J^(−2/3) I₁``, ``Ī₂ = J^(−4/3) I₂`` from F, for the
   polynomial family's ``W_a = ∂W/∂X_a``, ``W_ab`` (evaluated by the law in NumPy);
 * :func:`polynomial_element_forces` — the residual ``r_e = Σ_q (P̄ + p_e J G) ∇_X N dV``;
@@ -73,6 +74,32 @@ def _scalar_gradients(f, jac, G, C, i1, i2, dX1, dX2):
             dX1[i, j] = s1 * (2.0 * f[i, j] - M1 * i1 * G[i, j])
             dX2[i, j] = s2 * (2.0 * (i1 * f[i, j] - fc) - M2 * i2 * G[i, j])
     return s1, s2
+
+
+@njit(**JIT)
+def deformation_gradients(u, elements, grad):
+    """``F_iJ = δ_iJ + Σ_a u_{a i} ∂N_a/∂X_J`` (n_el, n_qp, 3, 3) and ``J = det F`` (n_el, n_qp)
+    from nodal displacements u (n_nodes, 3) in m and the element nodes (n_el, 8)."""
+    n_el, n_qp = grad.shape[0], grad.shape[1]
+    F = np.empty((n_el, n_qp, 3, 3))
+    J = np.empty((n_el, n_qp))
+    ue = np.empty((8, 3))
+    for e in range(n_el):
+        for a in range(8):
+            for i in range(3):
+                ue[a, i] = u[elements[e, a], i]
+        for q in range(n_qp):
+            f, n = F[e, q], grad[e, q]
+            for i in range(3):
+                for j in range(3):
+                    h = 0.0
+                    for a in range(8):
+                        h += ue[a, i] * n[a, j]
+                    f[i, j] = h + (1.0 if i == j else 0.0)
+            J[e, q] = (f[0, 0] * (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1])
+                       - f[0, 1] * (f[1, 0] * f[2, 2] - f[1, 2] * f[2, 0])
+                       + f[0, 2] * (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]))
+    return F, J
 
 
 @njit(**JIT)

@@ -140,9 +140,8 @@ class MixedHex:
 
         ``F_{iJ} = δ_{iJ} + Σ_a u_{a i} ∂N_a/∂X_J``, ``J̄_e = Σ_q J dV / V_e``, ``p_e = U'(J̄_e)``.
         """
-        ue = u[self.elements].transpose(0, 2, 1)[:, None]            # (e, 1, i, a)
-        F = np.matmul(ue, self.grad) + np.eye(3)                      # (e, q, i, J)
-        J = np.linalg.det(F)
+        F, J = element_kernels.deformation_gradients(np.ascontiguousarray(u, dtype=float),
+                                                     self.elements, self.grad)
         if not (np.all(np.isfinite(J)) and J.min() > 0.0):
             raise InvertedElementError(f"inverted element: min det F = {np.nanmin(J):.3e}")
         J_bar = np.einsum("eq,eq->e", J, self.dV) / self.volume
