@@ -146,35 +146,42 @@ def polynomial_element_forces(F, J, grad, dV, pressure, dW):
 
 
 @njit(**JIT)
-def _polynomial_tangent(f, jac, G, C, b, dW, d2W, pj, dX1, dX2, lin, A):
-    """``A = Ā + p_e ∂²J/∂F∂F`` (Pa) at one point; ``pj`` = p_e J.
+def _polynomial_tangent(f, jac, G, C, b, dW, d2W, pj, dX1, dX2, lin, w, A):
+    """``A = Ā + p_e ∂²J/∂F∂F`` (Pa) at one point; ``pj`` = p_e J; ``w`` scratch (5, 3, 3).
 
     With ``c_a = W_a J^(−m_a)`` (see :class:`fecharac.materials._IsochoricLaw`)
     ``Ā = Σ c_a ∂²I_a/∂F² − (l ⊗ G + G ⊗ l) + (Σ c_a m_a² I_a) G ⊗ G + (Σ c_a m_a I_a) G ⊙ G
     + Σ W_ab ∂X_a/∂F ⊗ ∂X_b/∂F``, ``l = Σ c_a m_a ∂I_a/∂F``, ``∂²I₁/∂F² = 2 δ_ik δ_JL``,
     ``∂²I₂/∂F² = 4 F ⊗ F + 2 I₁ δ_ik δ_JL − 2(δ_ik C_JL + F_iL F_kJ + b_ik δ_JL)``, and
-    ``∂²J/∂F∂F = J (G ⊗ G − G ⊙ G)``.
+    ``∂²J/∂F∂F = J (G ⊗ G − G ⊙ G)``. The outer products are summed as
+    ``Σ_r w_r ⊗ v_r`` over ``v = (F, G, l, ∂X₁/∂F, ∂X₂/∂F)`` with ``w_0 = 4 c₂ F``,
+    ``w_1 = (Σ c_a m_a² I_a + p_e J) G − l``, ``w_2 = −G``, ``w_3 = W₁₁ ∂X₁/∂F + W₁₂ ∂X₂/∂F``,
+    ``w_4 = W₁₂ ∂X₁/∂F + W₂₂ ∂X₂/∂F``.
     """
     i1, i2 = _invariants(f, C)
     s1, s2 = _scalar_gradients(f, jac, G, C, i1, i2, dX1, dX2)
     c1, c2 = dW[0] * s1, dW[1] * s2
-    for i in range(3):
-        for j in range(3):
-            fc = f[i, 0] * C[0, j] + f[i, 1] * C[1, j] + f[i, 2] * C[2, j]
-            lin[i, j] = c1 * M1 * 2.0 * f[i, j] + c2 * M2 * 2.0 * (i1 * f[i, j] - fc)
     gg = c1 * M1 * M1 * i1 + c2 * M2 * M2 * i2 + pj          # G ⊗ G
     cross = c1 * M1 * i1 + c2 * M2 * i2 - pj                  # G ⊙ G
     diagonal = 2.0 * c1 + 2.0 * c2 * i1                       # δ_ik δ_JL
     w11, w12, w22 = d2W[0], d2W[1], d2W[2]
     for i in range(3):
         for j in range(3):
+            fc = f[i, 0] * C[0, j] + f[i, 1] * C[1, j] + f[i, 2] * C[2, j]
+            lin[i, j] = c1 * M1 * 2.0 * f[i, j] + c2 * M2 * 2.0 * (i1 * f[i, j] - fc)
+            w[0, i, j] = 4.0 * c2 * f[i, j]
+            w[1, i, j] = gg * G[i, j] - lin[i, j]
+            w[2, i, j] = -G[i, j]
+            w[3, i, j] = w11 * dX1[i, j] + w12 * dX2[i, j]
+            w[4, i, j] = w12 * dX1[i, j] + w22 * dX2[i, j]
+    for i in range(3):
+        for j in range(3):
+            w0, w1, w2, w3, w4 = w[0, i, j], w[1, i, j], w[2, i, j], w[3, i, j], w[4, i, j]
             for k in range(3):
                 for m in range(3):
-                    a = (4.0 * c2 * f[i, j] * f[k, m] - 2.0 * c2 * f[i, m] * f[k, j]
-                         - lin[i, j] * G[k, m] - G[i, j] * lin[k, m]
-                         + gg * G[i, j] * G[k, m] + cross * G[i, m] * G[k, j]
-                         + w11 * dX1[i, j] * dX1[k, m] + w22 * dX2[i, j] * dX2[k, m]
-                         + w12 * (dX1[i, j] * dX2[k, m] + dX2[i, j] * dX1[k, m]))
+                    a = (w0 * f[k, m] + w1 * G[k, m] + w2 * lin[k, m] + w3 * dX1[k, m]
+                         + w4 * dX2[k, m] + cross * G[i, m] * G[k, j]
+                         - 2.0 * c2 * f[i, m] * f[k, j])
                     if i == k:
                         a -= 2.0 * c2 * C[j, m]
                         if j == m:
@@ -185,31 +192,37 @@ def _polynomial_tangent(f, jac, G, C, b, dW, d2W, pj, dX1, dX2, lin, A):
 
 
 @njit(**JIT)
-def _add_point(Ke, g, A, n, G, jac, dv, T):
-    """``K_e[3a+i, 3b+k] += dV Σ_JL n_aJ A[i,J,k,L] n_bL`` (b ≥ a), ``g_e += J G n dV``."""
+def _add_point(Kl, g, A, n, G, jac, dv, R):
+    """``K_e[3a+i, 3b+k] += dV Σ_JL n_aJ A[i,J,k,L] n_bL`` into ``Kl[a, i, k, b]`` (b ≥ a),
+    ``g_e += J G n dV``; ``R`` scratch (3, 3, 3, 8)."""
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                a0, a1, a2 = dv * A[i, j, k, 0], dv * A[i, j, k, 1], dv * A[i, j, k, 2]
+                for bb in range(8):
+                    R[i, j, k, bb] = a0 * n[bb, 0] + a1 * n[bb, 1] + a2 * n[bb, 2]
     for a in range(8):
+        n0, n1, n2 = n[a, 0], n[a, 1], n[a, 2]
         for i in range(3):
             for k in range(3):
-                for m in range(3):
-                    T[i, k, m] = dv * (n[a, 0] * A[i, 0, k, m] + n[a, 1] * A[i, 1, k, m]
-                                       + n[a, 2] * A[i, 2, k, m])
-        for bb in range(a, 8):
-            for i in range(3):
-                for k in range(3):
-                    Ke[3 * a + i, 3 * bb + k] += (T[i, k, 0] * n[bb, 0] + T[i, k, 1] * n[bb, 1]
-                                                  + T[i, k, 2] * n[bb, 2])
+                for bb in range(a, 8):
+                    Kl[a, i, k, bb] += n0 * R[i, 0, k, bb] + n1 * R[i, 1, k, bb] + n2 * R[i, 2, k, bb]
         for i in range(3):
-            g[3 * a + i] += jac * dv * (G[i, 0] * n[a, 0] + G[i, 1] * n[a, 1] + G[i, 2] * n[a, 2])
+            g[3 * a + i] += jac * dv * (G[i, 0] * n0 + G[i, 1] * n1 + G[i, 2] * n2)
 
 
 @njit(**JIT)
-def _finish(Ke, g, bulk):
-    """Add ``bulk · g ⊗ g`` to the upper triangle and mirror it into the lower one."""
-    for r in range(24):
-        for c in range(r, 24):
-            v = Ke[r, c] + bulk * g[r] * g[c]
-            Ke[r, c] = v
-            Ke[c, r] = v
+def _finish(Ke, Kl, g, bulk):
+    """``K_e = Kl + bulk · g ⊗ g`` from the upper blocks ``Kl[a, i, k, b]`` (b ≥ a), mirrored."""
+    for a in range(8):
+        for i in range(3):
+            r = 3 * a + i
+            for bb in range(a, 8):
+                for k in range(3):
+                    c = 3 * bb + k
+                    v = Kl[a, i, k, bb] + bulk * g[r] * g[c]
+                    Ke[r, c] = v
+                    Ke[c, r] = v
 
 
 @njit(**JIT)
@@ -218,19 +231,20 @@ def polynomial_element_matrices(F, J, grad, dV, pressure, bulk, dW, d2W):
     ``W_a`` (n_el, n_qp, 2) and ``W_ab`` (n_el, n_qp, 3); ``pressure`` p_e (Pa) and
     ``bulk`` = U''(J̄_e)/V_e (Pa/m³), both (n_el,)."""
     n_el, n_qp = J.shape
-    K = np.zeros((n_el, 24, 24))
+    K = np.empty((n_el, 24, 24))
     G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    dX1, dX2, lin = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    A, T, g = np.empty((3, 3, 3, 3)), np.empty((3, 3, 3)), np.empty(24)
+    dX1, dX2, lin, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((5, 3, 3))
+    A, R, g, Kl = np.empty((3, 3, 3, 3)), np.empty((3, 3, 3, 8)), np.empty(24), np.empty((8, 3, 3, 8))
     for e in range(n_el):
         g[:] = 0.0
+        Kl[:] = 0.0
         for q in range(n_qp):
             f, jac = F[e, q], J[e, q]
             _kinematics(f, jac, G, C, b)
             _polynomial_tangent(f, jac, G, C, b, dW[e, q], d2W[e, q], pressure[e] * jac,
-                                dX1, dX2, lin, A)
-            _add_point(K[e], g, A, grad[e, q], G, jac, dV[e, q], T)
-        _finish(K[e], g, bulk[e])
+                                dX1, dX2, lin, w, A)
+            _add_point(Kl, g, A, grad[e, q], G, jac, dV[e, q], R)
+        _finish(K[e], Kl, g, bulk[e])
     return K
 
 
@@ -240,11 +254,12 @@ def tangent_element_matrices(F, J, grad, dV, pressure, bulk, tangent):
     per point as (n_el, n_qp, 3, 3, 3, 3) [i, J, k, L]; other arguments as
     :func:`polynomial_element_matrices`."""
     n_el, n_qp = J.shape
-    K = np.zeros((n_el, 24, 24))
+    K = np.empty((n_el, 24, 24))
     G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    A, T, g = np.empty((3, 3, 3, 3)), np.empty((3, 3, 3)), np.empty(24)
+    A, R, g, Kl = np.empty((3, 3, 3, 3)), np.empty((3, 3, 3, 8)), np.empty(24), np.empty((8, 3, 3, 8))
     for e in range(n_el):
         g[:] = 0.0
+        Kl[:] = 0.0
         for q in range(n_qp):
             f, jac = F[e, q], J[e, q]
             _kinematics(f, jac, G, C, b)
@@ -255,6 +270,6 @@ def tangent_element_matrices(F, J, grad, dV, pressure, bulk, tangent):
                         for m in range(3):
                             A[i, j, k, m] = (tangent[e, q, i, j, k, m]
                                              + pj * (G[i, j] * G[k, m] - G[i, m] * G[k, j]))
-            _add_point(K[e], g, A, grad[e, q], G, jac, dV[e, q], T)
-        _finish(K[e], g, bulk[e])
+            _add_point(Kl, g, A, grad[e, q], G, jac, dV[e, q], R)
+        _finish(K[e], Kl, g, bulk[e])
     return K
