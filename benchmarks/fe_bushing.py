@@ -3,10 +3,11 @@
 Usage::
 
     .venv/bin/python benchmarks/fe_bushing.py [--bushing data/bushings/rb1.toml]
-        [--mesh RADIAL CIRCUMFERENTIAL AXIAL] [--cases radial ...] [--superlu]
+        [--mesh RADIAL CIRCUMFERENTIAL AXIAL] [--axial-grading B] [--cases radial ...] [--superlu]
 
 ``--mesh`` replaces the element counts (e.g. ``9 39 13``: 4563 hexahedra; ``12 50 17``:
-10 200), ``--cases`` keeps only the named cases, ``--superlu`` uses SciPy's SuperLU even where
+10 200), ``--axial-grading`` gives that mesh an axial grading β (:class:`fecharac.mesh.MeshSpec`),
+``--cases`` keeps only the named cases, ``--superlu`` uses SciPy's SuperLU even where
 PARDISO is installed. The header names the sparse factorisation (:mod:`fecharac.linsolve`) and
 the entries of the initial tangent ``K_ff`` and of its factors.
 
@@ -54,6 +55,8 @@ def main(argv=None) -> int:
     parser.add_argument("--bushing", help="a bushing TOML instead of the issue example")
     parser.add_argument("--mesh", type=int, nargs=3, metavar=("RADIAL", "CIRC", "AXIAL"),
                         help="element counts instead of the bushing's [mesh] (cylindrical)")
+    parser.add_argument("--axial-grading", type=float, default=0.0, metavar="B",
+                        help="axial grading β of the --mesh (0: uniform)")
     parser.add_argument("--cases", nargs="+", choices=[c.value for c in LoadCase],
                         help="run only these cases")
     parser.add_argument("--superlu", action="store_true",
@@ -65,13 +68,14 @@ def main(argv=None) -> int:
     if args.bushing:
         spec = load_bushing(args.bushing)
         if args.mesh:
-            spec = replace(spec, mesh=MeshSpec(*args.mesh))
+            spec = replace(spec, mesh=MeshSpec(*args.mesh, args.axial_grading))
         t0 = time.perf_counter()
         bushing = BondedBushing.build(mesh_bushing(spec), spec.material)
         cases, options, name = spec.cases, spec.solver, spec.name
     else:
         t0 = time.perf_counter()
-        bushing = example_bushing(MeshSpec(*args.mesh) if args.mesh else MeshSpec(6, 26, 9))
+        bushing = example_bushing(MeshSpec(*args.mesh, args.axial_grading) if args.mesh
+                                  else MeshSpec(6, 26, 9))
         cases, options, name = EXAMPLE_CASES, NewtonOptions(), "issue §6 example"
     if args.cases:
         cases = [c for c in cases if c.case.value in args.cases]
