@@ -9,6 +9,8 @@ integration so that no per-point tensor is stored for the whole mesh:
 * :func:`polynomial_element_forces` — the residual ``r_e = Σ_q (P̄ + p_e J G) ∇_X N dV``;
 * :func:`polynomial_element_matrices` — the condensed ``K_e``, the chain rule of
   :mod:`fecharac.materials` from ``W_a``, ``W_ab`` to ``Ā`` done point by point;
+* :func:`polynomial_stresses`, :func:`polynomial_tangent_products` — ``P̄`` and ``Ā : H`` per
+  point, for the shape derivatives of the residual (:meth:`fecharac.mixed.MixedHex.shape_forces`);
 * :func:`tangent_element_matrices` — the same ``K_e`` from a tangent ``Ā`` given per point
   (laws without a compiled chain rule: Ogden).
 
@@ -142,6 +144,49 @@ def polynomial_element_forces(F, J, grad, dV, pressure, dW):
             for a in range(8):
                 for i in range(3):
                     out[e, a, i] += T[i, 0] * n[a, 0] + T[i, 1] * n[a, 1] + T[i, 2] * n[a, 2]
+    return out
+
+
+@njit(**JIT)
+def polynomial_stresses(F, J, dW):
+    """``P̄ = Σ_a W_a ∂X_a/∂F`` (Pa), (n_el, n_qp, 3, 3)."""
+    n_el, n_qp = J.shape
+    P = np.empty((n_el, n_qp, 3, 3))
+    G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    dX1, dX2 = np.empty((3, 3)), np.empty((3, 3))
+    for e in range(n_el):
+        for q in range(n_qp):
+            f, jac = F[e, q], J[e, q]
+            _kinematics(f, jac, G, C, b)
+            i1, i2 = _invariants(f, C)
+            _scalar_gradients(f, jac, G, C, i1, i2, dX1, dX2)
+            for i in range(3):
+                for j in range(3):
+                    P[e, q, i, j] = dW[e, q, 0] * dX1[i, j] + dW[e, q, 1] * dX2[i, j]
+    return P
+
+
+@njit(**JIT)
+def polynomial_tangent_products(F, J, dW, d2W, H):
+    """``(Ā : H)_iJ = Σ_kL Ā[i,J,k,L] H_kL`` (Pa per unit of H), (n_el, n_qp, 3, 3), for a
+    field H (n_el, n_qp, 3, 3): the directional derivative of ``P̄`` along ``F' = H``."""
+    n_el, n_qp = J.shape
+    out = np.empty((n_el, n_qp, 3, 3))
+    G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    dX1, dX2, lin, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((5, 3, 3))
+    A = np.empty((3, 3, 3, 3))
+    for e in range(n_el):
+        for q in range(n_qp):
+            f, jac, h = F[e, q], J[e, q], H[e, q]
+            _kinematics(f, jac, G, C, b)
+            _polynomial_tangent(f, jac, G, C, b, dW[e, q], d2W[e, q], 0.0, dX1, dX2, lin, w, A)
+            for i in range(3):
+                for j in range(3):
+                    v = 0.0
+                    for k in range(3):
+                        for m in range(3):
+                            v += A[i, j, k, m] * h[k, m]
+                    out[e, q, i, j] = v
     return out
 
 

@@ -248,24 +248,41 @@ class MixedHex:
         """
         s = self.state(u)
         _, g = self._spatial_gradients(s)
-        return self._shape_forces(s, g, self.material.isochoric.tangent(s.F_material),
-                                  velocities)
+        return self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
 
     def stiffness_and_shape_forces(self, u: np.ndarray,
                                    velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the material tangent."""
+        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the state (and, for laws
+        without a compiled chain rule, the material tangent)."""
         s = self.state(u)
         _, g = self._spatial_gradients(s)
+        if self._compiled_law:
+            K = self._element_matrices(s)
+            return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
         A = self.material.isochoric.tangent(s.F_material)
-        return self._element_matrices(s, A), self._shape_forces(s, g, A, velocities)
+        K = self._element_matrices(s, A)
+        return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s, A), velocities)
 
-    def _shape_forces(self, s: ElementState, g: np.ndarray, A: np.ndarray,
+    def _stress_and_tangent_product(self, s: ElementState, tangent: np.ndarray | None = None):
+        """``P̄`` (e, q, i, J) and the map ``H ↦ Ā : H`` on (e, q, 3, 3) fields, compiled for the
+        polynomial family; otherwise from the NumPy stress and tangent (``tangent`` if known)."""
+        if self._compiled_law:
+            dW, d2W = self._invariant_derivatives(s)
+            P = element_kernels.polynomial_stresses(s.F, s.J, dW)
+            return P, lambda H: element_kernels.polynomial_tangent_products(s.F, s.J, dW, d2W, H)
+        n_el, n_qp = self.dV.shape
+        if tangent is None:
+            tangent = self.material.isochoric.tangent(s.F_material)
+        A = np.ascontiguousarray(tangent.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
+        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)
+        return P, lambda H: np.matmul(A, H.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
+
+    def _shape_forces(self, s: ElementState, g: np.ndarray, P: np.ndarray, tangent_product,
                       velocities: np.ndarray) -> np.ndarray:
         """With ``T = P̄ + p_e J G`` (the integrand of ``r``), the integrand's derivative is
-        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``."""
+        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``;
+        ``P̄`` (e, q, i, J) and ``tangent_product(F') = Ā : F'``."""
         n_el, n_qp = self.dV.shape
-        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)     # (e, q, i, J)
-        A = np.ascontiguousarray(A.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
         G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
         J = s.J[:, :, None, None]
         T = P + s.pressure[:, None, None, None] * J * G
@@ -276,7 +293,7 @@ class MixedHex:
             L = np.matmul(V[self.elements].transpose(0, 2, 1)[:, None], self.grad)   # (e, q, K, J)
             tr = np.trace(L, axis1=2, axis2=3)
             F_d = -np.matmul(H, L)
-            P_d = np.matmul(A, F_d.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
+            P_d = tangent_product(F_d)
             GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
             cof_d = J * (GF[:, :, None, None] * G - G @ F_d.transpose(0, 1, 3, 2) @ G)
             T_d = (P_d + s.pressure[:, None, None, None] * cof_d + T * tr[:, :, None, None]
