@@ -9,7 +9,9 @@ Usage::
 10 200), ``--axial-grading`` gives that mesh an axial grading β (:class:`fecharac.mesh.MeshSpec`),
 ``--cases`` keeps only the named cases, ``--superlu`` uses SciPy's SuperLU even where
 PARDISO is installed. The header names the sparse factorisation (:mod:`fecharac.linsolve`) and
-the entries of the initial tangent ``K_ff`` and of its factors.
+the entries of the initial tangent ``K_ff`` and of its factors, and the CPU time of the first
+residual and tangent (the compiled element kernels of :mod:`fecharac.element_kernels`: about
+5 s when numba compiles them, 0.2 s when it loads them from its cache).
 
 Without ``--bushing`` the bushing is the issue §6 example (a = 12 mm, b = 30 mm, L = 50 mm,
 Mooney–Rivlin C10 = 0.5 MPa, C01 = 0.125 MPa, D1 = 2e-9 1/Pa) on the default 6 × 26 × 9 mesh,
@@ -85,8 +87,13 @@ def main(argv=None) -> int:
           f"({bushing.assembler.free.size} free); setup {t_build:.2f} s; factorisation: "
           f"{linsolve.backend()}")
     at_rest = np.zeros((mesh.mesh.p.shape[1], 3))
+    t0 = time.process_time()
+    bushing.model.residual(at_rest)
     kff, _ = bushing.assembler.matrices(bushing.model.stiffness(at_rest))
-    print(f"initial tangent: {kff.nnz} entries, its factors {linsolve.factor_entries(kff)}")
+    t_first = time.process_time() - t0
+    print(f"initial tangent: {kff.nnz} entries, its factors {linsolve.factor_entries(kff)}; "
+          f"first residual and tangent {t_first:.2f} s CPU (compiling the element kernels, or "
+          f"loading them from numba's cache)")
     print(f"{'case':<10} {'wall s':>7} {'incr':>5} {'newton':>6} {'resid':>6} {'asm':>5} "
           f"{'s/res':>7} {'s/asm':>7} {'s/fact':>7} {'s/iter':>7}  first-increment stiffness")
     total, cpu0 = 0.0, time.process_time()
