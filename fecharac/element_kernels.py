@@ -11,6 +11,9 @@ integration so that no per-point tensor is stored for the whole mesh:
   :mod:`fecharac.materials` from ``W_a``, ``W_ab`` to ``Ā`` done point by point;
 * :func:`polynomial_stresses`, :func:`polynomial_tangent_products` — ``P̄`` and ``Ā : H`` per
   point, for the shape derivatives of the residual (:meth:`fecharac.mixed.MixedHex.shape_forces`);
+* :func:`volume_gradients` — ``g_e = Σ_q J G ∇_X N dV`` (the derivative of the element volume);
+* :func:`design_velocity_gradients`, :func:`shape_derivative_forces` — the rest of the shape
+  derivative of the residual, per design velocity;
 * :func:`tangent_element_matrices` — the same ``K_e`` from a tangent ``Ā`` given per point
   (laws without a compiled chain rule: Ogden).
 
@@ -188,6 +191,99 @@ def polynomial_tangent_products(F, J, dW, d2W, H):
                             v += A[i, j, k, m] * h[k, m]
                     out[e, q, i, j] = v
     return out
+
+
+@njit(**JIT)
+def volume_gradients(F, J, grad, dV):
+    """``g_e[a, i] = Σ_q J (G ∇_X N_a)_i dV`` (m², the derivative of the deformed element volume
+    by the nodal displacements), (n_el, 8, 3)."""
+    n_el, n_qp = J.shape
+    out = np.zeros((n_el, 8, 3))
+    G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    for e in range(n_el):
+        for q in range(n_qp):
+            n, jac = grad[e, q], J[e, q]
+            _kinematics(F[e, q], jac, G, C, b)
+            w = jac * dV[e, q]
+            for a in range(8):
+                for i in range(3):
+                    out[e, a, i] += w * (G[i, 0] * n[a, 0] + G[i, 1] * n[a, 1] + G[i, 2] * n[a, 2])
+    return out
+
+
+@njit(**JIT)
+def design_velocity_gradients(V, elements, grad, F):
+    """``L = Σ_a V_a ⊗ ∇_X N_a`` and ``F' = −(F − I) L`` (n_el, n_qp, 3, 3) each, for a design
+    velocity field V (n_nodes, 3) (m per unit of the parameter)."""
+    n_el, n_qp = grad.shape[0], grad.shape[1]
+    L = np.empty((n_el, n_qp, 3, 3))
+    F_d = np.empty((n_el, n_qp, 3, 3))
+    ve = np.empty((8, 3))
+    for e in range(n_el):
+        for a in range(8):
+            for i in range(3):
+                ve[a, i] = V[elements[e, a], i]
+        for q in range(n_qp):
+            n, f, l = grad[e, q], F[e, q], L[e, q]
+            for i in range(3):
+                for j in range(3):
+                    h = 0.0
+                    for a in range(8):
+                        h += ve[a, i] * n[a, j]
+                    l[i, j] = h
+            for i in range(3):
+                for j in range(3):
+                    F_d[e, q, i, j] = -((f[i, 0] - (1.0 if i == 0 else 0.0)) * l[0, j]
+                                        + (f[i, 1] - (1.0 if i == 1 else 0.0)) * l[1, j]
+                                        + (f[i, 2] - (1.0 if i == 2 else 0.0)) * l[2, j])
+    return L, F_d
+
+
+@njit(**JIT)
+def shape_derivative_forces(F, J, grad, dV, pressure, P, L, F_d, P_d):
+    """Element forces of the shape derivative at fixed ``p_e`` (N per unit of the parameter),
+    (n_el, 8, 3), and the derivatives of the deformed and reference element volumes ``v_e'``,
+    ``V_e'`` (m³ per unit), (n_el,) each, of :meth:`fecharac.mixed.MixedHex.shape_forces`:
+    with ``T = P̄ + p_e J G``, the integrand ``T' = P̄' + p_e J [(G : F') G − G F'ᵀ G]
+    + T tr L − T Lᵀ`` times ``∇_X N dV``; ``v_e' = Σ_q J (G : F' + tr L) dV``,
+    ``V_e' = Σ_q tr L dV``. ``P`` = P̄, ``P_d`` = P̄' (Pa), (n_el, n_qp, 3, 3)."""
+    n_el, n_qp = J.shape
+    forces = np.zeros((n_el, 8, 3))
+    v_d = np.zeros(n_el)
+    V_d = np.zeros(n_el)
+    G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    T, GFG, T_d = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    for e in range(n_el):
+        for q in range(n_qp):
+            f, jac, n, dv = F[e, q], J[e, q], grad[e, q], dV[e, q]
+            l, fd = L[e, q], F_d[e, q]
+            _kinematics(f, jac, G, C, b)
+            pj = pressure[e] * jac
+            tr = l[0, 0] + l[1, 1] + l[2, 2]
+            gf = 0.0
+            for i in range(3):
+                for j in range(3):
+                    T[i, j] = P[e, q, i, j] + pj * G[i, j]
+                    gf += G[i, j] * fd[i, j]
+            for i in range(3):
+                for j in range(3):
+                    v = 0.0
+                    for k in range(3):
+                        for m in range(3):
+                            v += G[i, k] * fd[m, k] * G[m, j]
+                    GFG[i, j] = v
+            for i in range(3):
+                for j in range(3):
+                    T_d[i, j] = dv * (P_d[e, q, i, j] + pj * (gf * G[i, j] - GFG[i, j])
+                                      + T[i, j] * tr
+                                      - (T[i, 0] * l[j, 0] + T[i, 1] * l[j, 1] + T[i, 2] * l[j, 2]))
+            for a in range(8):
+                for i in range(3):
+                    forces[e, a, i] += (T_d[i, 0] * n[a, 0] + T_d[i, 1] * n[a, 1]
+                                        + T_d[i, 2] * n[a, 2])
+            v_d[e] += jac * (gf + tr) * dv
+            V_d[e] += tr * dv
+    return forces, v_d, V_d
 
 
 @njit(**JIT)

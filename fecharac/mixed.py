@@ -199,13 +199,9 @@ class MixedHex:
         return element_kernels.tangent_element_matrices(
             s.F, s.J, self.grad, self.dV, s.pressure, bulk, tangent)
 
-    def _spatial_gradients(self, s: ElementState) -> tuple[np.ndarray, np.ndarray]:
-        """``∇N_a = F^{-T} ∇_X N_a`` (e, q, a, i) and ``g_e = Σ_q J ∇N_a dV`` (e, a, i)."""
-        spatial = np.matmul(self.grad, np.linalg.inv(s.F))           # (e, q, a, i)
-        n_el, n_qp = self.dV.shape
-        g = np.matmul((s.J * self.dV)[:, None, :], spatial.reshape(n_el, n_qp, 24))
-        g = g.reshape(n_el, 8, 3)
-        return spatial, g
+    def _volume_gradients(self, s: ElementState) -> np.ndarray:
+        """``g_e = Σ_q J ∇N_a dV`` (e, a, i), ``∇N_a = F^{-T} ∇_X N_a`` (m²)."""
+        return element_kernels.volume_gradients(s.F, s.J, self.grad, self.dV)
 
     def parameter_forces(self, u: np.ndarray, partials) -> np.ndarray:
         """∂r/∂θ at fixed ``u`` for material constants θ (N per unit of θ), (n_θ, n_nodes, 3).
@@ -218,7 +214,7 @@ class MixedHex:
         ``∂r/∂θ·δu = Σ_e ∫ ∂P̄/∂θ : Grad δu dV + (∂U'(J̄_e)/∂θ) g_e·δu``.
         """
         s = self.state(u)
-        _, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
         out = np.zeros((len(partials), self.n_nodes, 3))
         for k, (dstress, dpressure) in enumerate(partials):
             forces = np.zeros_like(g)
@@ -247,7 +243,7 @@ class MixedHex:
         ``r_e = Σ_q P̄ ∇_X N dV + p_e g_e`` follows term by term. Exact (no differences).
         """
         s = self.state(u)
-        _, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
         return self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
 
     def stiffness_and_shape_forces(self, u: np.ndarray,
@@ -255,7 +251,7 @@ class MixedHex:
         """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the state (and, for laws
         without a compiled chain rule, the material tangent)."""
         s = self.state(u)
-        _, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
         if self._compiled_law:
             K = self._element_matrices(s)
             return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
@@ -281,28 +277,19 @@ class MixedHex:
                       velocities: np.ndarray) -> np.ndarray:
         """With ``T = P̄ + p_e J G`` (the integrand of ``r``), the integrand's derivative is
         ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``;
-        ``P̄`` (e, q, i, J) and ``tangent_product(F') = Ā : F'``."""
-        n_el, n_qp = self.dV.shape
-        G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
-        J = s.J[:, :, None, None]
-        T = P + s.pressure[:, None, None, None] * J * G
-        H = s.F - np.eye(3)
+        ``P̄`` (e, q, i, J) and ``tangent_product(F') = Ā : F'``
+        (:func:`fecharac.element_kernels.shape_derivative_forces`)."""
         d2U = self.material.volumetric.d2U(s.J_bar)
+        P = np.ascontiguousarray(P)
         out = np.zeros((len(velocities), self.n_nodes, 3))
         for k, V in enumerate(velocities):
-            L = np.matmul(V[self.elements].transpose(0, 2, 1)[:, None], self.grad)   # (e, q, K, J)
-            tr = np.trace(L, axis1=2, axis2=3)
-            F_d = -np.matmul(H, L)
-            P_d = tangent_product(F_d)
-            GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
-            cof_d = J * (GF[:, :, None, None] * G - G @ F_d.transpose(0, 1, 3, 2) @ G)
-            T_d = (P_d + s.pressure[:, None, None, None] * cof_d + T * tr[:, :, None, None]
-                   - T @ L.transpose(0, 1, 3, 2))
-            v_d = np.einsum("eq,eq->e", s.J * (GF + tr), self.dV)
-            V_d = np.einsum("eq,eq->e", tr, self.dV)
+            L, F_d = element_kernels.design_velocity_gradients(
+                np.ascontiguousarray(V, dtype=float), self.elements, self.grad, s.F)
+            forces, v_d, V_d = element_kernels.shape_derivative_forces(
+                s.F, s.J, self.grad, self.dV, s.pressure, P, L, F_d,
+                np.ascontiguousarray(tangent_product(F_d)))
             J_bar_d = (v_d - s.J_bar * V_d) / self.volume
-            forces = self._point_forces(T_d) + (d2U * J_bar_d)[:, None, None] * g
-            out[k] = self._scatter(forces)
+            out[k] = self._scatter(forces + (d2U * J_bar_d)[:, None, None] * g)
         return out
 
     def _element_forces(self, s: ElementState) -> np.ndarray:
@@ -312,7 +299,7 @@ class MixedHex:
             dW, _ = self._invariant_derivatives(s)
             return element_kernels.polynomial_element_forces(s.F, s.J, self.grad, self.dV,
                                                              s.pressure, dW)
-        _, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
         return self._stress_forces(P) + s.pressure[:, None, None] * g
 
