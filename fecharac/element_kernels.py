@@ -171,25 +171,28 @@ def polynomial_stresses(F, J, dW):
 
 @njit(**JIT)
 def polynomial_tangent_products(F, J, dW, d2W, H):
-    """``(Ā : H)_iJ = Σ_kL Ā[i,J,k,L] H_kL`` (Pa per unit of H), (n_el, n_qp, 3, 3), for a
-    field H (n_el, n_qp, 3, 3): the directional derivative of ``P̄`` along ``F' = H``."""
+    """``(Ā : H_v)_iJ = Σ_kL Ā[i,J,k,L] (H_v)_kL`` (Pa per unit of H), (n_v, n_el, n_qp, 3, 3),
+    for fields H (n_v, n_el, n_qp, 3, 3): directional derivatives of ``P̄`` along ``F' = H_v``,
+    ``Ā`` built once per point for all v."""
     n_el, n_qp = J.shape
-    out = np.empty((n_el, n_qp, 3, 3))
+    out = np.empty(H.shape)
     G, C, b = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     dX1, dX2, lin, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((5, 3, 3))
     A = np.empty((3, 3, 3, 3))
     for e in range(n_el):
         for q in range(n_qp):
-            f, jac, h = F[e, q], J[e, q], H[e, q]
+            f, jac = F[e, q], J[e, q]
             _kinematics(f, jac, G, C, b)
             _polynomial_tangent(f, jac, G, C, b, dW[e, q], d2W[e, q], 0.0, dX1, dX2, lin, w, A)
-            for i in range(3):
-                for j in range(3):
-                    v = 0.0
-                    for k in range(3):
-                        for m in range(3):
-                            v += A[i, j, k, m] * h[k, m]
-                    out[e, q, i, j] = v
+            for v in range(H.shape[0]):
+                h = H[v, e, q]
+                for i in range(3):
+                    for j in range(3):
+                        x = 0.0
+                        for k in range(3):
+                            for m in range(3):
+                                x += A[i, j, k, m] * h[k, m]
+                        out[v, e, q, i, j] = x
     return out
 
 

@@ -260,7 +260,7 @@ class MixedHex:
         return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s, A), velocities)
 
     def _stress_and_tangent_product(self, s: ElementState, tangent: np.ndarray | None = None):
-        """``P̄`` (e, q, i, J) and the map ``H ↦ Ā : H`` on (e, q, 3, 3) fields, compiled for the
+        """``P̄`` (e, q, i, J) and the map ``H ↦ Ā : H`` on (v, e, q, 3, 3) fields, compiled for the
         polynomial family; otherwise from the NumPy stress and tangent (``tangent`` if known)."""
         if self._compiled_law:
             dW, d2W = self._invariant_derivatives(s)
@@ -271,7 +271,7 @@ class MixedHex:
             tangent = self.material.isochoric.tangent(s.F_material)
         A = np.ascontiguousarray(tangent.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
         P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)
-        return P, lambda H: np.matmul(A, H.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
+        return P, lambda H: np.matmul(A, H.reshape(-1, n_el, n_qp, 9, 1)).reshape(H.shape)
 
     def _shape_forces(self, s: ElementState, g: np.ndarray, P: np.ndarray, tangent_product,
                       velocities: np.ndarray) -> np.ndarray:
@@ -279,15 +279,18 @@ class MixedHex:
         ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``;
         ``P̄`` (e, q, i, J) and ``tangent_product(F') = Ā : F'``
         (:func:`fecharac.element_kernels.shape_derivative_forces`)."""
+        out = np.zeros((len(velocities), self.n_nodes, 3))
+        if not len(velocities):
+            return out
         d2U = self.material.volumetric.d2U(s.J_bar)
         P = np.ascontiguousarray(P)
-        out = np.zeros((len(velocities), self.n_nodes, 3))
-        for k, V in enumerate(velocities):
-            L, F_d = element_kernels.design_velocity_gradients(
-                np.ascontiguousarray(V, dtype=float), self.elements, self.grad, s.F)
+        L, F_d = zip(*(element_kernels.design_velocity_gradients(
+            np.ascontiguousarray(V, dtype=float), self.elements, self.grad, s.F)
+            for V in velocities))
+        P_d = np.ascontiguousarray(tangent_product(np.stack(F_d)))
+        for k in range(len(velocities)):
             forces, v_d, V_d = element_kernels.shape_derivative_forces(
-                s.F, s.J, self.grad, self.dV, s.pressure, P, L, F_d,
-                np.ascontiguousarray(tangent_product(F_d)))
+                s.F, s.J, self.grad, self.dV, s.pressure, P, L[k], F_d[k], P_d[k])
             J_bar_d = (v_d - s.J_bar * V_d) / self.volume
             out[k] = self._scatter(forces + (d2U * J_bar_d)[:, None, None] * g)
         return out

@@ -105,11 +105,11 @@ def test_compiled_stress_and_tangent_product_equal_the_law(mesh, law):
     """P̄ and Ā : H of the shape derivatives against the law's NumPy stress and tangent."""
     model = MixedHex.from_mesh(mesh, NearlyIncompressible(LAWS[law], VOLUMETRIC))
     s = model.state(deformation(model, 5))
-    H = np.random.default_rng(6).standard_normal(s.F.shape)
+    H = np.random.default_rng(6).standard_normal((2,) + s.F.shape)
     dW, d2W = model._invariant_derivatives(s)
     P_ref = model.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)
     A = model.material.isochoric.tangent(s.F_material).transpose(5, 4, 0, 1, 2, 3)
-    AH_ref = np.einsum("eqiJkL,eqkL->eqiJ", A, H)
+    AH_ref = np.einsum("eqiJkL,veqkL->veqiJ", A, H)
     P = element_kernels.polynomial_stresses(s.F, s.J, dW)
     AH = element_kernels.polynomial_tangent_products(s.F, s.J, dW, d2W, H)
     np.testing.assert_allclose(P, P_ref, rtol=0, atol=1e-12 * np.abs(P_ref).max())
