@@ -6,8 +6,8 @@ Usage::
         [--geometries plain,...] [--bushing FILE] [--refine radial|circumferential|axial|all]
 
 For each geometry, the small-strain stiffness of every cylindrical load case (one increment of
-10 µm or 1e-4 rad) on the mesh ``R × C × A`` (default: the bushing file's default 6 × 26 × 9)
-and on its 2× refinement, and their relative difference (the 2 % criterion of issue #11 §1).
+10 µm or 1e-4 rad) on the mesh ``R × C × A`` (default 6 × 26 × 9, uniform: the bushing files'
+former default) and on its 2× refinement, and their relative difference (the 2 % criterion of issue #11 §1).
 The rubber is the Mooney–Rivlin law of the issue §6 example (C10 = 0.5 MPa, C01 = 0.125 MPa,
 D1 = 2e-9 1/Pa). ``--bushing FILE`` takes the geometry and the law of a cylindrical bushing
 file instead (e.g. ``data/bushings/rb1.toml``); ``--refine DIRECTION`` doubles one count only
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
                         "instead of --geometries")
     parser.add_argument("--axial-grading", type=float, default=0.0, metavar="BETA",
                         help="axial node grading toward the end faces, 0 <= BETA < 1 (fecharac."
-                        "mesh.graded; default 0, the uniform mesh of the bushing files)")
+                        "mesh.graded; default 0, uniform)")
     parser.add_argument("--refine", default="all", choices=REFINEMENTS,
                         help="the count(s) doubled for the reference mesh (default all)")
     args = parser.parse_args(argv)

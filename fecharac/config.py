@@ -52,9 +52,11 @@ MAX_TORSION = math.pi / 2
 MAX_TILT = math.pi / 6
 """Largest conical (tilt) angle (rad)."""
 MIN_CIRCUMFERENTIAL = 8
-DEFAULT_MESH = {GeometryKind.CYLINDRICAL: MeshSpec(6, 26, 9),
+DEFAULT_MESH = {GeometryKind.CYLINDRICAL: MeshSpec(10, 26, 9, axial_grading=0.8),
                 GeometryKind.SPHERICAL: MeshSpec(4, 24, None)}
-"""Mesh of a bushing file without ``[mesh]`` (or without some of its keys), by kind."""
+"""Mesh of a bushing file without ``[mesh]`` (or without some of its keys), by kind. The
+cylindrical default's axial nodes are graded toward the end faces (β = 0.8); a file that states
+``axial`` gets that many uniformly spaced (docs/bushing-file.md#mesh)."""
 
 
 class ConfigError(InputError):
@@ -207,12 +209,13 @@ class MeshTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only
 
     radial: Annotated[int, Meta(ge=1, le=100, description=(
         "elements through the rubber thickness (through each rubber layer, with sleeves); "
-        "default 6 (cylindrical), 4 (spherical)"))] | None = None
+        "default 10 (cylindrical), 4 (spherical)"))] | None = None
     circumferential: Annotated[int, Meta(ge=MIN_CIRCUMFERENTIAL, le=1000, description=(
         "elements around the axis (cylindrical, default 26) or around a great circle "
         "(spherical: a multiple of 4, default 24)"))] | None = None
     axial: Annotated[int, Meta(ge=1, le=1000, description=(
-        "elements along the axis; cylindrical only, default 9"))] | None = None
+        "elements along the axis, uniformly spaced; cylindrical only; default 9 graded toward "
+        "the end faces (axial grading 0.8)"))] | None = None
 
 
 Steps = Annotated[int, Meta(ge=1, le=MAX_STEPS, description="load steps from 0 to max")]
@@ -460,13 +463,18 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
 
     def mesh_spec(self) -> MeshSpec | None:
         """The element counts, the kind's defaults where the file gives none (None for a
-        user mesh)."""
+        user mesh); the default axial grading only with the default axial count."""
         if self.geometry.kind == GeometryKind.MESH.value:
             return None
         default = DEFAULT_MESH[GeometryKind(self.geometry.kind)]
+        if default.axial is None:
+            axial, grading = None, default.axial_grading
+        elif self.mesh.axial is None:
+            axial, grading = default.axial, default.axial_grading
+        else:
+            axial, grading = self.mesh.axial, 0.0
         return MeshSpec(self.mesh.radial or default.radial,
-                        self.mesh.circumferential or default.circumferential,
-                        None if default.axial is None else (self.mesh.axial or default.axial))
+                        self.mesh.circumferential or default.circumferential, axial, grading)
 
 
 class MaterialFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):

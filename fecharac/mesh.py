@@ -2,8 +2,9 @@
 
 Cylindrical annulus
     ``radial × circumferential × axial`` trilinear hexahedra on the cylindrical grid
-    ``r_i = a + (b − a) i / n_r``, ``θ_j = 2π j / n_θ``, ``z_k = −L/2 + L k / n_z``
-    (default 6 × 26 × 9 = 1404, as in the paper).
+    ``r_i = a + (b − a) i / n_r``, ``θ_j = 2π j / n_θ``, ``z_k = −L/2 + L g(k / n_z)`` with
+    ``g`` the axial grading :func:`graded` (``g(ξ) = ξ`` uniform; the bushing files' default
+    mesh is 10 × 26 × 9 = 2340 graded with β = 0.8, :data:`fecharac.config.DEFAULT_MESH`).
 
     With intermediate sleeves each rubber layer between two members is meshed through its
     thickness by its own nodes (the layers share none); with voids the grid has radial lines at
@@ -73,8 +74,9 @@ class MeshSpec:
     circumferential : elements around the axis (cylindrical) or around a great circle (spherical).
     axial : elements along the axis (cylindrical only; ``None`` for spherical).
     axial_grading : β of the axial node distribution :func:`graded` (cylindrical; 0 =
-        uniform, what the bushing files get): element lengths ∝ ``1 − β cos(2πk/n_z)``,
-        shortest at the free end faces. ``benchmarks/fe_geometry_convergence.py`` measures it.
+        uniform, what a bushing file that states ``axial`` gets; 0.8 with the default axial
+        count): element lengths ∝ ``1 − β cos(2πk/n_z)``, shortest at the free end faces.
+        ``benchmarks/fe_geometry_convergence.py`` measures it.
     """
 
     radial: int

@@ -49,12 +49,15 @@ def load(tmp_path, text):
 
 def test_mesh_defaults_are_the_documented_ones(tmp_path):
     cases = "radial = { max = 0.003, steps = 2 }"
-    assert DEFAULT_MESH[GeometryKind.CYLINDRICAL] == MeshSpec(6, 26, 9)
+    graded = MeshSpec(10, 26, 9, axial_grading=0.8)
+    assert DEFAULT_MESH[GeometryKind.CYLINDRICAL] == graded
     assert DEFAULT_MESH[GeometryKind.SPHERICAL] == MeshSpec(4, 24, None)
-    assert load(tmp_path, CYLINDRICAL.format(mesh="", cases=cases)).mesh == MeshSpec(6, 26, 9)
+    assert load(tmp_path, CYLINDRICAL.format(mesh="", cases=cases)).mesh == graded
     assert load(tmp_path, SPHERICAL.format(mesh="")).mesh == MeshSpec(4, 24, None)
     partial = CYLINDRICAL.format(mesh="[mesh]\nradial = 2", cases=cases)
-    assert load(tmp_path, partial).mesh == MeshSpec(2, 26, 9)
+    assert load(tmp_path, partial).mesh == MeshSpec(2, 26, 9, axial_grading=0.8)
+    stated = CYLINDRICAL.format(mesh="[mesh]\naxial = 9", cases=cases)
+    assert load(tmp_path, stated).mesh == MeshSpec(10, 26, 9)          # uniform, as stated
     assert load(tmp_path, SPHERICAL.format(mesh="[mesh]\ncircumferential = 8")).mesh == \
         MeshSpec(4, 8, None)
 
