@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 
@@ -172,18 +173,16 @@ class RigidSleeves:
             vals.append(geometric.ravel())
         G = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(self.n_unknowns,) * 2)
-        kyy = self._on_pattern((P.T @ kff @ P).tocoo(), G.tocoo())
+        kyy = self._on_pattern((P.T @ kff @ P).tocsc(), G)
         return kyy, (P.T @ kfp).tocsr()
 
-    def _on_pattern(self, *parts: sp.coo_matrix) -> sp.csc_matrix:
+    def _on_pattern(self, *parts: sp.csc_matrix) -> sp.csc_matrix:
         """The sum of ``parts`` stored on :attr:`pattern` (each part's entries lie in it)."""
-        n = self.pattern.shape[0]
-        columns = np.repeat(np.arange(n), np.diff(self.pattern.indptr))
-        keys = columns.astype(np.int64) * n + self.pattern.indices
-        data = np.zeros(keys.size)
+        data = np.zeros(self.pattern.nnz)
         for part in parts:
-            data += np.bincount(np.searchsorted(keys, part.col.astype(np.int64) * n + part.row),
-                                weights=part.data, minlength=keys.size)
+            part.sum_duplicates()                          # canonical: sorted, no duplicates
+            data[_slots(self.pattern.indptr, self.pattern.indices, part.indptr,
+                        part.indices)] += part.data
         out = sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr),
                             shape=self.pattern.shape)
         out.has_sorted_indices = True
@@ -235,6 +234,23 @@ class RigidSleeves:
             U, _, Vt = np.linalg.svd(arms.T @ (X - Xbar))
             out.append((U @ np.diag([1, 1, np.linalg.det(U @ Vt)]) @ Vt, centroid - Xbar))
         return out
+
+
+@njit(cache=True, nogil=True)
+def _slots(indptr, indices, part_indptr, part_indices):
+    """Position in a compressed pattern (``indptr``, sorted ``indices``) of every entry of a part
+    with the same layout and sorted indices whose entries lie in the pattern: one merge per
+    column."""
+    out = np.empty(part_indices.size, dtype=np.int64)
+    for j in range(indptr.size - 1):
+        k = indptr[j]
+        for p in range(part_indptr[j], part_indptr[j + 1]):
+            while k < indptr[j + 1] and indices[k] < part_indices[p]:
+                k += 1
+            if k == indptr[j + 1] or indices[k] != part_indices[p]:
+                raise ValueError("an entry outside the pattern")
+            out[p] = k
+    return out
 
 
 def _skew(a: np.ndarray) -> np.ndarray:

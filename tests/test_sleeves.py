@@ -193,3 +193,25 @@ def test_sleeve_radii_are_design_parameters_of_the_cli(tmp_path, capsys):
     assert main(["curves", str(path), "--out", str(tmp_path / "bad"), "--derivatives", "sleeve1_span"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "sleeve1_inner_radius, sleeve1_outer_radius" in err, err
+
+
+@pytest.mark.parametrize("amplitude", [0.0, 0.003])
+def test_reduced_tangent_is_PtKP_plus_the_rotation_term_on_the_fixed_pattern(coarse, amplitude):
+    """K_yy equals the dense Pᵀ K_ff P + geometric term (to round-off), always on the one
+    pattern (at rest and deflected: the fast path for an equal pattern and the general one)."""
+    sleeves, model, assembler = coarse.unknowns, coarse.model, coarse.assembler
+    u = run_case(coarse, LoadCase.RADIAL, amplitude, 1).path.u.ravel() if amplitude else \
+        np.zeros(model.n_dofs)
+    r = model.residual(u.reshape(-1, 3)).ravel()
+    kff, kfp = assembler.matrices(model.stiffness(u.reshape(-1, 3)))
+    kyy, _ = sleeves.tangent(kff, kfp, u, r)
+    P = sleeves.basis(u).toarray()
+    dense = P.T @ kff.toarray() @ P
+    rotation = sleeves.keep.size + 3 + np.arange(3)
+    arms, _ = sleeves._arms(u)[0]
+    fa = r.reshape(-1, 3)[sleeves.sleeves[0]].T @ arms
+    dense[np.ix_(rotation, rotation)] += (0.5 * (fa + fa.T) - np.trace(fa) * np.eye(3)) \
+        / sleeves.radii[0] ** 2
+    np.testing.assert_array_equal(kyy.indptr, sleeves.pattern.indptr)
+    np.testing.assert_array_equal(kyy.indices, sleeves.pattern.indices)
+    np.testing.assert_allclose(kyy.toarray(), dense, rtol=0, atol=1e-13 * np.abs(dense).max())
