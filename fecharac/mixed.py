@@ -63,6 +63,11 @@ Nodal displacements ``u`` are (n_nodes, 3) in m, in the bushing frame; a global 
 ``3 · node + component``. Element arrays put elements first: shape-function gradients
 ``∂N_a/∂X_J`` are (n_el, n_qp, 8, 3) in 1/m and the quadrature weights ``dV`` (n_el, n_qp) in
 m³. Material laws take F as (3, 3, n_qp, n_el). Stresses in Pa, forces in N, stiffness in N/m.
+
+The point-by-point work (F and J, residual, ``K_e``, ``g_e``, shape derivatives) runs in the
+compiled kernels of :mod:`fecharac.element_kernels`; for the polynomial family they also do the
+chain rule of :mod:`fecharac.materials` from the law's ``W_a``, ``W_ab`` of ``(Ī₁, Ī₂)``, while
+Ogden's stress and tangent come from its NumPy code.
 """
 
 from __future__ import annotations
