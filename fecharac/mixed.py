@@ -63,6 +63,11 @@ Nodal displacements ``u`` are (n_nodes, 3) in m, in the bushing frame; a global 
 ``3 · node + component``. Element arrays put elements first: shape-function gradients
 ``∂N_a/∂X_J`` are (n_el, n_qp, 8, 3) in 1/m and the quadrature weights ``dV`` (n_el, n_qp) in
 m³. Material laws take F as (3, 3, n_qp, n_el). Stresses in Pa, forces in N, stiffness in N/m.
+
+The point-by-point work (F and J, residual, ``K_e``, ``g_e``, shape derivatives) runs in the
+compiled kernels of :mod:`fecharac.element_kernels`; for the polynomial family they also do the
+chain rule of :mod:`fecharac.materials` from the law's ``W_a``, ``W_ab`` of ``(Ī₁, Ī₂)``, while
+Ogden's stress and tangent come from its NumPy code.
 """
 
 from __future__ import annotations
@@ -72,7 +77,8 @@ from dataclasses import dataclass
 import numpy as np
 from skfem import CellBasis, ElementHex1
 
-from fecharac.materials import NearlyIncompressible
+from fecharac import element_kernels
+from fecharac.materials import NearlyIncompressible, PolynomialFamily
 from fecharac.mesh import INTORDER, BushingMesh
 
 
@@ -139,9 +145,8 @@ class MixedHex:
 
         ``F_{iJ} = δ_{iJ} + Σ_a u_{a i} ∂N_a/∂X_J``, ``J̄_e = Σ_q J dV / V_e``, ``p_e = U'(J̄_e)``.
         """
-        ue = u[self.elements].transpose(0, 2, 1)[:, None]            # (e, 1, i, a)
-        F = np.matmul(ue, self.grad) + np.eye(3)                      # (e, q, i, J)
-        J = np.linalg.det(F)
+        F, J = element_kernels.deformation_gradients(np.ascontiguousarray(u, dtype=float),
+                                                     self.elements, self.grad)
         if not (np.all(np.isfinite(J)) and J.min() > 0.0):
             raise InvertedElementError(f"inverted element: min det F = {np.nanmin(J):.3e}")
         J_bar = np.einsum("eq,eq->e", J, self.dV) / self.volume
@@ -156,9 +161,7 @@ class MixedHex:
 
     def residual(self, u: np.ndarray) -> np.ndarray:
         """Nodal internal forces ``r = ∂Π/∂u`` (N), (n_nodes, 3)."""
-        s = self.state(u)
-        _, g = self._spatial_gradients(s)
-        return self._scatter(self._element_forces(s, g))
+        return self._scatter(self._element_forces(self.state(u)))
 
     def stiffness(self, u: np.ndarray) -> np.ndarray:
         """Condensed element matrices ``K_e[3a+i, 3b+k] = ∂r_{ai}/∂u_{bk}`` (N/m), (n_el, 24, 24).
@@ -166,23 +169,44 @@ class MixedHex:
         ``K_e = ∫ ∇_X N_a Ā ∇_X N_b dV + ∫ p J (∇N_a ⊗ ∇N_b − ∇N_b ⊗ ∇N_a)ᵀ dV
         + (U''/V_e) g_e ⊗ g_e``, with ``∇N_a = F^{-T} ∇_X N_a`` the spatial gradients: the
         geometric pressure term ``p ∂²J/∂F∂F`` contracted with the shape functions.
+        Integrated point by point in :mod:`fecharac.element_kernels`.
         """
-        s = self.state(u)
-        return self._stiffness(s, *self._spatial_gradients(s))
+        return self._element_matrices(self.state(u))
 
     def assemble(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual (n_nodes, 3) and condensed element matrices (n_el, 24, 24) at ``u``."""
         s = self.state(u)
-        spatial, g = self._spatial_gradients(s)
-        return self._scatter(self._element_forces(s, g)), self._stiffness(s, spatial, g)
+        return self._scatter(self._element_forces(s)), self._element_matrices(s)
 
-    def _spatial_gradients(self, s: ElementState) -> tuple[np.ndarray, np.ndarray]:
-        """``∇N_a = F^{-T} ∇_X N_a`` (e, q, a, i) and ``g_e = Σ_q J ∇N_a dV`` (e, a, i)."""
-        spatial = np.matmul(self.grad, np.linalg.inv(s.F))           # (e, q, a, i)
-        n_el, n_qp = self.dV.shape
-        g = np.matmul((s.J * self.dV)[:, None, :], spatial.reshape(n_el, n_qp, 24))
-        g = g.reshape(n_el, 8, 3)
-        return spatial, g
+    @property
+    def _compiled_law(self) -> bool:
+        """Whether the isochoric law's chain rule runs compiled (the polynomial family)."""
+        return isinstance(self.material.isochoric, PolynomialFamily)
+
+    def _invariant_derivatives(self, s: ElementState) -> tuple[np.ndarray, np.ndarray]:
+        """``W_a`` (e, q, 2) and ``(W₁₁, W₁₂, W₂₂)`` (e, q, 3) of a polynomial-family law (Pa)."""
+        i1, i2 = element_kernels.isochoric_invariants(s.F, s.J)
+        _, dW, ((w11, w12), (_, w22)) = self.material.isochoric.invariant_derivatives(i1, i2)
+        return np.stack(dW, axis=-1), np.stack((w11, w12, w22), axis=-1)
+
+    def _element_matrices(self, s: ElementState, tangent: np.ndarray | None = None) -> np.ndarray:
+        """Condensed element matrices at ``s``. Polynomial family: the compiled chain rule from
+        ``W_a``, ``W_ab``; other laws (Ogden): their NumPy tangent ``Ā`` (3, 3, 3, 3, q, e),
+        ``tangent`` if already known, contracted by the compiled kernel."""
+        bulk = self.material.volumetric.d2U(s.J_bar) / self.volume
+        if self._compiled_law:
+            dW, d2W = self._invariant_derivatives(s)
+            return element_kernels.polynomial_element_matrices(
+                s.F, s.J, self.grad, self.dV, s.pressure, bulk, dW, d2W)
+        if tangent is None:
+            tangent = self.material.isochoric.tangent(s.F_material)
+        tangent = np.ascontiguousarray(tangent.transpose(5, 4, 0, 1, 2, 3))
+        return element_kernels.tangent_element_matrices(
+            s.F, s.J, self.grad, self.dV, s.pressure, bulk, tangent)
+
+    def _volume_gradients(self, s: ElementState) -> np.ndarray:
+        """``g_e = Σ_q J ∇N_a dV`` (e, a, i), ``∇N_a = F^{-T} ∇_X N_a`` (m²)."""
+        return element_kernels.volume_gradients(s.F, s.J, self.grad, self.dV)
 
     def parameter_forces(self, u: np.ndarray, partials) -> np.ndarray:
         """∂r/∂θ at fixed ``u`` for material constants θ (N per unit of θ), (n_θ, n_nodes, 3).
@@ -195,7 +219,7 @@ class MixedHex:
         ``∂r/∂θ·δu = Σ_e ∫ ∂P̄/∂θ : Grad δu dV + (∂U'(J̄_e)/∂θ) g_e·δu``.
         """
         s = self.state(u)
-        _, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
         out = np.zeros((len(partials), self.n_nodes, 3))
         for k, (dstress, dpressure) in enumerate(partials):
             forces = np.zeros_like(g)
@@ -224,49 +248,66 @@ class MixedHex:
         ``r_e = Σ_q P̄ ∇_X N dV + p_e g_e`` follows term by term. Exact (no differences).
         """
         s = self.state(u)
-        _, g = self._spatial_gradients(s)
-        return self._shape_forces(s, g, self.material.isochoric.tangent(s.F_material),
-                                  velocities)
+        g = self._volume_gradients(s)
+        return self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
 
     def stiffness_and_shape_forces(self, u: np.ndarray,
                                    velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the material tangent."""
+        """:meth:`stiffness` and :meth:`shape_forces` at ``u``, sharing the state (and, for laws
+        without a compiled chain rule, the material tangent)."""
         s = self.state(u)
-        spatial, g = self._spatial_gradients(s)
+        g = self._volume_gradients(s)
+        if self._compiled_law:
+            K = self._element_matrices(s)
+            return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
         A = self.material.isochoric.tangent(s.F_material)
-        return self._stiffness(s, spatial, g, A), self._shape_forces(s, g, A, velocities)
+        K = self._element_matrices(s, A)
+        return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s, A), velocities)
 
-    def _shape_forces(self, s: ElementState, g: np.ndarray, A: np.ndarray,
+    def _stress_and_tangent_product(self, s: ElementState, tangent: np.ndarray | None = None):
+        """``P̄`` (e, q, i, J) and the map ``H ↦ Ā : H`` on (v, e, q, 3, 3) fields, compiled for the
+        polynomial family; otherwise from the NumPy stress and tangent (``tangent`` if known)."""
+        if self._compiled_law:
+            dW, d2W = self._invariant_derivatives(s)
+            P = element_kernels.polynomial_stresses(s.F, s.J, dW)
+            return P, lambda H: element_kernels.polynomial_tangent_products(s.F, s.J, dW, d2W, H)
+        n_el, n_qp = self.dV.shape
+        if tangent is None:
+            tangent = self.material.isochoric.tangent(s.F_material)
+        A = np.ascontiguousarray(tangent.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
+        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)
+        return P, lambda H: np.matmul(A, H.reshape(-1, n_el, n_qp, 9, 1)).reshape(H.shape)
+
+    def _shape_forces(self, s: ElementState, g: np.ndarray, P: np.ndarray, tangent_product,
                       velocities: np.ndarray) -> np.ndarray:
         """With ``T = P̄ + p_e J G`` (the integrand of ``r``), the integrand's derivative is
-        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``."""
-        n_el, n_qp = self.dV.shape
-        P = self.material.isochoric.stress(s.F_material).transpose(3, 2, 0, 1)     # (e, q, i, J)
-        A = np.ascontiguousarray(A.transpose(5, 4, 0, 1, 2, 3)).reshape(n_el, n_qp, 9, 9)
-        G = np.linalg.inv(s.F).transpose(0, 1, 3, 2)                                # (e, q, i, J)
-        J = s.J[:, :, None, None]
-        T = P + s.pressure[:, None, None, None] * J * G
-        H = s.F - np.eye(3)
-        d2U = self.material.volumetric.d2U(s.J_bar)
+        ``P̄' + p_e (JG)' + T tr L − T Lᵀ`` (the last from ``(∇_X N)'``) plus ``p_e' g_e``;
+        ``P̄`` (e, q, i, J) and ``tangent_product(F') = Ā : F'``
+        (:func:`fecharac.element_kernels.shape_derivative_forces`)."""
         out = np.zeros((len(velocities), self.n_nodes, 3))
-        for k, V in enumerate(velocities):
-            L = np.matmul(V[self.elements].transpose(0, 2, 1)[:, None], self.grad)   # (e, q, K, J)
-            tr = np.trace(L, axis1=2, axis2=3)
-            F_d = -np.matmul(H, L)
-            P_d = np.matmul(A, F_d.reshape(n_el, n_qp, 9, 1)).reshape(n_el, n_qp, 3, 3)
-            GF = np.einsum("eqiJ,eqiJ->eq", G, F_d)
-            cof_d = J * (GF[:, :, None, None] * G - G @ F_d.transpose(0, 1, 3, 2) @ G)
-            T_d = (P_d + s.pressure[:, None, None, None] * cof_d + T * tr[:, :, None, None]
-                   - T @ L.transpose(0, 1, 3, 2))
-            v_d = np.einsum("eq,eq->e", s.J * (GF + tr), self.dV)
-            V_d = np.einsum("eq,eq->e", tr, self.dV)
+        if not len(velocities):
+            return out
+        d2U = self.material.volumetric.d2U(s.J_bar)
+        P = np.ascontiguousarray(P)
+        L, F_d = zip(*(element_kernels.design_velocity_gradients(
+            np.ascontiguousarray(V, dtype=float), self.elements, self.grad, s.F)
+            for V in velocities))
+        P_d = np.ascontiguousarray(tangent_product(np.stack(F_d)))
+        for k in range(len(velocities)):
+            forces, v_d, V_d = element_kernels.shape_derivative_forces(
+                s.F, s.J, self.grad, self.dV, s.pressure, P, L[k], F_d[k], P_d[k])
             J_bar_d = (v_d - s.J_bar * V_d) / self.volume
-            forces = self._point_forces(T_d) + (d2U * J_bar_d)[:, None, None] * g
-            out[k] = self._scatter(forces)
+            out[k] = self._scatter(forces + (d2U * J_bar_d)[:, None, None] * g)
         return out
 
-    def _element_forces(self, s: ElementState, g: np.ndarray) -> np.ndarray:
-        """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``."""
+    def _element_forces(self, s: ElementState) -> np.ndarray:
+        """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``, compiled for the
+        polynomial family."""
+        if self._compiled_law:
+            dW, _ = self._invariant_derivatives(s)
+            return element_kernels.polynomial_element_forces(s.F, s.J, self.grad, self.dV,
+                                                             s.pressure, dW)
+        g = self._volume_gradients(s)
         P = self.material.isochoric.stress(s.F_material)                  # (3, 3, q, e)
         return self._stress_forces(P) + s.pressure[:, None, None] * g
 
@@ -280,31 +321,6 @@ class MixedHex:
         per_point = np.matmul(self.grad, T.transpose(0, 1, 3, 2))       # (e, q, a, i)
         forces = np.matmul(self.dV[:, None, :], per_point.reshape(n_el, n_qp, 24))
         return forces.reshape(n_el, 8, 3)
-
-    def _stiffness(self, s: ElementState, spatial: np.ndarray, g: np.ndarray,
-                   A: np.ndarray | None = None) -> np.ndarray:
-        """Condensed element matrices; ``A`` the isochoric tangent at ``s`` if already known."""
-        n_el, n_qp = self.dV.shape
-        if A is None:
-            A = self.material.isochoric.tangent(s.F_material)
-        # isochoric material tangent as (e, q, J, i, k, L), weighted by dV
-        A = A.transpose(5, 4, 1, 0, 2, 3)
-        A = A * self.dV[:, :, None, None, None, None]
-        # T[e, q, J, i, k, b] = Σ_L A[e, q, J, i, k, L] ∂N_b/∂X_L
-        T = np.matmul(A.reshape(n_el, n_qp, 27, 3), self.grad.transpose(0, 1, 3, 2))
-        # K[e, a, i, k, b] = Σ_{q, J} ∂N_a/∂X_J T[e, q, J, i, k, b]
-        G = self.grad.transpose(0, 2, 1, 3).reshape(n_el, 8, n_qp * 3)
-        K = np.matmul(G, T.reshape(n_el, n_qp * 3, 72)).reshape(n_el, 8, 3, 3, 8)
-        K = K.transpose(0, 1, 2, 4, 3).reshape(n_el, 24, 24)
-        # geometric pressure term: p J (∇N_a,i ∇N_b,k − ∇N_a,k ∇N_b,i)
-        flat = spatial.reshape(n_el, n_qp, 24)
-        weighted = flat * (s.pressure[:, None] * s.J * self.dV)[:, :, None]
-        M = np.matmul(weighted.transpose(0, 2, 1), flat).reshape(n_el, 8, 3, 8, 3)
-        K += (M - M.transpose(0, 1, 4, 3, 2)).reshape(n_el, 24, 24)
-        g = g.reshape(n_el, 24)
-        K += (self.material.volumetric.d2U(s.J_bar) / self.volume)[:, None, None] \
-            * g[:, :, None] * g[:, None, :]
-        return K
 
     def _scatter(self, element_forces: np.ndarray) -> np.ndarray:
         r = np.bincount(self.dofs.ravel(), weights=element_forces.ravel(), minlength=self.n_dofs)
