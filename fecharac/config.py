@@ -215,8 +215,11 @@ class MeshTable(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only
         "elements around the axis (cylindrical, default 26) or around a great circle "
         "(spherical: a multiple of 4, default 24)"))] | None = None
     axial: Annotated[int, Meta(ge=1, le=1000, description=(
-        "elements along the axis, uniformly spaced; cylindrical only; default 9 graded toward "
-        "the end faces (axial grading 0.8)"))] | None = None
+        "elements along the axis; cylindrical only; default 9"))] | None = None
+    axial_grading: Annotated[float, Meta(ge=0.0, le=0.95, description=(
+        "β of the axial spacing ∝ 1 − β cos(2πk/axial), finest at the end faces; cylindrical "
+        "only; default 0.8 with the default axial count, 0 (uniform) where axial is given"))] \
+        | None = None
 
 
 Steps = Annotated[int, Meta(ge=1, le=MAX_STEPS, description="load steps from 0 to max")]
@@ -478,15 +481,17 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
 
     def _check_mesh(self, kind: GeometryKind) -> None:
         if kind is GeometryKind.MESH:
-            given = [k for k in ("radial", "circumferential", "axial") if getattr(self.mesh, k) is not None]
+            given = [k for k in ("radial", "circumferential", "axial", "axial_grading")
+                     if getattr(self.mesh, k) is not None]
             if given:
                 raise ValueError(field_error(f"mesh.{given[0]}", "does not apply to "
                                              "geometry kind = \"mesh\" (the file is the mesh)"))
             return
         if kind is GeometryKind.SPHERICAL:
-            if self.mesh.axial is not None:
-                raise ValueError(field_error("mesh.axial", "applies only to a cylindrical "
-                                             "bushing"))
+            for key in ("axial", "axial_grading"):
+                if getattr(self.mesh, key) is not None:
+                    raise ValueError(field_error(f"mesh.{key}", "applies only to a cylindrical "
+                                                 "bushing"))
             if self.mesh.circumferential is not None and self.mesh.circumferential % 4:
                 raise ValueError(field_error("mesh.circumferential", (
                     "must be a multiple of 4 for a spherical (cubed-sphere) mesh")))
@@ -516,6 +521,8 @@ class BushingFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_on
             axial, grading = default.axial, default.axial_grading
         else:
             axial, grading = self.mesh.axial, 0.0
+        if self.mesh.axial_grading is not None:
+            grading = self.mesh.axial_grading
         return MeshSpec(self.mesh.radial or default.radial,
                         self.mesh.circumferential or default.circumferential, axial, grading)
 

@@ -58,6 +58,8 @@ def test_mesh_defaults_are_the_documented_ones(tmp_path):
     assert load(tmp_path, partial).mesh == MeshSpec(2, 26, 9, axial_grading=0.8)
     stated = CYLINDRICAL.format(mesh="[mesh]\naxial = 9", cases=cases)
     assert load(tmp_path, stated).mesh == MeshSpec(10, 26, 9)          # uniform, as stated
+    chosen = CYLINDRICAL.format(mesh="[mesh]\naxial = 12\naxial_grading = 0.5", cases=cases)
+    assert load(tmp_path, chosen).mesh == MeshSpec(10, 26, 12, axial_grading=0.5)
     assert load(tmp_path, SPHERICAL.format(mesh="[mesh]\ncircumferential = 8")).mesh == \
         MeshSpec(4, 8, None)
 

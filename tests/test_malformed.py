@@ -114,6 +114,10 @@ BUSHING = [
      ["'mesh.circumferential'", "10"]),
     ("sphere-mesh-axial", SPHERICAL, "circumferential = 8", "circumferential = 8\naxial = 3",
      ["'mesh.axial'", "3"]),
+    ("sphere-mesh-grading", SPHERICAL, "circumferential = 8",
+     "circumferential = 8\naxial_grading = 0.5", ["'mesh.axial_grading'", "0.5"]),
+    ("mesh-grading-one", CYLINDRICAL, "axial = 3\n", "axial = 3\naxial_grading = 1.0\n",
+     ["'mesh.axial_grading'", "1.0"]),
     ("cases-missing", CYLINDRICAL, "[cases]\nradial = { max = 0.003, steps = 3 }\n"
      "torsional = { max = 0.1745, steps = 3 }\n", "", ["'cases'", "missing"]),
     ("cases-empty", CYLINDRICAL, "radial = { max = 0.003, steps = 3 }\n"
