@@ -2,9 +2,8 @@
 
 Importing matplotlib and drawing a figure take about half a second that a ride's user waits for
 after the integration. On Linux a command starts a :class:`FigureProcess` first, before it loads
-anything heavy: the forked children (one, or more) import matplotlib on the second core while the
-parent computes, then each draws the figures it is dealt (a module-level function and its
-arguments) in order.
+anything heavy: the forked child imports matplotlib on the second core while the parent computes,
+then draws each figure it is sent (a module-level function and its arguments) in order.
 A figure's arguments (a ride's columns: megabytes) are pickled to a temporary file and only its
 path goes down the pipe, so :meth:`FigureProcess.draw` never waits for the child to read (a
 pipe holds 64 KiB: the parent would block until the child had finished its imports and every
@@ -36,10 +35,14 @@ class FigureError(RuntimeError):
     """A figure could not be drawn (the message names the figure function and the reason)."""
 
 
-class _Child:
-    """One forked drawing process: its pid, the job pipe (write end) and the report pipe."""
+class FigureProcess:
+    """Draws figures in a forked child (module docstring); use as a context manager or call
+    :meth:`finish`."""
 
-    def __init__(self, preload: tuple[str, ...]):
+    def __init__(self, preload: tuple[str, ...] = PRELOAD):
+        self._pid = None
+        if not (hasattr(os, "fork") and sys.platform.startswith("linux")):
+            return
         jobs_read, jobs_write = os.pipe()
         done_read, done_write = os.pipe()
         pid = os.fork()
@@ -49,61 +52,38 @@ class _Child:
             _serve(jobs_read, done_write, preload)
         os.close(jobs_read)
         os.close(done_write)
-        self.pid = pid
-        self.jobs = os.fdopen(jobs_write, "wb")
-        self.done = os.fdopen(done_read, "rb")
-
-    def reports(self) -> tuple[list[BaseException], int]:
-        """After its job pipe is closed: the failures it reported and its exit status."""
-        failures = []
-        while True:
-            try:
-                failures.append(pickle.load(self.done))
-            except EOFError:
-                break
-        self.done.close()
-        _, status = os.waitpid(self.pid, 0)
-        return failures, status
-
-
-class FigureProcess:
-    """Draws figures in ``workers`` forked children (module docstring), the figures dealt out
-    in turn; use as a context manager or call :meth:`finish`. Two workers halve the wait for
-    the figures a command sends at its end, on the core the computation leaves idle."""
-
-    def __init__(self, preload: tuple[str, ...] = PRELOAD, workers: int = 1):
-        self._children: list[_Child] = []
+        self._pid = pid
         self._sent: list[str] = []
-        if not (hasattr(os, "fork") and sys.platform.startswith("linux")):
-            return
-        self._children = [_Child(preload) for _ in range(max(1, workers))]
+        self._jobs = os.fdopen(jobs_write, "wb")
+        self._done = os.fdopen(done_read, "rb")
 
     def draw(self, function: Callable, *args) -> None:
         """Draw ``function(*args)`` (a module-level function, arguments that pickle)."""
-        if not self._children:
+        if self._pid is None:
             function(*args)
             return
         fd, path = tempfile.mkstemp(prefix="bushride-figure-", suffix=".pickle")
         with os.fdopen(fd, "wb") as payload:
             pickle.dump((function, args), payload, protocol=pickle.HIGHEST_PROTOCOL)
-        child = self._children[len(self._sent) % len(self._children)]
         self._sent.append(path)
-        pickle.dump(path, child.jobs)
-        child.jobs.flush()
+        pickle.dump(path, self._jobs)
+        self._jobs.flush()
 
     def finish(self) -> None:
         """Wait until every figure is drawn; raise :class:`FigureError` for the first that
         failed (or OSError, as the drawing function raised it)."""
-        children, self._children = self._children, []
-        if not children:
+        if self._pid is None:
             return
-        for child in children:                 # every child sees the end of its jobs at once
-            child.jobs.close()
-        failures, statuses = [], []
-        for child in children:
-            reported, status = child.reports()
-            failures += reported
-            statuses.append(status)
+        pid, self._pid = self._pid, None
+        self._jobs.close()
+        failures = []
+        while True:
+            try:
+                failures.append(pickle.load(self._done))
+            except EOFError:
+                break
+        self._done.close()
+        _, status = os.waitpid(pid, 0)
         for path in self._sent:            # the child removes each payload; a dead child may not
             try:
                 os.unlink(path)
@@ -111,9 +91,9 @@ class FigureProcess:
                 pass
         if failures:
             raise failures[0]
-        if any(statuses):
-            raise FigureError(f"a figure process ended with status {max(statuses)}; figures "
-                              f"may be missing")
+        if status:
+            raise FigureError(f"the figure process ended with status {status}; figures may be "
+                              f"missing")
 
     def __enter__(self) -> "FigureProcess":
         return self

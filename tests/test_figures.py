@@ -85,20 +85,3 @@ def test_sending_a_large_figure_does_not_wait_for_the_busy_child(tmp_path):
     assert returned
     assert (tmp_path / "first.txt").read_text() == "released"
     assert (tmp_path / "big.txt").read_text() == "8000000"
-
-
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="figures drawn in-process")
-def test_two_workers_share_the_figures_and_report_either_ones_failure(tmp_path):
-    with FigureProcess(workers=2) as figures:
-        for k in range(4):
-            figures.draw(_write_with_pid, tmp_path / f"f{k}.txt", f"figure {k}")
-    texts = [(tmp_path / f"f{k}.txt").read_text().split(" from ") for k in range(4)]
-    assert [t[0] for t in texts] == [f"figure {k}" for k in range(4)]
-    pids = [t[1] for t in texts]
-    assert pids[0] == pids[2] != pids[1] == pids[3] and str(os.getpid()) not in pids
-    figures = FigureProcess(workers=2)
-    figures.draw(_write, tmp_path / "first.txt", "drawn")
-    figures.draw(_fail, tmp_path / "bad.png")
-    with pytest.raises(FigureError, match="_fail: cannot draw bad.png"):
-        figures.finish()
-    assert (tmp_path / "first.txt").read_text() == "drawn"

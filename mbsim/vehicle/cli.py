@@ -89,11 +89,10 @@ def _warn(line: str) -> None:
 
 def _ride(args) -> int:
     from bushride.figures import PRELOAD, FigureProcess
-    # first: it forks before the heavy imports; two children draw (one figure each at the end of a
-    # ride, side by side on the core the integration leaves) and compute the spectra (SciPy's
+    # first: it forks before the heavy imports; the child also computes the spectra (SciPy's
     # signal module takes about a second to import: off the command's path)
     args.psd = args.psd or _random_road(args.road)
-    with FigureProcess(PRELOAD + (("scipy.signal",) if args.psd else ()), workers=2) as figures:
+    with FigureProcess(PRELOAD + (("scipy.signal",) if args.psd else ())) as figures:
         return _rides(args, figures)
 
 
