@@ -118,6 +118,17 @@ def test_coherence():
     assert np.abs(np.exp(1j * (angles[0] - angles[1])).mean()) == pytest.approx(1.0)
 
 
+def _class_spectra_and_turns(p, z):
+    """Assert that both tracks' periodograms are their bins' ∫G_d exactly; return the harmonics'
+    spatial frequencies n_k (cycles/m) and the right track's phase turns δ_k (rad)."""
+    n, pxx = signal.periodogram(z, fs=1.0 / p.resolution, window="boxcar", detrend=False, axis=1)
+    dn, k = 1.0 / p.length, np.arange(1, p.n_samples // 2)
+    expected = band_variance(n[k] - dn / 2, n[k] + dn / 2, p.gd0, p.waviness) / dn
+    assert np.allclose(pxx[:, k], expected, rtol=1e-9, atol=0)
+    spec = np.fft.rfft(z, axis=1)[:, 1:-1]
+    return n[k], np.angle(spec[1] * np.conj(spec[0]))
+
+
 @pytest.mark.parametrize("rho", [0.3, 0.8])
 def test_correlated_tracks_keep_the_class_spectrum_and_have_coherence_rho(rho):
     """Correlated: the right track's phases are the left's turned by δ_k uniform in [−a, a]
@@ -128,12 +139,7 @@ def test_correlated_tracks_keep_the_class_spectrum_and_have_coherence_rho(rho):
     a = phase_spread(rho)
     assert np.sinc(a / np.pi) == pytest.approx(rho, abs=1e-14)
     z = p.tracks_samples
-    n, pxx = signal.periodogram(z, fs=1.0 / p.resolution, window="boxcar", detrend=False, axis=1)
-    dn, k = 1.0 / p.length, np.arange(1, p.n_samples // 2)
-    expected = band_variance(n[k] - dn / 2, n[k] + dn / 2, p.gd0, p.waviness) / dn
-    assert np.allclose(pxx[:, k], expected, rtol=1e-9, atol=0)
-    spec = np.fft.rfft(z, axis=1)[:, 1:-1]
-    turn = np.angle(spec[1] * np.conj(spec[0]))
+    n, turn = _class_spectra_and_turns(p, z)
     assert np.abs(turn).max() <= a + 1e-9
     var_cos = 0.5 * (1.0 + np.sin(2 * a) / (2 * a)) - rho ** 2
     stderr = np.sqrt(var_cos / turn.size)
@@ -176,20 +182,15 @@ def test_isotropic_tracks_keep_the_class_spectrum_and_have_the_isotropic_coheren
     coherence estimate follows γ: above 0.9 in the first harmonics, below 0.05 beyond 1 cycle/m."""
     p = _profile(length=400.0, coherence=Coherence.ISOTROPIC)
     z = p.tracks_samples
-    n, pxx = signal.periodogram(z, fs=1.0 / p.resolution, window="boxcar", detrend=False, axis=1)
-    dn, k = 1.0 / p.length, np.arange(1, p.n_samples // 2)
-    expected = band_variance(n[k] - dn / 2, n[k] + dn / 2, p.gd0, p.waviness) / dn
-    assert np.allclose(pxx[:, k], expected, rtol=1e-9, atol=0)
-    spec = np.fft.rfft(z, axis=1)[:, 1:-1]
-    turn = np.angle(spec[1] * np.conj(spec[0]))
-    gamma = isotropic_coherence(n[k], 1.48, 2.0)
+    n, turn = _class_spectra_and_turns(p, z)
+    gamma = isotropic_coherence(n, 1.48, 2.0)
     a = phase_spread(gamma)
     assert np.sinc(a / np.pi) == pytest.approx(gamma, abs=1e-12)
     assert np.all(np.abs(turn) <= a + 1e-9)
     var_cos = 0.5 * (1.0 + np.sinc(2 * a / np.pi)) - gamma ** 2
     assert abs(np.sum(np.cos(turn) - gamma)) < 4 * np.sqrt(var_cos.sum())
     assert np.cos(turn[:8]).mean() > 0.9
-    beyond = n[k] > 1.0
+    beyond = n > 1.0
     assert abs(np.exp(1j * turn[beyond]).mean()) < 0.05
 
 def _road(profile, bumps=()):
