@@ -176,7 +176,9 @@ class MixedHex:
     def assemble(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Residual (n_nodes, 3) and condensed element matrices (n_el, 24, 24) at ``u``."""
         s = self.state(u)
-        return self._scatter(self._element_forces(s)), self._element_matrices(s)
+        derivatives = self._invariant_derivatives(s) if self._compiled_law else None
+        return (self._scatter(self._element_forces(s, derivatives)),
+                self._element_matrices(s, derivatives=derivatives))
 
     @property
     def _compiled_law(self) -> bool:
@@ -189,13 +191,15 @@ class MixedHex:
         _, dW, ((w11, w12), (_, w22)) = self.material.isochoric.invariant_derivatives(i1, i2)
         return np.stack(dW, axis=-1), np.stack((w11, w12, w22), axis=-1)
 
-    def _element_matrices(self, s: ElementState, tangent: np.ndarray | None = None) -> np.ndarray:
+    def _element_matrices(self, s: ElementState, tangent: np.ndarray | None = None,
+                          derivatives: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Condensed element matrices at ``s``. Polynomial family: the compiled chain rule from
-        ``W_a``, ``W_ab``; other laws (Ogden): their NumPy tangent ``Ā`` (3, 3, 3, 3, q, e),
-        ``tangent`` if already known, contracted by the compiled kernel."""
+        ``W_a``, ``W_ab`` (``derivatives`` if already known, :meth:`_invariant_derivatives`);
+        other laws (Ogden): their NumPy tangent ``Ā`` (3, 3, 3, 3, q, e), ``tangent`` if already
+        known, contracted by the compiled kernel."""
         bulk = self.material.volumetric.d2U(s.J_bar) / self.volume
         if self._compiled_law:
-            dW, d2W = self._invariant_derivatives(s)
+            dW, d2W = derivatives or self._invariant_derivatives(s)
             return element_kernels.polynomial_element_matrices(
                 s.F, s.J, self.grad, self.dV, s.pressure, bulk, dW, d2W)
         if tangent is None:
@@ -258,17 +262,21 @@ class MixedHex:
         s = self.state(u)
         g = self._volume_gradients(s)
         if self._compiled_law:
-            K = self._element_matrices(s)
-            return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s), velocities)
+            derivatives = self._invariant_derivatives(s)
+            K = self._element_matrices(s, derivatives=derivatives)
+            return K, self._shape_forces(
+                s, g, *self._stress_and_tangent_product(s, derivatives=derivatives), velocities)
         A = self.material.isochoric.tangent(s.F_material)
         K = self._element_matrices(s, A)
         return K, self._shape_forces(s, g, *self._stress_and_tangent_product(s, A), velocities)
 
-    def _stress_and_tangent_product(self, s: ElementState, tangent: np.ndarray | None = None):
+    def _stress_and_tangent_product(self, s: ElementState, tangent: np.ndarray | None = None,
+                                    derivatives: tuple[np.ndarray, np.ndarray] | None = None):
         """``P̄`` (e, q, i, J) and the map ``H ↦ Ā : H`` on (v, e, q, 3, 3) fields, compiled for the
-        polynomial family; otherwise from the NumPy stress and tangent (``tangent`` if known)."""
+        polynomial family (``derivatives`` = ``W_a``, ``W_ab`` if known); otherwise from the NumPy
+        stress and tangent (``tangent`` if known)."""
         if self._compiled_law:
-            dW, d2W = self._invariant_derivatives(s)
+            dW, d2W = derivatives or self._invariant_derivatives(s)
             P = element_kernels.polynomial_stresses(s.F, s.J, dW)
             return P, lambda H: element_kernels.polynomial_tangent_products(s.F, s.J, dW, d2W, H)
         n_el, n_qp = self.dV.shape
@@ -300,11 +308,12 @@ class MixedHex:
             out[k] = self._scatter(forces + (d2U * J_bar_d)[:, None, None] * g)
         return out
 
-    def _element_forces(self, s: ElementState) -> np.ndarray:
+    def _element_forces(self, s: ElementState,
+                        derivatives: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """``r_e[e, a, i] = Σ_q P̄_{iJ} ∂N_a/∂X_J dV + p_e g_e[a, i]``, compiled for the
-        polynomial family."""
+        polynomial family (``derivatives`` = ``W_a``, ``W_ab`` if known)."""
         if self._compiled_law:
-            dW, _ = self._invariant_derivatives(s)
+            dW, _ = derivatives or self._invariant_derivatives(s)
             return element_kernels.polynomial_element_forces(s.F, s.J, self.grad, self.dV,
                                                              s.pressure, dW)
         g = self._volume_gradients(s)
