@@ -29,3 +29,34 @@ axial = {axial_elements}
 {material}
 [cases]
 {lines}"""
+
+
+def voided_bushing(name: str, cases: str, *, void: tuple[float, float, float] = (0.017, 0.025, 1.6)
+                   ) -> str:
+    """A cylindrical bushing file (a = 12 mm, b = 30 mm, L = 40 mm, 3 × 16 × 2 hexahedra) with a
+    kidney pair along x, ``void`` = (inner radius (m), outer radius (m), span (rad)), and the
+    ``[cases]`` lines ``cases``."""
+    inner, outer, span = void
+    return f"""\
+name = "{name}"
+[geometry]
+kind = "cylindrical"
+inner_radius = 0.012
+outer_radius = 0.030
+length = 0.040
+[[geometry.void]]
+inner_radius = {inner}
+outer_radius = {outer}
+span = {span}
+direction = 0.0
+[mesh]
+radial = 3
+circumferential = 16
+axial = 2
+[material]
+model = "mooney-rivlin"
+C10 = 0.4e6
+C01 = 0.1e6
+D1 = 2e-9
+[cases]
+{cases}"""

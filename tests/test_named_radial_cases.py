@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from bushing_files import coarse_bushing
+from bushing_files import coarse_bushing, voided_bushing
 from bushride.table import read_table
 from fecharac.cli import main
 from fecharac.config import load_bushing
@@ -87,35 +87,14 @@ def test_the_small_load_stiffness_of_a_voided_part_is_kx_cos2_plus_ky_sin2(phi):
     assert check["curve_error"] < 5e-5, check
 
 
-VOIDED_FILE = """\
-name = "voided"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.040
-[[geometry.void]]
-inner_radius = 0.017
-outer_radius = 0.025
-span = 1.6
-direction = 0.0
-[mesh]
-radial = 3
-circumferential = 16
-axial = 2
-[material]
-model = "mooney-rivlin"
-C10 = 0.4e6
-C01 = 0.1e6
-D1 = 2e-9
-[cases]
+VOIDED_FILE = voided_bushing("voided", """\
 radial = { max = 0.003, steps = 6 }
 radial_y = { max = 0.003, steps = 6 }
 axial = { max = 0.003, steps = 2 }
 torsional = { max = 0.1, steps = 2 }
 conical = { max = 0.05, steps = 2 }
 conical_y = { max = 0.05, steps = 2 }
-"""
+""")
 """The voided part of the tests above as a bushing file, with the six cases of a
 six-component table."""
 

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from bushing_files import voided_bushing
 from fecharac.cli import main
 from fecharac.geometry import CylindricalGeometry, Void
 from fecharac.loadcases import BondedBushing, LoadCase, run_case
@@ -90,31 +91,9 @@ def test_a_stopped_case_is_a_partial_run_reported_in_one_line(tmp_path, capsys):
     reduce; run.json marks the case failed and stopped, the run partial; the CSV holds the
     curve to 7 mm; fit leaves the case out."""
     path = tmp_path / "shut.toml"
-    path.write_text(f"""\
-name = "shut"
-[geometry]
-kind = "cylindrical"
-inner_radius = 0.012
-outer_radius = 0.030
-length = 0.040
-[[geometry.void]]
-inner_radius = {KIDNEY.inner_radius}
-outer_radius = {KIDNEY.outer_radius}
-span = {KIDNEY.span}
-direction = 0.0
-[mesh]
-radial = 3
-circumferential = 16
-axial = 2
-[material]
-model = "mooney-rivlin"
-C10 = 0.4e6
-C01 = 0.1e6
-D1 = 2e-9
-[cases]
-radial = {{ max = 0.0125, steps = 25 }}
-axial = {{ max = 0.002, steps = 2 }}
-""")
+    path.write_text(voided_bushing(
+        "shut", "radial = { max = 0.0125, steps = 25 }\naxial = { max = 0.002, steps = 2 }\n",
+        void=(KIDNEY.inner_radius, KIDNEY.outer_radius, KIDNEY.span)))
     out = tmp_path / "c"
     assert main(["curves", str(path), "--out", str(out)]) == 1
     lines = [line for line in capsys.readouterr().err.splitlines() if "fecharac:" in line]
