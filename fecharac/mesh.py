@@ -172,7 +172,7 @@ def _annulus(geometry: CylindricalGeometry, spec: MeshSpec) -> BushingMesh:
     r_mid = np.concatenate([rc for rc, _ in centres])
     j_cell = np.concatenate([j for _, j in centres])
     theta_mid = theta[j_cell] + 0.5 * np.diff(np.append(theta, theta[0] + 2.0 * np.pi))[j_cell]
-    t = t[:, ~_in_void(geometry, r_mid, theta_mid)]
+    t = t[:, _void_of(geometry, r_mid, theta_mid)[0] < 0]
     used = np.unique(t)
     renumber = np.full(p.shape[1], -1)
     renumber[used] = np.arange(used.size)
@@ -290,16 +290,6 @@ def _layer_radii(geometry: CylindricalGeometry, n: int) -> list[np.ndarray]:
             radii.append(start + (end - start) * np.arange(1, count + 1) / count)
         out.append(np.concatenate(radii))
     return out
-
-
-def _in_void(geometry: CylindricalGeometry, r: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Whether the points at radius ``r`` (m) and angle ``theta`` (rad) lie in a void."""
-    inside = np.zeros(r.shape, dtype=bool)
-    for v in geometry.voids:
-        radial = (v.inner_radius < r) & (r < v.outer_radius)
-        for start, _ in v.angular_ranges():
-            inside |= radial & (np.mod(theta - start, 2.0 * np.pi) < v.span)
-    return inside
 
 
 def _cubed_sphere_shell(geometry: SphericalGeometry, spec: MeshSpec) -> BushingMesh:
