@@ -1,6 +1,8 @@
 # Two commands on a fresh machine: `make test` and `make pipeline` (`make pipeline-voided`: the
 # variant with a voided and a sleeved bushing).
-# Each creates .venv and installs the project (editable, with test extras) on first use.
+# Each creates .venv and installs the project (editable, with test extras) on first use, and
+# compiles mbsim's kernels ahead of time (`make kernels`: again only when their sources changed;
+# without a C compiler they stay just-in-time compiled, with the same results).
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -19,16 +21,19 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP) ## create .venv and install the project
 
-test: $(STAMP) ## run the test suite
+kernels: $(STAMP) ## compile mbsim's kernels ahead of time (only if their sources changed since)
+	$(BIN)/python -m mbsim.kernels.build --if-stale
+
+test: kernels ## run the test suite
 	$(BIN)/python -m pytest -q
 
-test-e2e: $(STAMP) ## only the whole-pipeline tests (quick study, Dask cluster; also in make test)
+test-e2e: kernels ## only the whole-pipeline tests (quick study, Dask cluster; also in make test)
 	$(BIN)/python -m pytest -q -m e2e
 
-pipeline: $(STAMP) ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md
+pipeline: kernels ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md
 	$(BIN)/python -m pipeline run data/pipeline.toml --out results/
 
-pipeline-voided: $(STAMP) ## the same study with a voided RB1 and a sleeved RB3 (data/pipeline_voided.toml) -> results/voided/report.md
+pipeline-voided: kernels ## the same study with a voided RB1 and a sleeved RB3 (data/pipeline_voided.toml) -> results/voided/report.md
 	$(BIN)/python -m pipeline run data/pipeline_voided.toml --out results/voided/
 
 curves: $(TABLES) ## FE curves, plots and fitted tables of every bushing in data/bushings/ into results/curves/
@@ -38,7 +43,7 @@ $(CURVES_DIR)/%/table.json: data/bushings/%.toml | $(STAMP)
 	$(BIN)/python -m fecharac curves $< --out $(@D) --plot
 	$(BIN)/python -m fecharac fit $(@D) --out $@
 
-benchmarks: $(STAMP) ## run the performance benchmarks (not part of the tests)
+benchmarks: kernels ## run the performance benchmarks (not part of the tests)
 	$(BIN)/python benchmarks/fe_bushing.py
 	$(BIN)/python benchmarks/mbsim_chain.py
 	$(BIN)/python benchmarks/ride.py
@@ -49,4 +54,4 @@ clean: ## remove results/ (keeps .venv)
 help: ## list the targets
 	@grep -E '^[a-z0-9-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 17
 
-.PHONY: venv test test-e2e pipeline pipeline-voided curves benchmarks clean help
+.PHONY: venv kernels test test-e2e pipeline pipeline-voided curves benchmarks clean help

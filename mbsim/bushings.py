@@ -65,10 +65,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from bushride.table import StiffnessLaw, StiffnessTable, TableError
-from mbsim.kernels.vec3 import (JIT, add, cross, dot, mat, matmul, matvec, matvec_t, neg, norm,
+from mbsim.kernels.compiled import entry, inner
+from mbsim.kernels.vec3 import (add, cross, dot, mat, matmul, matvec, matvec_t, neg, norm,
                                 positive, row, scale, sub, transpose)
 from mbsim.laws import LawSet, law_at
 from mbsim.rotations import log_map
@@ -115,7 +115,6 @@ DEFAULT_TABLE_CASE: dict[tuple[BushingType, str], str] = {
 DIRECTIONAL_CASE: dict[tuple[BushingType, str], str] = {(_G, "y"): "radial_y", (_G, "ry"): "conical_y"}
 """The load case that feeds a general bushing's y and ry components in preference, when a table by
 case has it (a part that is not axisymmetric, e.g. read from a ``.bus`` file's Y and RY)."""
-
 
 
 def table_case(kind: BushingType, component: str, cases) -> str:
@@ -402,13 +401,13 @@ _OUTPUTS = {kind: tuple(OUTPUT_NAMES[c] for c in components)
             for kind, components in COMPONENTS.items()}
 
 
-@njit(**JIT)
+@inner
 def _secant(f, k, x):
     """``F(x)/x`` with its limit ``K(0)`` at ``x = 0``."""
     return f / x if x != 0.0 else k
 
 
-@njit(**JIT)
+@inner
 def _transverse(c, rho, w_rel, d, e1, e2):
     """Damping ``c ρ_t`` (c = b S, N·s/m) of the relative velocity ``ρ_t`` across the deformation.
 
@@ -427,7 +426,7 @@ def _transverse(c, rho, w_rel, d, e1, e2):
     return g, cross(d, g), -c * dot(rate, rate)
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law):
     """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]``, ``s = scale_[v, e]``."""
     f, k, w = law_at(law[v, e], x, starts, piece_start, blocks, first_row)
@@ -435,7 +434,10 @@ def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law):
     return s * f, s * k, s * w
 
 
-@njit(**JIT)
+@entry("void(i8, i8[::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, "
+       "::1], f8[::1], f8[:, :, ::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[:, ::1], "
+       "f8[:, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[:, "
+       "::1], f8[:, ::1], f8[::1], f8[::1])")
 def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, piece_start, blocks,
            first_row, scale_, elastic, damping, law, pos, rot, vel, omega, loads, q_out, rate_out,
            energy_out, power_out):

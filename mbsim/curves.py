@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,7 +84,7 @@ class Curves:
         return self._evaluate(x)[2]
 
 
-@njit(**JIT)
+@inner
 def curve_at(curve, m, x):
     """``(F, dF/dx, ∫_0^x F)`` of law m at x (compiled, callable from other kernels; ``curve``
     is :attr:`Curves.packed`, knots, values, last, cum, zero): segment
@@ -103,7 +102,8 @@ def curve_at(curve, m, x):
             cum[m, i] + values[m, i] * dx + 0.5 * slope * dx * dx - zero[m])
 
 
-@njit(**JIT)
+@entry("void(Tuple((f8[:, ::1], f8[:, ::1], i8[::1], f8[:, ::1], f8[::1])), f8[::1], f8[::1], "
+       "f8[::1], f8[::1])")
 def _curve_values(curve, x, f, k, v):
     """:func:`curve_at` for entry e with law ``m = e mod n``."""
     n = curve[2].shape[0]

@@ -22,13 +22,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from mbsim import rotations
 from mbsim.coloring import colors
 from mbsim.forces import BushingForces
 from mbsim.joints.types import JointTable
-from mbsim.kernels.vec3 import JIT, cross, mat, matvec, matvec_t, row, sub
+from mbsim.kernels.compiled import entry
+from mbsim.kernels.vec3 import cross, mat, matvec, matvec_t, row, sub
 from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
@@ -466,7 +466,8 @@ class Equations:
         return energy, out
 
 
-@njit(**JIT)
+@entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[::1], f8[:, :, "
+       "::1], f8[:, ::1], f8[:, ::1])")
 def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
     """From the global forces ``f`` and moments ``n`` per body (``loads`` (B, n + 1, 2, 3), the
     ground row ignored): ``g = [f ; Aᵀ n − ω' × J' ω']`` and ``a0 = M⁻¹ g``, both (B, 6n), with

@@ -43,11 +43,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from mbsim import bushings
 from mbsim.curves import Curves, curve_at
-from mbsim.kernels.vec3 import JIT, add, cross as cross3, dot as dot3, mat, matvec, norm, row, scale, sub
+from mbsim.kernels.compiled import entry, inner
+from mbsim.kernels.vec3 import add, cross as cross3, dot as dot3, mat, matvec, norm, row, scale, sub
 from mbsim.motion import motion_values
 from mbsim.parameters import Parameter
 from mbsim.rotations import cross, dot, twist_angle
@@ -143,7 +143,6 @@ class ForceElement:
                 {key: np.array([x[1][key] for x in parts]) for key in (parts[0][1] if parts else {})})
 
 
-
 class ReportingElement(ForceElement):
     """An element whose :meth:`report` gives its energy and outputs in one kernel pass (it must
     override it): :meth:`energy` and :meth:`outputs` are read from the report."""
@@ -163,7 +162,7 @@ def pairs(element: ForceElement) -> np.ndarray:
     return np.array([(x, y) for x in b for y in b if x < y], dtype=int).reshape(-1, 2)
 
 
-@njit(**JIT)
+@entry("void(i8[::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1])")
 def _scatter_loads(rows, force, torque, loads):
     """``loads[b, rows[k]] += (force[b, k], torque[b, k])`` (repeated rows add up)."""
     for b in range(loads.shape[0]):
@@ -207,7 +206,7 @@ def _pair_bodies(element) -> None:
     object.__setattr__(element, "_slots", body_rows(np.arange(n), n + np.arange(n)))
 
 
-@njit(**JIT)
+@inner
 def _line(r, a, v, w, b, i, j, point_i, point_j):
     """Point pair of state b: global arms ``s = A s'`` of ``point_i`` on body i and ``point_j``
     on j, length ``|d|`` of ``d = P_j − P_i`` (m), unit ``u = d/|d|`` (i → j; 0 at ``d = 0``) and
@@ -221,7 +220,7 @@ def _line(r, a, v, w, b, i, j, point_i, point_j):
     return s_i, s_j, length, unit, dot3(unit, d_rate)
 
 
-@njit(**JIT)
+@inner
 def _add_pair(loads, b, i, j, s_i, s_j, f):
     """Add force ``f`` on body i at arm ``s_i`` and ``−f`` on j at ``s_j`` (moments about the
     CoMs ``s_i × f`` and ``−s_j × f``) to ``loads[b]``."""
@@ -234,7 +233,7 @@ def _add_pair(loads, b, i, j, s_i, s_j, f):
         loads[b, j, 1, c] -= t_j[c]
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, :, :, ::1])")
 def _add_forces(force, loads):
     """``loads[b, k, 0] += force[k]`` for every state b and body k of ``force`` (n, 3)."""
     for b in range(loads.shape[0]):
@@ -243,7 +242,10 @@ def _add_forces(force, loads):
                 loads[b, k, 0, c] += force[k, c]
 
 
-@njit(**JIT)
+@entry("void(i8[::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[::1], Tuple((f8[:, ::1], f8[:, ::1], "
+       "i8[::1], f8[:, ::1], f8[::1])), Tuple((f8[:, ::1], f8[:, ::1], i8[::1], f8[:, ::1], "
+       "f8[::1])), f8[:, ::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, :, ::1], "
+       "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, ::1])")
 def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring, damper,
                           spring_scale, damper_scale, actuated, actuation, r, a, v, w, loads,
                           length_out, tension_out):
@@ -265,7 +267,9 @@ def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring,
             tension_out[row_, m] = tension
 
 
-@njit(**JIT)
+@entry("void(i8[::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], Tuple((f8[:, ::1], "
+       "f8[:, ::1], i8[::1], f8[:, ::1], f8[::1])), f8[::1], f8[:, :, ::1], f8[:, :, :, ::1], "
+       "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, ::1])")
 def _bump_stop_kernel(body_i, body_j, point_i, point_j, contact_length, side, spring, damping,
                       r, a, v, w, loads, penetration_out, push_out):
     """One-sided stops of all states b: ``δ = σ (L_c − L)``, ``F = max(0, F_s(δ) + c δ̇)`` for

@@ -32,13 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from numba import njit
-
 from bushride.table import StiffnessLaw
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def law_at(m, x, starts, piece_start, blocks, first_row):
     """``(F, K, V)`` of law m at ``x`` (see the module docstring; arrays of a :class:`LawSet`).
 
@@ -62,7 +60,7 @@ def law_at(m, x, starts, piece_start, blocks, first_row):
     return math.copysign(1.0, x) * f, k, v
 
 
-@njit(**JIT)
+@entry("void(f8[::1], f8[:, ::1], f8[::1], f8[:, :, ::1], i8[::1], f8[::1], f8[::1], f8[::1])")
 def _values(x, starts, piece_start, blocks, first_row, f, k, v):
     for m in range(x.shape[0]):
         f[m], k[m], v[m] = law_at(m, x[m], starts, piece_start, blocks, first_row)

@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
+
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
@@ -226,7 +226,7 @@ def twist_angle(f_i: np.ndarray, g_i: np.ndarray, f_j: np.ndarray):
     return theta, grad_i, grad_j
 
 
-@njit(**JIT)
+@inner
 def log_map(r):
     """Rotation vector ``φ`` of a rotation matrix ``r = exp([φ]×)`` and the inverse right Jacobian
     ``J_r⁻¹(φ) = I + ½[φ]× + β [φ]×²`` (compiled; ``r`` and ``J_r⁻¹`` as tuples of rows).
@@ -258,7 +258,8 @@ def log_map(r):
     return (x, y, z), j_inv
 
 
-@njit(**JIT)
+@entry("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, "
+       ":, ::1], f8[:, :, ::1])")
 def body_kinematics(q, u, r, a, v, w, w_body):
     """Per-body kinematics of B states (compiled): from ``q`` (B, n, 7) and ``u`` (B, n, 6) fill
     ``r, v, w, w_body`` (B, n + 1, 3) and ``a`` (B, n + 1, 3, 3) — CoM, rotation ``A(p/|p|)``

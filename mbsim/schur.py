@@ -9,9 +9,9 @@ solve (:func:`schur_solve`) compiled.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
+
 
 PIVOT_TOLERANCE = 1e-13
 """A Cholesky pivot of the Schur complement below this fraction of its diagonal entry means the
@@ -70,7 +70,7 @@ def reverse_cuthill_mckee(coupled):
     return order[::-1].copy()
 
 
-@njit(**JIT)
+@inner
 def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
     """``jm[p, h] = M⁻¹`` times the 6 entries of constraint row ``p`` on its ``h``-th body
     (``row_cols``; ``M⁻¹`` = 1/m and the inverse body-axis inertia), for state ``b``."""
@@ -87,7 +87,8 @@ def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
                                    + inv_inertia[body, k, 2] * jac[b, p, c + 5])
 
 
-@njit(**JIT)
+@entry("b1(f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[:, "
+       "::1], i8[::1], i8[::1], f8[::1], f8[:, :, ::1], f8, f8, f8[:, ::1], f8[:, ::1], f8[::1])")
 def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
                 two_alpha, beta2, udot, lam, worst):
     """Constrained accelerations of B states through the Schur complement (module docstring).
@@ -139,9 +140,7 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
     return True
 
 
-
-
-@njit(**JIT)
+@inner
 def _factor(jac, b, jm, row_cols, order, first, schur):
     """``S = Φ_q M⁻¹ Φ_qᵀ`` of state b in the envelope, rows reordered (``jm`` = the rows of
     ``Φ_q M⁻¹``), factored in place as ``S = L Lᵀ`` (L in the lower envelope of ``schur``);
@@ -177,7 +176,7 @@ def _factor(jac, b, jm, row_cols, order, first, schur):
     return True
 
 
-@njit(**JIT)
+@inner
 def _substitute(schur, first, y):
     """``y ← S⁻¹ y`` (reordered rows) with the envelope factor of :func:`_factor`."""
     nc = y.shape[0]
@@ -192,7 +191,8 @@ def _substitute(schur, first, y):
         y[a] /= schur[a, a]
 
 
-@njit(**JIT)
+@entry("b1(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], "
+       "f8[:, :, ::1], f8[:, :, ::1])")
 def schur_project(a0, gamma, jac, row_cols, order, first, inv_mass, inv_inertia, out):
     """``out[b, r] = a0[b, r] − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q a0[b, r] − γ[b, r])`` for the R right-hand
     sides ``a0`` (B, R, 6n) and ``gamma`` (B, R, nc) of each of B states (``jac`` (B, nc, 6n) as

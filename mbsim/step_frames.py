@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 
 
-@njit(**JIT)
+@inner
 def _rotate(p, x, transpose):
     """``A(p) x`` (or ``Aᵀ(p) x``) for unit ``p`` without forming A:
     ``x + 2 e0 (e × x) + 2 e × (e × x)`` (sign of ``e`` flipped for the transpose)."""
@@ -33,7 +32,7 @@ def _rotate(p, x, transpose):
             x[2] + e0 * t3 + (e1 * t2 - e2 * t1))
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1], b1)")
 def _rotate_rows(q, u, out, transpose):
     """Rows of ``u`` rotated by the rows of ``q``, repeated cyclically (one set of bodies for a
     batch of states, or one row per state)."""
@@ -62,7 +61,7 @@ def to_body(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(**JIT)
+@inner
 def _product(a0, a1, a2, a3, b0, b1, b2, b3):
     """Quaternion product ``a ⊗ b`` of Euler parameters, as a tuple."""
     return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
@@ -71,7 +70,7 @@ def _product(a0, a1, a2, a3, b0, b1, b2, b3):
             a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1)
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1])")
 def _compose(q0, x, out):
     n = q0.shape[0]
     for k in range(x.shape[0]):
@@ -90,7 +89,7 @@ def _compose(q0, x, out):
         out[k, 3], out[k, 4], out[k, 5], out[k, 6] = p0 / norm, p1 / norm, p2 / norm, p3 / norm
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])")
 def _stage_bodies(q0, v0, w, q_out, u_out):
     _compose(q0, w[:, :6], q_out)
     n = q0.shape[0]
@@ -114,7 +113,8 @@ def stage_bodies(q0: np.ndarray, v0: np.ndarray, w: np.ndarray) -> tuple[np.ndar
     return q, u
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, "
+       "::1])")
 def _polynomial_bodies(q0, v0, coeff, s1, s2, s3, q_out, u_out):
     n = q0.shape[0]
     w = np.empty((s1.shape[0] * n, 12))
@@ -146,7 +146,7 @@ def compose(q0: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1])")
 def _local(q0, q, out):
     n = q0.shape[0]
     for k in range(q.shape[0]):
@@ -171,7 +171,7 @@ def local(q0: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1])")
 def _displace(q, dx, out):
     for k in range(q.shape[0]):
         out[k, 0] = q[k, 0] + dx[k, 0]

@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT, add, cross, dot, matvec, matvec_t, neg, row, scale, sub
+from mbsim.kernels.compiled import entry, inner
+from mbsim.kernels.vec3 import add, cross, dot, matvec, matvec_t, neg, row, scale, sub
 
 ROW_SPHERICAL = 0
 """``Φ = d_k`` (component k of ``d``, k = first index)."""
@@ -37,13 +37,13 @@ ROW_DRIVE_ROTATION = 5
 _ZERO = (0.0, 0.0, 0.0)
 
 
-@njit(**JIT)
+@inner
 def _wwx(w, a):
     """``ω × (ω × a)``."""
     return cross(w, cross(w, a))
 
 
-@njit(**JIT)
+@inner
 def spherical(k, d, s_i, s_j, w_i, w_j):
     """``Φ = d_k`` (component k = x, y, z of ``d = P_j − P_i``).
 
@@ -56,7 +56,7 @@ def spherical(k, d, s_i, s_j, w_i, w_j):
     return d[k], neg(e), cross(e, s_i), e, neg(cross(e, s_j)), gamma
 
 
-@njit(**JIT)
+@inner
 def dot1(a_i, a_j, w_i, w_j):
     """``Φ = a_i · a_j`` for unit vectors fixed in body i and body j.
 
@@ -69,7 +69,7 @@ def dot1(a_i, a_j, w_i, w_j):
     return dot(a_i, a_j), _ZERO, c, _ZERO, neg(c), gamma
 
 
-@njit(**JIT)
+@inner
 def dot2(a_i, d, ddot, s_i, s_j, w_i, w_j):
     """``Φ = a_i · d`` with ``d = P_j − P_i = r_j + s_j − r_i − s_i``.
 
@@ -82,7 +82,7 @@ def dot2(a_i, d, ddot, s_i, s_j, w_i, w_j):
     return dot(a_i, d), neg(a_i), cross(a_i, add(d, s_i)), a_i, cross(s_j, a_i), gamma
 
 
-@njit(**JIT)
+@inner
 def distance(d, ddot, s_i, s_j, w_i, w_j, length):
     """``Φ = ½ (d·d − L²)``: ``δΦ = d·δd``; ``γ = −[ḋ·ḋ + d·(ω_j×(ω_j×s_j) − ω_i×(ω_i×s_i))]``."""
     gamma = -(dot(ddot, ddot) + dot(d, sub(_wwx(w_j, s_j), _wwx(w_i, s_i))))
@@ -90,7 +90,7 @@ def distance(d, ddot, s_i, s_j, w_i, w_j, length):
     return phi, neg(d), cross(d, s_i), d, cross(s_j, d), gamma
 
 
-@njit(**JIT)
+@inner
 def twist(f_i, g_i, f_j, w_i, w_j):
     """``Φ = θ = atan2(f_j·g_i, f_j·f_i)``, the angle of body j about ``h_i``.
 
@@ -116,7 +116,9 @@ def twist(f_i, g_i, f_j, w_i, w_j):
     return theta, _ZERO, grad_i, _ZERO, neg(grad_i), gamma
 
 
-@njit(**JIT)
+@entry("void(f8[:, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[::1], i8[::1], "
+       "f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, :, ::1], f8[::1], f8[:, :, "
+       "::1], i8[::1], i8[::1], i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1])")
 def joint_terms(r, A, v, w, body_i, body_j, sp_i, sp_j, frame_i, frame_j, program, length,
                 drive, row0, col_i, col_j, phi, jac, gamma, nu):
     """Φ, Φ_q, γ and ν of joints k = 0…nj−1 at B states, written into preallocated arrays.

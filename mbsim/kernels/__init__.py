@@ -1,6 +1,8 @@
-"""Compiled (numba) building blocks shared by the hot kernels of the right-hand side.
+"""Compiled building blocks shared by the hot kernels of the right-hand side.
 
-:mod:`mbsim.kernels.vec3` holds 3-vector algebra on tuples for use inside ``@njit`` code.
-Every compiled function uses ``cache=True`` (the cache lives in ``__pycache__`` next to the
-sources) and no ``fastmath``, so results equal the NumPy formulas to round-off.
+:mod:`mbsim.kernels.compiled` declares every compiled function of the package and compiles it
+ahead of time (:mod:`mbsim.kernels.build`) or just in time; :mod:`mbsim.kernels.vec3` holds
+3-vector algebra on tuples for use inside kernels; :mod:`mbsim.kernels.newton` the compiled
+passes of the implicit integrators. No ``fastmath``: results equal the NumPy formulas to
+round-off.
 """

@@ -18,12 +18,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 
 
-@njit(**JIT)
+@inner
 def dexp_inv_row(t0, t1, t2, w0, w1, w2):
     """``dexp⁻¹(Θ) ω = ω − ½ Θ × ω + c(θ) Θ × (Θ × ω)`` for one body (series for small θ)."""
     ang2 = t0 * t0 + t1 * t1 + t2 * t2
@@ -37,7 +36,7 @@ def dexp_inv_row(t0, t1, t2, w0, w1, w2):
     return w0 - 0.5 * a0 + c * b0, w1 - 0.5 * a1 + c * b1, w2 - 0.5 * a2 + c * b2
 
 
-@njit(**JIT)
+@inner
 def lu_solve_inplace(lu, piv, x):
     """Overwrite ``x`` with the solution of ``A x = x`` for ``A`` factored as ``(lu, piv)``."""
     m = x.shape[0]
@@ -57,13 +56,32 @@ def lu_solve_inplace(lu, piv, x):
         x[i] = s / lu[i, i]
 
 
-@njit(**JIT)
 def reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
     """``(μ I − J_F) [δX; δV] = [r_X; r_V]`` with ``J_F = [[D, I], [K_x, K_u]]`` through the
     velocity block: ``(μ I − K_u − K_x B) δV = r_V + K_x B r_X``, ``δX = B (r_X + δV)``.
 
     ``lu, piv``: the factored velocity matrix (6n, 6n); ``kx`` (6n, 6n); ``blocks`` = B
-    (n, 6, 6); ``rx``, ``ru`` (n, 6) in, ``dx``, ``du`` (n, 6) out (real or complex, as ``lu``)."""
+    (n, 6, 6); ``rx``, ``ru`` (n, 6) in, ``dx``, ``du`` (n, 6) out (real, or all complex as
+    ``lu``: one compiled entry each)."""
+    kernel = _complex_reduced_solve if np.iscomplexobj(lu) else _real_reduced_solve
+    kernel(lu, piv, kx, blocks, rx, ru, dx, du)
+
+
+@entry("void(f8[::1, :], i4[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1])")
+def _real_reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
+    _reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du)
+
+
+@entry("void(c16[::1, :], i4[::1], f8[:, ::1], c16[:, :, ::1], c16[:, ::1], c16[:, ::1], "
+       "c16[:, ::1], c16[:, ::1])")
+def _complex_reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
+    _reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du)
+
+
+@inner
+def _reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
+    """:func:`reduced_solve`, compiled for real or complex arguments."""
     n = rx.shape[0]
     m = 6 * n
     zero = 0.0 * lu[0, 0]                   # 0 of the solution's type (real or complex)
@@ -90,7 +108,8 @@ def reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
             dx[b, i] = s
 
 
-@njit(**JIT)
+@entry("void(f8[:, :, :, ::1], f8, c16, f8[::1, :], i4[::1], f8[:, :, ::1], c16[::1, :], "
+       "i4[::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, :, ::1])")
 def radau_stage_solve(r, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_mat, ti_mat, out):
     """``δ`` with ``(I − h A ⊗ J) δ = −r`` for k right-hand sides ``r`` (k, 3, n, 12) into ``out``:
     ``(h⁻¹ Λ ⊗ I − I ⊗ J) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r`` as one real system (``μ_r = γ/h``) and
@@ -115,7 +134,7 @@ def radau_stage_solve(r, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_m
                     out[p, s, b, c] = t_mat[s, 0] * z0 + t_mat[s, 1] * zc.real + t_mat[s, 2] * zc.imag
 
 
-@njit(**JIT)
+@inner
 def solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx):
     """The real and the complex reduced system of one Radau IIA iteration for the residuals
     ``res1`` (n, 12) and ``resc`` (n, 12, complex), each ``(r_X, r_V)`` by body
@@ -127,14 +146,16 @@ def solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx):
     rcx, rcu = np.ascontiguousarray(resc[:, :6]), np.ascontiguousarray(resc[:, 6:])
     d1x, d1u = np.empty((n, 6)), np.empty((n, 6))
     dcx, dcu = np.empty((n, 6), dtype=np.complex128), np.empty((n, 6), dtype=np.complex128)
-    reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
-    reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
+    _reduced_solve(lu_r, piv_r, kx, b_r, r1x, r1u, d1x, d1u)
+    _reduced_solve(lu_c, piv_c, kx, b_c, rcx, rcu, dcx, dcu)
     d1[:, :6], d1[:, 6:] = d1x, d1u
     dc[:, :6], dc[:, 6:] = dcx, dcu
     return d1, dc
 
 
-@njit(**JIT)
+@entry("f8(f8[:, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8, c16, f8[::1, :], "
+       "i4[::1], f8[:, :, ::1], c16[::1, :], i4[::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], f8[:, ::1])")
 def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx,
                         t_mat, ti_mat, scale):
     """One simplified-Newton iteration of the transformed Radau IIA stage equations, in place.
@@ -184,8 +205,26 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
     return math.sqrt(total / (36.0 * n))
 
 
-@njit(**JIT)
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
+    """The reduced iteration matrix ``μ I − K_u − K_x B`` into ``out`` (6n, 6n) and the blocks
+    ``B = (μ I − D)⁻¹`` into ``blocks`` (n, 6, 6) (:func:`_velocity_matrix`): real ``mu``,
+    ``blocks`` and ``out``, or all three complex (one compiled entry each)."""
+    kernel = _complex_velocity_matrix if np.iscomplexobj(out) else _real_velocity_matrix
+    kernel(mu, kx, ku, omega, blocks, out)
+
+
+@entry("void(f8, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])")
+def _real_velocity_matrix(mu, kx, ku, omega, blocks, out):
+    _velocity_matrix(mu, kx, ku, omega, blocks, out)
+
+
+@entry("void(c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], c16[:, :, ::1], c16[:, ::1])")
+def _complex_velocity_matrix(mu, kx, ku, omega, blocks, out):
+    _velocity_matrix(mu, kx, ku, omega, blocks, out)
+
+
+@inner
+def _velocity_matrix(mu, kx, ku, omega, blocks, out):
     """The reduced iteration matrix ``μ I − K_u − K_x B`` into ``out`` (6n, 6n) and the blocks
     ``B = (μ I − D)⁻¹`` into ``blocks`` (n, 6, 6): ``D = diag(0, ½ ω̃)`` per body, so
     ``B_b = diag(I/μ, (μ I − ½ ω̃_b)⁻¹)`` (3×3 inverse by cofactors). ``omega`` (n, 3) are the

@@ -26,11 +26,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from bushride.atomic import atomic_path
 from bushride.schema import InputError
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 
 NO_GRID = (np.zeros(2), np.zeros((0, 0)))
 """The packed empty grid (:meth:`ElevationGrid.packed`) of a road without a CRG surface."""
@@ -94,7 +93,7 @@ class ElevationGrid:
         return z.reshape(x.shape), zx.reshape(x.shape), zy.reshape(x.shape)
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def grid_surface(x, y, x0, dx, ys, zs):
     """``(z, ∂z/∂x, ∂z/∂y)`` at one point of the grid ``zs`` (nu, nv) with cross sections at
     ``x0 + i dx`` and long sections at ``ys`` (compiled, callable from other kernels): bilinear
@@ -117,7 +116,7 @@ def grid_surface(x, y, x0, dx, ys, zs):
     return z, zx, zy
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def crg_surface(x, y, axes, zs):
     """:func:`grid_surface` of the packed grid ``axes = (x0, dx, y_0 … y_nv−1)``, ``zs``
     (:meth:`ElevationGrid.packed`); zero for the empty grid of a road without one."""
@@ -126,7 +125,7 @@ def crg_surface(x, y, axes, zs):
     return grid_surface(x, y, axes[0], axes[1], axes[2:], zs)
 
 
-@njit(**JIT)
+@entry("void(f8[::1], f8[::1], f8, f8, f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1])")
 def _grid_points(x, y, x0, dx, ys, zs, z, zx, zy):
     for k in range(x.shape[0]):
         z[k], zx[k], zy[k] = grid_surface(x[k], y[k], x0, dx, ys, zs)

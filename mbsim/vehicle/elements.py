@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from mbsim.forces import ForceElement, ReportingElement, body_rows, load_array, slot_loads
-from mbsim.kernels.vec3 import JIT, add, column, cross, dot, mat, matvec, row, scale, sub
+from mbsim.kernels.compiled import entry
+from mbsim.kernels.vec3 import add, column, cross, dot, mat, matvec, row, scale, sub
 from mbsim.parameters import Parameter
 from mbsim.state import Kinematics
 from mbsim.vehicle import tire as tyre
@@ -159,7 +159,8 @@ class AntiRollBarElement(ReportingElement):
             f"{self.name}.twist": phi, f"{self.name}.torque": rate * phi + damping * phidot}
 
 
-@njit(**JIT)
+@entry("void(i8[::1], i8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8, f8[:, :, ::1], f8[:, :, :, "
+       "::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[::1], f8[::1])")
 def _anti_roll_bar(links, chassis, sp, z0, rate_damping, arm, r, a, v, w, loads, twist, twist_rate):
     """:class:`AntiRollBarElement` at B states in V variants of ``rate_damping`` (V, 2) = (k, c):
     heights ``z_s = e·(P_s − r_c) − z_s0`` and their rates
@@ -267,7 +268,8 @@ class DriveElement(ForceElement):
         return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}
 
 
-@njit(**JIT)
+@entry("void(i8[::1], i8[::1], f8[:, ::1], f8, f8, f8[:, ::1], f8[:, :, ::1], f8[:, :, :, ::1], "
+       "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[::1])")
 def _drive(wheels, chassis, axis_body, v_ref, gain, torque_on, r, a, v, w, loads, torque):
     """:class:`DriveElement` at B states in V variants of ``torque_on`` (V, 2) = (T_ss, s):
     ``T = T_ss + s K (v_ref − v_c·(A_c e_x))``, moment ``(T/n) A_w a'_w`` on each wheel and the

@@ -42,10 +42,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from bushride.schema import InputError, decode, read_toml
-from mbsim.kernels.vec3 import JIT
+from mbsim.kernels.compiled import entry, inner
 from mbsim.vehicle.crg import NO_GRID, ElevationGrid, crg_surface, read_crg
 from mbsim.vehicle.iso8608 import CLASS_GD0, Coherence, RandomProfile
 from mbsim.vehicle.schema import RoadFile
@@ -164,7 +163,7 @@ class Road:
         return self.height_and_gradient(x, y)[0]
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def _hermite(samples, t, j, b0, b1, b2, b3, d0, d1, d2, d3):
     """Value and d/dr of track ``t``'s Hermite interpolant on interval ``j`` (padded samples
     ``j … j + 3`` around it), from the basis values ``b`` and derivatives ``d``."""
@@ -173,7 +172,7 @@ def _hermite(samples, t, j, b0, b1, b2, b3, d0, d1, d2, d3):
     return b0 * p0 + b1 * m0 + b2 * p1 + b3 * m1, d0 * p0 + d1 * m0 + d2 * p1 + d3 * m1
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def _profile(x, y, grid, samples, ramp_width):
     """``(z_p, ∂z_p/∂x, ∂z_p/∂y)`` of the random profile (module docstring): the cubic Hermite
     interpolant with central-difference slopes along each track (``samples`` padded with one 0
@@ -205,7 +204,7 @@ def _profile(x, y, grid, samples, ramp_width):
     return z_r + lam * (z_l - z_r), dz_r + lam * (dz_l - dz_r), dlam * (z_l - z_r)
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def surface(x, y, cols, ramp_width, grid, samples, crg_axes, crg_z):
     """``(z, ∂z/∂x, ∂z/∂y)`` at one point (compiled, callable from other kernels): the module
     docstring's sum over the bumps ``cols`` (rows ``x_b, L_b, h_b, y_min, y_max``) with lateral
@@ -236,7 +235,8 @@ def surface(x, y, cols, ramp_width, grid, samples, crg_axes, crg_z):
     return z, zx, zy
 
 
-@njit(**JIT)
+@entry("void(f8[::1], f8[::1], f8[:, ::1], f8, f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], "
+       "f8[::1], f8[::1], f8[::1])")
 def _surface_points(x, y, cols, ramp_width, grid, samples, crg_axes, crg_z, z, zx, zy):
     for k in range(x.shape[0]):
         z[k], zx[k], zy[k] = surface(x[k], y[k], cols, ramp_width, grid, samples, crg_axes, crg_z)

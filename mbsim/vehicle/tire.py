@@ -52,9 +52,9 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
 
-from mbsim.kernels.vec3 import JIT, add, cross, dot, mat, matvec, norm, row, scale, store, sub
+from mbsim.kernels.compiled import entry, inner
+from mbsim.kernels.vec3 import add, cross, dot, mat, matvec, norm, row, scale, store, sub
 from mbsim.vehicle.road import Road, surface
 
 
@@ -180,12 +180,12 @@ def evaluate(tires: TireSet, road: Road, centre, axis, velocity, omega,
                       kappa=kappa, alpha=alpha, rolling_radius=r_e, point=point, normal=normal)
 
 
-@njit(**JIT)
+@inner
 def _unit(v):
     return scale(1.0 / norm(v), v)
 
 
-@njit(**JIT, inline="always")
+@inner(inline="always")
 def _tire(params, offsets, weights, road_cols, road_ramp, road_grid, road_samples, crg_axes, crg_z,
           m, c, a, v, w, k_z, select, sensitivity):
     """The module docstring's equations for tyre m with centre ``c``, unit spin axis ``a``,
@@ -241,7 +241,10 @@ def _tire(params, offsets, weights, road_cols, road_ramp, road_grid, road_sample
     return f, moment, p, nrm, f_n, f_x, f_y, delta, slip, angle, rolling
 
 
-@njit(**JIT)
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], f8, f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[:, "
+       "::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], "
+       "f8[::1])")
 def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_cols, road_ramp,
                  road_grid, road_samples, crg_axes, crg_z, stiffness, force, moment, point, normal,
                  fz, fx, fy, deflection, kappa, alpha, r_e):
@@ -259,7 +262,9 @@ def _tire_kernel(centre, axis, velocity, omega, params, offsets, weights, road_c
         store(normal, e, nrm)
 
 
-@njit(**JIT)
+@entry("void(i8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8[::1], "
+       "f8[:, ::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], b1[::1], f8[:, :, ::1], f8[:, "
+       ":, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1])")
 def _tire_loads(wheels, axis_body, params, offsets, weights, road_cols, road_ramp, road_grid,
                 road_samples, crg_axes, crg_z, stiffness, select, sensitivity, r, a, v, w, loads):
     """:func:`_tire` for the wheel bodies ``wheels`` (n,) of B states (kinematics rows; spin
