@@ -12,7 +12,6 @@ that cannot be satisfied, and equations that become dependent at the assembled c
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from mbsim import redundancy, rotations
 from mbsim.dynamics import Equations, equations
@@ -46,7 +45,7 @@ def correct_positions(eq: Equations, q: np.ndarray, t: float, tol: float = 1e-12
         if res > 10 * best and best < np.inf:
             break
         best = min(best, res)
-        dx = -scipy.linalg.lstsq(c.jac, c.phi, cond=1e-12, lapack_driver="gelsd")[0].reshape(eq.n, 6)
+        dx = -np.linalg.lstsq(c.jac, c.phi, rcond=1e-12)[0].reshape(eq.n, 6)     # LAPACK gelsd
         q = displaced(q, dx)
     c = eq.constraints(kinematics(q, zero_u), t)
     k = int(np.argmax(np.abs(c.phi)))
@@ -92,7 +91,7 @@ def correct_velocities(eq: Equations, q: np.ndarray, u: np.ndarray, t: float) ->
         return u.copy()
     c = eq.constraints(kinematics(q, u), t)
     jm = eq.inverse_mass_times(c.jac.reshape(eq.nc, eq.n, 6)).reshape(eq.nc, -1)
-    lam = scipy.linalg.solve(jm @ c.jac.T, c.jac @ u.ravel() - c.nu, assume_a="pos")
+    lam = np.linalg.solve(jm @ c.jac.T, c.jac @ u.ravel() - c.nu)
     return u - (jm.T @ lam).reshape(eq.n, 6)
 
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from mbsim.assembly import assemble
 from mbsim.dynamics import Equations, as_equations
@@ -117,7 +116,7 @@ def _newton(eq, q, u, t, fixed, force_tol, max_iter):
                         [pin, np.zeros((nf, nc + nf))]])
         scaled, (dr, dc) = _equilibrate(kkt)
         rhs = -np.concatenate([rf, phi, np.zeros(nf)])
-        step = dc * scipy.linalg.lstsq(scaled, dr * rhs)[0]
+        step = dc * np.linalg.lstsq(scaled, dr * rhs, rcond=-1)[0]     # gelsd, cut-off: round-off
         dx, dlam = step[: 6 * n].reshape(n, 6), step[6 * n: 6 * n + nc]
         stiffness = max(np.max(np.abs(k)), 1.0)      # N/m: weighs Φ (m, rad) against forces
         norm = np.max(np.abs(rf[free])) + stiffness * np.max(np.abs(phi), initial=0.0)

@@ -38,9 +38,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
 from mbsim import rotations
+from mbsim.lapack import getrf
 from mbsim.dynamics import Equations
 from mbsim.kernels.newton import reduced_solve, velocity_matrix
 from mbsim.step_frames import compose, displace, local, to_body, to_global
@@ -170,8 +170,7 @@ class LocalStepper:
         matrix = np.empty((6 * n, 6 * n), dtype=dtype)
         velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(spin * self.v[:, 3:]), b, matrix)
         self.nlu += 1
-        getrf = lapack.zgetrf if dtype.kind == "c" else lapack.dgetrf
-        lu, piv, _ = getrf(matrix, overwrite_a=True)    # a zero pivot: non-finite Newton updates
+        lu, piv, _ = getrf(matrix)                      # a zero pivot: non-finite Newton updates
         return (lu, piv), kx, b
 
     # -- model evaluations ---------------------------------------------------------------------
