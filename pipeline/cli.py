@@ -23,6 +23,7 @@ from mbsim.vehicle.road import RoadError
 from pipeline.cache import StageCache
 from pipeline.config import load_config
 from pipeline.design_study import run_design
+from pipeline.executor import close_workers
 from pipeline.lock import study_lock
 from pipeline.report import write_report
 from pipeline.study import run_study, validate_inputs
@@ -91,8 +92,11 @@ def _study(config, out: Path, args, logger) -> int:
     t0 = time.perf_counter()
     logger.info("study %s into %s (jobs %d, scheduler %s, force %s, quick %s)", config.source,
                 out, args.jobs, args.scheduler, args.force, args.quick)
-    record = run_study(config, out, args.jobs, args.scheduler, args.force)
-    record.design = run_design(config, out, record, args.jobs, args.scheduler, args.force)
+    try:
+        record = run_study(config, out, args.jobs, args.scheduler, args.force)
+        record.design = run_design(config, out, record, args.jobs, args.scheduler, args.force)
+    finally:
+        close_workers()                  # the workers kept from stage to stage
     write_report(record, config, out)
     seconds = time.perf_counter() - t0
     stages = ", ".join(f"{s} {t:.1f} s ({record.computed[s]} run)"

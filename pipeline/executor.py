@@ -5,10 +5,16 @@ returns one :class:`TaskOutcome` per task, in order, and hands each to a callbac
 is done (so that what completed is kept even if the run is interrupted); a task that raises is
 reported with its parameters and error and does not stop the others. On Ctrl-C the tasks not
 started are cancelled, the local workers stopped, and ``KeyboardInterrupt`` propagates.
+
+The local worker processes outlive a stage: the next stage reuses them (:func:`close_workers`
+stops them at the end of a run, or at exit). A worker's first task imports the tasks' modules
+(``pipeline.stages``: about 2 s of numpy, SciPy, scikit-fem, numba and matplotlib) and loads the
+compiled kernels it calls; with one pool per stage every stage paid that again.
 """
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing
 import signal
 import time
@@ -105,17 +111,40 @@ def _ignore_interrupt():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+_workers: dict[int, ProcessPoolExecutor] = {}
+"""The kept local worker pool, by its number of workers (at most one)."""
+
+
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    """The pool of ``jobs`` local workers, started at its first use and kept between stages."""
+    if jobs not in _workers:
+        close_workers()
+        _workers[jobs] = ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_interrupt,
+                                             mp_context=multiprocessing.get_context("forkserver"))
+    return _workers[jobs]
+
+
+def close_workers() -> None:
+    """Stop the kept local workers (they finish nothing: call it between stages)."""
+    for pool in _workers.values():
+        pool.shutdown(wait=True)
+    _workers.clear()
+
+
+atexit.register(close_workers)
+
+
 def _run_processes(tasks, jobs, done):
-    context = multiprocessing.get_context("forkserver")
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context,
-                               initializer=_ignore_interrupt)
+    pool = _pool(jobs)
     try:
         futures = {pool.submit(_call, task): k for k, task in enumerate(tasks)}
         for future in as_completed(futures):
             done(futures[future], future.result())
     except BaseException:
-        # interrupted: drop the queued tasks and stop the running ones (their scratch folders
-        # are discarded by the caller); ProcessPoolExecutor has no public way to stop workers
+        # interrupted (or a worker lost): drop the queued tasks and stop the running ones (their
+        # scratch folders are discarded by the caller), and the pool with them; the next stage
+        # starts a new one. ProcessPoolExecutor has no public way to stop workers
+        _workers.pop(jobs, None)
         workers = list((pool._processes or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
         for process in workers:
@@ -123,7 +152,6 @@ def _run_processes(tasks, jobs, done):
         for process in workers:
             process.join(timeout=10)
         raise
-    pool.shutdown(wait=True)
 
 
 def _run_dask(tasks, scheduler, done):

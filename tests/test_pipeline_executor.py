@@ -1,8 +1,9 @@
 """Task runner: local processes give the same outcomes as in-process, failures are isolated."""
 
 import json
+import os
 
-from pipeline.executor import Task, run_tasks
+from pipeline.executor import Task, close_workers, run_tasks
 
 
 def tasks():
@@ -19,3 +20,17 @@ def test_parallel_equals_serial_and_failure_is_isolated():
     failed = [o for o in parallel if not o.ok]
     assert len(failed) == 1 and failed[0].label == "bad" and "TypeError" in failed[0].error
     assert parallel[3].value == '{"k": 2}'
+
+
+
+def _worker_pids() -> set:
+    return {o.value for o in run_tasks([Task(f"p{k}", os.getpid, {}) for k in range(6)], jobs=2)}
+
+
+def test_the_workers_of_one_stage_serve_the_next_until_closed():
+    close_workers()
+    first = _worker_pids()
+    assert 1 <= len(first) <= 2 and os.getpid() not in first    # worker processes, at most two
+    assert _worker_pids() == first                              # the next stage: the same workers
+    close_workers()
+    assert _worker_pids().isdisjoint(first)                     # new ones after closing

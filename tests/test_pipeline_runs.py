@@ -68,6 +68,30 @@ def test_second_run_on_a_folder_in_use_is_refused_and_ctrl_c_keeps_results(tmp_p
     assert _complete_entries(out, "fe") and not _scratch_folders(out)
 
 
+def test_ctrl_c_while_the_workers_start_is_one_line(tmp_path):
+    """Ctrl-C as soon as the run holds its folder: the workers' fork server is then still
+    importing the tasks' modules (about 2 s), and must not print a traceback of its own."""
+    config = study_file(tmp_path)
+    out = tmp_path / "results"
+    first = subprocess.Popen([sys.executable, "-m", "pipeline", "run", str(config), "--out",
+                              str(out), "--quick", "--jobs", "2"], cwd=ROOT, stderr=subprocess.PIPE,
+                             stdout=subprocess.DEVNULL, start_new_session=True, text=True)
+    try:
+        while not (out / "cache" / "fe").is_dir():           # the first stage is starting
+            assert first.poll() is None
+            time.sleep(0.02)
+        time.sleep(0.3)
+        os.killpg(first.pid, signal.SIGINT)
+        _, err = first.communicate(timeout=60)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+            first.wait()
+    lines = [line for line in err.splitlines() if "|" not in line and line.strip()]
+    assert first.returncode == 130
+    assert lines == ["pipeline: interrupted; results written before the interruption are intact"], err
+
+
 def test_interrupted_stage_keeps_the_tasks_completed_before(tmp_path, monkeypatch, capsys):
     """Ctrl-C during the third FE case (in-process, --jobs 1): the first two are in the cache."""
     calls = []
