@@ -138,6 +138,7 @@ class Equations:
         object.__setattr__(self, "elements", tuple(elements))
         object.__setattr__(self, "parameters", parameters)
         object.__setattr__(self, "_bounds", bounds)
+        object.__setattr__(self, "_derivative_plans", {})
         self._set_p(parameters.vector(values))
 
     def _set_p(self, p):
@@ -277,6 +278,24 @@ class Equations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
 
+    def _derivative_plan(self, names: tuple[str, ...]):
+        """For :meth:`parameter_derivatives` of ``names`` (independent of p, kept per tuple of
+        names): the sorted slots they touch, the (J, slots) 0/1 matrix summing each name's
+        slots, and per element its index, the positions of its slots in that list and the
+        slots in its own numbering."""
+        plan = self._derivative_plans.get(names)
+        if plan is None:
+            slots = np.unique(np.concatenate([self.parameters.slots(x) for x in names]
+                                             or [np.zeros(0, int)]))
+            combine = np.zeros((len(names), slots.size))      # output column j ← slot columns
+            for j, x in enumerate(names):
+                combine[j, np.searchsorted(slots, self.parameters.slots(x))] = 1.0
+            element = np.searchsorted(self._bounds, slots, side="right") - 1
+            by_element = tuple((int(k), np.flatnonzero(element == k), slots[element == k] - self._bounds[k])
+                               for k in np.unique(element))
+            plan = self._derivative_plans[names] = (slots, combine, by_element)
+        return plan
+
     def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False,
                               weights: np.ndarray | None = None) -> np.ndarray:
         """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
@@ -299,11 +318,7 @@ class Equations:
         right after the elements' ``∂(loads)/∂p``: the mass and constraint steps run once per
         output column, not per parameter.
         """
-        names = tuple(names)
-        slots = np.unique(np.concatenate([self.parameters.slots(x) for x in names] or [np.zeros(0, int)]))
-        combine = np.zeros((len(names), slots.size))          # output column j ← slot columns
-        for j, x in enumerate(names):
-            combine[j, np.searchsorted(slots, self.parameters.slots(x))] = 1.0
+        slots, combine, by_element = self._derivative_plan(tuple(names))
         if relative:
             combine = combine * self.p[slots][None, :]
         if weights is not None:
@@ -312,11 +327,9 @@ class Equations:
         batch = q.shape[:-2]
         nb, n, count = kin.stacked[0].shape[0], self.n, slots.size
         dloads = np.zeros((nb, count, n + 1, 2, 3))
-        element = np.searchsorted(self._bounds, slots, side="right") - 1
-        for k in np.unique(element):
-            sel = element == k
-            part = np.zeros((nb, int(sel.sum()), n + 1, 2, 3))
-            self.elements[k].add_parameter_loads(kin, t, self._args[k], slots[sel] - self._bounds[k], part)
+        for k, sel, local in by_element:
+            part = np.zeros((nb, local.size, n + 1, 2, 3))
+            self.elements[k].add_parameter_loads(kin, t, self._args[k], local, part)
             dloads[:, sel] = part
         _, a, _, _, _ = kin.stacked
         cols = combine.shape[0]

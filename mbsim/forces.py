@@ -565,6 +565,7 @@ class BushingForces(ReportingElement):
         items += [Parameter(f"{entries[e][0]}.{entries[e][1]}.direction:{name}", 0.0, "1",
                             "bushing.direction") for e, name, _ in self.directions]
         object.__setattr__(self, "parameters", tuple(items))
+        object.__setattr__(self, "_parameter_factors", {})
         entry = np.array([e for e, _, _ in self.directions], dtype=np.int64)
         if np.any(np.diff(entry) < 0):
             raise ValueError("bushing directions must be sorted by entry")
@@ -630,8 +631,16 @@ class BushingForces(ReportingElement):
 
     def add_parameter_loads(self, kin, t, args, which, out):
         """The kernel run with :func:`mbsim.bushings.parameter_factors`: one variant per
-        parameter, the loads being linear in each scale, damping factor and amplitude."""
-        factors = bushings.parameter_factors(args, which, self._direction_entry, self._direction_law)
+        parameter, the loads being linear in each scale, damping factor and amplitude (the
+        factors kept for the prepared arguments ``args`` of one p and the same ``which``)."""
+        key = (id(args), np.asarray(which, dtype=np.int64).tobytes())
+        kept = self._parameter_factors.get(key)
+        if kept is None or kept[0] is not args:          # (the arguments of one p: kept a while)
+            if len(self._parameter_factors) > 32:
+                self._parameter_factors.clear()
+            kept = self._parameter_factors[key] = (args, bushings.parameter_factors(
+                args, which, self._direction_entry, self._direction_law))
+        factors = kept[1]
         self._run(kin.stacked[:4], t, factors, out.reshape((-1,) + out.shape[2:]), self._rows)
 
     def loads(self, kin, t, args=None):

@@ -1,6 +1,8 @@
-"""LU factorisation for the integrators' iteration matrices, from SciPy's LAPACK wrappers.
+"""LU factorisation and solves for the integrators' iteration matrices, from SciPy's LAPACK
+wrappers.
 
-The integrators need only ``?getrf`` (the compiled kernels do the triangular solves). Importing
+The integrators need only ``?getrf`` and ``?getrs`` (the compiled kernels do the triangular
+solves of one right-hand side; :func:`getrs` those of many at once). Importing
 ``scipy.linalg`` for it costs 0.2–0.3 s of every command's start-up on this machine (its array-API
 layer imports ``numpy.f2py``, ``numpy.ma``, ``numpy.testing`` and ``numpy.random``), more than a
 short simulation. So :func:`getrf` loads SciPy's Fortran LAPACK extension module
@@ -52,3 +54,11 @@ def getrf(matrix):
     module = _flapack()
     factor = module.zgetrf if matrix.dtype.kind == "c" else module.dgetrf
     return factor(matrix, overwrite_a=True)
+
+
+def getrs(lu, piv, b):
+    """``A⁻¹ b`` for ``A`` factored by :func:`getrf` and ``b`` (m,) or (m, k) of ``lu``'s type
+    (LAPACK's ``dgetrs``/``zgetrs``, all right-hand sides in one call)."""
+    module = _flapack()
+    solve = module.zgetrs if lu.dtype.kind == "c" else module.dgetrs
+    return solve(lu, piv, b)[0]

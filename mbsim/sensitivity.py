@@ -35,7 +35,7 @@ import numpy as np
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
-from mbsim.kernels.newton import radau_stage_solve
+from mbsim.lapack import getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
 from mbsim.step_frames import compose, stage_bodies, to_body, to_global
@@ -154,14 +154,19 @@ class SensitiveRadauStepper(RadauStepper):
         return out
 
     def _stage_solve(self, h, r):
-        """``δ`` with ``(I − h A ⊗ 𝒜_0) δ = −r`` (k, 3, n, 12) through the two factorised systems
-        of :meth:`_factors`, all parameters in one compiled pass
-        (:func:`mbsim.kernels.newton.radau_stage_solve`)."""
+        """``δ`` with ``(I − h A ⊗ 𝒜_0) δ = −r`` (k, 3, n, 12): ``(h⁻¹ Λ ⊗ I − I ⊗ 𝒜_0) ζ =
+        −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r`` as one real system (``μ = γ/h``) and one complex system
+        (``μ = (α − iβ)/h``) through the factorised reduced matrices of :meth:`_factors`, then
+        ``δ = (T ⊗ I) ζ``; each system for all k parameters at once (:func:`_reduced_solves`)."""
         ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = self._factors(h)
-        out = np.empty(r.shape)
-        radau_stage_solve(np.ascontiguousarray(r), GAMMA / h, ALPHA_BETA.conjugate() / h, lu_r, piv_r,
-                          b_r, lu_c, piv_c, b_c, kx, T, TI, out)
-        return out
+        k, n = r.shape[0], r.shape[2]
+        g = TI @ r.reshape(k, 3, 12 * n)
+        z = np.empty((k, 3, n, 12))
+        z[:, 0] = _reduced_solves(lu_r, piv_r, kx, b_r, (-GAMMA / h) * g[:, 0].reshape(k, n, 12))
+        zc = _reduced_solves(lu_c, piv_c, kx, b_c,
+                             (-ALPHA_BETA.conjugate() / h) * (g[:, 1] + 1j * g[:, 2]).reshape(k, n, 12))
+        z[:, 1], z[:, 2] = zc.real, zc.imag
+        return (T @ z.reshape(k, 3, 12 * n)).reshape(r.shape)
 
     def _jacobian(self):
         """The states' fresh Jacobian serves the sensitivities too (it is the same ``(K_x, K_u)``
@@ -275,6 +280,22 @@ class SensitiveRadauStepper(RadauStepper):
         powers = np.stack([s, s * s, s**3])                         # (3, m)
         sens = s0[:, None] + np.einsum("jm,kjnc->kmnc", powers, coeff)
         return sens[..., :6], sens[..., 6:]
+
+
+def _reduced_solves(lu, piv, kx, blocks, res):
+    """``(μ I − J_F) [δX; δV] = res`` for k right-hand sides ``res`` (k, n, 12), each
+    ``(r_X, r_V)`` by body, through the velocity block (as
+    :func:`mbsim.kernels.newton.reduced_solve` for one): ``(μ I − K_u − K_x B) δV = r_V +
+    K_x B r_X`` with the factored matrix ``(lu, piv)``, ``δX = B (r_X + δV)``; ``blocks`` = B
+    (n, 6, 6). Matrix products and one LAPACK solve with all k right-hand sides."""
+    k, n = res.shape[0], res.shape[1]
+    rx, ru = res[..., :6], res[..., 6:]
+    brx = (blocks @ rx[..., None]).reshape(k, 6 * n)
+    dv = getrs(lu, piv, (ru.reshape(k, 6 * n) + brx @ kx.T).T).T.reshape(k, n, 6)
+    out = np.empty(res.shape, dtype=dv.dtype)
+    out[..., :6] = (blocks @ (rx + dv)[..., None])[..., 0]
+    out[..., 6:] = dv
+    return out
 
 
 @dataclass(frozen=True)

@@ -55,3 +55,38 @@ def test_radau_transformation_diagonalises_the_inverse_coefficient_matrix():
     lam = TI @ np.linalg.inv(A) @ T
     alpha, beta = ALPHA_BETA.real, ALPHA_BETA.imag
     assert np.allclose(lam, [[GAMMA, 0, 0], [0, alpha, beta], [0, -beta, alpha]], atol=1e-12)
+
+
+def test_stage_solve_of_many_sensitivities_equals_the_dense_radau_system():
+    """(I − h A ⊗ J_F) δ = −r for k right-hand sides at once (mbsim.sensitivity), J_F dense."""
+    from mbsim.lapack import getrf
+    from mbsim.sensitivity import SensitiveRadauStepper
+
+    rng, h, k = np.random.default_rng(5), 2e-3, 4
+    kx = rng.standard_normal((6 * N, 6 * N))
+    ku = rng.standard_normal((6 * N, 6 * N))
+    omega = 3.0 * rng.standard_normal((N, 3))
+
+    def factored(mu):
+        dtype = np.result_type(mu, float)
+        blocks, matrix = np.empty((N, 6, 6), dtype=dtype), np.empty((6 * N, 6 * N), dtype=dtype)
+        velocity_matrix(dtype.type(mu), kx, ku, omega, blocks, matrix)
+        return getrf(matrix)[:2], kx, blocks
+
+    class Factors:
+        def _factors(self, step):
+            return factored(GAMMA / step), factored(ALPHA_BETA.conjugate() / step)
+
+    d = np.zeros((6 * N, 6 * N))
+    for b in range(N):
+        d[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = 0.5 * rotations.skew(omega[b])
+    jf = np.block([[d, np.eye(6 * N)], [kx, ku]])
+    perm = np.concatenate([np.arange(12 * N).reshape(N, 12)[:, :6].ravel(),     # (n, 12) → x | v
+                           np.arange(12 * N).reshape(N, 12)[:, 6:].ravel()])
+    r = rng.standard_normal((k, 3, N, 12))
+    delta = SensitiveRadauStepper._stage_solve(Factors(), h, r)
+    system = np.eye(36 * N) - h * np.kron(A, jf)
+    for p in range(k):
+        rhs = -r[p].reshape(3, 12 * N)[:, perm].ravel()
+        exact = np.linalg.solve(system, rhs).reshape(3, 12 * N)
+        assert np.allclose(delta[p].reshape(3, 12 * N)[:, perm], exact, rtol=1e-9, atol=1e-12)

@@ -108,32 +108,6 @@ def _reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du):
             dx[b, i] = s
 
 
-@entry("void(f8[:, :, :, ::1], f8, c16, f8[::1, :], i4[::1], f8[:, :, ::1], c16[::1, :], "
-       "i4[::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, :, ::1])")
-def radau_stage_solve(r, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_mat, ti_mat, out):
-    """``δ`` with ``(I − h A ⊗ J) δ = −r`` for k right-hand sides ``r`` (k, 3, n, 12) into ``out``:
-    ``(h⁻¹ Λ ⊗ I − I ⊗ J) ζ = −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r`` as one real system (``μ_r = γ/h``) and
-    one complex system (``μ_c = (α − iβ)/h``), each through :func:`reduced_solve`, then
-    ``δ = (T ⊗ I) ζ``."""
-    k, n = r.shape[0], r.shape[2]
-    res1 = np.empty((n, 12))
-    resc = np.empty((n, 12), dtype=np.complex128)
-    for p in range(k):
-        for b in range(n):
-            for c in range(12):
-                g0 = ti_mat[0, 0] * r[p, 0, b, c] + ti_mat[0, 1] * r[p, 1, b, c] + ti_mat[0, 2] * r[p, 2, b, c]
-                g1 = ti_mat[1, 0] * r[p, 0, b, c] + ti_mat[1, 1] * r[p, 1, b, c] + ti_mat[1, 2] * r[p, 2, b, c]
-                g2 = ti_mat[2, 0] * r[p, 0, b, c] + ti_mat[2, 1] * r[p, 1, b, c] + ti_mat[2, 2] * r[p, 2, b, c]
-                res1[b, c] = -mu_r * g0
-                resc[b, c] = -mu_c * complex(g1, g2)
-        d1, dc = solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx)
-        for b in range(n):
-            for c in range(12):
-                z0, zc = d1[b, c], dc[b, c]
-                for s in range(3):
-                    out[p, s, b, c] = t_mat[s, 0] * z0 + t_mat[s, 1] * zc.real + t_mat[s, 2] * zc.imag
-
-
 @inner
 def solve_pair(res1, resc, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx):
     """The real and the complex reduced system of one Radau IIA iteration for the residuals
