@@ -24,16 +24,21 @@ venv: $(STAMP) ## create .venv and install the project
 kernels: $(STAMP) ## compile mbsim's kernels ahead of time (only if their sources changed since)
 	$(BIN)/python -m mbsim.kernels.build --if-stale
 
-test: kernels ## run the test suite
+# pip compiles an installed package's bytecode, not an editable install's: without this, every
+# command compiles the project's sources again wherever PYTHONDONTWRITEBYTECODE is set (0.1-0.2 s)
+bytecode: $(STAMP) ## compile the project's Python sources to bytecode (only the changed ones)
+	$(BIN)/python -m compileall -q -j 0 bushride fecharac mbsim pipeline
+
+test: kernels bytecode ## run the test suite
 	$(BIN)/python -m pytest -q
 
-test-e2e: kernels ## only the whole-pipeline tests (quick study, Dask cluster; also in make test)
+test-e2e: kernels bytecode ## only the whole-pipeline tests (quick study, Dask cluster; also in make test)
 	$(BIN)/python -m pytest -q -m e2e
 
-pipeline: kernels ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md
+pipeline: kernels bytecode ## the main job: FE curves -> stiffness tables -> rides -> sensitivities -> results/report.md
 	$(BIN)/python -m pipeline run data/pipeline.toml --out results/
 
-pipeline-voided: kernels ## the same study with a voided RB1 and a sleeved RB3 (data/pipeline_voided.toml) -> results/voided/report.md
+pipeline-voided: kernels bytecode ## the same study with a voided RB1 and a sleeved RB3 (data/pipeline_voided.toml) -> results/voided/report.md
 	$(BIN)/python -m pipeline run data/pipeline_voided.toml --out results/voided/
 
 curves: $(TABLES) ## FE curves, plots and fitted tables of every bushing in data/bushings/ into results/curves/
@@ -43,7 +48,7 @@ $(CURVES_DIR)/%/table.json: data/bushings/%.toml | $(STAMP)
 	$(BIN)/python -m fecharac curves $< --out $(@D) --plot
 	$(BIN)/python -m fecharac fit $(@D) --out $@
 
-benchmarks: kernels ## run the performance benchmarks (not part of the tests)
+benchmarks: kernels bytecode ## run the performance benchmarks (not part of the tests)
 	$(BIN)/python benchmarks/fe_bushing.py
 	$(BIN)/python benchmarks/mbsim_chain.py
 	$(BIN)/python benchmarks/ride.py
@@ -54,4 +59,4 @@ clean: ## remove results/ (keeps .venv)
 help: ## list the targets
 	@grep -E '^[a-z0-9-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 17
 
-.PHONY: venv kernels test test-e2e pipeline pipeline-voided curves benchmarks clean help
+.PHONY: venv kernels bytecode test test-e2e pipeline pipeline-voided curves benchmarks clean help
