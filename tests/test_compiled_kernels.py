@@ -1,6 +1,6 @@
 """The kernels' two modes (mbsim/kernels/compiled.py): the ahead-of-time extension is used only
 when it was built from the sources on disk, every entry's arguments are checked against its
-signature in the test suite, and with the extension a simulation never imports numba."""
+signature in the test suite (that a simulation then never imports numba: tests/test_mbsim_cli.py)."""
 
 import os
 import subprocess
@@ -84,11 +84,5 @@ def test_every_entry_of_the_sources_is_in_the_extension():
     assert [n for n in names if not callable(getattr(_aot, n, None))] == []
 
 
-def test_a_simulation_with_the_extension_never_imports_numba():
-    pytest.importorskip("mbsim.kernels._aot", reason="the kernels were not compiled ahead of time")
-    chain = ROOT / "benchmarks" / "chain16.toml"
-    code = (f"import sys\nfrom mbsim.io import load_model\nfrom mbsim.integrate import simulate\n"
-            f"from mbsim.kernels.compiled import mode\nmodel, _ = load_model({str(chain)!r})\n"
-            f"res = simulate(model, 0.05, 0.01)\nprint(mode(), res.success, 'numba' in sys.modules)")
-    assert _probe(code) == "aot True False"
+def test_jit_is_chosen_by_the_environment():
     assert _probe("from mbsim.kernels.compiled import mode\nprint(mode())", MBSIM_KERNELS="jit") == "jit"

@@ -1,8 +1,5 @@
-"""mbsim.lapack: the integrators' LU factorisation without scipy.linalg's package import."""
-
-import subprocess
-import sys
-from pathlib import Path
+"""mbsim.lapack: the integrators' LU factorisation without scipy.linalg's package import (that a
+simulation imports no scipy.linalg: tests/test_mbsim_cli.py)."""
 
 import numpy as np
 import pytest
@@ -25,11 +22,3 @@ def test_getrf_factors_the_matrix(dtype):
         perm[[i, k]] = perm[[k, i]]
     assert np.allclose(a[perm], np.tril(lu, -1) @ np.triu(lu) + np.triu(lu), atol=1e-12)
 
-
-def test_a_simulation_does_not_import_scipy_linalg():
-    chain = Path(__file__).resolve().parents[1] / "benchmarks" / "chain16.toml"
-    probe = (f"import sys\nfrom mbsim.io import load_model\nfrom mbsim.integrate import simulate\n"
-             f"model, _ = load_model({str(chain)!r})\nres = simulate(model, 0.05, 0.01)\n"
-             f"print(res.success, res.stats.steps > 3, 'scipy.linalg' in sys.modules)")
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert done.stdout.strip().splitlines()[-1] == "True True False"
