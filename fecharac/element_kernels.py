@@ -82,25 +82,38 @@ def _scalar_gradients(f, jac, G, C, i1, i2, dX1, dX2):
 
 
 @njit(**JIT)
-def deformation_gradients(u, elements, grad):
-    """``F_iJ = δ_iJ + Σ_a u_{a i} ∂N_a/∂X_J`` (n_el, n_qp, 3, 3) and ``J = det F`` (n_el, n_qp)
-    from nodal displacements u (n_nodes, 3) in m and the element nodes (n_el, 8)."""
+def nodal_gradients(v, elements, grad):
+    """``Σ_a v_a ⊗ ∂N_a/∂X`` (n_el, n_qp, 3, 3), the reference gradient of a nodal field v
+    (n_nodes, 3), at every quadrature point of the elements (nodes (n_el, 8))."""
     n_el, n_qp = grad.shape[0], grad.shape[1]
-    F = np.empty((n_el, n_qp, 3, 3))
-    J = np.empty((n_el, n_qp))
-    ue = np.empty((8, 3))
+    out = np.empty((n_el, n_qp, 3, 3))
+    ve = np.empty((8, 3))
     for e in range(n_el):
         for a in range(8):
             for i in range(3):
-                ue[a, i] = u[elements[e, a], i]
+                ve[a, i] = v[elements[e, a], i]
         for q in range(n_qp):
-            f, n = F[e, q], grad[e, q]
+            n, g = grad[e, q], out[e, q]
             for i in range(3):
                 for j in range(3):
                     h = 0.0
                     for a in range(8):
-                        h += ue[a, i] * n[a, j]
-                    f[i, j] = h + (1.0 if i == j else 0.0)
+                        h += ve[a, i] * n[a, j]
+                    g[i, j] = h
+    return out
+
+
+@njit(**JIT)
+def deformation_gradients(u, elements, grad):
+    """``F = I + Σ_a u_a ⊗ ∂N_a/∂X`` (n_el, n_qp, 3, 3) and ``J = det F`` (n_el, n_qp)
+    from nodal displacements u (n_nodes, 3) in m and the element nodes (n_el, 8)."""
+    F = nodal_gradients(u, elements, grad)
+    J = np.empty(F.shape[:2])
+    for e in range(F.shape[0]):
+        for q in range(F.shape[1]):
+            f = F[e, q]
+            for i in range(3):
+                f[i, i] += 1.0
             J[e, q] = (f[0, 0] * (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1])
                        - f[0, 1] * (f[1, 0] * f[2, 2] - f[1, 2] * f[2, 0])
                        + f[0, 2] * (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]))
@@ -218,22 +231,11 @@ def volume_gradients(F, J, grad, dV):
 def design_velocity_gradients(V, elements, grad, F):
     """``L = Σ_a V_a ⊗ ∇_X N_a`` and ``F' = −(F − I) L`` (n_el, n_qp, 3, 3) each, for a design
     velocity field V (n_nodes, 3) (m per unit of the parameter)."""
-    n_el, n_qp = grad.shape[0], grad.shape[1]
-    L = np.empty((n_el, n_qp, 3, 3))
-    F_d = np.empty((n_el, n_qp, 3, 3))
-    ve = np.empty((8, 3))
-    for e in range(n_el):
-        for a in range(8):
-            for i in range(3):
-                ve[a, i] = V[elements[e, a], i]
-        for q in range(n_qp):
-            n, f, l = grad[e, q], F[e, q], L[e, q]
-            for i in range(3):
-                for j in range(3):
-                    h = 0.0
-                    for a in range(8):
-                        h += ve[a, i] * n[a, j]
-                    l[i, j] = h
+    L = nodal_gradients(V, elements, grad)
+    F_d = np.empty(L.shape)
+    for e in range(L.shape[0]):
+        for q in range(L.shape[1]):
+            f, l = F[e, q], L[e, q]
             for i in range(3):
                 for j in range(3):
                     F_d[e, q, i, j] = -((f[i, 0] - (1.0 if i == 0 else 0.0)) * l[0, j]
