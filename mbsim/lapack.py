@@ -33,10 +33,10 @@ def _flapack():
 
 def _load_alone():
     package = importlib.util.find_spec("scipy")         # finds the package without importing it
-    folder = Path(package.origin).parent / "linalg" if package and package.origin else None
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        path = folder / ("_flapack" + suffix) if folder else None
-        if path is not None and path.is_file():
+    origin = package.origin if package else None
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES if origin else ():
+        path = Path(origin).parent / "linalg" / ("_flapack" + suffix)
+        if path.is_file():
             loader = importlib.machinery.ExtensionFileLoader(_NAME, str(path))
             spec = importlib.util.spec_from_file_location(_NAME, path, loader=loader)
             module = importlib.util.module_from_spec(spec)

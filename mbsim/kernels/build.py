@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import shutil
 import sys
 import sysconfig
 import tempfile
@@ -60,15 +61,15 @@ def build(quiet: bool = False) -> Path:
     start = time.perf_counter()
     if not quiet:
         print(f"mbsim: compiling {len(compiled.REGISTRY)} kernels ahead of time …", file=sys.stderr)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        cc.compile()
-    built = Path(cc.output_dir) / ("_aot" + sysconfig.get_config_var("EXT_SUFFIX"))
-    target = here / built.name
-    os.replace(built, target)
-    for leftover in Path(cc.output_dir).iterdir():
-        leftover.unlink()
-    Path(cc.output_dir).rmdir()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cc.compile()
+        built = Path(cc.output_dir) / ("_aot" + sysconfig.get_config_var("EXT_SUFFIX"))
+        target = here / built.name
+        os.replace(built, target)
+    finally:                                       # the build folder goes, built or not
+        shutil.rmtree(cc.output_dir, ignore_errors=True)
     if not quiet:
         print(f"mbsim: kernels compiled in {time.perf_counter() - start:.0f} s into {target}",
               file=sys.stderr)
