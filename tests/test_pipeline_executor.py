@@ -28,9 +28,12 @@ def _worker_pids() -> set:
 
 
 def test_the_workers_of_one_stage_serve_the_next_until_closed():
+    """Three stages of two-worker tasks run on at most two processes in all (a pool per stage
+    would need at least three: the second worker may start after the first has served a whole
+    stage of quick tasks); after closing, new processes serve."""
     close_workers()
-    first = _worker_pids()
-    assert 1 <= len(first) <= 2 and os.getpid() not in first    # worker processes, at most two
-    assert _worker_pids() == first                              # the next stage: the same workers
+    stages = [_worker_pids() for _ in range(3)]
+    kept = set().union(*stages)
+    assert 1 <= len(kept) <= 2 and os.getpid() not in kept
     close_workers()
-    assert _worker_pids().isdisjoint(first)                     # new ones after closing
+    assert _worker_pids().isdisjoint(kept)

@@ -24,8 +24,11 @@ EARLIER = "# the report of an earlier run\n"
 
 
 def _complete_entries(out: Path, stage: str) -> list[Path]:
+    """The complete entries of a stage in place (a sealed scratch folder, ``.tmp-…``, about to be
+    renamed into place, is not one yet: an interruption then discards it)."""
     folder = out / "cache" / stage
-    return [p for p in folder.iterdir() if CacheEntry(p).is_complete()] if folder.is_dir() else []
+    return ([p for p in folder.iterdir() if not p.name.startswith(".") and CacheEntry(p).is_complete()]
+            if folder.is_dir() else [])
 
 
 def _scratch_folders(out: Path) -> list[Path]:
