@@ -1,9 +1,12 @@
-"""Figures drawn by a forked helper process while the command computes.
+"""Figures drawn by forked helper processes while the command computes.
 
 Importing matplotlib and drawing a figure take about half a second that a ride's user waits for
 after the integration. On Linux a command starts a :class:`FigureProcess` first, before it loads
 anything heavy: the forked child imports matplotlib on the second core while the parent computes,
-then draws each figure it is sent (a module-level function and its arguments) in order.
+then forks a drawer for each figure it is sent (a module-level function and its arguments), at
+most :data:`DRAWERS` at a time: a ride's figures, sent together when it ends, are drawn side by
+side on both cores while the parent waits for them (drawing one takes ~0.2 s here, mostly
+matplotlib's tick layout), and a fork of the child starts with matplotlib already imported.
 A figure's arguments (a ride's columns: megabytes) are pickled to a temporary file and only its
 path goes down the pipe, so :meth:`FigureProcess.draw` never waits for the child to read (a
 pipe holds 64 KiB: the parent would block until the child had finished its imports and every
@@ -12,10 +15,10 @@ figure before).
 writes its file atomically itself, so an interrupted or failed figure leaves no partial file.
 Elsewhere (no ``fork``) the figures are drawn in the calling process, at :meth:`draw`.
 
-The child ignores Ctrl-C (it reaches the whole process group): when the command fails or is
-interrupted, leaving the context still finishes the figures already sent (those of completed
-rides), then the child ends; if the parent ends abruptly, the child reads the end of its job pipe
-and ends after the figure in hand.
+The child and its drawers ignore Ctrl-C (it reaches the whole process group): when the command
+fails or is interrupted, leaving the context still finishes the figures already sent (those of
+completed rides), then the child ends; if the parent ends abruptly, the child reads the end of
+its job pipe and ends after the figures in hand.
 """
 
 from __future__ import annotations
@@ -29,6 +32,11 @@ from collections.abc import Callable
 
 PRELOAD = ("numpy", "matplotlib.figure", "matplotlib.backends.backend_agg")
 """Modules the child imports as soon as it starts."""
+DRAWERS = 2
+"""Figures drawn at once (one forked drawer each): this machine's cores."""
+REPORT_BYTES = 4096
+"""Largest failure report a drawer writes to the shared pipe (POSIX ``PIPE_BUF``: a write up to
+this size arrives whole, never interleaved with another drawer's)."""
 
 
 class FigureError(RuntimeError):
@@ -109,28 +117,64 @@ class FigureProcess:
 
 
 def _serve(jobs_fd: int, done_fd: int, preload: tuple[str, ...]) -> None:
-    """The child: preload, then draw every job until the pipe ends; report failures."""
+    """The child: preload, then fork a drawer for every job until the pipe ends, at most
+    :data:`DRAWERS` at once; wait for them all. Ends with status 1 if a drawer died."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)      # the parent decides; figures end whole
     status = 0
+    drawers: set[int] = set()
     try:
         for name in preload:
             __import__(name)
-        with os.fdopen(jobs_fd, "rb") as jobs, os.fdopen(done_fd, "wb") as done:
+        with os.fdopen(jobs_fd, "rb") as jobs:
             while True:
                 try:
                     path = pickle.load(jobs)
                 except EOFError:
                     break
-                with open(path, "rb") as payload:
-                    function, args = pickle.load(payload)
-                os.unlink(path)
-                try:
-                    function(*args)
-                except OSError as exc:
-                    pickle.dump(OSError(exc.errno, exc.strerror, exc.filename), done)
-                except Exception as exc:                      # reported to the parent, one line
-                    pickle.dump(FigureError(f"{function.__name__}: {exc}"), done)
+                while len(drawers) >= DRAWERS:
+                    status |= _reap(drawers)
+                pid = os.fork()
+                if pid == 0:
+                    _draw(path, done_fd)
+                drawers.add(pid)
+        while drawers:
+            status |= _reap(drawers)
     except BaseException:
         status = 1
     finally:
         os._exit(status)
+
+
+def _reap(drawers: set[int]) -> int:
+    """Wait for one drawer to end; 1 if it did not end cleanly."""
+    pid, code = os.wait()
+    drawers.discard(pid)
+    return 0 if code == 0 else 1
+
+
+def _draw(path: str, done_fd: int) -> None:
+    """A drawer (never returns): draw the job of payload ``path``; report a failure to the
+    parent in one write."""
+    status = 0
+    try:
+        with open(path, "rb") as payload:
+            function, args = pickle.load(payload)
+        os.unlink(path)
+        try:
+            function(*args)
+        except OSError as exc:
+            _report(done_fd, OSError(exc.errno, exc.strerror, exc.filename))
+        except Exception as exc:                          # reported to the parent, one line
+            _report(done_fd, FigureError(f"{function.__name__}: {exc}"))
+    except BaseException:
+        status = 1
+    finally:
+        os._exit(status)
+
+
+def _report(done_fd: int, error: BaseException) -> None:
+    """One pickled failure to the parent, whole (:data:`REPORT_BYTES`; a longer message is cut)."""
+    data = pickle.dumps(error)
+    if len(data) > REPORT_BYTES:
+        data = pickle.dumps(FigureError(str(error)[: REPORT_BYTES // 2]))
+    os.write(done_fd, data)
