@@ -13,9 +13,9 @@ The comfort study (``[comfort]``) rides the final tables over a road of its own,
 its own run together with the sensitivity rides, in one pool (:meth:`StageRunner.stages`;
 :func:`comfort_rides`): the bushing ride at each speed of
 ``direct_speeds`` carries the direct sensitivities of every design variable (its outputs are
-those of the plain ride). The plain bushing rides over the comfort road take part in the
-FE-range extension rounds with the bump rides (:func:`comfort_coverage_rides`), so the ranges
-cover them too; the comfort stage rides what those rounds have not.
+those of the plain ride). The bushing rides over the comfort road take part in the FE-range
+extension rounds with the bump rides (:func:`comfort_coverage_rides`), so the ranges cover them
+too; the comfort stage rides what those rounds have not (the ideal-joint rides).
 
 The design search (``[design]``, :mod:`pipeline.design_study`) runs after the study on its
 record, with the same :class:`StageRunner` and the task builders :func:`fe_task`,
@@ -163,9 +163,13 @@ def validate_inputs(config: PipelineConfig) -> None:
 def reference_ride(config: PipelineConfig, tolerance: float = 1.0) -> RideKey:
     """The reference of the sensitivities at a tolerance (factor on rtol, atol): the ride on the
     frozen steps of the adaptive reference, with the direct sensitivities if ``direct`` is a
-    scheme (the finite differences then take their reference from it too)."""
-    return RideKey(config.sensitivity_speed, "bushing", tolerance=tolerance, frozen=True,
-                   direct="direct" in config.schemes)
+    scheme (the finite differences and the validation reruns, on the same steps, then take
+    their reference from it too). At the tightened tolerance of the tolerance study with the
+    direct scheme, where no other ride replays its steps, the adaptive ride itself carries the
+    sensitivities (its outputs are those of the plain ride)."""
+    direct = "direct" in config.schemes
+    return RideKey(config.sensitivity_speed, "bushing", tolerance=tolerance,
+                   frozen=tolerance == 1.0 or not direct, direct=direct)
 
 
 def differences(config: PipelineConfig) -> bool:
@@ -187,7 +191,8 @@ def sensitivity_rides(config: PipelineConfig) -> list[RideKey]:
             keys.append(RideKey(v, "bushing", dv.name, 1.0 - h, frozen=True))
     if config.tolerance_factor:
         tol = config.tolerance_factor
-        keys += [RideKey(v, "bushing", tolerance=tol), reference_ride(config, tol)]
+        tight = reference_ride(config, tol)
+        keys += [RideKey(v, "bushing", tolerance=tol), tight] if tight.frozen else [tight]
         if "direct" not in config.schemes:
             keys += [RideKey(v, "bushing", dv.name, 1.0 + h, tol, frozen=True)
                      for dv in config.design_variables]
@@ -209,14 +214,15 @@ def comfort_rides(config: PipelineConfig) -> list[RideKey]:
 
 
 def comfort_coverage_rides(config: PipelineConfig) -> list[RideKey]:
-    """The comfort study's bushing rides without sensitivities, one per speed: they take part
-    in the FE-range extension rounds with the bump rides, so that no comfort result rests on a
-    law beyond its FE range (where the comfort stage rides with the sensitivities instead, this
-    plain ride is one more task); none without ``[comfort]``."""
+    """The comfort study's bushing rides, one per speed, as :func:`comfort_rides` has them
+    (with the direct sensitivities at ``direct_speeds``: the same ride with them): they take
+    part in the FE-range extension rounds with the bump rides, so that no comfort result rests
+    on a law beyond its FE range; none without ``[comfort]``."""
     comfort = config.comfort
     if comfort is None or "bushing" not in comfort.joints:
         return []
-    return [RideKey(v, "bushing", comfort=True) for v in comfort.speeds]
+    return [RideKey(v, "bushing", comfort=True, direct=v in comfort.direct_speeds)
+            for v in comfort.speeds]
 
 
 def design_parameters(config: PipelineConfig) -> list[DesignParameter]:
@@ -357,7 +363,8 @@ def _study(config: PipelineConfig, runner: StageRunner) -> StudyRecord:
     components = vehicle_components(config)
     used = used_cases(config)
     wanted = [RideKey(v, j) for v in config.speeds for j in config.joints] + sensitivity_rides(config)
-    adaptive = list(dict.fromkeys([k for k in wanted if not k.frozen] + comfort_coverage_rides(config)))
+    adaptive = sorted(dict.fromkeys([k for k in wanted if not k.frozen] + comfort_coverage_rides(config)),
+                      key=lambda k: (not k.direct, not k.comfort))   # the longest tasks first
     for round_number in range(config.coverage_rounds + 1):
         record.rounds = round_number + 1
         fe = runner.stage("fe", _plan_fe(config, specs, record.ranges, fe_code, used))

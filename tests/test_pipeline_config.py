@@ -176,14 +176,16 @@ def test_cli_bad_comfort_road_exits_2_before_any_work(tmp_path, capsys, road, wo
 def test_study_plans_one_direct_ride_and_frozen_step_reruns():
     """The shipped study (14 design variables, 7 of them bushing design parameters; direct
     differentiation; tolerance study; a validation rerun per design parameter): one ride with
-    the direct sensitivities on the frozen steps at each tolerance, no finite-difference ride;
-    every frozen ride replays the steps of the adaptive reference at its own tolerance (which
-    is planned as an adaptive ride)."""
+    the direct sensitivities at each tolerance, no finite-difference ride: at the study's
+    tolerance on the frozen steps that the validation reruns replay too, at the tightened one
+    the adaptive ride itself (nothing replays its steps); every frozen ride replays the steps
+    of the adaptive reference at its own tolerance (which is planned as an adaptive ride)."""
     config = load_config(DATA / "pipeline.toml")
     keys = sensitivity_rides(config)
     frozen = [k for k in keys if k.frozen]
-    assert len(frozen) == 1 + 1 + 7 and len(set(keys)) == len(keys)
-    assert [k.tolerance for k in frozen if k.direct] == [1.0, config.tolerance_factor]
+    assert len(frozen) == 1 + 7 and len(set(keys)) == len(keys)
+    assert [k.tolerance for k in frozen if k.direct] == [1.0]
+    assert [(k.tolerance, k.frozen) for k in keys if k.direct] == [(1.0, True), (config.tolerance_factor, False)]
     assert not any(k.variable for k in frozen if not k.rerun)
     assert {k.schedule_source for k in frozen} <= {k for k in keys if not k.frozen}
     assert all(k.schedule_source.tolerance == k.tolerance for k in frozen)
@@ -191,8 +193,8 @@ def test_study_plans_one_direct_ride_and_frozen_step_reruns():
     main_rides = len(config.speeds) * len(config.joints)        # the 90 km/h reference is one
     reruns_fe = 3 * 4 + 1 * 3        # the cases the car uses, rb1's three (radial, axial,
     assert used_cases(config)["rb1"] == {"radial", "axial", "conical"}    # conical) x 4, sb's x 3
-    comfort = 3                      # the ISO road at 90 km/h: ideal, bushing with the direct
-    #                                  sensitivities, and bushing plain (in the range rounds)
+    comfort = 2                      # the ISO road at 90 km/h: ideal, and bushing with the
+    #                                  direct sensitivities (in the range rounds too)
     assert planned_task_count(config) == (13 + reruns_fe + 4 + 7 + main_rides + 1 + len(frozen)
                                           + comfort)
 
@@ -230,7 +232,8 @@ def test_finite_difference_schemes_add_their_rides(tmp_path, schemes, per_variab
     config = load_config(copy_config(tmp_path, 'schemes = ["direct"] ', f"schemes = {schemes} "))
     frozen = [k for k in sensitivity_rides(config) if k.frozen]
     assert len([k for k in frozen if k.variable and not k.rerun]) == 14 * per_variable + tight
-    assert [k.direct for k in frozen if k.variable is None] == ["direct" in schemes] * 2
+    direct = "direct" in schemes         # the tight direct ride is adaptive (nothing replays it)
+    assert [k.direct for k in frozen if k.variable is None] == [direct] * (1 if direct else 2)
 
 
 def test_validation_step_zero_plans_no_rerun(tmp_path):

@@ -14,6 +14,7 @@ from bushride.comfort import Weighting, vibration_dose_value, weighted_rms
 from bushride.table import read_table
 from pipeline import stages
 from pipeline.analysis import read_ride
+from pipeline.cache import CacheEntry, file_digest
 from pipeline.cli import main
 from mbsim.vehicle.data import read_vehicle
 from pipeline.config import load_config
@@ -36,7 +37,9 @@ def check_comfort_sensitivities(config, out, rows, tmp_path):
     """The comfort study's ∂ψ/∂ln p (``rows``: variable → ψ → value) against central differences
     [ψ(1 + h) − ψ(1 − h)] / ln((1 + h)/(1 − h)) of rides over the comfort road on the steps of
     the direct ride (same tables, tolerances and duration), within 2 %."""
-    (iso,) = [p.parent for p in (out / "cache" / "comfort").glob("*/sensitivities.csv")]
+    road = file_digest(config.comfort.road)            # the direct ride over the comfort road
+    (iso,) = [p.parent for p in (out / "cache").glob("*/*/sensitivities.csv")
+              if CacheEntry(p.parent).metadata()["inputs"]["road"] == road]
     fitted = {}
     for table in map(read_table, (out / "cache" / "fit").glob("*/table.json")):
         if table.bushing not in fitted or table.derivatives:     # not the C10 rerun's table
@@ -162,9 +165,9 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     # warm rerun: everything from the cache
     assert main(["run", str(config), "--out", str(out), "--quick"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()
-    assert any("stage rides: 3 tasks, 3 cached" in line for line in log[-8:])   # + the plain comfort ride
+    assert any("stage rides: 3 tasks, 3 cached" in line for line in log[-8:])   # + the direct comfort ride
     assert any("stage fe: 16 tasks, 16 cached" in line for line in log[-8:])
-    assert any("stage comfort: 2 tasks, 2 cached" in line for line in log[-8:])
+    assert any("stage comfort: 1 tasks, 1 cached" in line for line in log[-8:])  # the ideal one
     run_rows = {row.split("|")[1].strip(): row.split("|")[2:6]
                 for row in (out / "report.md").read_text().splitlines() if row.startswith("| fe |")
                 or row.startswith("| rides |")}
@@ -179,7 +182,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
     assert any("stage sensitivity: 18 tasks, 2 cached" in line for line in log), log
-    assert any("stage comfort: 2 tasks, 2 cached" in line for line in log), log   # schemes: no input
+    assert any("stage comfort: 1 tasks, 1 cached" in line for line in log), log   # schemes: no input
     facts = json.loads((out / "summary.json").read_text())
     for response in ("chassis.z", "chassis.az", "chassis.roll_acc"):
         rows = {s["variable"]: s for s in facts["sensitivity"][response]}
@@ -199,7 +202,7 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert main(["run", str(config), "--out", str(out), "--quick", "--jobs", "2"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()[-8:]
     for stage in ("fe: 16 tasks, 12 cached", "fit: 5 tasks, 4 cached", "rides: 3 tasks, 1 cached",
-                  "comfort: 2 tasks, 1 cached"):
+                  "comfort: 1 tasks, 1 cached"):
         assert any(f"stage {stage}" in line for line in log), (stage, log)
 
 
