@@ -100,7 +100,7 @@ class _PardisoHandle:
     """One PARDISO instance: the analysis of a pattern and the factor of one matrix."""
 
     def __init__(self, upper: sp.csr_matrix):
-        self.solver = pypardiso.PyPardisoSolver(mtype=-2)      # real symmetric indefinite
+        self.solver = _pardiso_solver()
         weakref.finalize(self, self.solver.free_memory, True)
         self.indptr, self.indices = upper.indptr.copy(), upper.indices.copy()
         self.owner = None
@@ -124,6 +124,19 @@ class _PardisoHandle:
     def _call(self, phase: int, upper: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
         self.solver.set_phase(phase)
         return self.solver._call_pardiso(upper, b)
+
+
+def _pardiso_solver():
+    """A PARDISO solver object for real symmetric indefinite matrices. pypardiso looks for MKL's
+    runtime library at every construction (``ctypes.util.find_library``, then a recursive glob
+    under ``sys.prefix``: 0.30 s here, a sixth of an FE load case); the library it found goes
+    into ``PYPARDISO_MKL_RT``, pypardiso's own setting for that path, so that the later solvers
+    of this process and of its children load it at once (0.3 ms). A path the user set is kept."""
+    solver = pypardiso.PyPardisoSolver(mtype=-2)
+    name = getattr(solver.libmkl, "_name", None)
+    if name:
+        os.environ.setdefault("PYPARDISO_MKL_RT", name)
+    return solver
 
 
 def factorise(kff: sp.csc_matrix) -> Callable[[np.ndarray], np.ndarray]:

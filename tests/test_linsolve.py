@@ -75,3 +75,19 @@ def test_pardiso_and_superlu_agree(tangents, monkeypatch):
     x = factorise(moved)(b)
     monkeypatch.setattr(linsolve, "pypardiso", None)
     np.testing.assert_allclose(factorise(moved)(b), x, rtol=1e-10, atol=1e-12 * np.abs(x).max())
+
+
+def test_pardiso_finds_mkl_once_per_process(tangents, monkeypatch):
+    """After the first PARDISO solver the MKL runtime's path is in ``PYPARDISO_MKL_RT`` (so
+    later solvers skip pypardiso's search of the file tree), and a solver built from it solves
+    the tangent as the first did."""
+    if linsolve.pypardiso is None:
+        pytest.skip("pypardiso is not installed")
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    rest, _ = tangents
+    b = np.random.default_rng(4).standard_normal(rest.shape[0])
+    first = factorise(rest)(b)
+    path = linsolve.os.environ["PYPARDISO_MKL_RT"]
+    assert "mkl_rt" in path
+    assert linsolve._pardiso_solver().libmkl._name == path
+    np.testing.assert_allclose(factorise(rest)(b), first, rtol=1e-12, atol=1e-14 * np.abs(first).max())
