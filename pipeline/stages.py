@@ -125,9 +125,9 @@ def vehicle_with_tables(car: Vehicle, tables: dict[str, str]) -> Vehicle:
 def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float, joints: str,
          scales: list, rtol: float, atol: float, output_step: float, duration: float | None,
          out_dir: str, schedule_file: str | None = None, directions: list | None = None,
-         sensitivity: list | None = None) -> dict:
+         sensitivity: list | None = None, figures: bool = True) -> dict:
     """One ride → ``ride.csv``, ``ride.json``, ``steps.csv`` (end time of every accepted step, s),
-    ``ride.png`` (and ``rb1.png``) in ``out_dir``.
+    with ``figures`` ``ride.png`` (and ``rb1.png``) in ``out_dir``.
 
     ``scales``: ``[[group, component, factor], …]`` stiffness factors (damping b unchanged);
     ``duration`` (s) shortens the ride (None: the road's full ride); ``schedule_file``: the
@@ -167,9 +167,10 @@ def ride(vehicle_file: str, road_file: str, tables: dict[str, str], speed: float
     output.write_json(out / "ride.json", result.summary)
     if result.sensitivities is not None:
         write_sensitivity_csv(out / "sensitivities.csv", result.columns["time"], result.sensitivities)
-    output.plot_ride(out / "ride.png", result.columns, result.summary)
-    if joints == "bushing":
-        output.plot_rb1(out / "rb1.png", result.columns, result.summary)
+    if figures:
+        output.plot_ride(out / "ride.png", result.columns, result.summary)
+        if joints == "bushing":
+            output.plot_rb1(out / "rb1.png", result.columns, result.summary)
     if not result.success:
         raise StageFailure(f"{what}: {result.message}")
     return {"wall_time_s": result.summary["wall_time_s"], "t_end": result.summary["t_end"],

@@ -532,6 +532,8 @@ class RidePlan:
                 {"scales": [], "sensitivity": variables})
 
     def plan(self, keys) -> list:
+        """The ride tasks of ``keys``. Only the adaptive rides at the study's tolerance draw
+        their figures (~0.5 s a ride): the reports show those and no others."""
         config, record = self.config, self.record
         planned = []
         for key in keys:
@@ -566,7 +568,7 @@ class RidePlan:
                              "rtol": inputs["rtol"], "atol": inputs["atol"],
                              "output_step": config.output_step,
                              "duration": duration, "schedule_file": schedule,
-                             **arguments}))
+                             "figures": key.tolerance == 1.0 and not key.frozen, **arguments}))
         return planned
 
 

@@ -162,6 +162,11 @@ def test_quick_study_end_to_end_and_warm_rerun(tmp_path):
     assert all(0.0 < row["ratio"] <= 1.0 for row in facts["coverage"])
     assert "| RB2 | radial | rb2 radial | 9 mm |" in report
     assert "Every bushing component stays within the FE range of its law" in report
+    # figures: only the adaptive rides draw theirs (the ones the reports show)
+    entries = {stage: [p for p in (out / "cache" / stage).iterdir() if not p.name.startswith(".")]
+               for stage in ("rides", "sensitivity")}
+    assert all((p / "ride.png").is_file() for p in entries["rides"])
+    assert entries["sensitivity"] and not any((p / "ride.png").exists() for p in entries["sensitivity"])
     # warm rerun: everything from the cache
     assert main(["run", str(config), "--out", str(out), "--quick"]) == 0
     log = (out / "pipeline.log").read_text().splitlines()
