@@ -21,13 +21,15 @@ def _fail(path):
     raise ValueError(f"cannot draw {path.name}")
 
 
-def test_figures_are_drawn_in_order_and_waited_for(tmp_path):
+def test_figures_are_drawn_by_forked_drawers_and_waited_for(tmp_path):
+    """Every figure sent is drawn whole by the time the context ends (by drawers forked from
+    the child on Linux, two at a time: in any order)."""
     with FigureProcess() as figures:
         for k in range(3):
             figures.draw(_write_with_pid, tmp_path / f"f{k}.txt", f"figure {k}")
     texts = [(tmp_path / f"f{k}.txt").read_text() for k in range(3)]
     assert [t.split(" from ")[0] for t in texts] == ["figure 0", "figure 1", "figure 2"]
-    if sys.platform.startswith("linux"):                  # drawn by the forked child
+    if sys.platform.startswith("linux"):                  # drawn by forked processes
         assert {t.split(" from ")[1] for t in texts} != {str(os.getpid())}
 
 
