@@ -125,7 +125,7 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
 
 
 def close_workers() -> None:
-    """Stop the kept local workers (they finish nothing: call it between stages)."""
+    """Stop the kept local workers, after their running tasks: at the end of a run (and at exit)."""
     for pool in _workers.values():
         pool.shutdown(wait=True)
     _workers.clear()

@@ -22,7 +22,6 @@ def test_parallel_equals_serial_and_failure_is_isolated():
     assert parallel[3].value == '{"k": 2}'
 
 
-
 def _worker_pids() -> set:
     return {o.value for o in run_tasks([Task(f"p{k}", os.getpid, {}) for k in range(6)], jobs=2)}
 
