@@ -35,10 +35,11 @@ import numpy as np
 
 from mbsim import rotations
 from mbsim.dynamics import Equations
+from mbsim.kernels.newton import sensitivity_moves, sensitivity_residuals, sensitivity_update
 from mbsim.lapack import getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
-from mbsim.step_frames import compose, stage_bodies, to_body, to_global
+from mbsim.step_frames import compose, to_body, to_global
 from mbsim.threads import single_threaded
 
 JVP_STEP = 1e-7
@@ -133,41 +134,7 @@ class SensitiveRadauStepper(RadauStepper):
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
         self._eta_sens = 1.0                 # contraction estimate η = ρ/(1 − ρ), carried over
 
-    # -- the variational equations at the stages ------------------------------------------------
-    def _variational(self, qs, vs, acc, s, times):
-        """``Ṡ = 𝒜(t) S`` (k, 3, n, 12) at the stage states ``qs`` (3, n, 7), ``vs`` (3, n, 6) with
-        accelerations ``acc`` (3, n, 6), for sensitivities ``s = (ξ, η)`` (k, 3, n, 12):
-        ``ξ̇ = (η_r, η_ω + ω × ξ_φ)`` exactly, ``η̇`` by forward difference quotients of the
-        accelerations along ``(ξ, η)`` (all parameters and stages in one batch)."""
-        k, n = s.shape[0], self.n
-        size = np.max(np.abs(s).reshape(k, 3, -1), axis=2)
-        scale = 1.0 + np.max(np.abs(np.concatenate([qs[..., :3], vs], axis=-1)).reshape(3, -1), axis=1)
-        sigma = (JVP_STEP * scale[None, :] / np.where(size > 0, size, 1.0))[..., None, None]
-        q, u = stage_bodies(qs, vs, sigma * s)            # compose and to_body in one pass
-        udot = self.eq.accelerations(q.reshape(-1, n, 7), u.reshape(-1, n, 6),
-                                     np.broadcast_to(times, (k, 3)).ravel())[0]
-        self.nfev += 3 * k
-        out = np.empty(s.shape)
-        out[..., :3] = s[..., 6:9]
-        out[..., 3:6] = s[..., 9:] + rotations.cross(vs[None, ..., 3:], s[..., 3:6])
-        out[..., 6:] = (to_global(q, udot.reshape(k, 3, n, 6)) - acc[None]) / sigma
-        return out
-
-    def _stage_solve(self, h, r):
-        """``δ`` with ``(I − h A ⊗ 𝒜_0) δ = −r`` (k, 3, n, 12): ``(h⁻¹ Λ ⊗ I − I ⊗ 𝒜_0) ζ =
-        −h⁻¹ (Λ ⊗ I)(T⁻¹ ⊗ I) r`` as one real system (``μ = γ/h``) and one complex system
-        (``μ = (α − iβ)/h``) through the factorised reduced matrices of :meth:`_factors`, then
-        ``δ = (T ⊗ I) ζ``; each system for all k parameters at once (:func:`_reduced_solves`)."""
-        ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = self._factors(h)
-        k, n = r.shape[0], r.shape[2]
-        g = TI @ r.reshape(k, 3, 12 * n)
-        z = np.empty((k, 3, n, 12))
-        z[:, 0] = _reduced_solves(lu_r, piv_r, kx, b_r, (-GAMMA / h) * g[:, 0].reshape(k, n, 12))
-        zc = _reduced_solves(lu_c, piv_c, kx, b_c,
-                             (-ALPHA_BETA.conjugate() / h) * (g[:, 1] + 1j * g[:, 2]).reshape(k, n, 12))
-        z[:, 1], z[:, 2] = zc.real, zc.imag
-        return (T @ z.reshape(k, 3, 12 * n)).reshape(r.shape)
-
+    # -- the stage equations -------------------------------------------------------------------
     def _jacobian(self):
         """The states' fresh Jacobian serves the sensitivities too (it is the same ``(K_x, K_u)``
         at the same step start): adopting it costs nothing and leaves the run unchanged."""
@@ -198,9 +165,8 @@ class SensitiveRadauStepper(RadauStepper):
         us = to_body(qs, vs)
         acc = to_global(qs, self.eq.accelerations(qs, us, times)[0])
         self.nfev += 3
-        fp = np.zeros((self.xi.shape[0], 3, self.n, 12))
-        fp[..., 6:] = to_global(qs[None], self.rates(qs, us, times))
-        s0 = np.concatenate([self.xi, self.eta], axis=-1)[:, None]
+        fp = to_global(qs[None], self.rates(qs, us, times))                  # (k, 3, n, 6)
+        s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):
             if fresh:                    # no convergence: a Jacobian at this step, once
                 self._slow = True
@@ -213,17 +179,27 @@ class SensitiveRadauStepper(RadauStepper):
     def _iterate(self, h, qs, vs, acc, fp, s0, times):
         """The stage iteration (module docstring) from the predicted sensitivities; the
         converged ``S_i − S_0``, or None when it has not converged in :data:`SOLVE_ITERATIONS`
-        or stops contracting above :data:`NOISE_FLOOR`."""
-        ds = self._predicted(times)
+        or stops contracting above :data:`NOISE_FLOOR`.
+
+        An iteration: the stage states moved along each parameter's stage sensitivities
+        (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their accelerations (all
+        parameters and stages in one batch of the model), then :func:`stage_update`."""
+        factors = self._factors(h)
+        ds = np.ascontiguousarray(self._predicted(times))
+        k, n = ds.shape[0], self.n
+        sigma = np.empty((k, 3))
+        moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+        moved_t = np.broadcast_to(times, (k, 3)).ravel()
         previous = np.inf
         eta = self._eta_sens
         for it in range(SOLVE_ITERATIONS):
-            g = self._variational(qs, vs, acc, s0 + ds, times) + fp
-            r = ds - h * np.einsum("ij,kjnc->kinc", A, g)
-            delta = self._stage_solve(h, r)
-            ds += delta
+            sensitivity_moves(qs, vs, s0, ds, JVP_STEP, sigma, moved_q, moved_u)
+            udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), moved_t)[0]
+            self.nfev += 3 * k
+            step, size = stage_update(factors, h, udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp,
+                                      s0, ds)
             self.sensitivity_iterations += 1
-            change = np.max(np.abs(delta)) / max(np.max(np.abs(s0 + ds)), 1e-300)
+            change = step / max(size, 1e-300)
             if not np.isfinite(change):
                 return None
             if it:
@@ -282,20 +258,30 @@ class SensitiveRadauStepper(RadauStepper):
         return sens[..., :6], sens[..., 6:]
 
 
-def _reduced_solves(lu, piv, kx, blocks, res):
-    """``(μ I − J_F) [δX; δV] = res`` for k right-hand sides ``res`` (k, n, 12), each
-    ``(r_X, r_V)`` by body, through the velocity block (as
-    :func:`mbsim.kernels.newton.reduced_solve` for one): ``(μ I − K_u − K_x B) δV = r_V +
-    K_x B r_X`` with the factored matrix ``(lu, piv)``, ``δX = B (r_X + δV)``; ``blocks`` = B
-    (n, 6, 6). Matrix products and one LAPACK solve with all k right-hand sides."""
-    k, n = res.shape[0], res.shape[1]
-    rx, ru = res[..., :6], res[..., 6:]
-    brx = (blocks @ rx[..., None]).reshape(k, 6 * n)
-    dv = getrs(lu, piv, (ru.reshape(k, 6 * n) + brx @ kx.T).T).T.reshape(k, n, 6)
-    out = np.empty(res.shape, dtype=dv.dtype)
-    out[..., :6] = (blocks @ (rx + dv)[..., None])[..., 0]
-    out[..., 6:] = dv
-    return out
+def stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, ds) -> tuple[float, float]:
+    """One iteration of the sensitivities' linear stage equations (module docstring), ``ds``
+    (k, 3, n, 12) updated in place; returns ``(max|δ|, max|s0 + ds|)``.
+
+    The stage derivatives ``(η_r, η_ω + ω × ξ_φ, ∂V̇/∂(q, v) · S + ∂V̇/∂ln p)`` (kinematic rows
+    exact, the accelerations' rows difference quotients from ``udot`` (k, 3, n, 6), the
+    body-frame accelerations at the moved states ``q`` (k, 3, n, 7) with steps ``sigma`` (k, 3),
+    against the stage accelerations ``acc`` (3, n, 6); ``fp`` (k, 3, n, 6) the global
+    ``∂V̇/∂ln p``; ``vs`` (3, n, 6) the global stage velocities) and the residuals ``r = ds − h
+    (A ⊗ I) G`` come from one compiled pass (:func:`mbsim.kernels.newton.sensitivity_residuals`);
+    ``(I − h A ⊗ 𝒜_0) δ = −r`` is solved through the real and the complex reduced system of the
+    radau5 Newton (``factors``: both factorised, :meth:`SensitiveRadauStepper._factors`), each
+    as one matrix product and one LAPACK solve for all k parameters; then ``δ = (T ⊗ I) ζ`` and
+    the update (:func:`mbsim.kernels.newton.sensitivity_update`)."""
+    ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = factors
+    k, m = ds.shape[0], 6 * ds.shape[2]
+    bx, rv, sizes = np.empty((3 * k, m)), np.empty((3 * k, m)), np.empty(2)
+    sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, GAMMA / h, ALPHA_BETA.conjugate() / h,
+                          b_r, b_c, A, TI, bx, rv)
+    rv += bx @ kx.T                                                       # r_V + K_x B r_X
+    dv_r = np.ascontiguousarray(getrs(lu_r, piv_r, rv[:k].T).T)
+    dv_c = np.ascontiguousarray(getrs(lu_c, piv_c, (rv[k:2 * k] + 1j * rv[2 * k:]).T).T)
+    sensitivity_update(bx, dv_r, dv_c, b_r, b_c, T, s0, ds, sizes)
+    return float(sizes[0]), float(sizes[1])
 
 
 @dataclass(frozen=True)

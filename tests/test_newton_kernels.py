@@ -57,10 +57,14 @@ def test_radau_transformation_diagonalises_the_inverse_coefficient_matrix():
     assert np.allclose(lam, [[GAMMA, 0, 0], [0, alpha, beta], [0, -beta, alpha]], atol=1e-12)
 
 
-def test_stage_solve_of_many_sensitivities_equals_the_dense_radau_system():
-    """(I − h A ⊗ J_F) δ = −r for k right-hand sides at once (mbsim.sensitivity), J_F dense."""
+def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
+    """One iteration of the sensitivities' stage equations (mbsim.sensitivity.stage_update) for
+    k parameters at once: the stage derivatives from their NumPy formulas, the residuals
+    r = ds − h (A ⊗ I) G, and the update δ with (I − h A ⊗ J_F) δ = −r, J_F dense (with the
+    rotation block ω̃ of the variational equations)."""
     from mbsim.lapack import getrf
-    from mbsim.sensitivity import SensitiveRadauStepper
+    from mbsim.sensitivity import stage_update
+    from mbsim.step_frames import to_global
 
     rng, h, k = np.random.default_rng(5), 2e-3, 4
     kx = rng.standard_normal((6 * N, 6 * N))
@@ -70,23 +74,60 @@ def test_stage_solve_of_many_sensitivities_equals_the_dense_radau_system():
     def factored(mu):
         dtype = np.result_type(mu, float)
         blocks, matrix = np.empty((N, 6, 6), dtype=dtype), np.empty((6 * N, 6 * N), dtype=dtype)
-        velocity_matrix(dtype.type(mu), kx, ku, omega, blocks, matrix)
+        velocity_matrix(dtype.type(mu), kx, ku, 2.0 * omega, blocks, matrix)
         return getrf(matrix)[:2], kx, blocks
 
-    class Factors:
-        def _factors(self, step):
-            return factored(GAMMA / step), factored(ALPHA_BETA.conjugate() / step)
-
+    factors = (factored(GAMMA / h), factored(ALPHA_BETA.conjugate() / h))
     d = np.zeros((6 * N, 6 * N))
     for b in range(N):
-        d[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = 0.5 * rotations.skew(omega[b])
+        d[6 * b + 3:6 * b + 6, 6 * b + 3:6 * b + 6] = rotations.skew(omega[b])
     jf = np.block([[d, np.eye(6 * N)], [kx, ku]])
     perm = np.concatenate([np.arange(12 * N).reshape(N, 12)[:, :6].ravel(),     # (n, 12) → x | v
                            np.arange(12 * N).reshape(N, 12)[:, 6:].ravel()])
-    r = rng.standard_normal((k, 3, N, 12))
-    delta = SensitiveRadauStepper._stage_solve(Factors(), h, r)
+    q = rng.standard_normal((k, 3, N, 7))
+    q[..., 3:] /= np.linalg.norm(q[..., 3:], axis=-1, keepdims=True)
+    udot, fp = rng.standard_normal((k, 3, N, 6)), rng.standard_normal((k, 3, N, 6))
+    acc, vs = rng.standard_normal((3, N, 6)), rng.standard_normal((3, N, 6))
+    sigma = rng.uniform(0.5, 2.0, (k, 3))
+    s0, ds = rng.standard_normal((k, N, 12)), rng.standard_normal((k, 3, N, 12))
+    s = s0[:, None] + ds
+    g = np.empty_like(s)
+    g[..., :3] = s[..., 6:9]
+    g[..., 3:6] = s[..., 9:] + rotations.cross(vs[None, ..., 3:], s[..., 3:6])
+    g[..., 6:] = (to_global(q, udot) - acc[None]) / sigma[..., None, None] + fp
+    r = ds - h * np.einsum("ij,kjnc->kinc", A, g)
     system = np.eye(36 * N) - h * np.kron(A, jf)
+    exact = np.empty_like(ds)
     for p in range(k):
         rhs = -r[p].reshape(3, 12 * N)[:, perm].ravel()
-        exact = np.linalg.solve(system, rhs).reshape(3, 12 * N)
-        assert np.allclose(delta[p].reshape(3, 12 * N)[:, perm], exact, rtol=1e-9, atol=1e-12)
+        exact[p].reshape(3, 12 * N)[:, perm] = np.linalg.solve(system, rhs).reshape(3, 12 * N)
+    updated = ds.copy()
+    step, size = stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, updated)
+    assert np.allclose(updated - ds, exact, rtol=1e-9, atol=1e-12)
+    assert step == pytest.approx(np.max(np.abs(exact)), rel=1e-12)
+    assert size == pytest.approx(np.max(np.abs(s0[:, None] + updated)), rel=1e-12)
+
+
+def test_sensitivity_moves_step_each_stage_state_along_each_sensitivity():
+    """The moved states of the difference quotients: (q_i, v_i) ⊕ σ_pi S_pi with σ_pi = step
+    (1 + max|(r_i, v_i)|) / max|S_pi| (mbsim.kernels.newton.sensitivity_moves)."""
+    from mbsim.kernels.newton import sensitivity_moves
+    from mbsim.step_frames import stage_bodies
+
+    rng, k = np.random.default_rng(8), 3
+    qs = rng.standard_normal((3, N, 7))
+    qs[..., 3:] /= np.linalg.norm(qs[..., 3:], axis=-1, keepdims=True)
+    vs = rng.standard_normal((3, N, 6))
+    s0, ds = rng.standard_normal((k, N, 12)), rng.standard_normal((k, 3, N, 12))
+    ds[1] = -s0[1][None]                                    # a zero sensitivity: σ from size 1
+    sigma, q, u = np.empty((k, 3)), np.empty((k, 3, N, 7)), np.empty((k, 3, N, 6))
+    sensitivity_moves(qs, vs, s0, ds, 1e-7, sigma, q, u)
+    s = s0[:, None] + ds
+    size = np.max(np.abs(s).reshape(k, 3, -1), axis=2)
+    scale = 1.0 + np.max(np.abs(np.concatenate([qs[..., :3], vs], axis=-1)).reshape(3, -1), axis=1)
+    expected = 1e-7 * scale[None] / np.where(size > 0, size, 1.0)
+    assert np.allclose(sigma, expected, rtol=1e-14)
+    assert np.allclose(sigma[1], 1e-7 * scale)
+    q_ref, u_ref = stage_bodies(qs, vs, expected[..., None, None] * s)
+    assert np.allclose(q, q_ref, rtol=1e-14, atol=1e-15)
+    assert np.allclose(u, u_ref, rtol=1e-14, atol=1e-15)

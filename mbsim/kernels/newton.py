@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from mbsim.kernels.compiled import entry, inner
+from mbsim.step_frames import _rotate, _stage_bodies
 
 
 @inner
@@ -177,6 +178,136 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
                 w[s, b, k] = t_mat[s, 0] * z[0, b, k] + t_mat[s, 1] * z[1, b, k] + t_mat[s, 2] * z[2, b, k]
                 total += (dw / scale[b, k]) ** 2
     return math.sqrt(total / (36.0 * n))
+
+
+@entry("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], "
+       "f8[:, :, :, ::1], f8[:, :, :, ::1])")
+def sensitivity_moves(qs, vs, s0, ds, step, sigma, q_out, u_out):
+    """The states at which the accelerations are differenced along the stage sensitivities
+    (:mod:`mbsim.sensitivity`): for each parameter ``p`` and stage ``i`` the stage state
+    ``(qs_i, vs_i)`` (3, n, 7), (3, n, 6) moved by ``σ_pi S_pi``, ``S = s0 + ds`` (s0 (k, n, 12),
+    ds (k, 3, n, 12)), with ``σ_pi = step (1 + max|(r_i, v_i)|) / max|S_pi|`` (a state of unit
+    size moves by ``step``; ``max|S_pi|`` read as 1 where it is zero). Writes ``sigma`` (k, 3),
+    the positions ``q_out`` (k, 3, n, 7) and body-frame velocities ``u_out`` (k, 3, n, 6)."""
+    k, n = ds.shape[0], ds.shape[2]
+    w = np.empty((3 * n, 12))
+    for i in range(3):
+        size = 0.0
+        for b in range(n):
+            for c in range(3):
+                size = max(size, abs(qs[i, b, c]))
+            for c in range(6):
+                size = max(size, abs(vs[i, b, c]))
+        for p in range(k):
+            big = 0.0
+            for b in range(n):
+                for c in range(12):
+                    big = max(big, abs(s0[p, b, c] + ds[p, i, b, c]))
+            sigma[p, i] = step * (1.0 + size) / (big if big > 0.0 else 1.0)
+    for p in range(k):
+        for i in range(3):
+            for b in range(n):
+                for c in range(12):
+                    w[i * n + b, c] = sigma[p, i] * (s0[p, b, c] + ds[p, i, b, c])
+        _stage_bodies(qs.reshape(3 * n, 7), vs.reshape(3 * n, 6), w,
+                      q_out[p].reshape(3 * n, 7), u_out[p].reshape(3 * n, 6))
+
+
+@entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], "
+       "f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8, f8, c16, f8[:, :, ::1], "
+       "c16[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])")
+def sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_r, b_c, a_mat,
+                          ti_mat, bx, rv):
+    """The first half of an iteration of the sensitivities' linear stage equations
+    (:mod:`mbsim.sensitivity`): with ``S = s0 + ds`` (s0 (k, n, 12), ds (k, 3, n, 12)) the stage
+    derivatives
+
+        G = (η_r, η_ω + ω × ξ_φ, (A(q) u̇ − V̇)/σ + f_p)
+
+    (``u̇`` (k, 3, n, 6) the body-frame accelerations at the moved states ``q`` (k, 3, n, 7) of
+    :func:`sensitivity_moves` with their ``sigma`` (k, 3); ``V̇`` = ``acc`` (3, n, 6) and ``ω``
+    (from ``vs`` (3, n, 6)) global at the stages; ``f_p`` (k, 3, n, 6) the global ``∂V̇/∂ln p``),
+    the residuals ``r = ds − h (A ⊗ I) G``, their transform ``T⁻¹ r`` into the right-hand sides
+    ``−μ_r (T⁻¹r)_1`` of the real and ``−μ_c ((T⁻¹r)_2 + i (T⁻¹r)_3)`` of the complex reduced
+    system (:func:`reduced_solve`, ``μ_r = γ/h``, ``μ_c = (α − iβ)/h``), and of each the parts
+    ``B r_X`` into ``bx`` and ``r_V`` into ``rv``, both (3k, 6n): rows ``p`` the real system's,
+    ``k + p`` and ``2k + p`` the real and imaginary parts of the complex one's."""
+    k, n = ds.shape[0], ds.shape[2]
+    g = np.empty((3, n, 12))
+    xr, xc = np.empty((n, 6)), np.empty((n, 6), dtype=np.complex128)
+    for p in range(k):
+        for i in range(3):
+            inv = 1.0 / sigma[p, i]
+            for b in range(n):
+                for c in range(3):
+                    g[i, b, c] = s0[p, b, 6 + c] + ds[p, i, b, 6 + c]
+                x0 = s0[p, b, 3] + ds[p, i, b, 3]
+                x1 = s0[p, b, 4] + ds[p, i, b, 4]
+                x2 = s0[p, b, 5] + ds[p, i, b, 5]
+                w0, w1, w2 = vs[i, b, 3], vs[i, b, 4], vs[i, b, 5]
+                g[i, b, 3] = s0[p, b, 9] + ds[p, i, b, 9] + w1 * x2 - w2 * x1
+                g[i, b, 4] = s0[p, b, 10] + ds[p, i, b, 10] + w2 * x0 - w0 * x2
+                g[i, b, 5] = s0[p, b, 11] + ds[p, i, b, 11] + w0 * x1 - w1 * x0
+                a = _rotate(q[p, i, b, 3:], udot[p, i, b, 3:], False)
+                for c in range(3):
+                    g[i, b, 6 + c] = (udot[p, i, b, c] - acc[i, b, c]) * inv + fp[p, i, b, c]
+                    g[i, b, 9 + c] = (a[c] - acc[i, b, 3 + c]) * inv + fp[p, i, b, 3 + c]
+        for b in range(n):
+            for c in range(12):
+                r0 = ds[p, 0, b, c] - h * (a_mat[0, 0] * g[0, b, c] + a_mat[0, 1] * g[1, b, c]
+                                           + a_mat[0, 2] * g[2, b, c])
+                r1 = ds[p, 1, b, c] - h * (a_mat[1, 0] * g[0, b, c] + a_mat[1, 1] * g[1, b, c]
+                                           + a_mat[1, 2] * g[2, b, c])
+                r2 = ds[p, 2, b, c] - h * (a_mat[2, 0] * g[0, b, c] + a_mat[2, 1] * g[1, b, c]
+                                           + a_mat[2, 2] * g[2, b, c])
+                t0 = ti_mat[0, 0] * r0 + ti_mat[0, 1] * r1 + ti_mat[0, 2] * r2
+                t1 = ti_mat[1, 0] * r0 + ti_mat[1, 1] * r1 + ti_mat[1, 2] * r2
+                t2 = ti_mat[2, 0] * r0 + ti_mat[2, 1] * r1 + ti_mat[2, 2] * r2
+                cplx = -mu_c * complex(t1, t2)
+                if c < 6:
+                    xr[b, c], xc[b, c] = -mu_r * t0, cplx
+                else:
+                    rv[p, 6 * b + c - 6] = -mu_r * t0
+                    rv[k + p, 6 * b + c - 6] = cplx.real
+                    rv[2 * k + p, 6 * b + c - 6] = cplx.imag
+        for b in range(n):
+            for i in range(6):
+                sr, sc = 0.0, 0.0j
+                for j in range(6):
+                    sr += b_r[b, i, j] * xr[b, j]
+                    sc += b_c[b, i, j] * xc[b, j]
+                bx[p, 6 * b + i] = sr
+                bx[k + p, 6 * b + i] = sc.real
+                bx[2 * k + p, 6 * b + i] = sc.imag
+
+
+@entry("void(f8[:, ::1], f8[:, ::1], c16[:, ::1], f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], "
+       "f8[:, :, ::1], f8[:, :, :, ::1], f8[::1])")
+def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
+    """The second half (after :func:`sensitivity_residuals` and the solves of the velocity
+    systems for ``δV``: ``dv_r`` (k, 6n) real, ``dv_c`` (k, 6n) complex): ``δX = B r_X + B δV``
+    for each system, ``δ = T (δ_real, Re δ_complex, Im δ_complex)`` and ``ds += δ`` in place.
+    Writes ``out = (max|δ|, max|s0 + ds|)``."""
+    k, n = ds.shape[0], ds.shape[2]
+    biggest_step, biggest = 0.0, 0.0
+    for p in range(k):
+        for b in range(n):
+            for c in range(12):
+                row = 6 * b + c % 6
+                if c < 6:
+                    sr, sc = bx[p, row], complex(bx[k + p, row], bx[2 * k + p, row])
+                    for j in range(6):
+                        sr += b_r[b, c, j] * dv_r[p, 6 * b + j]
+                        sc += b_c[b, c, j] * dv_c[p, 6 * b + j]
+                    z0, z1, z2 = sr, sc.real, sc.imag
+                else:
+                    z0, z1, z2 = dv_r[p, row], dv_c[p, row].real, dv_c[p, row].imag
+                for i in range(3):
+                    d = t_mat[i, 0] * z0 + t_mat[i, 1] * z1 + t_mat[i, 2] * z2
+                    ds[p, i, b, c] += d
+                    biggest_step = max(biggest_step, abs(d))
+                    biggest = max(biggest, abs(s0[p, b, c] + ds[p, i, b, c]))
+    out[0], out[1] = biggest_step, biggest
 
 
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
