@@ -232,6 +232,15 @@ class Equations:
         return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
                                gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
 
+    def _block_constraints(self, kin: Kinematics, t) -> ConstraintTerms:
+        """:meth:`constraints` with Φ_q as its blocks (..., nc, 12) of six columns on each row's
+        two bodies (:meth:`mbsim.joints.types.JointTable.block_terms`; their columns in the 6n
+        are ``_row_cols``): what the Schur-complement kernels read, a sixth of the dense size."""
+        batch = kin.batch
+        phi, jac, gamma, nu = self._joints.block_terms(kin, t)
+        return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
+                               gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
+
     def removed_residuals(self, q, t) -> np.ndarray:
         """Φ (..., k) of the k equations removed as redundant, at positions ``q`` (..., n, 7):
         zero wherever the removed equations are implied by the others, as they must be."""
@@ -260,12 +269,12 @@ class Equations:
         if self.nc == 0:
             return ((a0.reshape(batch + (self.n, 6)), np.zeros(batch + (0,)))
                     + (((0.0, 0.0),) if violations else ()))
-        c = self.constraints(kin, t)
+        c = self._block_constraints(kin, t)
         nb = a0.shape[0]
         udot = np.empty((nb, 6 * self.n))
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
-        ok = schur_solve(a0, c.jac.reshape(nb, self.nc, -1),
+        ok = schur_solve(a0, c.jac.reshape(nb, self.nc, 12),
                          c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
@@ -341,10 +350,10 @@ class Equations:
                      self._inv_inertia, dg, da0)
         da0 = da0.reshape(nb, cols, 6 * n)
         if self.nc:
-            c = self.constraints(kin, t)
+            c = self._block_constraints(kin, t)
             out = np.empty_like(da0)
             ok = schur_project(da0, np.zeros((nb, cols, self.nc)),
-                               np.ascontiguousarray(c.jac.reshape(nb, self.nc, 6 * n)),
+                               np.ascontiguousarray(c.jac.reshape(nb, self.nc, 12)),
                                self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
             if not ok:
                 raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
@@ -371,9 +380,9 @@ class Equations:
         ``a0 = u, γ = ν``, no stabilisation)."""
         if self.nc == 0:
             return np.zeros((self.n, 6)), u
-        c = self.constraints(kinematics(q, u), t)
+        c = self._block_constraints(kinematics(q, u), t)
         m = 6 * self.n
-        jac = np.ascontiguousarray(np.broadcast_to(c.jac.reshape(1, self.nc, m), (2, self.nc, m)))
+        jac = np.ascontiguousarray(np.broadcast_to(c.jac.reshape(1, self.nc, 12), (2, self.nc, 12)))
         a0 = np.zeros((2, m))
         a0[1] = u.ravel()
         gamma = np.stack([-c.phi.ravel(), c.nu.ravel()])
@@ -412,7 +421,8 @@ class Equations:
         a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])[None]
         gamma = np.concatenate([np.zeros((k, self.nc)), -rate])[None]
         out = np.empty_like(a0)
-        ok = schur_project(a0, gamma, np.ascontiguousarray(c.jac[:1]), self._row_cols,
+        blocks = self._block_constraints(kinematics(q[None], u[None]), t).jac
+        ok = schur_project(a0, gamma, np.ascontiguousarray(blocks), self._row_cols,
                            *self._order, self._inv_mass, self._inv_inertia, out)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "

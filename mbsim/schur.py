@@ -19,13 +19,20 @@ constraint Jacobian has lost rank."""
 
 
 def envelope_order(row_cols):
-    """Row order and envelope of the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``.
+    """Row order, envelope and sparsity plan of the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``.
 
     Rows p and q couple (``S_pq ≠ 0``) only if they share a body block of columns. Reverse
     Cuthill–McKee numbering of that graph keeps the nonzeros of S near the diagonal; row a of the
     reordered S (constraint row ``order[a]``) has its first nonzero in column ``first[a] ≤ a``,
     and so does its Cholesky factor (the envelope is kept), which :func:`schur_solve` uses to skip
-    the zeros. Returns ``(order, first)``, int64 arrays of length nc."""
+    the zeros. Returns ``(order, first, products, below_start, below)``, int64 arrays:
+
+    * ``products`` (P, 6): one row ``(a, e, p, h, q, hq)`` per body shared by the rows
+      ``p = order[a]`` and ``q = order[e]`` of an envelope entry ``(a, e)``, ``e ≤ a`` (the
+      ``h``-th block of row p, the ``hq``-th of row q), so that ``S_ae`` is the sum of its
+      products;
+    * ``below[below_start[a]:below_start[a + 1]]``: the rows ``e > a`` whose envelope holds
+      column a (``first[e] ≤ a``), rising: the column of the factor below the diagonal."""
     nc = row_cols.shape[0]
     blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
     coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
@@ -33,7 +40,14 @@ def envelope_order(row_cols):
     order = reverse_cuthill_mckee(coupled)
     permuted = coupled[np.ix_(order, order)]
     first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
-    return order, first
+    products = [(a, e, order[a], h, order[e], hq)
+                for a in range(nc) for e in range(first[a], a + 1)
+                for h, c in enumerate(row_cols[order[a]]) if c >= 0
+                for hq, cq in enumerate(row_cols[order[e]]) if cq == c]
+    below = [[e for e in range(a + 1, nc) if first[e] <= a] for a in range(nc)]
+    below_start = np.cumsum([0] + [len(rows) for rows in below]).astype(np.int64)
+    return (order, first, np.array(products, dtype=np.int64).reshape(-1, 6), below_start,
+            np.array([e for rows in below for e in rows], dtype=np.int64))
 
 
 def reverse_cuthill_mckee(coupled):
@@ -73,7 +87,8 @@ def reverse_cuthill_mckee(coupled):
 @inner
 def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
     """``jm[p, h] = M⁻¹`` times the 6 entries of constraint row ``p`` on its ``h``-th body
-    (``row_cols``; ``M⁻¹`` = 1/m and the inverse body-axis inertia), for state ``b``."""
+    (``jac[b, p, 6h:6h + 6]``, the body of ``row_cols[p, h]``; ``M⁻¹`` = 1/m and the inverse
+    body-axis inertia), for state ``b``."""
     for p in range(jac.shape[1]):
         for h in range(2):
             c = row_cols[p, h]
@@ -81,24 +96,26 @@ def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
                 continue
             body = c // 6
             for k in range(3):
-                jm[p, h, k] = inv_mass[body] * jac[b, p, c + k]
-                jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, c + 3]
-                                   + inv_inertia[body, k, 1] * jac[b, p, c + 4]
-                                   + inv_inertia[body, k, 2] * jac[b, p, c + 5])
+                jm[p, h, k] = inv_mass[body] * jac[b, p, 6 * h + k]
+                jm[p, h, 3 + k] = (inv_inertia[body, k, 0] * jac[b, p, 6 * h + 3]
+                                   + inv_inertia[body, k, 1] * jac[b, p, 6 * h + 4]
+                                   + inv_inertia[body, k, 2] * jac[b, p, 6 * h + 5])
 
 
 @entry("b1(f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[:, "
-       "::1], i8[::1], i8[::1], f8[::1], f8[:, :, ::1], f8, f8, f8[:, ::1], f8[:, ::1], f8[::1])")
-def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, inv_inertia,
-                two_alpha, beta2, udot, lam, worst):
+       "::1], i8[::1], i8[::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], f8[:, :, ::1], f8, f8, "
+       "f8[:, ::1], f8[:, ::1], f8[::1])")
+def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, below_start, below,
+                inv_mass, inv_inertia, two_alpha, beta2, udot, lam, worst):
     """Constrained accelerations of B states through the Schur complement (module docstring).
 
-    ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 6n) with the nonzeros of row p in the two blocks of six
-    columns starting at ``row_cols[p]`` (``-1``: none); ``u`` (B, 6n). With
+    ``a0 = M⁻¹ g`` (B, 6n); ``jac`` (B, nc, 12) the two blocks of six of each row p of Φ_q
+    (:meth:`mbsim.joints.types.JointTable.block_terms`), on the columns starting at
+    ``row_cols[p]`` of the 6n (``-1``: the ground, not read); ``u`` (B, 6n). With
     ``ν_e = Φ_q u − ν``, ``γ_s = γ − 2α ν_e − β² Φ`` (``two_alpha = 2α``, ``beta2 = β²``, 0 without
     stabilisation), ``S = Φ_q M⁻¹ Φ_qᵀ`` (sparse block products) in the row order ``order`` is
-    factored by an envelope Cholesky (row a of S and of L start at column ``first[a]``,
-    :func:`envelope_order`) and ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``,
+    factored by an envelope Cholesky (row a of S and of L start at column ``first[a]``; S from
+    its block ``products``, the factor's columns from ``below``: :func:`envelope_order`) and ``S λ = Φ_q a0 − γ_s``, ``u̇ = a0 − M⁻¹ Φ_qᵀ λ``. Writes ``udot``,
     ``lam`` and ``worst = (max|Φ|, max|ν_e|)``; returns False if S is singular (a pivot below
     :data:`PIVOT_TOLERANCE` of its diagonal).
     """
@@ -117,12 +134,12 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
                 if c < 0:
                     continue
                 for k in range(6):
-                    vel += jac[b, p, c + k] * u[b, c + k]
-                    proj += jac[b, p, c + k] * a0[b, c + k]
+                    vel += jac[b, p, 6 * h + k] * u[b, c + k]
+                    proj += jac[b, p, 6 * h + k] * a0[b, c + k]
             worst[0] = max(worst[0], abs(phi[b, p]))
             worst[1] = max(worst[1], abs(vel))
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
-        if not _factor(jac, b, jm, row_cols, order, first, schur):
+        if not _factor(jac, b, jm, first, products, below_start, below, schur):
             return False
         for a in range(nc):
             y[a] = rhs[order[a]]
@@ -141,25 +158,22 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, inv_mass, in
 
 
 @inner
-def _factor(jac, b, jm, row_cols, order, first, schur):
+def _factor(jac, b, jm, first, products, below_start, below, schur):
     """``S = Φ_q M⁻¹ Φ_qᵀ`` of state b in the envelope, rows reordered (``jm`` = the rows of
-    ``Φ_q M⁻¹``), factored in place as ``S = L Lᵀ`` (L in the lower envelope of ``schur``);
-    False if a pivot falls below :data:`PIVOT_TOLERANCE` of its diagonal."""
+    ``Φ_q M⁻¹``; the block ``products`` of :func:`envelope_order`), factored in place as
+    ``S = L Lᵀ`` (L in the lower envelope of ``schur``); False if a pivot falls below
+    :data:`PIVOT_TOLERANCE` of its diagonal."""
     nc = jac.shape[1]
-    for a in range(nc):                     # S in the envelope, reordered rows
-        p = order[a]
+    for a in range(nc):
         for e in range(first[a], a + 1):
-            q = order[e]
-            total = 0.0
-            for h in range(2):
-                c = row_cols[p, h]
-                if c < 0:
-                    continue
-                for hq in range(2):
-                    if row_cols[q, hq] == c:
-                        for k in range(6):
-                            total += jm[p, h, k] * jac[b, q, c + k]
-            schur[a, e] = total
+            schur[a, e] = 0.0
+    for k in range(products.shape[0]):      # S in the envelope, reordered rows
+        a, e, p, h, q, hq = (products[k, 0], products[k, 1], products[k, 2], products[k, 3],
+                             products[k, 4], products[k, 5])
+        total = 0.0
+        for i in range(6):
+            total += jm[p, h, i] * jac[b, q, 6 * hq + i]
+        schur[a, e] += total
     for a in range(nc):                     # Cholesky S = L Lᵀ, L in the lower envelope
         diag = schur[a, a]
         for k in range(first[a], a):
@@ -167,9 +181,8 @@ def _factor(jac, b, jm, row_cols, order, first, schur):
         if not schur[a, a] > PIVOT_TOLERANCE * diag:
             return False
         schur[a, a] = np.sqrt(schur[a, a])
-        for e in range(a + 1, nc):
-            if first[e] > a:
-                continue
+        for j in range(below_start[a], below_start[a + 1]):
+            e = below[j]
             for k in range(max(first[a], first[e]), a):
                 schur[e, a] -= schur[e, k] * schur[a, k]
             schur[e, a] /= schur[a, a]
@@ -184,18 +197,18 @@ def _substitute(schur, first, y):
         for k in range(first[a], a):
             y[a] -= schur[a, k] * y[k]
         y[a] /= schur[a, a]
-    for a in range(nc - 1, -1, -1):         # Lᵀ λ = z
-        for k in range(a + 1, nc):
-            if first[k] <= a:
-                y[a] -= schur[k, a] * y[k]
+    for a in range(nc - 1, -1, -1):         # Lᵀ λ = z, by columns of Lᵀ (rows of L)
         y[a] /= schur[a, a]
+        for k in range(first[a], a):
+            y[k] -= schur[a, k] * y[a]
 
 
-@entry("b1(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], i8[::1], i8[::1], f8[::1], "
-       "f8[:, :, ::1], f8[:, :, ::1])")
-def schur_project(a0, gamma, jac, row_cols, order, first, inv_mass, inv_inertia, out):
+@entry("b1(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], i8[::1], i8[::1], "
+       "i8[:, ::1], i8[::1], i8[::1], f8[::1], f8[:, :, ::1], f8[:, :, ::1])")
+def schur_project(a0, gamma, jac, row_cols, order, first, products, below_start, below, inv_mass,
+                  inv_inertia, out):
     """``out[b, r] = a0[b, r] − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q a0[b, r] − γ[b, r])`` for the R right-hand
-    sides ``a0`` (B, R, 6n) and ``gamma`` (B, R, nc) of each of B states (``jac`` (B, nc, 6n) as
+    sides ``a0`` (B, R, 6n) and ``gamma`` (B, R, nc) of each of B states (``jac`` (B, nc, 12) as
     in :func:`schur_solve`): the response constrained to ``Φ_q out = γ`` (γ = 0: to extra
     accelerations), S factored once per state. Returns False if S is singular."""
     nc = jac.shape[1]
@@ -204,7 +217,7 @@ def schur_project(a0, gamma, jac, row_cols, order, first, inv_mass, inv_inertia,
     y = np.empty(nc)
     for b in range(a0.shape[0]):
         _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
-        if not _factor(jac, b, jm, row_cols, order, first, schur):
+        if not _factor(jac, b, jm, first, products, below_start, below, schur):
             return False
         for r in range(a0.shape[1]):
             for a in range(nc):
@@ -214,7 +227,7 @@ def schur_project(a0, gamma, jac, row_cols, order, first, inv_mass, inv_inertia,
                     c = row_cols[p, h]
                     if c >= 0:
                         for k in range(6):
-                            proj += jac[b, p, c + k] * a0[b, r, c + k]
+                            proj += jac[b, p, 6 * h + k] * a0[b, r, c + k]
                 y[a] = proj - gamma[b, r, p]
             _substitute(schur, first, y)
             for k in range(a0.shape[2]):

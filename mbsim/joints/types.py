@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -318,13 +319,30 @@ class JointTable:
 
     def terms(self, kin: Kinematics, t, n_cols: int):
         """Φ (B, rows), Φ_q (B, rows, n_cols), γ, ν at the flattened batch of ``kin``."""
+        return self._terms(kin, t, n_cols, self.col_i, self.col_j)
+
+    def block_terms(self, kin: Kinematics, t):
+        """:meth:`terms` with Φ_q as its nonzero blocks (B, rows, 12): columns 0–5 on body i,
+        6–11 on body j (zero for the ground), whose places in the 6n columns are ``col_i``,
+        ``col_j`` of the row's joint."""
+        return self._terms(kin, t, 12, self._block_i, self._block_j)
+
+    @cached_property
+    def _block_i(self) -> np.ndarray:
+        return np.where(self.col_i < 0, -1, 0).astype(np.int64)
+
+    @cached_property
+    def _block_j(self) -> np.ndarray:
+        return np.where(self.col_j < 0, -1, 6).astype(np.int64)
+
+    def _terms(self, kin, t, n_cols, col_i, col_j):
         r, a, v, w = flat_kinematics(kin)
         nb = r.shape[0]
         phi, gamma, nu = (np.empty((nb, self.n_rows)) for _ in range(3))
         jac = np.zeros((nb, self.n_rows, n_cols))
         prim.joint_terms(r, a, v, w, self.body_i, self.body_j, self.sp_i, self.sp_j, self.frame_i,
                          self.frame_j, self.program, self.length, self.drive(t), self.row0,
-                         self.col_i, self.col_j, phi, jac, gamma, nu)
+                         col_i, col_j, phi, jac, gamma, nu)
         return phi, jac, gamma, nu
 
 
