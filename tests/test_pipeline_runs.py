@@ -23,6 +23,13 @@ ROOT = Path(__file__).resolve().parents[1]
 EARLIER = "# the report of an earlier run\n"
 
 
+def _interruptible() -> None:
+    """In the child before it starts: Ctrl-C's default action, which a job started in the
+    background by a non-interactive shell (``make test &``) would otherwise hand down ignored,
+    so that the run would not see the SIGINT these tests send."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _complete_entries(out: Path, stage: str) -> list[Path]:
     """The complete entries of a stage in place (a sealed scratch folder, ``.tmp-…``, about to be
     renamed into place, is not one yet: an interruption then discards it)."""
@@ -45,7 +52,8 @@ def test_second_run_on_a_folder_in_use_is_refused_and_ctrl_c_keeps_results(tmp_p
     with open(stderr, "w") as err_file:
         first = subprocess.Popen([sys.executable, "-m", "pipeline", "run", str(config), "--out",
                                   str(out), "--quick", "--jobs", "2"], cwd=ROOT, stderr=err_file,
-                                 stdout=subprocess.DEVNULL, start_new_session=True)
+                                 stdout=subprocess.DEVNULL, start_new_session=True,
+                                 preexec_fn=_interruptible)
     try:
         lock = out / LOCK_NAME
         while not (lock.is_file() and lock.read_text().startswith("pid")):   # it holds the folder
@@ -78,7 +86,8 @@ def test_ctrl_c_while_the_workers_start_is_one_line(tmp_path):
     out = tmp_path / "results"
     first = subprocess.Popen([sys.executable, "-m", "pipeline", "run", str(config), "--out",
                               str(out), "--quick", "--jobs", "2"], cwd=ROOT, stderr=subprocess.PIPE,
-                             stdout=subprocess.DEVNULL, start_new_session=True, text=True)
+                             stdout=subprocess.DEVNULL, start_new_session=True, text=True,
+                             preexec_fn=_interruptible)
     try:
         while not (out / "cache" / "fe").is_dir():           # the first stage is starting
             assert first.poll() is None
