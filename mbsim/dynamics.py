@@ -227,19 +227,13 @@ class Equations:
 
     def constraints(self, kin: Kinematics, t) -> ConstraintTerms:
         """Φ, Φ_q (..., nc, 6n), γ and ν of all joints (leading axes: a batch of states)."""
-        batch = kin.batch
-        phi, jac, gamma, nu = self._joints.terms(kin, t, 6 * self.n)
-        return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
-                               gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
+        return _batched(kin.batch, self._joints.terms(kin, t, 6 * self.n))
 
     def _block_constraints(self, kin: Kinematics, t) -> ConstraintTerms:
         """:meth:`constraints` with Φ_q as its blocks (..., nc, 12) of six columns on each row's
         two bodies (:meth:`mbsim.joints.types.JointTable.block_terms`; their columns in the 6n
         are ``_row_cols``): what the Schur-complement kernels read, a sixth of the dense size."""
-        batch = kin.batch
-        phi, jac, gamma, nu = self._joints.block_terms(kin, t)
-        return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
-                               gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
+        return _batched(kin.batch, self._joints.block_terms(kin, t))
 
     def removed_residuals(self, q, t) -> np.ndarray:
         """Φ (..., k) of the k equations removed as redundant, at positions ``q`` (..., n, 7):
@@ -509,6 +503,13 @@ def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
                 g[b, 6 * k + 3 + c] = moment[c]
                 a0[b, 6 * k + c] = inv_mass[k] * loads[b, k, 0, c]
                 a0[b, 6 * k + 3 + c] = acc[c]
+
+
+def _batched(batch: tuple[int, ...], terms) -> ConstraintTerms:
+    """The joint terms ``(Φ, Φ_q, γ, ν)`` of a flattened batch with its leading axes ``batch``."""
+    phi, jac, gamma, nu = terms
+    return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
+                           gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))
 
 
 @functools.lru_cache(maxsize=32)
