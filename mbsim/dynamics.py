@@ -235,6 +235,13 @@ class Equations:
         are ``_row_cols``): what the Schur-complement kernels read, a sixth of the dense size."""
         return _batched(kin.batch, self._joints.block_terms(kin, t))
 
+    def _row_blocks(self, x: np.ndarray) -> np.ndarray:
+        """The entries (nc, 12) of a 6n-vector ``x`` on each constraint row's two blocks, in the
+        layout of :meth:`_block_constraints` (zero for the ground): ``Φ_q x`` is then the sum over
+        the last axis of the blocks times these."""
+        cols = self._row_cols[:, :, None] + np.arange(6)
+        return np.where((self._row_cols >= 0)[:, :, None], x[np.maximum(cols, 0)], 0.0).reshape(-1, 12)
+
     def removed_residuals(self, q, t) -> np.ndarray:
         """Φ (..., k) of the k equations removed as redundant, at positions ``q`` (..., n, 7):
         zero wherever the removed equations are implied by the others, as they must be."""
@@ -409,14 +416,13 @@ class Equations:
         sigma = 1e-7 / np.where(size > 0, size, 1.0)
         moved = displaced(np.broadcast_to(q, (k,) + q.shape), sigma[:, None, None] * dx)
         ub = np.broadcast_to(u, (k + 1,) + u.shape)
-        c = self.constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
-        residual = np.einsum("kij,j->ki", c.jac, u.ravel()) - c.nu
+        c = self._block_constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
+        residual = np.einsum("kij,ij->ki", c.jac, self._row_blocks(u.ravel())) - c.nu
         rate = (residual[1:] - residual[:1]) / sigma[:, None]
         a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])[None]
         gamma = np.concatenate([np.zeros((k, self.nc)), -rate])[None]
         out = np.empty_like(a0)
-        blocks = self._block_constraints(kinematics(q[None], u[None]), t).jac
-        ok = schur_project(a0, gamma, np.ascontiguousarray(blocks), self._row_cols,
+        ok = schur_project(a0, gamma, np.ascontiguousarray(c.jac[:1]), self._row_cols,
                            *self._order, self._inv_mass, self._inv_inertia, out)
         if not ok:
             raise SingularConstraints("constraint Jacobian is rank deficient (a singular "

@@ -81,6 +81,44 @@ def test_spatial_double_pendulum_conserves_energy():
     assert res.stats.max_position_violation < 1e-9
 
 
+def test_projection_derivative_lands_on_the_linearised_constraints():
+    """Spatial double pendulum (a joint to the ground: a row with one block): the projected
+    changes satisfy Φ_q δx' = 0 and Φ_q δu' + ∂(Φ_q u − ν)/∂q · δx = 0 (the velocities are
+    projected with the Jacobian at the unprojected positions, as :meth:`projection` does; dense
+    Φ_q, the derivative by central differences), and projecting δx' again changes nothing."""
+    from mbsim.state import displaced, kinematics
+
+    b = ModelBuilder(gravity=(0.0, 0.0, -G))
+    b.body("upper", mass=1.0, inertia=(0.1, 0.1, 0.01), position=(0.5, 0.0, 0.0),
+           orientation=rotations.from_axis_angle([0, 1, 0], np.pi / 2), velocity=(0.0, 0.5, 0.0),
+           angular_velocity=(0.0, 0.0, 1.0))
+    b.body("lower", mass=0.7, inertia=(0.05, 0.06, 0.02), position=(1.0, 0.0, -0.4),
+           velocity=(0.0, 1.0, 0.3), angular_velocity=(0.4, -0.3, 1.2))
+    b.joint("top", type="spherical", bodies=("ground", "upper"), point=(0.0, 0.0, 0.0))
+    b.joint("elbow", type="spherical", bodies=("upper", "lower"), point=(1.0, 0.0, 0.0))
+    model = b.build()
+    state = assemble(model)
+    eq = equations(model)
+    q, u = state.q, state.u
+    rng = np.random.default_rng(4)
+    dx, du = rng.standard_normal((3, eq.n, 6)), rng.standard_normal((3, eq.n, 6))
+    px, pu = eq.projection_derivative(q, u, 0.0, dx, du)
+    jac = eq.constraints(kinematics(q, u), 0.0).jac
+    assert np.max(np.abs(px.reshape(3, -1) @ jac.T)) < 1e-12 * np.max(np.abs(px))
+
+    def velocity_residual(qq):
+        c = eq.constraints(kinematics(qq, u), 0.0)
+        return c.jac @ u.ravel() - c.nu
+
+    eps = 1e-6
+    for k in range(3):
+        rate = (velocity_residual(displaced(q, eps * dx[k])) - velocity_residual(displaced(q, -eps * dx[k]))) / (2 * eps)
+        assert np.max(np.abs(jac @ pu[k].ravel() + rate)) < 1e-6 * np.max(np.abs(pu[k]))
+    assert np.max(np.abs(pu - du)) > 1e-3                  # the velocities did move
+    again = eq.projection_derivative(q, u, 0.0, px, pu)
+    assert np.allclose(again[0], px, rtol=0, atol=1e-12 * np.max(np.abs(px)))
+
+
 def _free_body(omega_body):
     b = ModelBuilder(gravity=(0.0, 0.0, 0.0))
     b.body("box", mass=2.0, inertia=(1.0, 2.0, 3.0), position=(0.0, 0.0, 0.0),
