@@ -59,7 +59,8 @@ def test_pendulum_period_matches_elliptic_integral(amplitude_deg, joint):
     assert res.stats.max_position_violation < 1e-9
 
 
-def test_spatial_double_pendulum_conserves_energy():
+def _double_pendulum():
+    """A spatial double pendulum of two spherical joints, the upper one to the ground."""
     b = ModelBuilder(gravity=(0.0, 0.0, -G))
     b.body("upper", mass=1.0, inertia=(0.1, 0.1, 0.01), position=(0.5, 0.0, 0.0),
            orientation=rotations.from_axis_angle([0, 1, 0], np.pi / 2), velocity=(0.0, 0.5, 0.0),
@@ -68,7 +69,11 @@ def test_spatial_double_pendulum_conserves_energy():
            velocity=(0.0, 1.0, 0.3), angular_velocity=(0.4, -0.3, 1.2))
     b.joint("top", type="spherical", bodies=("ground", "upper"), point=(0.0, 0.0, 0.0))
     b.joint("elbow", type="spherical", bodies=("upper", "lower"), point=(1.0, 0.0, 0.0))
-    model = b.build()
+    return b.build()
+
+
+def test_spatial_double_pendulum_conserves_energy():
+    model = _double_pendulum()
     state = assemble(model)
     res = simulate(model, 5.0, 0.05, method="dop853", rtol=1e-12, atol=1e-13, state=state)
     assert res.success
@@ -88,15 +93,7 @@ def test_projection_derivative_lands_on_the_linearised_constraints():
     Φ_q, the derivative by central differences), and projecting δx' again changes nothing."""
     from mbsim.state import displaced, kinematics
 
-    b = ModelBuilder(gravity=(0.0, 0.0, -G))
-    b.body("upper", mass=1.0, inertia=(0.1, 0.1, 0.01), position=(0.5, 0.0, 0.0),
-           orientation=rotations.from_axis_angle([0, 1, 0], np.pi / 2), velocity=(0.0, 0.5, 0.0),
-           angular_velocity=(0.0, 0.0, 1.0))
-    b.body("lower", mass=0.7, inertia=(0.05, 0.06, 0.02), position=(1.0, 0.0, -0.4),
-           velocity=(0.0, 1.0, 0.3), angular_velocity=(0.4, -0.3, 1.2))
-    b.joint("top", type="spherical", bodies=("ground", "upper"), point=(0.0, 0.0, 0.0))
-    b.joint("elbow", type="spherical", bodies=("upper", "lower"), point=(1.0, 0.0, 0.0))
-    model = b.build()
+    model = _double_pendulum()
     state = assemble(model)
     eq = equations(model)
     q, u = state.q, state.u
