@@ -186,6 +186,21 @@ def _unit(v):
 
 
 @inner(inline="always")
+def _window_bumps(cols, x, reach_a, reach_b):
+    """The rows of the bump table ``cols`` from the first to the last bump whose x-span meets
+    the window ``x + [min, max](reach_a, reach_b)`` (m): every bump that can reach a road
+    sample of the window, so that :func:`mbsim.vehicle.road.surface` over these rows gives the
+    same sums as over all of them (an empty view when none does)."""
+    lo, hi = x + min(reach_a, reach_b), x + max(reach_a, reach_b)
+    first, last = cols.shape[0], -1
+    for b in range(cols.shape[0]):
+        if cols[b, 0] <= hi and cols[b, 0] + cols[b, 1] >= lo:
+            first = min(first, b)
+            last = b
+    return cols[first:last + 1]
+
+
+@inner(inline="always")
 def _tire(params, offsets, weights, road_cols, road_ramp, road_grid, road_samples, crg_axes, crg_z,
           m, c, a, v, w, k_z, select, sensitivity):
     """The module docstring's equations for tyre m with centre ``c``, unit spin axis ``a``,
@@ -201,9 +216,11 @@ def _tire(params, offsets, weights, road_cols, road_ramp, road_grid, road_sample
         params[m, 6], params[m, 7], params[m, 8], params[m, 9], params[m, 10])
     heading = _unit(cross(a, (0.0, 0.0, 1.0)))
     z_e = gx = gy = 0.0
-    for k in range(offsets.shape[1]):
+    bumps = _window_bumps(road_cols, c[0], offsets[m, 0] * heading[0], offsets[m, -1] * heading[0])
+    for k in range(offsets.shape[1] if bumps.shape[0] or road_samples.shape[1] > 2
+                   or crg_z.shape[0] else 0):
         z, zx, zy = surface(c[0] + offsets[m, k] * heading[0], c[1] + offsets[m, k] * heading[1],
-                            road_cols, road_ramp, road_grid, road_samples, crg_axes, crg_z)
+                            bumps, road_ramp, road_grid, road_samples, crg_axes, crg_z)
         z_e += weights[m, k] * z
         gx += weights[m, k] * zx
         gy += weights[m, k] * zy
