@@ -100,3 +100,34 @@ def test_forces_are_smooth_functions_of_the_centre_position():
     d3 = (fz(x0 + 2.5e-4) - fz(x0 - 2.5e-4)) / 5e-4
     ratio = np.abs(d1 - d2) / np.maximum(np.abs(d2 - d3), 1e-12)
     assert np.all(np.abs(d2) > 1e3) and np.all(ratio > 3.0)       # ~4 for a C² function
+
+
+def test_effective_road_sums_every_bump_that_the_window_reaches():
+    """The tyre samples the road only for the bumps whose x-span meets its window: its deflection
+    equals the one from the window sum over the whole road (Road.height_and_gradient at every
+    sample), for straight and yawed wheels entering, on, between and leaving bumps of several
+    lengths, lateral bands and overlaps in x."""
+    road = Road(name="bumps", length=100.0, settling_distance=1.0, lateral_ramp=0.1, bumps=(
+        Bump(x_start=5.0, length=1.0, height=0.1, y_min=0.2, y_max=1.5),
+        Bump(x_start=5.3, length=0.2, height=0.05, y_min=-1.5, y_max=0.05),
+        Bump(x_start=6.1, length=0.3, height=0.08, y_min=0.2, y_max=1.5),
+        Bump(x_start=9.0, length=2.0, height=0.02, y_min=-1.5, y_max=1.5)))
+    xs = np.linspace(4.5, 11.5, 71)
+    for yaw, y in ((0.0, 0.74), (0.0, 0.1), (0.4, 0.74), (-0.3, -0.2)):
+        axis = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        centres = np.column_stack([xs, np.full_like(xs, y), np.full_like(xs, 0.30)])
+        out = _eval(road, centres, axis=axis)
+        tires = TireSet.from_params(["w"], [P])
+        heading = np.cross(axis, [0.0, 0.0, 1.0])
+        heading /= np.linalg.norm(heading)
+        px = centres[:, :1] + tires.offsets[0] * heading[0]
+        py = centres[:, 1:2] + tires.offsets[0] * heading[1]
+        z, zx, zy = road.height_and_gradient(px, py)
+        z_e, gx, gy = (np.sum(tires.weights[0] * f, axis=1) for f in (z, zx, zy))
+        normal = np.column_stack([-gx, -gy, np.ones_like(gx)])
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        r_hat = normal - (normal @ axis)[:, None] * axis
+        r_hat /= np.linalg.norm(r_hat, axis=1, keepdims=True)
+        expected = P.radius * np.sum(r_hat * normal, axis=1) - (centres[:, 2] - z_e) * normal[:, 2]
+        assert np.allclose(out.deflection, expected, rtol=0.0, atol=1e-13)
+        assert np.ptp(z_e) > 0.01                       # the sweep does meet the bumps
