@@ -101,7 +101,9 @@ class Equations:
         m = self.model
         n = m.n_bodies
         removed = [r.row for r in m.removed_constraints]
-        active = np.setdiff1d(np.arange(m.n_constraints), removed).astype(np.int64)
+        kept = np.ones(m.n_constraints, dtype=bool)
+        kept[np.array(removed, dtype=np.int64)] = False
+        active = np.flatnonzero(kept).astype(np.int64)
         object.__setattr__(self, "n", n)
         object.__setattr__(self, "nc", int(active.size))
         object.__setattr__(self, "active_rows", active)

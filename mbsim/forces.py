@@ -158,7 +158,7 @@ def pairs(element: ForceElement) -> np.ndarray:
     every pair of its bodies when that is None), (p, 2)."""
     if element.coupled_pairs is not None:
         return np.asarray(element.coupled_pairs, dtype=int).reshape(-1, 2)
-    b = np.unique(np.asarray(element.bodies))
+    b = sorted(set(np.asarray(element.bodies).ravel().tolist()))   # (np.unique imports numpy.ma: 10-40 ms)
     return np.array([(x, y) for x in b for y in b if x < y], dtype=int).reshape(-1, 2)
 
 

@@ -28,7 +28,6 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
-from tqdm import tqdm
 
 from mbsim import results, rotations
 from mbsim.dynamics import Equations, SingularConstraints, as_equations
@@ -243,6 +242,14 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
                     (sensitivity, sensitivity_columns) if sensitivity is not None else None)
 
 
+def _progress_bar(total: float):
+    """The progress bar of a run of ``total`` simulated seconds (tqdm, imported only for a run
+    that shows one: 35 ms of a quiet command's start-up)."""
+    from tqdm import tqdm
+    return tqdm(total=total, unit="s sim", leave=False,
+                bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+
+
 def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=None):
     """The integration loop; ``sensitivity`` = (parameters, columns function) or None."""
     n, n_out = model.n_bodies, t_out.size
@@ -251,8 +258,7 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
     message, success, steps = "completed", True, 0
     k_next = 0
     start = _time.perf_counter()
-    bar = tqdm(total=float(t_end - t0), disable=not progress, unit="s sim", leave=False,
-               bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
+    bar = _progress_bar(float(t_end - t0)) if progress else None
     last_t, last_y = t0, y0.copy()
     step_times = []
     last_sens = None
@@ -290,7 +296,8 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
                     sens_rows.extend((solver.xi.copy(), solver.eta.copy())
                                      for _ in range(tk.size - inner.size))
                 k_next = k_end
-            bar.update(solver.t - last_t)
+            if bar is not None:
+                bar.update(solver.t - last_t)
             last_t, last_y = solver.t, y.copy()
             if sensitivity is not None:
                 last_sens = (solver.xi.copy(), solver.eta.copy())
@@ -298,7 +305,8 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
         success = False
         message = f"integrator failed at t = {last_t:.9g} s: {exc}"
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     times = t_out[: len(rows)]
     q, u, udot, energy, outputs = _outputs(model, eq, times, rows)
     sens = None
