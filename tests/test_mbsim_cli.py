@@ -227,8 +227,9 @@ def test_commands_load_only_what_they_use(code, absent):
 def test_simulating_a_constrained_model_imports_no_scipy_linalg_sparse_or_numba():
     """Start-up of a short simulation: the Schur complement's row order is computed without
     scipy.sparse (its import is about a tenth of the start-up), the LU factors come without
-    scipy.linalg's package import (mbsim/lapack.py, 0.2–0.3 s) and, with the kernels compiled
-    ahead of time, numba is never imported (mbsim/kernels/compiled.py)."""
+    scipy.linalg's package import (mbsim/lapack.py, 0.2–0.3 s), a run without a progress bar
+    imports no tqdm, the model's set-up no numpy.ma (np.unique would) and, with the kernels
+    compiled ahead of time, numba is never imported (mbsim/kernels/compiled.py)."""
     import os
     import subprocess
     import sys
@@ -238,12 +239,13 @@ def test_simulating_a_constrained_model_imports_no_scipy_linalg_sparse_or_numba(
              f"from mbsim.kernels.compiled import mode\nmodel, _ = load_model({str(chain)!r})\n"
              f"res = simulate(model, 0.05, 0.01)\nprint(res.success, res.stats.steps > 3, "
              f"model.n_constraints > 0, mode(), *[m for m in ('scipy.sparse', 'scipy.linalg', "
-             f"'numba') if m in sys.modules])")
+             f"'tqdm', 'numpy.ma', 'numba') if m in sys.modules])")
     env = {k: v for k, v in os.environ.items() if not k.startswith("MBSIM_KERNELS")}
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
                           env=env)
     shown = done.stdout.strip().splitlines()[-1]
-    assert shown in ("True True True aot", "True True True jit numba")
+    assert shown in ("True True True aot", "True True True jit numba",
+                     "True True True jit numpy.ma numba")        # numba's typing imports numpy.ma
 
 
 @pytest.mark.parametrize("argv, shown", [
