@@ -32,7 +32,7 @@ from mbsim.kernels.vec3 import cross, mat, matvec, matvec_t, row, sub
 from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
-from mbsim.schur import envelope_order, schur_project, schur_solve
+from mbsim.schur import envelope_order, schur_project, schur_solve, stabilised_gamma
 from mbsim.state import Kinematics, State, displaced, kinematics
 
 BAUMGARTE = 10.0
@@ -289,6 +289,30 @@ class Equations:
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
+
+    def accelerations_at_position(self, q, u, t) -> np.ndarray:
+        """``u̇`` (B, n, 6) at one position ``q`` (n, 7) and B velocities ``u`` (B, n, 6) (with
+        the Baumgarte terms; ``t`` scalar or (B,)): :meth:`accelerations` of those B states,
+        with the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``, which depends on the positions only,
+        factored once for all of them (:func:`mbsim.schur.schur_project`, with the right-hand
+        sides of :func:`mbsim.schur.stabilised_gamma`). The velocity columns of a difference
+        Jacobian are such a batch."""
+        nb = u.shape[0]
+        kin = kinematics(np.broadcast_to(q, (nb,) + q.shape), u)
+        _, a0 = self._forces(kin, t)
+        if self.nc == 0:
+            return a0.reshape(nb, self.n, 6)
+        c = self._block_constraints(kin, t)
+        gamma_s = np.empty((1, nb, self.nc))
+        stabilised_gamma(c.jac, c.phi, c.gamma, c.nu, np.ascontiguousarray(u, dtype=float).reshape(nb, -1),
+                         self._row_cols, 2.0 * self.alpha, self.beta**2, gamma_s[0])
+        out = np.empty((1, nb, 6 * self.n))
+        ok = schur_project(a0[None], gamma_s, np.ascontiguousarray(c.jac[:1]), self._row_cols,
+                           *self._order, self._inv_mass, self._inv_inertia, out)
+        if not ok:
+            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                      "configuration of the joints)")
+        return out.reshape(nb, self.n, 6)
 
     def _derivative_plan(self, names: tuple[str, ...]):
         """For :meth:`parameter_derivatives` of ``names`` (independent of p, kept per tuple of

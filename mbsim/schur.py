@@ -203,6 +203,23 @@ def _substitute(schur, first, y):
             y[k] -= schur[a, k] * y[a]
 
 
+@entry("void(f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[:, ::1], f8, f8, "
+       "f8[:, ::1])")
+def stabilised_gamma(jac, phi, gamma, nu, u, row_cols, two_alpha, beta2, out):
+    """``γ_s = γ − 2α ν_e − β² Φ`` with ``ν_e = Φ_q u − ν`` (B, nc), the right-hand side that
+    :func:`schur_solve` builds, for B states (``jac`` (B, nc, 12) as there; ``u`` (B, 6n))."""
+    for b in range(jac.shape[0]):
+        for p in range(jac.shape[1]):
+            vel = -nu[b, p]
+            for h in range(2):
+                c = row_cols[p, h]
+                if c < 0:
+                    continue
+                for k in range(6):
+                    vel += jac[b, p, 6 * h + k] * u[b, c + k]
+            out[b, p] = gamma[b, p] - two_alpha * vel - beta2 * phi[b, p]
+
+
 @entry("b1(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], i8[::1], i8[::1], "
        "i8[:, ::1], i8[::1], i8[::1], f8[::1], f8[:, :, ::1], f8[:, :, ::1])")
 def schur_project(a0, gamma, jac, row_cols, order, first, products, below_start, below, inv_mass,

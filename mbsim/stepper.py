@@ -216,7 +216,10 @@ class LocalStepper:
     def difference_jacobian(self):
         """``(K_x, K_u)`` (6n, 6n) each: forward differences of ``V̇`` in ``X`` and ``V`` at the
         step start. Each colour of :attr:`mbsim.dynamics.Equations.colors` perturbs its bodies'
-        dof k together (12 states per colour); all colours go through the model as one batch."""
+        dof k together (6 states per colour and half); the position columns go through the model
+        as one batch, the velocity columns as another at the step's own positions (their
+        constraint Schur complement factored once,
+        :meth:`mbsim.dynamics.Equations.accelerations_at_position`)."""
         n, t = self.n, self.t
         nc, member, member_color, row, col, col_color = self._coloring
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
@@ -226,9 +229,11 @@ class LocalStepper:
         dv = np.repeat(np.repeat(self.v[None, None], nc, axis=0), 6, axis=1)
         dx[member_color[:, None], k, member[:, None], k] = step_x[member]
         dv[member_color[:, None], k, member[:, None], k] += step_v[member]
-        q = np.concatenate([self._positions(dx.reshape(-1, n, 6)), np.repeat(self.q[None], 6 * nc, axis=0)])
-        v = np.concatenate([np.repeat(self.v[None], 6 * nc, axis=0), dv.reshape(-1, n, 6)])
-        diff = (self._acc(q, v, t) - self.a0).reshape(2, nc, 6, n, 6)
+        acc_x = self._acc(self._positions(dx.reshape(-1, n, 6)), np.repeat(self.v[None], 6 * nc, axis=0), t)
+        moved = dv.reshape(-1, n, 6)
+        acc_v = to_global(self.q, self.eq.accelerations_at_position(self.q, to_body(self.q, moved), t))
+        self.nfev += moved.shape[0]
+        diff = (np.stack([acc_x, acc_v]) - self.a0).reshape(2, nc, 6, n, 6)
         jac = np.zeros((n, 6, 2, n, 6))      # rows (body, dof), x|v, columns (body, dof)
         jac[row, :, 0, col, :] = np.swapaxes(diff[0][col_color, :, row, :], 1, 2) / step_x[col][:, None]
         jac[row, :, 1, col, :] = np.swapaxes(diff[1][col_color, :, row, :], 1, 2) / step_v[col][:, None]

@@ -292,3 +292,28 @@ def test_reverse_cuthill_mckee_numbering_is_scipys():
         np.fill_diagonal(pattern, rng.random(n) < 0.9)
         expected = reverse_cuthill_mckee(csr_matrix(pattern), symmetric_mode=True)
         assert np.array_equal(_reverse_cuthill_mckee(pattern), expected)
+
+
+def test_accelerations_at_one_position_equal_those_of_each_state():
+    """Equations.accelerations_at_position (the velocity columns of a difference Jacobian: one
+    Schur factorisation for a batch of velocities) gives each state's constrained accelerations,
+    Baumgarte terms included: a double pendulum with a damped bushing, positions off the
+    constraints (Φ ≠ 0), random velocities (Φ_q u ≠ ν)."""
+    b = ModelBuilder(gravity=(0.0, 0.0, -G))
+    b.body("upper", mass=1.0, inertia=(0.1, 0.1, 0.01), position=(0.5, 0.0, 0.0))
+    b.body("lower", mass=0.7, inertia=(0.05, 0.06, 0.02), position=(1.0, 0.0, -0.4))
+    b.joint("top", type="spherical", bodies=("ground", "upper"), point=(0.0, 0.0, 0.0))
+    b.joint("elbow", type="revolute", bodies=("upper", "lower"), point=(1.0, 0.0, 0.0), axis=(0, 1, 0))
+    b.bushing("mount", type="spherical", bodies=("ground", "lower"), point=(1.0, 0.0, -0.4),
+              radial={"stiffness": 2e3}, damping=0.05)
+    model = b.build()
+    eq = equations(model)
+    rng = np.random.default_rng(11)
+    q = model.q0.copy()
+    q[:, :3] += 0.01 * rng.standard_normal((2, 3))
+    q[:, 3:] = rotations.normalize(q[:, 3:] + 0.01 * rng.standard_normal((2, 4)))
+    u = rng.standard_normal((7, 2, 6))
+    one = eq.accelerations_at_position(q, u, 0.2)
+    each = eq.accelerations(np.repeat(q[None], 7, axis=0), u, 0.2)[0]
+    assert np.max(np.abs(eq.constraints(eq.kinematics(q, u[0]), 0.2).phi)) > 1e-3
+    assert np.allclose(one, each, rtol=1e-12, atol=1e-12 * np.max(np.abs(each)))
