@@ -237,7 +237,7 @@ class JointSet:
         of every joint of the set (leading axes: a batch of states)."""
         batch = kin.batch
         nj, m = len(self.names), self.n_eq
-        r, a, v, w = flat_kinematics(kin)
+        r, a, v, w = kin.stacked[:4]
         nb = r.shape[0]
         phi, gamma, nu = (np.empty((nb, nj * m)) for _ in range(3))
         jac = np.zeros((nb, nj * m, 12))
@@ -308,9 +308,10 @@ class JointTable:
                        row0=(np.cumsum(count) - count).astype(np.int64))
 
     def drive(self, t) -> np.ndarray:
-        """``(Bd, nj, 3)`` driver value, rate and acceleration of every joint (0 for non-drivers)."""
+        """``(Bd, nj, 3)`` driver value, rate and acceleration of every joint (0 for non-drivers;
+        one shared array of zeros without drivers: the kernels only read it)."""
         if not self.drivers:
-            return np.zeros((1, self.body_i.size, 3))
+            return self._no_drive
         parts = [(s.drive(t), idx) for s, idx in self.drivers]
         out = np.zeros((max(p.shape[0] for p, _ in parts), self.body_i.size, 3))
         for p, idx in parts:
@@ -328,6 +329,10 @@ class JointTable:
         return self._terms(kin, t, 12, self._block_i, self._block_j)
 
     @cached_property
+    def _no_drive(self) -> np.ndarray:
+        return np.zeros((1, self.body_i.size, 3))
+
+    @cached_property
     def _block_i(self) -> np.ndarray:
         return np.where(self.col_i < 0, -1, 0).astype(np.int64)
 
@@ -336,7 +341,7 @@ class JointTable:
         return np.where(self.col_j < 0, -1, 6).astype(np.int64)
 
     def _terms(self, kin, t, n_cols, col_i, col_j):
-        r, a, v, w = flat_kinematics(kin)
+        r, a, v, w = kin.stacked[:4]
         nb = r.shape[0]
         phi, gamma, nu = (np.empty((nb, self.n_rows)) for _ in range(3))
         jac = np.zeros((nb, self.n_rows, n_cols))
@@ -344,13 +349,6 @@ class JointTable:
                          self.frame_j, self.program, self.length, self.drive(t), self.row0,
                          col_i, col_j, phi, jac, gamma, nu)
         return phi, jac, gamma, nu
-
-
-def flat_kinematics(kin: Kinematics):
-    """``r, A, v, w`` of ``kin`` with the batch axes flattened to one (contiguous)."""
-    nb = kin.r.shape[-2]
-    return (np.ascontiguousarray(kin.r.reshape(-1, nb, 3)), np.ascontiguousarray(kin.A.reshape(-1, nb, 3, 3)),
-            np.ascontiguousarray(kin.v.reshape(-1, nb, 3)), np.ascontiguousarray(kin.w.reshape(-1, nb, 3)))
 
 
 def build_joint_sets(specs, body_index: dict[str, int], r0: np.ndarray, a0: np.ndarray) -> tuple[JointSet, ...]:
