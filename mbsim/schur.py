@@ -85,6 +85,20 @@ def reverse_cuthill_mckee(coupled):
 
 
 @inner
+def _row_times(jac, b, p, row_cols, x, start):
+    """``start`` plus row p of state b's Φ_q (its two blocks in ``jac``, :func:`schur_solve`)
+    times ``x[b]`` (a 6n-vector), summed in column order."""
+    total = start
+    for h in range(2):
+        c = row_cols[p, h]
+        if c < 0:
+            continue
+        for k in range(6):
+            total += jac[b, p, 6 * h + k] * x[b, c + k]
+    return total
+
+
+@inner
 def _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm):
     """``jm[p, h] = M⁻¹`` times the 6 entries of constraint row ``p`` on its ``h``-th body
     (``jac[b, p, 6h:6h + 6]``, the body of ``row_cols[p, h]``; ``M⁻¹`` = 1/m and the inverse
@@ -127,15 +141,8 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, be
     for b in range(a0.shape[0]):
         _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
         for p in range(nc):
-            vel = -nu[b, p]
-            proj = 0.0
-            for h in range(2):
-                c = row_cols[p, h]
-                if c < 0:
-                    continue
-                for k in range(6):
-                    vel += jac[b, p, 6 * h + k] * u[b, c + k]
-                    proj += jac[b, p, 6 * h + k] * a0[b, c + k]
+            vel = _row_times(jac, b, p, row_cols, u, -nu[b, p])
+            proj = _row_times(jac, b, p, row_cols, a0, 0.0)
             worst[0] = max(worst[0], abs(phi[b, p]))
             worst[1] = max(worst[1], abs(vel))
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
@@ -210,13 +217,7 @@ def stabilised_gamma(jac, phi, gamma, nu, u, row_cols, two_alpha, beta2, out):
     :func:`schur_solve` builds, for B states (``jac`` (B, nc, 12) as there; ``u`` (B, 6n))."""
     for b in range(jac.shape[0]):
         for p in range(jac.shape[1]):
-            vel = -nu[b, p]
-            for h in range(2):
-                c = row_cols[p, h]
-                if c < 0:
-                    continue
-                for k in range(6):
-                    vel += jac[b, p, 6 * h + k] * u[b, c + k]
+            vel = _row_times(jac, b, p, row_cols, u, -nu[b, p])
             out[b, p] = gamma[b, p] - two_alpha * vel - beta2 * phi[b, p]
 
 
