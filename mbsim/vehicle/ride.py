@@ -141,11 +141,12 @@ def _key(car: Vehicle) -> tuple:
         return ("<object>", id(car))
 
 
-def rest_equilibrium(car: Vehicle, road: Road) -> State:
-    """Static equilibrium at rest of the ideal variant (cached, see :data:`_REST`)."""
+def rest_equilibrium(car: Vehicle, road: Road, ideal: VehicleModel | None = None) -> State:
+    """Static equilibrium at rest of the ideal variant (cached, see :data:`_REST`); ``ideal``:
+    that variant at rest, if already built."""
     key = _key(car)
     if key not in _REST:
-        vm = build_vehicle(car, road, Joints.IDEAL, 0.0)
+        vm = build_vehicle(car, road, Joints.IDEAL, 0.0) if ideal is None else ideal
         _REST[key] = static_equilibrium(vm.model, fixed=vm.neutral).state
     return _REST[key]
 
@@ -214,9 +215,9 @@ def equilibrium_at_speed(car: Vehicle, road: Road, joints: Joints | str, speed: 
     ``guess``: a start for the Newton iteration (default: the ideal variant's rest equilibrium).
     """
     joints = Joints.from_name(joints) if isinstance(joints, str) else joints
-    rest = rest_equilibrium(car, road)
-    driven = np.array([c[0] == car.driven_axle[0].upper() for c in CORNERS])
     ideal = build_vehicle(car, road, Joints.IDEAL, 0.0)
+    rest = rest_equilibrium(car, road, ideal)
+    driven = np.array([c[0] == car.driven_axle[0].upper() for c in CORNERS])
     steady = steady_loads(ideal, rest, driven)
     loaded = build_vehicle(car, road, joints, 0.0, steady=steady)
     loaded_eq = _equations(loaded, directions, parameters)
