@@ -33,7 +33,8 @@ from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
 from mbsim.schur import envelope_order, schur_project, schur_solve, stabilised_gamma
-from mbsim.state import Kinematics, State, displaced, kinematics
+from mbsim.state import Kinematics, State, kinematics
+from mbsim.step_frames import displace
 
 BAUMGARTE = 10.0
 """Default Baumgarte coefficients α = β (1/s)."""
@@ -440,7 +441,7 @@ class Equations:
         m = 6 * self.n
         size = np.max(np.abs(dx).reshape(k, -1), axis=1)
         sigma = 1e-7 / np.where(size > 0, size, 1.0)
-        moved = displaced(np.broadcast_to(q, (k,) + q.shape), sigma[:, None, None] * dx)
+        moved = displace(q, sigma[:, None, None] * dx)
         ub = np.broadcast_to(u, (k + 1,) + u.shape)
         c = self._block_constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
         residual = np.einsum("kij,ij->ki", c.jac, self._row_blocks(u.ravel())) - c.nu

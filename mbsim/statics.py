@@ -35,6 +35,7 @@ from mbsim.dynamics import Equations, as_equations
 from mbsim.integrate import simulate
 from mbsim.model import Model
 from mbsim.state import State, displaced, kinematics
+from mbsim.step_frames import displace
 from mbsim.threads import single_threaded
 
 
@@ -78,7 +79,7 @@ def _stiffness(eq, q, u, lam, t, h=1e-7, chunk=64):
     shifts = np.zeros((6 * n, 2, 6 * n))
     shifts[cols, 0, cols], shifts[cols, 1, cols] = h, -h
     shifts = shifts.reshape(12 * n, n, 6)
-    states = displaced(np.broadcast_to(q, shifts.shape[:-1] + (7,)), shifts)
+    states = displace(q, shifts)
     res = np.concatenate([_residual(eq, states[lo:lo + chunk], u, lam, t)[0]
                           for lo in range(0, states.shape[0], chunk)])
     return ((res[0::2] - res[1::2]) / (2 * h)).T
