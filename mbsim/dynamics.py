@@ -32,7 +32,7 @@ from mbsim.kernels.vec3 import cross, mat, matvec, matvec_t, row, sub
 from mbsim.laws import LawDirection
 from mbsim.model import Model
 from mbsim.parameters import ParameterError, Parameters
-from mbsim.schur import envelope_order, schur_project, schur_solve, stabilised_gamma
+from mbsim.schur import envelope_order, schur_project, schur_solve, velocity_residuals
 from mbsim.state import Kinematics, State, kinematics
 from mbsim.step_frames import displace
 
@@ -238,12 +238,15 @@ class Equations:
         are ``_row_cols``): what the Schur-complement kernels read, a sixth of the dense size."""
         return _batched(kin.batch, self._joints.block_terms(kin, t))
 
-    def _row_blocks(self, x: np.ndarray) -> np.ndarray:
-        """The entries (nc, 12) of a 6n-vector ``x`` on each constraint row's two blocks, in the
-        layout of :meth:`_block_constraints` (zero for the ground): ``Φ_q x`` is then the sum over
-        the last axis of the blocks times these."""
-        cols = self._row_cols[:, :, None] + np.arange(6)
-        return np.where((self._row_cols >= 0)[:, :, None], x[np.maximum(cols, 0)], 0.0).reshape(-1, 12)
+    def _velocity_residuals(self, c: ConstraintTerms, u: np.ndarray) -> np.ndarray:
+        """``Φ_q u − ν`` (B, nc) of the block terms ``c`` (:meth:`_block_constraints`, B states)
+        and the body-frame velocities ``u`` (B, n, 6) (compiled,
+        :func:`mbsim.schur.velocity_residuals`)."""
+        nb = c.jac.shape[0]
+        out = np.empty((nb, self.nc))
+        velocity_residuals(c.jac, c.nu, np.ascontiguousarray(u, dtype=float).reshape(nb, -1),
+                           self._row_cols, out)
+        return out
 
     def removed_residuals(self, q, t) -> np.ndarray:
         """Φ (..., k) of the k equations removed as redundant, at positions ``q`` (..., n, 7):
@@ -283,9 +286,7 @@ class Equations:
                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
                          self.beta**2 if stabilize else 0.0, udot, lam, worst)
-        if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                      "configuration of the joints)")
+        _require_rank(ok)
         udot, lam = udot.reshape(batch + (self.n, 6)), lam.reshape(batch + (self.nc,))
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
@@ -296,23 +297,19 @@ class Equations:
         the Baumgarte terms; ``t`` scalar or (B,)): :meth:`accelerations` of those B states,
         with the Schur complement ``S = Φ_q M⁻¹ Φ_qᵀ``, which depends on the positions only,
         factored once for all of them (:func:`mbsim.schur.schur_project`, with the right-hand
-        sides of :func:`mbsim.schur.stabilised_gamma`). The velocity columns of a difference
-        Jacobian are such a batch."""
+        sides ``γ − 2α ν_e − β² Φ`` that :func:`mbsim.schur.schur_solve` builds). The velocity
+        columns of a difference Jacobian are such a batch."""
         nb = u.shape[0]
         kin = kinematics(np.broadcast_to(q, (nb,) + q.shape), u)
         _, a0 = self._forces(kin, t)
         if self.nc == 0:
             return a0.reshape(nb, self.n, 6)
         c = self._block_constraints(kin, t)
-        gamma_s = np.empty((1, nb, self.nc))
-        stabilised_gamma(c.jac, c.phi, c.gamma, c.nu, np.ascontiguousarray(u, dtype=float).reshape(nb, -1),
-                         self._row_cols, 2.0 * self.alpha, self.beta**2, gamma_s[0])
+        gamma_s = c.gamma - 2.0 * self.alpha * self._velocity_residuals(c, u) - self.beta**2 * c.phi
         out = np.empty((1, nb, 6 * self.n))
-        ok = schur_project(a0[None], gamma_s, np.ascontiguousarray(c.jac[:1]), self._row_cols,
+        ok = schur_project(a0[None], gamma_s[None], np.ascontiguousarray(c.jac[:1]), self._row_cols,
                            *self._order, self._inv_mass, self._inv_inertia, out)
-        if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                      "configuration of the joints)")
+        _require_rank(ok)
         return out.reshape(nb, self.n, 6)
 
     def _derivative_plan(self, names: tuple[str, ...]):
@@ -383,9 +380,7 @@ class Equations:
             ok = schur_project(da0, np.zeros((nb, cols, self.nc)),
                                np.ascontiguousarray(c.jac.reshape(nb, self.nc, 12)),
                                self._row_cols, *self._order, self._inv_mass, self._inv_inertia, out)
-            if not ok:
-                raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                          "configuration of the joints)")
+            _require_rank(ok)
             da0 = out
         return da0.reshape(batch + (cols, n, 6))
 
@@ -419,9 +414,7 @@ class Equations:
         lam = np.empty((2, self.nc))
         ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
                          self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
-        if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                      "configuration of the joints)")
+        _require_rank(ok)
         return out[0].reshape(self.n, 6), out[1].reshape(self.n, 6)
 
     def projection_derivative(self, q, u, t, dx, du):
@@ -444,16 +437,14 @@ class Equations:
         moved = displace(q, sigma[:, None, None] * dx)
         ub = np.broadcast_to(u, (k + 1,) + u.shape)
         c = self._block_constraints(kinematics(np.concatenate([q[None], moved]), ub), t)
-        residual = np.einsum("kij,ij->ki", c.jac, self._row_blocks(u.ravel())) - c.nu
+        residual = self._velocity_residuals(c, ub)
         rate = (residual[1:] - residual[:1]) / sigma[:, None]
         a0 = np.concatenate([dx.reshape(k, m), du.reshape(k, m)])[None]
         gamma = np.concatenate([np.zeros((k, self.nc)), -rate])[None]
         out = np.empty_like(a0)
         ok = schur_project(a0, gamma, np.ascontiguousarray(c.jac[:1]), self._row_cols,
                            *self._order, self._inv_mass, self._inv_inertia, out)
-        if not ok:
-            raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                      "configuration of the joints)")
+        _require_rank(ok)
         return out[0, :k].reshape(dx.shape), out[0, k:].reshape(du.shape)
 
     # -- diagnostics ------------------------------------------------------------------------------
@@ -536,6 +527,13 @@ def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
                 g[b, 6 * k + 3 + c] = moment[c]
                 a0[b, 6 * k + c] = inv_mass[k] * loads[b, k, 0, c]
                 a0[b, 6 * k + 3 + c] = acc[c]
+
+
+def _require_rank(solved: bool) -> None:
+    """Raise :class:`SingularConstraints` if a Schur-complement kernel found S singular."""
+    if not solved:
+        raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
+                                  "configuration of the joints)")
 
 
 def _batched(batch: tuple[int, ...], terms) -> ConstraintTerms:

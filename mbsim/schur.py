@@ -151,17 +151,25 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, be
         for a in range(nc):
             y[a] = rhs[order[a]]
         _substitute(schur, first, y)
-        for k in range(a0.shape[1]):
-            udot[b, k] = a0[b, k]
         for a in range(nc):
-            p = order[a]
-            lam[b, p] = y[a]
-            for h in range(2):
-                c = row_cols[p, h]
-                if c >= 0:
-                    for k in range(6):
-                        udot[b, c + k] -= jm[p, h, k] * y[a]
+            lam[b, order[a]] = y[a]
+        _constrained(a0[b], jm, order, row_cols, y, udot[b])
     return True
+
+
+@inner
+def _constrained(a0, jm, order, row_cols, y, out):
+    """``out = a0 − M⁻¹ Φ_qᵀ λ`` (6n) with ``λ`` = ``y`` in the row order ``order`` and ``jm``
+    the rows of ``Φ_q M⁻¹`` (:func:`_weighted_rows`)."""
+    for k in range(a0.shape[0]):
+        out[k] = a0[k]
+    for a in range(y.shape[0]):
+        p = order[a]
+        for h in range(2):
+            c = row_cols[p, h]
+            if c >= 0:
+                for k in range(6):
+                    out[c + k] -= jm[p, h, k] * y[a]
 
 
 @inner
@@ -210,15 +218,13 @@ def _substitute(schur, first, y):
             y[k] -= schur[a, k] * y[a]
 
 
-@entry("void(f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], i8[:, ::1], f8, f8, "
-       "f8[:, ::1])")
-def stabilised_gamma(jac, phi, gamma, nu, u, row_cols, two_alpha, beta2, out):
-    """``γ_s = γ − 2α ν_e − β² Φ`` with ``ν_e = Φ_q u − ν`` (B, nc), the right-hand side that
-    :func:`schur_solve` builds, for B states (``jac`` (B, nc, 12) as there; ``u`` (B, 6n))."""
+@entry("void(f8[:, :, ::1], f8[:, ::1], f8[:, ::1], i8[:, ::1], f8[:, ::1])")
+def velocity_residuals(jac, nu, u, row_cols, out):
+    """``ν_e = Φ_q u − ν`` (B, nc) of B states (``jac`` (B, nc, 12) as in :func:`schur_solve`,
+    ``u`` (B, 6n)), summed as :func:`schur_solve` sums it."""
     for b in range(jac.shape[0]):
         for p in range(jac.shape[1]):
-            vel = _row_times(jac, b, p, row_cols, u, -nu[b, p])
-            out[b, p] = gamma[b, p] - two_alpha * vel - beta2 * phi[b, p]
+            out[b, p] = _row_times(jac, b, p, row_cols, u, -nu[b, p])
 
 
 @entry("b1(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], i8[::1], i8[::1], "
@@ -238,23 +244,10 @@ def schur_project(a0, gamma, jac, row_cols, order, first, products, below_start,
         if not _factor(jac, b, jm, first, products, below_start, below, schur):
             return False
         for r in range(a0.shape[1]):
+            rows = a0[:, r]
             for a in range(nc):
                 p = order[a]
-                proj = 0.0
-                for h in range(2):
-                    c = row_cols[p, h]
-                    if c >= 0:
-                        for k in range(6):
-                            proj += jac[b, p, 6 * h + k] * a0[b, r, c + k]
-                y[a] = proj - gamma[b, r, p]
+                y[a] = _row_times(jac, b, p, row_cols, rows, 0.0) - gamma[b, r, p]
             _substitute(schur, first, y)
-            for k in range(a0.shape[2]):
-                out[b, r, k] = a0[b, r, k]
-            for a in range(nc):
-                p = order[a]
-                for h in range(2):
-                    c = row_cols[p, h]
-                    if c >= 0:
-                        for k in range(6):
-                            out[b, r, c + k] -= jm[p, h, k] * y[a]
+            _constrained(a0[b, r], jm, order, row_cols, y, out[b, r])
     return True
