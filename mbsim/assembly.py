@@ -16,7 +16,8 @@ import numpy as np
 from mbsim import redundancy, rotations
 from mbsim.dynamics import Equations, equations
 from mbsim.model import Model
-from mbsim.state import State, displaced, kinematics
+from mbsim.state import State, kinematics
+from mbsim.step_frames import displace
 
 
 class AssemblyError(ValueError):
@@ -46,7 +47,7 @@ def correct_positions(eq: Equations, q: np.ndarray, t: float, tol: float = 1e-12
             break
         best = min(best, res)
         dx = -np.linalg.lstsq(c.jac, c.phi, rcond=1e-12)[0].reshape(eq.n, 6)     # LAPACK gelsd
-        q = displaced(q, dx)
+        q = displace(q, dx)
     c = eq.constraints(kinematics(q, zero_u), t)
     k = int(np.argmax(np.abs(c.phi)))
     raise AssemblyError(f"joint {row_names(eq)[k]!r}: constraints cannot be satisfied "

@@ -28,7 +28,8 @@ import scipy.linalg
 from mbsim.assembly import correct_positions, correct_velocities
 from mbsim.dynamics import Equations, as_equations
 from mbsim.model import Model
-from mbsim.state import State, displaced, kinematics
+from mbsim.state import State, kinematics
+from mbsim.step_frames import displace
 from mbsim.statics import Equilibrium
 from mbsim.threads import single_threaded
 
@@ -79,7 +80,7 @@ def linearize(system: Model | Equations, state: State, h: float = 1e-6) -> Linea
     f = basis.shape[1]
 
     def zddot(z, zdot):
-        q = correct_positions(eq, displaced(state.q, (basis @ z).reshape(eq.n, 6)), t)
+        q = correct_positions(eq, displace(state.q, (basis @ z).reshape(eq.n, 6)), t)
         u = correct_velocities(eq, q, state.u + (basis @ zdot).reshape(eq.n, 6), t)
         return basis.T @ eq.accelerations(q, u, t)[0].ravel()
 

@@ -117,12 +117,3 @@ def kinematics(q: np.ndarray, u: np.ndarray) -> Kinematics:
                      w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
     kin.__dict__["stacked"] = (r, a, v, w, wb)      # the cached property, already at hand
     return kin
-
-
-def displaced(q: np.ndarray, dx: np.ndarray) -> np.ndarray:
-    """Positions ``q`` (..., n, 7) moved by ``dx`` (..., n, 6) = ``(δr, δπ')``: ``r + δr``,
-    ``p ⊗ exp(δπ')``."""
-    out = np.array(q, dtype=float)
-    out[..., :3] += dx[..., :3]
-    out[..., 3:] = rotations.rotate_body(out[..., 3:], dx[..., 3:])
-    return out

@@ -34,7 +34,7 @@ from mbsim.assembly import assemble
 from mbsim.dynamics import Equations, as_equations
 from mbsim.integrate import simulate
 from mbsim.model import Model
-from mbsim.state import State, displaced, kinematics
+from mbsim.state import State, kinematics
 from mbsim.step_frames import displace
 from mbsim.threads import single_threaded
 
@@ -124,7 +124,7 @@ def _newton(eq, q, u, t, fixed, force_tol, max_iter):
         best = min(best, norm)
         alpha = 1.0
         while alpha > 1e-4:
-            q_new, lam_new = displaced(q, alpha * dx), lam + alpha * dlam
+            q_new, lam_new = displace(q, alpha * dx), lam + alpha * dlam
             rf2, phi2, _ = _residual(eq, q_new, u, lam_new, t)
             merit = np.max(np.abs(rf2[free])) + stiffness * np.max(np.abs(phi2), initial=0.0)
             # non-monotone (watchdog): full steps while the merit stays within 100× the best

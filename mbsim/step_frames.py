@@ -192,10 +192,12 @@ def _displace(q, dx, out):
 
 
 def displace(q: np.ndarray, dx: np.ndarray) -> np.ndarray:
-    """Positions ``q`` (n, 7) moved by ``dx`` (..., n, 6) = ``(δr, δπ')`` with the rotation in
-    body axes: ``(r + δr, p ⊗ exp(δπ'))`` (renormalised; one state per leading index of
-    ``dx``), the operations of :func:`mbsim.rotations.rotate_body` in the same order (equal bit
-    for bit, ``tests/test_step_frames.py``)."""
-    out = np.empty(dx.shape[:-1] + (7,))
-    _displace(_rows(np.broadcast_to(q, out.shape), 7), _rows(dx, 6), out.reshape(-1, 7))
+    """Positions ``q`` (..., n, 7) moved by ``dx`` (..., n, 6) = ``(δr, δπ')`` with the rotation
+    in body axes: ``(r + δr, p ⊗ exp(δπ'))`` (renormalised; leading axes broadcast, e.g. one
+    state moved along a batch of ``dx``), the operations of :func:`mbsim.rotations.rotate_body`
+    in the same order (equal bit for bit, ``tests/test_step_frames.py``)."""
+    shape = np.broadcast_shapes(q.shape[:-1], dx.shape[:-1])
+    out = np.empty(shape + (7,))
+    _displace(_rows(np.broadcast_to(q, shape + (7,)), 7), _rows(np.broadcast_to(dx, shape + (6,)), 6),
+              out.reshape(-1, 7))
     return out

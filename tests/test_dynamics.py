@@ -91,7 +91,8 @@ def test_projection_derivative_lands_on_the_linearised_constraints():
     changes satisfy Φ_q δx' = 0 and Φ_q δu' + ∂(Φ_q u − ν)/∂q · δx = 0 (the velocities are
     projected with the Jacobian at the unprojected positions, as :meth:`projection` does; dense
     Φ_q, the derivative by central differences), and projecting δx' again changes nothing."""
-    from mbsim.state import displaced, kinematics
+    from mbsim.state import kinematics
+    from mbsim.step_frames import displace
 
     model = _double_pendulum()
     state = assemble(model)
@@ -109,7 +110,7 @@ def test_projection_derivative_lands_on_the_linearised_constraints():
 
     eps = 1e-6
     for k in range(3):
-        rate = (velocity_residual(displaced(q, eps * dx[k])) - velocity_residual(displaced(q, -eps * dx[k]))) / (2 * eps)
+        rate = (velocity_residual(displace(q, eps * dx[k])) - velocity_residual(displace(q, -eps * dx[k]))) / (2 * eps)
         assert np.max(np.abs(jac @ pu[k].ravel() + rate)) < 1e-6 * np.max(np.abs(pu[k]))
     assert np.max(np.abs(pu - du)) > 1e-3                  # the velocities did move
     again = eq.projection_derivative(q, u, 0.0, px, pu)

@@ -18,7 +18,8 @@ import pytest
 from mbsim import rotations
 from mbsim.dynamics import equations
 from mbsim.model import ModelBuilder
-from mbsim.state import displaced, kinematics
+from mbsim.state import kinematics
+from mbsim.step_frames import displace
 from mbsim.vehicle.elements import AntiRollBarElement, DriveElement
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -119,7 +120,7 @@ def test_conservative_loads_are_minus_the_gradient_of_the_energy():
         for c in range(6):
             dx = np.zeros((model.n_bodies, 6))
             dx[k, c] = h
-            grad[k, c] = (eq.energy(displaced(q, dx), u, 0.0) - eq.energy(displaced(q, -dx), u, 0.0)) / (2 * h)
+            grad[k, c] = (eq.energy(displace(q, dx), u, 0.0) - eq.energy(displace(q, -dx), u, 0.0)) / (2 * h)
     assert np.allclose(g, -grad, rtol=1e-6, atol=1e-6 * np.max(np.abs(g)))
     outputs = eq.outputs(q, u, 0.0)
     assert outputs["stop.penetration"] > 0 and outputs["stop.force"] > 0   # the stop is engaged

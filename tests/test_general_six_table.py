@@ -9,7 +9,8 @@ import pytest
 from bushride.table import COMPONENTS, StiffnessLaw, StiffnessTable, TableKind, write_table
 from mbsim.dynamics import equations
 from mbsim.io import ModelFileError, load_model
-from mbsim.state import displaced, kinematics
+from mbsim.state import kinematics
+from mbsim.step_frames import displace
 
 STIFFNESS = {"x": 1.0e6, "y": 3.0e5, "z": 2.0e5, "rx": 500.0, "ry": 800.0, "rz": 100.0}
 """N/m and N m/rad, all different so that a component fed the wrong law shows."""
@@ -62,7 +63,7 @@ PER_COMPONENT = "\n".join(f'{c} = {{ table = "six.json" }}' for c in COMPONENTS)
 
 
 def generalised_force(eq, q0, dx):
-    q = displaced(q0, dx.reshape(1, 6))
+    q = displace(q0, dx.reshape(1, 6))
     return eq.generalized_forces(kinematics(q, np.zeros((1, 6))), 0.0).ravel()
 
 

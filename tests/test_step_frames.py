@@ -3,7 +3,6 @@
 import numpy as np
 
 from mbsim import rotations as R
-from mbsim.state import displaced
 from mbsim.step_frames import (compose, displace, local, polynomial_bodies, stage_bodies, to_body,
                                to_global)
 
@@ -52,7 +51,10 @@ def test_displace_is_rotate_body_exactly():
         assert np.array_equal(out[:, 3:], R.rotate_body(q[:, 3:], dx[:, 3:]))
     q = _positions((5,))                                # one state moved along a batch of dx
     dx = 1e-7 * RNG.standard_normal((3, 5, 6))
-    assert np.array_equal(displace(q, dx), displaced(np.broadcast_to(q, (3, 5, 7)), dx))
+    moved = displace(q, dx)
+    for k in range(3):
+        assert np.array_equal(moved[k, :, 3:], R.rotate_body(q[:, 3:], dx[k, :, 3:]))
+        assert np.array_equal(moved[k, :, :3], q[:, :3] + dx[k, :, :3])
 
 
 def test_stage_bodies_is_compose_then_to_body_exactly():

@@ -14,7 +14,8 @@ import pytest
 from bushride.table import COMPONENTS, StiffnessTable, TableKind, read_table, write_table
 from mbsim.cli import main
 from mbsim.dynamics import equations, initial_state
-from mbsim.state import displaced, kinematics
+from mbsim.state import kinematics
+from mbsim.step_frames import displace
 from mbsim.vehicle.build import build_vehicle
 from mbsim.vehicle.data import VehicleDataError, read_vehicle, vehicle_from_dict
 from mbsim.vehicle.road import read_road
@@ -49,7 +50,7 @@ def stiffness(model, h=1e-7):
 
     def central(step):
         shifts = np.concatenate([step * np.eye(6 * n), -step * np.eye(6 * n)]).reshape(-1, n, 6)
-        q = displaced(np.broadcast_to(q0, shifts.shape[:-1] + (7,)), shifts)
+        q = displace(np.broadcast_to(q0, shifts.shape[:-1] + (7,)), shifts)
         g = eq.generalized_forces(kinematics(q, np.zeros(q.shape[:-1] + (6,))), 0.0)
         g = g.reshape(2, 6 * n, 6 * n)
         return -(g[0] - g[1]).T / (2 * step)
