@@ -6,7 +6,9 @@ anything heavy: the forked child imports matplotlib on the second core while the
 then forks a drawer for each figure it is sent (a module-level function and its arguments), at
 most :data:`DRAWERS` at a time: a ride's figures, sent together when it ends, are drawn side by
 side on both cores while the parent waits for them (drawing one takes ~0.2 s here, mostly
-matplotlib's tick layout), and a fork of the child starts with matplotlib already imported.
+matplotlib's tick layout), and a fork of the child starts with matplotlib already imported and
+whatever the child prepared while it waited (:data:`PRELOAD`: the ride's empty figures, which
+are about a third of that time).
 A figure's arguments (a ride's columns: megabytes) are pickled to a temporary file and only its
 path goes down the pipe, so :meth:`FigureProcess.draw` never waits for the child to read (a
 pipe holds 64 KiB: the parent would block until the child had finished its imports and every
@@ -23,6 +25,7 @@ its job pipe and ends after the figures in hand.
 
 from __future__ import annotations
 
+import importlib
 import os
 import pickle
 import signal
@@ -31,7 +34,9 @@ import tempfile
 from collections.abc import Callable
 
 PRELOAD = ("numpy", "matplotlib.figure", "matplotlib.backends.backend_agg")
-"""Modules the child imports as soon as it starts."""
+"""Modules the child imports as soon as it starts. An entry ``"module:function"`` also calls
+that function (no arguments) once the entries before it are done: it prepares what every drawer
+then inherits (say, empty figures, :func:`mbsim.vehicle.output.prepare_stacked`)."""
 DRAWERS = 2
 """Figures drawn at once (one forked drawer each): this machine's cores."""
 REPORT_BYTES = 4096
@@ -124,7 +129,7 @@ def _serve(jobs_fd: int, done_fd: int, preload: tuple[str, ...]) -> None:
     drawers: set[int] = set()
     try:
         for name in preload:
-            __import__(name)
+            _preload(name)
         with os.fdopen(jobs_fd, "rb") as jobs:
             while True:
                 try:
@@ -143,6 +148,14 @@ def _serve(jobs_fd: int, done_fd: int, preload: tuple[str, ...]) -> None:
         status = 1
     finally:
         os._exit(status)
+
+
+def _preload(entry: str) -> None:
+    """Import the module of a :data:`PRELOAD` entry; call its function if it names one."""
+    module, _, function = entry.partition(":")
+    loaded = importlib.import_module(module)
+    if function:
+        getattr(loaded, function)()
 
 
 def _reap(drawers: set[int]) -> int:

@@ -87,3 +87,46 @@ def test_sending_a_large_figure_does_not_wait_for_the_busy_child(tmp_path):
     assert returned
     assert (tmp_path / "first.txt").read_text() == "released"
     assert (tmp_path / "big.txt").read_text() == "8000000"
+
+
+_PREPARED_BY: list = []
+
+
+def prepare_marker():
+    """A PRELOAD function: leaves the child's pid for the drawers it forks."""
+    _PREPARED_BY.append(os.getpid())
+
+
+def _write_prepared(path):
+    _write(path, f"prepared by {_PREPARED_BY}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="figures drawn in-process")
+def test_a_preload_function_runs_once_in_the_child_and_its_drawers_inherit_it(tmp_path):
+    with FigureProcess(("numpy", f"{__name__}:prepare_marker")) as figures:
+        figures.draw(_write_prepared, tmp_path / "a.txt")
+        figures.draw(_write_prepared, tmp_path / "b.txt")
+    texts = {(tmp_path / n).read_text() for n in ("a.txt", "b.txt")}
+    assert len(texts) == 1                               # one child prepared for both drawers
+    child = int(texts.pop().removeprefix("prepared by [").removesuffix("]"))
+    assert child != os.getpid() and _PREPARED_BY == []
+
+
+def test_a_prepared_ride_figure_has_the_pixels_of_a_new_one(tmp_path):
+    """``prepare_stacked`` makes the figure and its ticks before the data: the PNG must be the
+    same bytes as the one drawn from scratch (ticks made ahead and not needed are not drawn)."""
+    import numpy as np
+
+    from mbsim.vehicle import output
+    t = np.linspace(0.0, 4.8, 2401)
+    columns = {"time": t, "chassis.z": 0.3 + 0.02 * np.sin(9.0 * t),
+               "chassis.az": 3.0 * np.sin(40.0 * t) * np.exp(-t), "chassis.roll_acc": 20.0 * np.cos(31.0 * t),
+               **{f"RB1_{side}.{c}": 1e-3 * np.sin(k * t) for k, (side, c) in enumerate(
+                   ((s, c) for s in ("left", "right") for c in ("radial", "axial", "angle")), 1)}}
+    summary = {"vehicle": "car", "road": "road", "joints": "bushing", "speed_kmh": 90.0}
+    for plot in (output.plot_ride, output.plot_rb1):
+        plot(tmp_path / "new.png", columns, summary)
+        output.prepare_stacked()
+        plot(tmp_path / "prepared.png", columns, summary)
+        assert not output._PREPARED                      # the prepared figure was used
+        assert (tmp_path / "prepared.png").read_bytes() == (tmp_path / "new.png").read_bytes()

@@ -92,7 +92,8 @@ def _ride(args) -> int:
     # first: it forks before the heavy imports; the child also computes the spectra (SciPy's
     # signal module takes about a second to import: off the command's path)
     args.psd = args.psd or _random_road(args.road)
-    with FigureProcess(PRELOAD + (("scipy.signal",) if args.psd else ())) as figures:
+    with FigureProcess(PRELOAD + ("mbsim.vehicle.output:prepare_stacked",)
+                       + (("scipy.signal",) if args.psd else ())) as figures:
         return _rides(args, figures)
 
 

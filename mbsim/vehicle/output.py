@@ -58,6 +58,38 @@ def _figure(width: float, height: float, margins: dict):
 
 STACKED = dict(left=0.11, right=0.97, bottom=0.07, top=0.94, hspace=0.12)
 """Margins of the three stacked panels of ``ride.png`` and ``rb1.png`` (8 × 8 in)."""
+PREPARED_TICKS = 12
+"""Tick objects made ahead on each axis of a prepared figure (:func:`prepare_stacked`): more
+than the axes' default locator places on these panels; unused ones are not drawn."""
+_PREPARED: list = []
+"""Empty three-panel stacked figures made ahead, each ``(figure, axes)``."""
+
+
+def _new_stacked(rows: int, ticks: int = 0):
+    """An empty 8 × 8 in figure of ``rows`` panels sharing the time axis, with ``ticks`` tick
+    objects made on each axis."""
+    fig = _figure(8, 8, STACKED)
+    ax = fig.subplots(rows, 1, sharex=True)
+    for panel in ax:
+        panel.xaxis.get_major_ticks(ticks)
+        panel.yaxis.get_major_ticks(ticks)
+    return fig, ax
+
+
+def prepare_stacked() -> None:
+    """Make one empty three-panel figure with its tick objects ahead of the data (the figure
+    process calls this while the command computes, :mod:`bushride.figures`): a drawer forked
+    from it takes its copy (:func:`_stacked`) instead of making the figure, which costs about
+    half of drawing one, mostly matplotlib's ticks. Same pixels either way."""
+    _PREPARED.append(_new_stacked(3, PREPARED_TICKS))
+
+
+def _stacked(rows: int):
+    """A prepared three-panel figure if this process has one (:func:`prepare_stacked`), else
+    a new figure of ``rows`` panels."""
+    if rows == 3 and _PREPARED:
+        return _PREPARED.pop()
+    return _new_stacked(rows)
 OVERLAY = dict(left=0.09, right=0.98, bottom=0.12, top=0.97)
 """Margins of the one-panel overlays (9 × 4.5 in)."""
 
@@ -74,8 +106,7 @@ def _label(summary):
 def plot_ride(path, columns: dict, summary: dict) -> Path:
     """Chassis vertical displacement, vertical and roll acceleration against time."""
     t = columns["time"]
-    fig = _figure(8, 8, STACKED)
-    ax = fig.subplots(3, 1, sharex=True)
+    fig, ax = _stacked(3)
     ax[0].plot(t, 1e3 * (columns["chassis.z"] - columns["chassis.z"][0]))
     ax[0].set_ylabel("CoM vertical displacement (mm)")
     ax[1].plot(t, columns["chassis.az"])
@@ -95,8 +126,7 @@ def plot_rb1(path, columns: dict, summary: dict) -> Path:
     if "RB1_left.x" in columns:
         return plot_rb1_six(path, columns, summary)
     t = columns["time"]
-    fig = _figure(8, 8, STACKED)
-    ax = fig.subplots(3, 1, sharex=True)
+    fig, ax = _stacked(3)
     for side in ("left", "right"):
         ax[0].plot(t, 1e3 * columns[f"RB1_{side}.radial"], label=f"RB1_{side}")
         ax[1].plot(t, 1e3 * columns[f"RB1_{side}.axial"], label=f"RB1_{side}")
@@ -116,8 +146,7 @@ def plot_rb1_six(path, columns: dict, summary: dict) -> Path:
     rx, ry, rz (deg) in its bushing frame."""
     import numpy as np
     t = columns["time"]
-    fig = _figure(8, 8, STACKED)
-    ax = fig.subplots(2, 1, sharex=True)
+    fig, ax = _stacked(2)
     for panel, components, scale in ((ax[0], ("x", "y", "z"), 1e3),
                                      (ax[1], ("rx", "ry", "rz"), np.degrees(1.0))):
         for side, style in (("left", "-"), ("right", "--")):
