@@ -398,24 +398,23 @@ class Equations:
         constraints, from the Jacobian at ``q``: the position step ``δx = −M⁻¹ Φ_qᵀ S⁻¹ Φ``
         (n, 6; ``(δr, δπ')`` with the rotation in body axes), which minimises ``½ δxᵀ M δx``
         subject to ``Φ + Φ_q δx = 0``, and the velocities ``u − M⁻¹ Φ_qᵀ S⁻¹ (Φ_q u − ν)`` of least
-        kinetic-energy change with ``Φ_q u = ν`` (``S = Φ_q M⁻¹ Φ_qᵀ``). Both are one batched
-        Schur-complement solve (the acceleration kernel with ``a0 = 0, γ = −Φ`` and
-        ``a0 = u, γ = ν``, no stabilisation)."""
+        kinetic-energy change with ``Φ_q u = ν`` (``S = Φ_q M⁻¹ Φ_qᵀ``). Both are the right-hand
+        sides ``a0 = 0, γ = −Φ`` and ``a0 = u, γ = ν`` of one Schur-complement solve with S
+        factored once (:func:`mbsim.schur.schur_project`)."""
         if self.nc == 0:
             return np.zeros((self.n, 6)), u
         c = self._block_constraints(kinematics(q, u), t)
         m = 6 * self.n
-        jac = np.ascontiguousarray(np.broadcast_to(c.jac.reshape(1, self.nc, 12), (2, self.nc, 12)))
-        a0 = np.zeros((2, m))
-        a0[1] = u.ravel()
-        gamma = np.stack([-c.phi.ravel(), c.nu.ravel()])
-        zeros = np.zeros((2, self.nc))
-        out = np.empty((2, m))
-        lam = np.empty((2, self.nc))
-        ok = schur_solve(a0, jac, zeros, gamma, zeros, np.zeros((2, m)), self._row_cols, *self._order,
-                         self._inv_mass, self._inv_inertia, 0.0, 0.0, out, lam, np.zeros(2))
+        a0 = np.zeros((1, 2, m))
+        a0[0, 1] = u.ravel()
+        gamma = np.empty((1, 2, self.nc))
+        gamma[0, 0] = -c.phi.ravel()
+        gamma[0, 1] = c.nu.ravel()
+        out = np.empty((1, 2, m))
+        ok = schur_project(a0, gamma, c.jac.reshape(1, self.nc, 12), self._row_cols, *self._order,
+                           self._inv_mass, self._inv_inertia, out)
         _require_rank(ok)
-        return out[0].reshape(self.n, 6), out[1].reshape(self.n, 6)
+        return out[0, 0].reshape(self.n, 6), out[0, 1].reshape(self.n, 6)
 
     def projection_derivative(self, q, u, t, dx, du):
         """First-order changes of :meth:`projection`'s corrected state for changes ``dx``
