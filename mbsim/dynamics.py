@@ -276,18 +276,19 @@ class Equations:
         if self.nc == 0:
             return ((a0.reshape(batch + (self.n, 6)), np.zeros(batch + (0,)))
                     + (((0.0, 0.0),) if violations else ()))
-        c = self._block_constraints(kin, t)
+        phi, jac, gamma, nu = self._joints.block_terms(kin, t)      # flat: (B, nc, 12), (B, nc)
         nb = a0.shape[0]
         udot = np.empty((nb, 6 * self.n))
         lam = np.empty((nb, self.nc))
         worst = np.zeros(2)
-        ok = schur_solve(a0, c.jac.reshape(nb, self.nc, 12),
-                         c.phi.reshape(nb, -1), c.gamma.reshape(nb, -1), c.nu.reshape(nb, -1),
+        ok = schur_solve(a0, jac, phi, gamma, nu,
                          np.ascontiguousarray(u, dtype=float).reshape(nb, -1), self._row_cols,
                          *self._order, self._inv_mass, self._inv_inertia, 2.0 * self.alpha if stabilize else 0.0,
                          self.beta**2 if stabilize else 0.0, udot, lam, worst)
         _require_rank(ok)
-        udot, lam = udot.reshape(batch + (self.n, 6)), lam.reshape(batch + (self.nc,))
+        udot = udot.reshape(batch + (self.n, 6))
+        if len(batch) != 1:
+            lam = lam.reshape(batch + (self.nc,))
         if violations:
             return udot, lam, (float(worst[0]), float(worst[1]))
         return udot, lam
@@ -537,6 +538,8 @@ def _require_rank(solved: bool) -> None:
 
 def _batched(batch: tuple[int, ...], terms) -> ConstraintTerms:
     """The joint terms ``(Φ, Φ_q, γ, ν)`` of a flattened batch with its leading axes ``batch``."""
+    if len(batch) == 1:                             # already flat
+        return ConstraintTerms(*terms)
     phi, jac, gamma, nu = terms
     return ConstraintTerms(phi.reshape(batch + phi.shape[1:]), jac.reshape(batch + jac.shape[1:]),
                            gamma.reshape(batch + gamma.shape[1:]), nu.reshape(batch + nu.shape[1:]))

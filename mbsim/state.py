@@ -112,8 +112,11 @@ def kinematics(q: np.ndarray, u: np.ndarray) -> Kinematics:
     r, v, w, wb = (np.empty((nb, n + 1, 3)) for _ in range(4))
     a = np.empty((nb, n + 1, 3, 3))
     rotations.body_kinematics(qf, uf, r, a, v, w, wb)
-    rows = batch + (n + 1,)
-    kin = Kinematics(r.reshape(rows + (3,)), a.reshape(rows + (3, 3)), v.reshape(rows + (3,)),
-                     w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
+    if len(batch) == 1:                             # a flat batch: the arrays as they are
+        kin = Kinematics(r, a, v, w, wb)
+    else:
+        rows = batch + (n + 1,)
+        kin = Kinematics(r.reshape(rows + (3,)), a.reshape(rows + (3, 3)), v.reshape(rows + (3,)),
+                         w.reshape(rows + (3,)), wb.reshape(rows + (3,)))
     kin.__dict__["stacked"] = (r, a, v, w, wb)      # the cached property, already at hand
     return kin

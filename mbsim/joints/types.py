@@ -343,8 +343,9 @@ class JointTable:
     def _terms(self, kin, t, n_cols, col_i, col_j):
         r, a, v, w = kin.stacked[:4]
         nb = r.shape[0]
-        phi, gamma, nu = (np.empty((nb, self.n_rows)) for _ in range(3))
-        jac = np.zeros((nb, self.n_rows, n_cols))
+        rows = self.n_rows
+        phi, gamma, nu = np.empty((nb, rows)), np.empty((nb, rows)), np.empty((nb, rows))
+        jac = np.zeros((nb, rows, n_cols))
         prim.joint_terms(r, a, v, w, self.body_i, self.body_j, self.sp_i, self.sp_j, self.frame_i,
                          self.frame_j, self.program, self.length, self.drive(t), self.row0,
                          col_i, col_j, phi, jac, gamma, nu)
