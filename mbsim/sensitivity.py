@@ -17,8 +17,11 @@ Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + 
 against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
 sensitivities' own difference Jacobian, re-evaluated after a slow step; a step whose iteration
 does not converge, or diverges, is retried once with a Jacobian at that step) until the error
-left, estimated from the contraction rate, is below ``0.05 rtol`` of S (as the states' Newton
-iteration, :data:`TOLERANCE_FACTOR`), starting from the previous step's polynomial. The kinematic rows are exact; ``∂V̇/∂(q, v) · (ξ, η)`` are
+left, estimated from the contraction rate, is below ``0.05 rtol`` of each parameter's own S (as
+the states' Newton iteration, :data:`TOLERANCE_FACTOR`; a parameter whose sensitivities are
+small beside the others' is converged as closely, relative to its own, and leaves the batch
+when it is), starting from the previous step's polynomial. The kinematic rows are exact;
+``∂V̇/∂(q, v) · (ξ, η)`` are
 difference quotients of the compiled model along each sensitivity (relative step 1e-7, all
 parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`SensitivityParameters`. After
 the step the sensitivities are mapped through the derivative of the constraint projection
@@ -57,6 +60,10 @@ NOISE_FLOOR = 1e-5
 """or below this fraction and no longer halving: the residual has reached the round-off of the
 difference quotients (about 1e-6 of the sensitivity in the vehicle, whose spinning wheels
 set the step)."""
+SIZE_FLOOR = 1e-6
+"""A parameter's stage sensitivities converge against the larger of their own largest entry
+and this fraction of the largest entry of all parameters' (one whose sensitivities are zero, or
+round-off beside the others', is converged to that precision)."""
 SOLVE_ITERATIONS = 30
 """Most iterations of one attempt at a step's stage sensitivities."""
 REFRESH_AFTER = 5
@@ -132,7 +139,7 @@ class SensitiveRadauStepper(RadauStepper):
         self._sens_factors = None
         self._slow = False
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
-        self._eta_sens = 1.0                 # contraction estimate η = ρ/(1 − ρ), carried over
+        self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
 
     # -- the stage equations -------------------------------------------------------------------
     def _jacobian(self):
@@ -181,38 +188,49 @@ class SensitiveRadauStepper(RadauStepper):
         converged ``S_i − S_0``, or None when it has not converged in :data:`SOLVE_ITERATIONS`
         or stops contracting above :data:`NOISE_FLOOR`.
 
-        An iteration: the stage states moved along each parameter's stage sensitivities
-        (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their accelerations (all
-        parameters and stages in one batch of the model), then :func:`stage_update`."""
+        An iteration: the stage states moved along the stage sensitivities of every parameter
+        still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
+        accelerations (those parameters and the stages in one batch of the model), then
+        :func:`stage_update`. Each parameter is converged on its own (its error estimate against
+        its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is."""
         factors = self._factors(h)
         ds = np.ascontiguousarray(self._predicted(times))
-        k, n = ds.shape[0], self.n
-        sigma = np.empty((k, 3))
-        moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
-        moved_t = np.broadcast_to(times, (k, 3)).ravel()
-        previous = np.inf
-        eta = self._eta_sens
+        n = self.n
+        active = np.arange(ds.shape[0])
+        previous = np.full(active.size, np.inf)
+        eta = self._eta_sens.copy()
+        floor = 0.0
         for it in range(SOLVE_ITERATIONS):
-            sensitivity_moves(qs, vs, s0, ds, JVP_STEP, sigma, moved_q, moved_u)
-            udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), moved_t)[0]
+            k = active.size
+            part = np.ascontiguousarray(ds[active])
+            s0_part = np.ascontiguousarray(s0[active])
+            sigma = np.empty((k, 3))
+            moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+            sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
+            udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
+                                         np.repeat(times[None], k, axis=0).ravel())[0]
             self.nfev += 3 * k
-            step, size = stage_update(factors, h, udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp,
-                                      s0, ds)
+            step, size = stage_update(factors, h, udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma,
+                                      np.ascontiguousarray(fp[active]), s0_part, part)
+            ds[active] = part
             self.sensitivity_iterations += 1
-            change = step / max(size, 1e-300)
-            if not np.isfinite(change):
+            if not it:
+                floor = SIZE_FLOOR * float(np.max(size))
+            change = step / np.maximum(size, max(floor, 1e-300))
+            if not np.all(np.isfinite(change)):
                 return None
             if it:
                 rate = change / previous
-                eta = rate / (1.0 - rate) if rate < 1.0 else np.inf
-            if (eta * change <= self._tolerance or change <= 1e-3 * self._tolerance
-                    or (change <= NOISE_FLOOR and change > 0.5 * previous)):
-                self._slow = it + 1 > REFRESH_AFTER
-                self._eta_sens = max(eta, 1e-3) if np.isfinite(eta) else 1.0
-                return ds
-            if it >= 2 and change > NOISE_FLOOR and change > previous:
+                eta[active] = np.where(rate < 1.0, rate / np.maximum(1.0 - rate, 1e-300), np.inf)
+            done = ((eta[active] * change <= self._tolerance) | (change <= 1e-3 * self._tolerance)
+                    | ((change <= NOISE_FLOOR) & (change > 0.5 * previous)))
+            if it >= 2 and np.any(~done & (change > NOISE_FLOOR) & (change > previous)):
                 return None              # diverging: the iteration matrix is too far off
-            previous = change
+            active, previous = active[~done], change[~done]
+            if not active.size:
+                self._slow = it + 1 > REFRESH_AFTER
+                self._eta_sens = np.where(np.isfinite(eta), np.maximum(eta, 1e-3), 1.0)
+                return ds
         return None
 
     def _predicted(self, times):
@@ -258,9 +276,10 @@ class SensitiveRadauStepper(RadauStepper):
         return sens[..., :6], sens[..., 6:]
 
 
-def stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, ds) -> tuple[float, float]:
+def stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, ds) -> tuple[np.ndarray, np.ndarray]:
     """One iteration of the sensitivities' linear stage equations (module docstring), ``ds``
-    (k, 3, n, 12) updated in place; returns ``(max|δ|, max|s0 + ds|)``.
+    (k, 3, n, 12) updated in place; returns ``max|δ_p|`` and ``max|s0_p + ds_p|`` (k,) of each
+    parameter p.
 
     The stage derivatives ``(η_r, η_ω + ω × ξ_φ, ∂V̇/∂(q, v) · S + ∂V̇/∂ln p)`` (kinematic rows
     exact, the accelerations' rows difference quotients from ``udot`` (k, 3, n, 6), the
@@ -274,14 +293,14 @@ def stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, ds) -> tuple[float
     the update (:func:`mbsim.kernels.newton.sensitivity_update`)."""
     ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = factors
     k, m = ds.shape[0], 6 * ds.shape[2]
-    bx, rv, sizes = np.empty((3 * k, m)), np.empty((3 * k, m)), np.empty(2)
+    bx, rv, sizes = np.empty((3 * k, m)), np.empty((3 * k, m)), np.empty((2, k))
     sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, GAMMA / h, ALPHA_BETA.conjugate() / h,
                           b_r, b_c, A, TI, bx, rv)
     rv += bx @ kx.T                                                       # r_V + K_x B r_X
     dv_r = np.ascontiguousarray(getrs(lu_r, piv_r, rv[:k].T).T)
     dv_c = np.ascontiguousarray(getrs(lu_c, piv_c, (rv[k:2 * k] + 1j * rv[2 * k:]).T).T)
     sensitivity_update(bx, dv_r, dv_c, b_r, b_c, T, s0, ds, sizes)
-    return float(sizes[0]), float(sizes[1])
+    return sizes[0], sizes[1]
 
 
 @dataclass(frozen=True)
@@ -331,7 +350,7 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
         size = np.max(np.abs(np.concatenate([xi[:, sl], eta[:, sl]], axis=-1)).reshape(k, -1), axis=1)
         scale = 1.0 + np.max(np.abs(np.concatenate([q[sl, :, :3], v[sl]], axis=-1)))
         for p in range(k):
-            sigma = JVP_STEP * scale / max(size[p], 1.0)
+            sigma = JVP_STEP * scale / (size[p] if size[p] > 0.0 else 1.0)
             qp = compose(q[sl], sigma * xi[p, sl])
             up = to_body(qp, v[sl] + sigma * eta[p, sl])
             moved = columns(params.moved(p, sigma), t, qp, up)

@@ -255,3 +255,31 @@ def test_a_combined_law_direction_equal_to_the_laws_is_their_scale_in_the_ride()
         a, b = res.sensitivities[column, "rb1.law"], res.sensitivities[column, "RB1.radial.scale"]
         assert np.max(np.abs(b)) > 0
         assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b)), column
+
+
+def _two_mounts(weak):
+    """The mass on two bushings in parallel: ``mount`` (K) and ``weak`` (``weak`` × K)."""
+    b = ModelBuilder(gravity=(0.0, 0.0, 0.0))
+    b.body("mass", mass=M, inertia=(0.01, 0.01, 0.01), position=(0.0, 0.0, 0.0))
+    for name, k in (("mount", K), ("weak", weak * K)):
+        b.bushing(name, type="spherical", bodies=("ground", "mass"), point=(0.0, 0.0, 0.0),
+                  radial={"stiffness": k}, damping=B)
+    return b.build()
+
+
+def test_a_parameter_of_little_effect_is_as_accurate_relative_to_itself():
+    """Two parameters whose effects differ by five orders (``k = k_1 + k_2``: ``∂x/∂ln k_2 =
+    k_2 ∂x/∂k``): the small one matches its closed form as closely, relative to itself, as the
+    large one. Its stage sensitivities converge against their own size, and the output columns
+    are differenced with a step scaled to them (a step fixed for sensitivities below one moved
+    the states by round-off: 2e-5 relative error here)."""
+    weak = 1e-5
+    model = _two_mounts(weak)
+    res = simulate(model, 0.5, 0.005, rtol=1e-6, atol=1e-8, state=_mass_state(model),
+                   sensitivity=["mount.radial.scale", "weak.radial.scale"])
+    assert res.success
+    for name, k in (("mount", K), ("weak", weak * K)):
+        other = K * (1.0 + weak) - k
+        exact = _complex_step(lambda lk: _mass_x(res.times, np.log(np.exp(lk) + other)), np.log(k))
+        got = res.sensitivities["mass.x", f"{name}.radial.scale"]
+        assert np.max(np.abs(got - exact)) < 2e-6 * np.max(np.abs(exact)), name

@@ -104,8 +104,8 @@ def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
     updated = ds.copy()
     step, size = stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, updated)
     assert np.allclose(updated - ds, exact, rtol=1e-9, atol=1e-12)
-    assert step == pytest.approx(np.max(np.abs(exact)), rel=1e-12)
-    assert size == pytest.approx(np.max(np.abs(s0[:, None] + updated)), rel=1e-12)
+    assert step == pytest.approx(np.max(np.abs(exact).reshape(k, -1), axis=1), rel=1e-12)
+    assert size == pytest.approx(np.max(np.abs(s0[:, None] + updated).reshape(k, -1), axis=1), rel=1e-12)
 
 
 def test_sensitivity_moves_step_each_stage_state_along_each_sensitivity():

@@ -282,15 +282,15 @@ def sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_
 
 
 @entry("void(f8[:, ::1], f8[:, ::1], c16[:, ::1], f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], "
-       "f8[:, :, ::1], f8[:, :, :, ::1], f8[::1])")
+       "f8[:, :, ::1], f8[:, :, :, ::1], f8[:, ::1])")
 def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
     """The second half (after :func:`sensitivity_residuals` and the solves of the velocity
     systems for ``δV``: ``dv_r`` (k, 6n) real, ``dv_c`` (k, 6n) complex): ``δX = B r_X + B δV``
     for each system, ``δ = T (δ_real, Re δ_complex, Im δ_complex)`` and ``ds += δ`` in place.
-    Writes ``out = (max|δ|, max|s0 + ds|)``."""
+    Writes, per parameter p, ``out[0, p] = max|δ_p|`` and ``out[1, p] = max|s0_p + ds_p|``."""
     k, n = ds.shape[0], ds.shape[2]
-    biggest_step, biggest = 0.0, 0.0
     for p in range(k):
+        biggest_step, biggest = 0.0, 0.0
         for b in range(n):
             for c in range(12):
                 row = 6 * b + c % 6
@@ -307,7 +307,7 @@ def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
                     ds[p, i, b, c] += d
                     biggest_step = max(biggest_step, abs(d))
                     biggest = max(biggest, abs(s0[p, b, c] + ds[p, i, b, c]))
-    out[0], out[1] = biggest_step, biggest
+        out[0, p], out[1, p] = biggest_step, biggest
 
 
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
