@@ -88,6 +88,9 @@ def main() -> None:
             d, fd = direct.sensitivities[c, g], central[g][c]
             cells.append(f"{rms(d - fd) / rms(fd):20.2e}")
         print(f"{g:24s}" + "".join(cells))
+    print(f"{'group':24s}" + "".join(f"{c:>20s}" for c in RESPONSES) + "   (RMS central, per unit ln p)")
+    for g in GROUPS:
+        print(f"{g:24s}" + "".join(f"{rms(central[g][c]):20.2e}" for c in RESPONSES))
 
 
 if __name__ == "__main__":

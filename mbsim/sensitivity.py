@@ -48,6 +48,12 @@ from mbsim.threads import single_threaded
 JVP_STEP = 1e-7
 """Relative step of the difference quotients of the accelerations (states of unit size move by
 this)."""
+JOINT_FLOOR = 0.1
+"""Below this largest sensitivity entry a parameter's output quotients are taken apart
+(:func:`column_sensitivities`)."""
+PARAMETER_STEP = 1e-6
+"""Step in ``ln p`` (or ``p`` where its value is zero) of the output columns' difference
+quotients in each parameter, states held (:func:`column_sensitivities`)."""
 SOLVE_TOLERANCE = 1e-9
 TOLERANCE_FACTOR = 0.05
 """Stage sensitivities are converged when the error left, estimated from the last increment
@@ -333,11 +339,15 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
                          batch_states: int) -> Sensitivities:
     """:class:`Sensitivities` of the output columns ``columns(eq, times, q, u) → {name: (m,)}``
     (a function of the equations and a batch of states; ``time`` is left out) at the output
-    states ``q`` (m, n, 7), ``u`` (m, n, 6) from their ``(ξ, η)`` (k, m, n, 6): difference
-    quotients along each sensitivity jointly with its parameter (states and parameter moved by
-    the same step, relative :data:`JVP_STEP`), so that columns that depend on the parameters
-    directly (accelerations, energy, tyre loads) get that part too. States are evaluated
-    ``batch_states`` at a time."""
+    states ``q`` (m, n, 7), ``u`` (m, n, 6) from their ``(ξ, η)`` (k, m, n, 6): per parameter,
+    one difference quotient along its sensitivities jointly with the parameter itself (states
+    and parameter moved by the same step, relative :data:`JVP_STEP`), so that columns that
+    depend on the parameters directly (accelerations, energy, tyre loads) get that part too.
+    For a parameter whose sensitivities are below :data:`JOINT_FLOOR` (all entries), a step
+    small enough for the parameter would move the states by round-off: its quotient along the
+    sensitivities (parameter held, the states' largest move relative :data:`JVP_STEP`) and its
+    quotient in the parameter (states held, :data:`PARAMETER_STEP`) are taken apart. States
+    are evaluated ``batch_states`` at a time."""
     k, m = xi.shape[0], q.shape[0]
     v = to_global(q, u)
     parts, names = [], None
@@ -350,11 +360,15 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
         size = np.max(np.abs(np.concatenate([xi[:, sl], eta[:, sl]], axis=-1)).reshape(k, -1), axis=1)
         scale = 1.0 + np.max(np.abs(np.concatenate([q[sl, :, :3], v[sl]], axis=-1)))
         for p in range(k):
-            sigma = JVP_STEP * scale / (size[p] if size[p] > 0.0 else 1.0)
+            joint = size[p] >= JOINT_FLOOR
+            sigma = JVP_STEP * scale / (max(size[p], 1.0) if joint else max(size[p], 1e-300))
             qp = compose(q[sl], sigma * xi[p, sl])
-            up = to_body(qp, v[sl] + sigma * eta[p, sl])
-            moved = columns(params.moved(p, sigma), t, qp, up)
+            moved = columns(params.moved(p, sigma) if joint else params.eq, t, qp,
+                            to_body(qp, v[sl] + sigma * eta[p, sl]))
             chunk[:, :, p] = np.stack([(moved[c] - base[c]) / sigma for c in names], axis=1)
+            if not joint:
+                direct = columns(params.moved(p, PARAMETER_STEP), t, q[sl], u[sl])
+                chunk[:, :, p] += np.stack([(direct[c] - base[c]) / PARAMETER_STEP for c in names], axis=1)
         parts.append(chunk)
     return Sensitivities(params.names, tuple(names), np.concatenate(parts))
 

@@ -221,22 +221,32 @@ def test_equilibrium_at_speed_sensitivity_equals_central_differences_of_the_stea
     assert abs(params.followers[0][1][0] - torque) < 2e-3 * abs(torque)
 
 
+PAPER_GROUPS = ("front.radial.scale", "front.axial.scale", "front.angular.scale",
+                "rear.radial.scale", "rear.axial.scale", "rear.angular.scale",
+                "spherical.radial.scale")
+
+
 def test_ride_sensitivities_equal_central_differences_on_the_frozen_steps():
-    """The 90 km/h ten-bump ride through the first bump: chassis z within 0.2 %, vertical and
-    roll acceleration within 3 % (RMS, relative) of central differences of rides replayed on the
-    reference ride's steps (measured: 0.011 %, 0.20 % and 0.35 %)."""
+    """The 90 km/h ten-bump ride through the first bump at the advised sensitivity tolerance,
+    all seven paper groups, whose effects span four orders (rear.angular's on a_z is about 1e-4
+    of the radial groups'): chassis z within 0.2 %, vertical and roll acceleration within 1 %
+    (RMS, relative to each group's own) of central differences of rides replayed on the
+    reference ride's steps (measured: at most 0.08 % for z, 0.35 % and 0.47 % for the
+    accelerations; before the output columns' steps were scaled to each parameter's
+    sensitivities, rear.angular's a_z was 2.0 % off)."""
     from mbsim.vehicle.ride import ride
     car, road = _vehicle()
     opts = dict(rtol=1e-4, atol=1e-6, t_end=0.9)
-    group, h = "front.radial.scale", 1e-3
-    direct = ride(car, road, 25.0, "bushing", sensitivity=(group,), **opts)
-    runs = [ride(car, road, 25.0, "bushing", parameters={group: 1 + s * h}, schedule=direct.step_times, **opts)
-            for s in (1, -1)]
+    h = 1e-3
+    direct = ride(car, road, 25.0, "bushing", sensitivity=PAPER_GROUPS, **opts)
     rms = lambda x: np.sqrt(np.mean(np.square(x)))
-    for column, bound in (("chassis.z", 2e-3), ("chassis.az", 3e-2), ("chassis.roll_acc", 3e-2)):
-        central = (runs[0].columns[column] - runs[1].columns[column]) / (np.log1p(h) - np.log1p(-h))
-        assert rms(central) > 0
-        assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), column
+    for group in PAPER_GROUPS:
+        runs = [ride(car, road, 25.0, "bushing", parameters={group: 1 + s * h},
+                     schedule=direct.step_times, **opts) for s in (1, -1)]
+        for column, bound in (("chassis.z", 2e-3), ("chassis.az", 1e-2), ("chassis.roll_acc", 1e-2)):
+            central = (runs[0].columns[column] - runs[1].columns[column]) / (np.log1p(h) - np.log1p(-h))
+            assert rms(central) > 0
+            assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), (group, column)
 
 
 def test_a_combined_law_direction_equal_to_the_laws_is_their_scale_in_the_ride():
