@@ -48,9 +48,11 @@ from mbsim.threads import single_threaded
 JVP_STEP = 1e-7
 """Relative step of the difference quotients of the accelerations (states of unit size move by
 this)."""
-JOINT_FLOOR = 0.1
+JOINT_FLOOR = 1e-2
 """Below this largest sensitivity entry a parameter's output quotients are taken apart
-(:func:`column_sensitivities`)."""
+(:func:`column_sensitivities`): the joint quotient's step moves the states by ``JVP_STEP`` times
+the entry, so its round-off (the model's, ~1e-12 of an acceleration here) grows as the entry
+shrinks (rear.angular, 3e-4: 2 % of its a_z sensitivity; front.angular, 1.5e-2: 0.1 %)."""
 PARAMETER_STEP = 1e-6
 """Step in ``ln p`` (or ``p`` where its value is zero) of the output columns' difference
 quotients in each parameter, states held (:func:`column_sensitivities`)."""
