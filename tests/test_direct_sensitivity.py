@@ -249,6 +249,24 @@ def test_ride_sensitivities_equal_central_differences_on_the_frozen_steps():
             assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), (group, column)
 
 
+def test_ride_sensitivities_equal_adaptive_central_differences_at_tight_tolerance():
+    """The same ride at rtol 1e-7 against central differences of rides on their own adaptive
+    steps (h = 1e-3): front.radial's chassis z within 0.2 %, vertical and roll acceleration
+    within 1 % (measured 0.023 %, 0.24 % and 0.34 %; with h = 1e-2 the accelerations differ by
+    0.65 % and 1.1 %, the quotient's own error)."""
+    from mbsim.vehicle.ride import ride
+    car, road = _vehicle()
+    opts = dict(rtol=1e-7, atol=1e-9, t_end=0.9)
+    group, h = "front.radial.scale", 1e-3
+    direct = ride(car, road, 25.0, "bushing", sensitivity=(group,), **opts)
+    runs = [ride(car, road, 25.0, "bushing", parameters={group: 1 + s * h}, **opts) for s in (1, -1)]
+    rms = lambda x: np.sqrt(np.mean(np.square(x)))
+    for column, bound in (("chassis.z", 2e-3), ("chassis.az", 1e-2), ("chassis.roll_acc", 1e-2)):
+        central = (runs[0].columns[column] - runs[1].columns[column]) / (np.log1p(h) - np.log1p(-h))
+        assert rms(central) > 0
+        assert rms(direct.sensitivities[column, group] - central) < bound * rms(central), column
+
+
 def test_a_combined_law_direction_equal_to_the_laws_is_their_scale_in_the_ride():
     """RB1's radial law direction δF = F on both sides, as one combined sensitivity parameter,
     gives the ride the sensitivities of the group RB1.radial.scale (to the difference quotients'
