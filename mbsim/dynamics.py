@@ -222,6 +222,10 @@ class Equations:
         loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
         for add, args in self._passes:
             add(kin, t, args, loads)
+        return self._body_accelerations(kin, loads)
+
+    def _body_accelerations(self, kin: Kinematics, loads):
+        """``g`` and ``M⁻¹ g`` (B, 6n) of the global ``loads`` (B, n + 1, 2, 3) at ``kin``."""
         g = np.empty((loads.shape[0], 6 * self.n))
         a0 = np.empty_like(g)
         _, a, _, _, wb = kin.stacked
@@ -272,7 +276,28 @@ class Equations:
         Baumgarte terms if ``stabilize``; with ``violations`` also ``(max|Φ|, max|Φ_q u − ν|)``."""
         kin = kinematics(q, u)
         _, a0 = self._forces(kin, t)
-        batch = q.shape[:-2]
+        return self._constrained(kin, a0, q.shape[:-2], u, t, stabilize, violations)
+
+    def accelerations_and_report(self, q, u, t):
+        """:meth:`accelerations` and :meth:`report` of a batch of states (one leading axis),
+        ``(u̇, λ, energy, outputs)``, with one load evaluation for both where an element's report
+        computes its loads anyway (:meth:`mbsim.forces.ForceElement.report_adding`): the same
+        numbers as the two calls, bit for bit."""
+        kin = kinematics(q, u)
+        loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
+        energy = self._kinetic_energy(u)
+        out: dict = {}
+        for e, args in zip(self.elements, self._args):
+            v, o = e.report_adding(kin, t, args, loads)
+            energy = energy + v
+            out.update(o)
+        a0 = self._body_accelerations(kin, loads)[1]
+        udot, lam = self._constrained(kin, a0, q.shape[:-2], u, t, True, False)
+        return udot, lam, energy, out
+
+    def _constrained(self, kin, a0, batch, u, t, stabilize, violations):
+        """The constrained accelerations of :meth:`accelerations` from the unconstrained ``a0``
+        (B, 6n) at the states of ``kin``."""
         if self.nc == 0:
             return ((a0.reshape(batch + (self.n, 6)), np.zeros(batch + (0,)))
                     + (((0.0, 0.0),) if violations else ()))
@@ -494,9 +519,7 @@ class Equations:
         """Total energy (J, as :meth:`energy`) and the element outputs in one pass, at a state or a
         batch of states (one leading axis; then arrays per state; each element's ``report``)."""
         kin = kinematics(q, u)
-        wb = u[..., 3:]
-        energy = 0.5 * np.sum(self.model.masses * np.sum(u[..., :3] ** 2, axis=-1), axis=-1)
-        energy = energy + 0.5 * np.sum(wb * (self._inertia @ wb[..., None])[..., 0], axis=(-2, -1))
+        energy = self._kinetic_energy(u)
         out: dict = {}
         for e, args in zip(self.elements, self._args):
             v, o = e.report(kin, t, args)
@@ -505,6 +528,12 @@ class Equations:
         if not kin.batch:
             return float(energy), {k: float(x) for k, x in out.items()}
         return energy, out
+
+    def _kinetic_energy(self, u):
+        """Kinetic energy (J) of body-frame velocities ``u`` (..., n, 6)."""
+        wb = u[..., 3:]
+        energy = 0.5 * np.sum(self.model.masses * np.sum(u[..., :3] ** 2, axis=-1), axis=-1)
+        return energy + 0.5 * np.sum(wb * (self._inertia @ wb[..., None])[..., 0], axis=(-2, -1))
 
 
 @entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[::1], f8[:, :, "

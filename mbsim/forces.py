@@ -114,6 +114,14 @@ class ForceElement:
         _scatter_loads(rows, np.ascontiguousarray(f, dtype=float).reshape(batch, -1, 3),
                        np.ascontiguousarray(tq, dtype=float).reshape(batch, -1, 3), loads)
 
+    def report_adding(self, kin: Kinematics, t, args, loads: np.ndarray):
+        """:meth:`report` at the states of ``kin`` (a batch of one leading axis) with the
+        element's loads added to ``loads`` as :meth:`add_loads` adds them, bit for bit. Default:
+        both in turn; an element whose report evaluates its loads anyway does both in that one
+        pass (:meth:`mbsim.dynamics.Equations.accelerations_and_report`)."""
+        self.add_loads(kin, t, args, loads)
+        return self.report(kin, t, args)
+
     def add_parameter_loads(self, kin: Kinematics, t, args, which: np.ndarray,
                             out: np.ndarray) -> None:
         """Add ``∂(loads)/∂p_w`` for the element's parameters ``which`` (J,) (local indices into
@@ -382,8 +390,10 @@ class SpringDamperSet(ReportingElement):
     def report(self, kin, t, args=None):
         """Spring energy (J) and outputs ``length`` (m), ``force`` (N) from one kernel
         evaluation, at a state or a batch (then arrays per state)."""
-        args = self.nominal_args() if args is None else args
-        length, tension = self._run(kin.stacked[:4], t, args, load_array(kin), self._rows)
+        return self.report_adding(kin, t, self.nominal_args() if args is None else args, load_array(kin))
+
+    def report_adding(self, kin, t, args, loads):
+        length, tension = self._run(kin.stacked[:4], t, args, loads, self._rows)
         shape = kin.batch + (len(self.names),)
         length, tension = length.reshape(shape), tension.reshape(shape)
         energy = np.sum(args[0][0] * self.spring.energy(length - self.free_length), axis=-1)
@@ -432,9 +442,11 @@ class BumpStopSet(ForceElement):
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
 
-    def _push(self, kin):
-        """Penetration δ (m; negative when clear) and push F (N), (..., n)."""
-        pen, push = self._run(kin.stacked[:4], 0.0, None, load_array(kin), self._rows)
+    def _push(self, kin, loads=None):
+        """Penetration δ (m; negative when clear) and push F (N), (..., n); the loads are added
+        to ``loads`` if given."""
+        pen, push = self._run(kin.stacked[:4], 0.0, None, load_array(kin) if loads is None else loads,
+                              self._rows)
         shape = kin.batch + (len(self.names),)
         return pen.reshape(shape), push.reshape(shape)
 
@@ -447,7 +459,10 @@ class BumpStopSet(ForceElement):
     def report(self, kin, t, args=None):
         """Stop energy (J) and outputs ``penetration`` (m, 0 when clear), ``force`` (N) from one
         kernel evaluation, at a state or a batch (then arrays per state)."""
-        pen, push = self._push(kin)
+        return self.report_adding(kin, t, args, None)
+
+    def report_adding(self, kin, t, args, loads):
+        pen, push = self._push(kin, loads)
         energy = np.sum(np.where(pen > 0, self.spring.energy(np.maximum(pen, 0.0)), 0.0), axis=-1)
         out = {}
         for m, name in enumerate(self.names):
@@ -648,8 +663,10 @@ class BushingForces(ReportingElement):
 
     def report(self, kin, t, args=None):
         """Energy and deformation outputs from one kernel evaluation (a state or a batch)."""
-        args = self.nominal_args() if args is None else args
-        q, energy = self._run(kin.stacked[:4], t, args, load_array(kin), self._rows)
+        return self.report_adding(kin, t, self.nominal_args() if args is None else args, load_array(kin))
+
+    def report_adding(self, kin, t, args, loads):
+        q, energy = self._run(kin.stacked[:4], t, args, loads, self._rows)
         shape = kin.batch + (len(self.names),)
         energy = np.sum(energy.reshape(shape), axis=-1)
         names = [bushings.OUTPUT_NAMES[c] for c in bushings.COMPONENTS[self.bset.kind]]

@@ -158,8 +158,7 @@ def _outputs(model, eq, times, ys):
     outputs: dict[str, np.ndarray] = {}
     for lo in range(0, len(ys), chunk):
         sl = slice(lo, lo + chunk)
-        udot[sl] = eq.accelerations(q[sl], u[sl], times[sl])[0]
-        e, o = eq.report(q[sl], u[sl], times[sl])
+        udot[sl], _, e, o = eq.accelerations_and_report(q[sl], u[sl], times[sl])
         energy[sl] = e
         for key, values in o.items():
             outputs.setdefault(key, np.empty(len(ys)))[sl] = values

@@ -318,3 +318,32 @@ def test_accelerations_at_one_position_equal_those_of_each_state():
     each = eq.accelerations(np.repeat(q[None], 7, axis=0), u, 0.2)[0]
     assert np.max(np.abs(eq.constraints(eq.kinematics(q, u[0]), 0.2).phi)) > 1e-3
     assert np.allclose(one, each, rtol=1e-12, atol=1e-12 * np.max(np.abs(each)))
+
+
+def test_accelerations_and_report_in_one_pass_equal_the_two_calls():
+    """The vehicle (bushings, springs, bump stops, anti-roll bars, tyres on a bump, drive,
+    gravity) at 40 disturbed states, both variants: ``accelerations_and_report`` gives the
+    accelerations, multipliers, energy and every output of ``accelerations`` and ``report``
+    bit for bit, though each element that can adds its loads from its report's kernel pass."""
+    from mbsim.vehicle.data import read_vehicle
+    from mbsim.vehicle.ride import equilibrium_at_speed
+    from mbsim.vehicle.road import read_road
+    from mbsim.vehicle.suspension import Joints
+    car, road = read_vehicle("data/vehicle/small_car.toml"), read_road("data/roads/ten_bumps.toml")
+    rng = np.random.default_rng(1)
+    for joints in (Joints.BUSHING, Joints.IDEAL):
+        _, static = equilibrium_at_speed(car, road, joints, 25.0)
+        eq, b = static.equations, 40
+        q = np.repeat(static.state.q[None], b, axis=0)
+        q[:, :, 0] += rng.uniform(14.5, 16.5, (b, 1))          # the front wheels on the first bump
+        q[:, :, 2] += rng.normal(0.0, 0.01, (b, 1))
+        u = static.state.u[None] + rng.normal(0.0, 0.3, (b,) + static.state.u.shape)
+        t = np.linspace(0.0, 1.0, b)
+        udot, lam, energy, outputs = eq.accelerations_and_report(q, u, t)
+        udot_2, lam_2 = eq.accelerations(q, u, t)
+        energy_2, outputs_2 = eq.report(q, u, t)
+        assert np.array_equal(udot, udot_2) and np.array_equal(lam, lam_2)
+        assert np.array_equal(energy, energy_2)
+        assert outputs.keys() == outputs_2.keys()
+        assert all(np.array_equal(outputs[k], outputs_2[k]) for k in outputs)
+        assert np.max(np.abs(outputs["tire.FL.fz"] - outputs["tire.RL.fz"])) > 0.0

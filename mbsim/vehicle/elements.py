@@ -151,8 +151,10 @@ class AntiRollBarElement(ReportingElement):
 
     def report(self, kin, t, args=None):
         """Bar energy (J) and outputs."""
-        args = self.nominal_args() if args is None else args
-        phi, phidot = (x.reshape(kin.batch) for x in self._run(kin.stacked[:4], t, args, load_array(kin), self._rows))
+        return self.report_adding(kin, t, self.nominal_args() if args is None else args, load_array(kin))
+
+    def report_adding(self, kin, t, args, loads):
+        phi, phidot = (x.reshape(kin.batch) for x in self._run(kin.stacked[:4], t, args, loads, self._rows))
         rate, damping = args[0]
         energy = 0.5 * rate * phi**2
         return (float(energy) if np.ndim(energy) == 0 else energy), {
@@ -245,10 +247,11 @@ class DriveElement(ForceElement):
         _drive(*rows, self._axis_body, self.v_ref, self.gain, args, *kin4, loads, torque)
         return torque
 
-    def torque(self, kin, args=None) -> float | np.ndarray:
-        """Drive torque T (N m), one per state."""
+    def torque(self, kin, args=None, loads=None) -> float | np.ndarray:
+        """Drive torque T (N m), one per state; its loads are added to ``loads`` if given."""
         args = self.nominal_args() if args is None else args
-        tq = self._run(kin.stacked[:4], 0.0, args, load_array(kin), self._rows).reshape(kin.batch)
+        tq = self._run(kin.stacked[:4], 0.0, args, load_array(kin) if loads is None else loads,
+                       self._rows).reshape(kin.batch)
         return float(tq) if tq.ndim == 0 else tq
 
     def add_loads(self, kin, t, args, loads):
@@ -264,7 +267,10 @@ class DriveElement(ForceElement):
 
     def report(self, kin, t, args=None):
         """No stored energy; the drive torque (N m)."""
-        tq = self.torque(kin, args)
+        return self.report_adding(kin, t, args, None)
+
+    def report_adding(self, kin, t, args, loads):
+        tq = self.torque(kin, args, loads)
         return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}
 
 

@@ -421,8 +421,7 @@ def _joined(parts):
 
 def _state_columns(vm: VehicleModel, eq: Equations, times, q, u) -> dict[str, np.ndarray]:
     """The ride columns (:func:`_columns`) of a batch of states of ``eq``."""
-    udot = eq.accelerations(q, u, times)[0]
-    _, outputs = eq.report(q, u, times)
+    udot, _, _, outputs = eq.accelerations_and_report(q, u, times)
     states = SimpleNamespace(times=times, q=q, u=u, udot=udot, outputs=outputs)
     return {k: v for k, v in _columns(vm, states).items() if k != "time"}
 
