@@ -285,12 +285,7 @@ class Equations:
         numbers as the two calls, bit for bit."""
         kin = kinematics(q, u)
         loads = np.zeros(kin.stacked[0].shape[:2] + (2, 3))
-        energy = self._kinetic_energy(u)
-        out: dict = {}
-        for e, args in zip(self.elements, self._args):
-            v, o = e.report_adding(kin, t, args, loads)
-            energy = energy + v
-            out.update(o)
+        energy, out = self._element_reports(kin, u, t, loads)
         a0 = self._body_accelerations(kin, loads)[1]
         udot, lam = self._constrained(kin, a0, q.shape[:-2], u, t, True, False)
         return udot, lam, energy, out
@@ -519,21 +514,24 @@ class Equations:
         """Total energy (J, as :meth:`energy`) and the element outputs in one pass, at a state or a
         batch of states (one leading axis; then arrays per state; each element's ``report``)."""
         kin = kinematics(q, u)
-        energy = self._kinetic_energy(u)
-        out: dict = {}
-        for e, args in zip(self.elements, self._args):
-            v, o = e.report(kin, t, args)
-            energy = energy + v
-            out.update(o)
+        energy, out = self._element_reports(kin, u, t)
         if not kin.batch:
             return float(energy), {k: float(x) for k, x in out.items()}
         return energy, out
 
-    def _kinetic_energy(self, u):
-        """Kinetic energy (J) of body-frame velocities ``u`` (..., n, 6)."""
+    def _element_reports(self, kin, u, t, loads=None):
+        """Kinetic plus every element's energy, and the elements' outputs, at the states of
+        ``kin`` (body-frame velocities ``u``); with ``loads``, the elements also add their loads
+        to it (:meth:`mbsim.forces.ForceElement.report_adding`)."""
         wb = u[..., 3:]
         energy = 0.5 * np.sum(self.model.masses * np.sum(u[..., :3] ** 2, axis=-1), axis=-1)
-        return energy + 0.5 * np.sum(wb * (self._inertia @ wb[..., None])[..., 0], axis=(-2, -1))
+        energy = energy + 0.5 * np.sum(wb * (self._inertia @ wb[..., None])[..., 0], axis=(-2, -1))
+        out: dict = {}
+        for e, args in zip(self.elements, self._args):
+            v, o = e.report(kin, t, args) if loads is None else e.report_adding(kin, t, args, loads)
+            energy = energy + v
+            out.update(o)
+        return energy, out
 
 
 @entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[::1], f8[:, :, "

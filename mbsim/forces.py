@@ -442,11 +442,10 @@ class BumpStopSet(ForceElement):
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
 
-    def _push(self, kin, loads=None):
+    def _push(self, kin, loads):
         """Penetration δ (m; negative when clear) and push F (N), (..., n); the loads are added
-        to ``loads`` if given."""
-        pen, push = self._run(kin.stacked[:4], 0.0, None, load_array(kin) if loads is None else loads,
-                              self._rows)
+        to ``loads``."""
+        pen, push = self._run(kin.stacked[:4], 0.0, None, loads, self._rows)
         shape = kin.batch + (len(self.names),)
         return pen.reshape(shape), push.reshape(shape)
 
@@ -459,7 +458,7 @@ class BumpStopSet(ForceElement):
     def report(self, kin, t, args=None):
         """Stop energy (J) and outputs ``penetration`` (m, 0 when clear), ``force`` (N) from one
         kernel evaluation, at a state or a batch (then arrays per state)."""
-        return self.report_adding(kin, t, args, None)
+        return self.report_adding(kin, t, args, load_array(kin))
 
     def report_adding(self, kin, t, args, loads):
         pen, push = self._push(kin, loads)

@@ -247,11 +247,13 @@ class DriveElement(ForceElement):
         _drive(*rows, self._axis_body, self.v_ref, self.gain, args, *kin4, loads, torque)
         return torque
 
-    def torque(self, kin, args=None, loads=None) -> float | np.ndarray:
-        """Drive torque T (N m), one per state; its loads are added to ``loads`` if given."""
-        args = self.nominal_args() if args is None else args
-        tq = self._run(kin.stacked[:4], 0.0, args, load_array(kin) if loads is None else loads,
-                       self._rows).reshape(kin.batch)
+    def torque(self, kin, args=None) -> float | np.ndarray:
+        """Drive torque T (N m), one per state."""
+        return self._torque(kin, self.nominal_args() if args is None else args, load_array(kin))
+
+    def _torque(self, kin, args, loads):
+        """:meth:`torque`, its loads added to ``loads``."""
+        tq = self._run(kin.stacked[:4], 0.0, args, loads, self._rows).reshape(kin.batch)
         return float(tq) if tq.ndim == 0 else tq
 
     def add_loads(self, kin, t, args, loads):
@@ -267,10 +269,10 @@ class DriveElement(ForceElement):
 
     def report(self, kin, t, args=None):
         """No stored energy; the drive torque (N m)."""
-        return self.report_adding(kin, t, args, None)
+        return self.report_adding(kin, t, self.nominal_args() if args is None else args, load_array(kin))
 
     def report_adding(self, kin, t, args, loads):
-        tq = self.torque(kin, args, loads)
+        tq = self._torque(kin, args, loads)
         return (0.0 if np.ndim(tq) == 0 else np.zeros_like(tq)), {"drive.torque": tq}
 
 

@@ -58,6 +58,8 @@ def _figure(width: float, height: float, margins: dict):
 
 STACKED = dict(left=0.11, right=0.97, bottom=0.07, top=0.94, hspace=0.12)
 """Margins of the three stacked panels of ``ride.png`` and ``rb1.png`` (8 × 8 in)."""
+OVERLAY = dict(left=0.09, right=0.98, bottom=0.12, top=0.97)
+"""Margins of the one-panel overlays (9 × 4.5 in)."""
 PREPARED_TICKS = 12
 """Tick objects made ahead on each axis of a prepared figure (:func:`prepare_stacked`): more
 than the axes' default locator places on these panels; unused ones are not drawn."""
@@ -65,15 +67,10 @@ _PREPARED: list = []
 """Empty three-panel stacked figures made ahead, each ``(figure, axes)``."""
 
 
-def _new_stacked(rows: int, ticks: int = 0):
-    """An empty 8 × 8 in figure of ``rows`` panels sharing the time axis, with ``ticks`` tick
-    objects made on each axis."""
+def _new_stacked(rows: int):
+    """An empty 8 × 8 in figure of ``rows`` panels sharing the time axis."""
     fig = _figure(8, 8, STACKED)
-    ax = fig.subplots(rows, 1, sharex=True)
-    for panel in ax:
-        panel.xaxis.get_major_ticks(ticks)
-        panel.yaxis.get_major_ticks(ticks)
-    return fig, ax
+    return fig, fig.subplots(rows, 1, sharex=True)
 
 
 def prepare_stacked() -> None:
@@ -81,7 +78,11 @@ def prepare_stacked() -> None:
     process calls this while the command computes, :mod:`bushride.figures`): a drawer forked
     from it takes its copy (:func:`_stacked`) instead of making the figure, which costs about
     half of drawing one, mostly matplotlib's ticks. Same pixels either way."""
-    _PREPARED.append(_new_stacked(3, PREPARED_TICKS))
+    fig, ax = _new_stacked(3)
+    for panel in ax:
+        panel.xaxis.get_major_ticks(PREPARED_TICKS)
+        panel.yaxis.get_major_ticks(PREPARED_TICKS)
+    _PREPARED.append((fig, ax))
 
 
 def _stacked(rows: int):
@@ -90,8 +91,6 @@ def _stacked(rows: int):
     if rows == 3 and _PREPARED:
         return _PREPARED.pop()
     return _new_stacked(rows)
-OVERLAY = dict(left=0.09, right=0.98, bottom=0.12, top=0.97)
-"""Margins of the one-panel overlays (9 × 4.5 in)."""
 
 
 def _save(fig, path):
