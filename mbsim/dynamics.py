@@ -151,6 +151,7 @@ class Equations:
             e.prepare(p[lo:hi]) for e, lo, hi in zip(self.elements, self._bounds[:-1], self._bounds[1:])))
         object.__setattr__(self, "_passes", tuple(
             (e.add_loads, args) for e, args in zip(self.elements, self._args)))
+        object.__setattr__(self, "_plan", None)
 
     # -- parameters ------------------------------------------------------------------------------
     def args_of(self, element):
@@ -273,7 +274,40 @@ class Equations:
     def accelerations(self, q, u, t, stabilize: bool = True, violations: bool = False):
         """``u̇`` (..., n, 6) and ``λ`` (..., nc) at a state or a batch of states (leading axes of
         ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one time per state), with the
-        Baumgarte terms if ``stabilize``; with ``violations`` also ``(max|Φ|, max|Φ_q u − ν|)``."""
+        Baumgarte terms if ``stabilize``; with ``violations`` also ``(max|Φ|, max|Φ_q u − ν|)``.
+        In one compiled call where the model allows (:meth:`fused_plan`), else kernel by kernel
+        (:meth:`accelerations_by_kernels`): the same numbers."""
+        plan = self._plan if self._plan is not None else self.fused_plan()
+        if not plan:
+            return self.accelerations_by_kernels(q, u, t, stabilize, violations)
+        n, batch = self.n, q.shape[:-2]
+        udot, lam, worst, solved = plan.accelerations(
+            np.ascontiguousarray(q, dtype=float).reshape(-1, n, 7),
+            np.ascontiguousarray(u, dtype=float).reshape(-1, n, 6),
+            2.0 * self.alpha if stabilize else 0.0, self.beta**2 if stabilize else 0.0, self.nc)
+        _require_rank(solved)
+        udot = udot.reshape(batch + (n, 6))
+        if len(batch) != 1:
+            lam = lam.reshape(batch + (self.nc,))
+        return (udot, lam, (float(worst[0]), float(worst[1]))) if violations else (udot, lam)
+
+    def fused_plan(self):
+        """The arrays of these equations as :func:`mbsim.kernels.fused.constrained_accelerations`
+        reads them (a :class:`mbsim.kernels.fused.Plan`, made once per p), or False where an
+        element has no fused kernel (:meth:`mbsim.forces.ForceElement.fused_arguments`) or a
+        joint is driven (its terms depend on time)."""
+        from mbsim.kernels import fused
+        parts = [e.fused_arguments(args) for e, args in zip(self.elements, self._args)]
+        plan = False
+        if not self._joints.drivers and all(part is not None for part in parts):
+            plan = fused.Plan(parts, (self._inertia, self._inv_mass, self._inv_inertia),
+                              self._joints.fused_arguments() if self.nc else None,
+                              (self._row_cols, *self._order) if self.nc else None)
+        object.__setattr__(self, "_plan", plan)
+        return plan
+
+    def accelerations_by_kernels(self, q, u, t, stabilize: bool = True, violations: bool = False):
+        """:meth:`accelerations` kernel by kernel from Python (any model)."""
         kin = kinematics(q, u)
         _, a0 = self._forces(kin, t)
         return self._constrained(kin, a0, q.shape[:-2], u, t, stabilize, violations)

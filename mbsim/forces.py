@@ -131,6 +131,17 @@ class ForceElement:
             raise NotImplementedError(f"{type(self).__name__} declares parameters but no "
                                       "add_parameter_loads()")
 
+    def fused_arguments(self, args):
+        """The element's part in the one-call evaluation of a batch
+        (:mod:`mbsim.kernels.fused`), for its prepared arguments ``args``: ``(kernel, arrays,
+        scalars)`` — its kernel's name (a key of :data:`mbsim.kernels.fused.KERNELS`), the fixed
+        arrays that kernel takes in its order
+        (C-contiguous float64 or int64, alive as long as the element) and its scalars — or
+        None (default): the model is then evaluated kernel by kernel. Only an element whose
+        loads do not depend on time and that :meth:`add_loads` adds with one of those kernels
+        has them; they must add the same loads."""
+        return None
+
     def energy(self, kin: Kinematics, t, args=None) -> float:
         """Potential (elastic or gravitational) energy, J (default 0)."""
         return 0.0
@@ -321,6 +332,9 @@ class Gravity(ForceElement):
         """Add ``m g`` to the forces of the moving bodies of ``loads`` (B, n + 1, 2, 3)."""
         _add_forces(self._force, loads)
 
+    def fused_arguments(self, args):
+        return "gravity", (self._force,), ()
+
     def energy(self, kin, t, args=None):
         return float(-np.sum(self._force * kin.r[:-1]))
 
@@ -372,6 +386,13 @@ class SpringDamperSet(ReportingElement):
 
     def add_loads(self, kin, t, args, loads):
         self._run(kin.stacked[:4], t, args, loads, self._rows)
+
+    def fused_arguments(self, args):
+        """None with actuators (their force is a function of time)."""
+        if self.actuators:
+            return None
+        return ("springs", (*self._rows, self.sp_i, self.sp_j, self.free_length, *self.spring.packed,
+                                *self.damper.packed, *args, self._no_actuation), ())
 
     def add_parameter_loads(self, kin, t, args, which, out):
         """``∂T/∂s_s = F_s`` and ``∂T/∂s_d = F_d`` of the spring or damper alone, as loads."""
@@ -438,6 +459,10 @@ class BumpStopSet(ForceElement):
 
     def add_loads(self, kin, t, args, loads):
         self._run(kin.stacked[:4], t, args, loads, self._rows)
+
+    def fused_arguments(self, args):
+        return ("bump_stops", (*self._rows, self.sp_i, self.sp_j, self.contact_length, self.side,
+                                   *self.spring.packed, self.damping), ())
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
@@ -642,6 +667,13 @@ class BushingForces(ReportingElement):
 
     def add_loads(self, kin, t, args, loads):
         self._run(kin.stacked[:4], t, args, loads, self._rows)
+
+    def fused_arguments(self, args):
+        kind, *geometry = self.bset.kernel_arguments
+        laws = self._laws
+        return ("bushings", (*self._rows, *geometry, laws.starts, laws.piece_start, args.blocks,
+                                 laws.first_row, args.scale, args.elastic, args.damping, args.law),
+                (kind, len(self.bset.laws)))
 
     def add_parameter_loads(self, kin, t, args, which, out):
         """The kernel run with :func:`mbsim.bushings.parameter_factors`: one variant per

@@ -328,6 +328,12 @@ class JointTable:
         ``col_j`` of the row's joint."""
         return self._terms(kin, t, 12, self._block_i, self._block_j)
 
+    def fused_arguments(self) -> tuple[np.ndarray, ...]:
+        """The fixed arrays the kernel of :meth:`block_terms` takes, in its order, for joints
+        without drivers (:mod:`mbsim.kernels.fused`)."""
+        return (self.body_i, self.body_j, self.sp_i, self.sp_j, self.frame_i, self.frame_j,
+                self.program, self.length, self._no_drive, self.row0, self._block_i, self._block_j)
+
     @cached_property
     def _no_drive(self) -> np.ndarray:
         return np.zeros((1, self.body_i.size, 3))

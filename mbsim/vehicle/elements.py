@@ -56,6 +56,15 @@ class TireElement(ReportingElement):
     def add_loads(self, kin, t, args, loads):
         tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *args, *kin.stacked[:4], loads)
 
+    def fused_arguments(self, args):
+        stiffness, select, sensitivity = args
+        if np.any(sensitivity):
+            return None
+        tires, road = self.tires, self.road
+        return ("tires", (self._rows, self._axis_body, tires.params, tires.offsets, tires.weights,
+                              road.bump_table, road.profile_grid, road.profile_samples, road.crg_axes,
+                              road.crg_z, stiffness, select), (road.lateral_ramp,))
+
     def add_parameter_loads(self, kin, t, args, which, out):
         """``∂(loads)/∂k_m``: tyre m alone with ``∂F_n/∂k`` as its normal force."""
         which = np.asarray(which, dtype=np.int64)
@@ -140,6 +149,9 @@ class AntiRollBarElement(ReportingElement):
 
     def add_loads(self, kin, t, args, loads):
         self._run(kin.stacked[:4], t, args, loads, self._rows)
+
+    def fused_arguments(self, args):
+        return "anti_roll_bar", (*self._rows, self.sp, self.z0, args), (self.arm,)
 
     def add_parameter_loads(self, kin, t, args, which, out):
         """``∂/∂k`` and ``∂/∂c``: the bar with (k, c) = (1, 0) and (0, 1)."""
@@ -258,6 +270,9 @@ class DriveElement(ForceElement):
 
     def add_loads(self, kin, t, args, loads):
         self._run(kin.stacked[:4], t, args, loads, self._rows)
+
+    def fused_arguments(self, args):
+        return "drive", (*self._rows, self._axis_body, args), (self.v_ref, self.gain)
 
     def add_parameter_loads(self, kin, t, args, which, out):
         """``∂/∂T_ss``: the torque 1 without the controller's term."""

@@ -1,0 +1,136 @@
+"""The constrained accelerations of a batch in one compiled call (mbsim.kernels.fused).
+
+The call runs the same kernels in the same order as the kernel-by-kernel evaluation, so the two
+must agree bit for bit — accelerations, multipliers and constraint violations — for every
+element kind it takes (gravity, springs, bump stops, bushings of all four kinds, anti-roll bar,
+drive, tyres), with and without joints and Baumgarte terms, for single states and batches,
+and after the parameters change. Models it cannot take (an actuated spring, a driven joint, an
+element without a fused kernel) are evaluated kernel by kernel.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mbsim import rotations
+from mbsim.dynamics import equations
+from mbsim.model import ModelBuilder
+from mbsim.vehicle.build import build_vehicle
+from mbsim.vehicle.data import read_vehicle
+from mbsim.vehicle.elements import AntiRollBarElement, DriveElement
+from mbsim.vehicle.road import read_road
+
+ROOT = Path(__file__).resolve().parents[1]
+LAWS = {
+    "spherical": {"radial": {"stiffness": 2.0e3}},
+    "cylindrical": {"radial": {"stiffness": 2.0e3}, "angular": {"stiffness": 50.0}},
+    "revolute": {"radial": {"stiffness": 2.0e3}, "axial": {"stiffness": 1.0e3},
+                 "angular": {"stiffness": 50.0}},
+    "general": {"x": {"stiffness": 2.0e3}, "y": {"stiffness": 1.5e3}, "z": {"stiffness": 1.0e3},
+                "rx": {"stiffness": 40.0}, "ry": {"stiffness": 30.0}, "rz": {"stiffness": 20.0}},
+}
+
+
+def mixed_model(joints=True, actuated=False, driven=False, twist=False):
+    """Four bodies with every element kind the call takes (and, on request, one it does not)."""
+    b = ModelBuilder(gravity=(0.0, 0.0, -9.81))
+    for k, name in enumerate("abcd"):
+        b.body(name, mass=1.0 + k, inertia=(0.1 + 0.01 * k, 0.2, 0.25 - 0.02 * k),
+               position=(0.4 * k, 0.1 * k, 1.0 + 0.1 * k))
+    extra = {"actuator": {"type": "harmonic", "amplitude": 3.0, "frequency": 1.0}} if actuated else {}
+    b.force("coil", type="spring_damper", bodies=("ground", "a"), point=(0, 0, 2), point_j=(0, 0, 1),
+            free_length=0.8, force_curve={"x": [-0.3, 0.0, 0.1, 0.4], "f": [-60.0, 0.0, 40.0, 300.0]},
+            damping=5.0, **extra)
+    b.force("link", type="spring_damper", bodies=("a", "b"), point=(0.1, 0, 1), point_j=(0.4, 0.1, 1.1),
+            free_length=0.3, stiffness=800.0, damping=3.0)
+    b.force("stop", type="bump_stop", bodies=("a", "c"), point=(0, 0, 1), point_j=(0.8, 0.2, 1.2),
+            contact_length=0.9, stiffness=2e3, damping=10.0)
+    b.force("rebound", type="bump_stop", bodies=("b", "d"), point=(0.4, 0.1, 1.1),
+            point_j=(1.2, 0.3, 1.3), contact_length=0.7, stiffness=1e3, side="extension")
+    pairs = {"spherical": ("a", "b"), "cylindrical": ("b", "c"), "revolute": ("c", "d"),
+             "general": ("ground", "d")}
+    for kind, bodies in pairs.items():
+        keys = {} if kind == "spherical" else {"axis": (0.2, 0.3, 1.0)}
+        if kind == "general":
+            keys["x_axis"] = (1.0, 0.0, 0.0)
+        b.bushing(f"bush_{kind}", type=kind, bodies=bodies, point=(0.5, 0.1, 1.2), damping=0.005,
+                  **keys, **LAWS[kind])
+    if twist:
+        b.force("twist", type="rotational_spring_damper", bodies=("a", "b"), axis=(1, 0, 0),
+                stiffness=20.0, damping=0.1)
+    b.add_element(AntiRollBarElement(name="bar", links=np.array([0, 1]), chassis=2,
+                                     sp=np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]]),
+                                     z0=np.array([-0.5, -0.4]), rate=400.0, damping=2.0, arm=0.2))
+    b.add_element(DriveElement(wheels=np.array([0, 1]), chassis=2,
+                               axis_body=np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]),
+                               v_ref=1.0, gain=50.0, t_ss=5.0))
+    if joints:
+        b.joint("hinge", type="revolute", bodies=("ground", "a"), point=(0, 0, 1), axis=(0, 1, 0))
+        b.joint("ball", type="spherical", bodies=("c", "d"), point=(1.0, 0.25, 1.25))
+    if driven:
+        b.joint("lift", type="driver", bodies=("ground", "b"), point=(0.4, 0.1, 1.1), axis=(0, 0, 1),
+                coordinate="translation",
+                motion={"type": "harmonic", "amplitude": 0.1, "frequency": 2.0})
+    return b.build()
+
+
+def vehicle_model(joints):
+    car = read_vehicle(ROOT / "data" / "vehicle" / "small_car.toml")
+    road = read_road(ROOT / "data" / "roads" / "ten_bumps.toml")
+    return build_vehicle(car, road, joints, 25.0).model
+
+
+def states(model, shape, seed):
+    """States near the model's initial one (positions by ~1 cm and 0.1 rad, velocities ~1)."""
+    rng = np.random.default_rng(seed)
+    n = model.n_bodies
+    q = np.broadcast_to(model.q0, shape + model.q0.shape).copy()
+    q[..., :3] += 0.01 * rng.standard_normal(shape + (n, 3))
+    q[..., 3:] = rotations.rotate_body(q[..., 3:], 0.1 * rng.standard_normal(shape + (n, 3)))
+    return q, rng.standard_normal(shape + (n, 6))
+
+
+MODELS = {"vehicle, bushings": lambda: vehicle_model("bushing"),
+          "vehicle, ideal joints": lambda: vehicle_model("ideal"),
+          "every element kind": mixed_model,
+          "no joints": lambda: mixed_model(joints=False)}
+
+
+@pytest.fixture(scope="module", params=sorted(MODELS))
+def eq(request):
+    return equations(MODELS[request.param]())
+
+
+@pytest.mark.parametrize("shape", [(), (1,), (3,), (2, 3)])
+@pytest.mark.parametrize("stabilize", [True, False])
+def test_one_call_gives_the_kernels_numbers_bit_for_bit(eq, shape, stabilize):
+    assert eq.fused_plan()
+    q, u = states(eq.model, shape, seed=len(shape) + 7 * stabilize)
+    t = np.full(shape, 0.3)
+    fused = eq.accelerations(q, u, t, stabilize=stabilize, violations=True)
+    kernels = eq.accelerations_by_kernels(q, u, t, stabilize=stabilize, violations=True)
+    for a, b in zip(fused[:2], kernels[:2]):
+        assert a.shape == b.shape
+        assert np.array_equal(a, b)
+    assert fused[2] == kernels[2]
+    assert np.max(np.abs(fused[0])) > 1.0                        # loads and constraints at work
+
+
+def test_the_plan_follows_the_parameters():
+    eq = equations(vehicle_model("bushing"))
+    moved = eq.with_parameters({"front.radial.scale": 1.5, "tire.FL.stiffness": 1.5e5})
+    q, u = states(eq.model, (3,), seed=1)
+    fused = moved.accelerations(q, u, np.zeros(3))[0]
+    assert np.array_equal(fused, moved.accelerations_by_kernels(q, u, np.zeros(3))[0])
+    assert not np.allclose(fused, eq.accelerations(q, u, np.zeros(3))[0], rtol=1e-6, atol=0.0)
+
+
+@pytest.mark.parametrize("keys", [{"actuated": True}, {"driven": True}, {"twist": True}],
+                         ids=["actuated spring", "driven joint", "element without a fused kernel"])
+def test_models_the_call_cannot_take_are_evaluated_kernel_by_kernel(keys):
+    eq = equations(mixed_model(**keys))
+    assert eq.fused_plan() is False
+    q, u = states(eq.model, (2,), seed=3)
+    assert np.array_equal(eq.accelerations(q, u, np.array([0.1, 0.2]))[0],
+                          eq.accelerations_by_kernels(q, u, np.array([0.1, 0.2]))[0])
