@@ -34,20 +34,20 @@ def envelope_order(row_cols):
     * ``below[below_start[a]:below_start[a + 1]]``: the rows ``e > a`` whose envelope holds
       column a (``first[e] ≤ a``), rising: the column of the factor below the diagonal."""
     nc = row_cols.shape[0]
-    blocks = [set(int(c) for c in cols if c >= 0) for cols in row_cols]
-    coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)],
-                       dtype=bool).reshape(nc, nc)
+    cols = np.asarray(row_cols, dtype=np.int64).reshape(nc, 2)
+    # shared[p, q, h, hq]: block h of row p is block hq of row q (the ground, -1, is no block)
+    shared = (cols[:, None, :, None] == cols[None, :, None, :]) & (cols[:, None, :, None] >= 0)
+    coupled = shared.any(axis=(2, 3))
     order = reverse_cuthill_mckee(coupled)
     permuted = coupled[np.ix_(order, order)]
-    first = np.array([np.flatnonzero(permuted[a, :a + 1])[0] for a in range(nc)], dtype=np.int64)
-    products = [(a, e, order[a], h, order[e], hq)
-                for a in range(nc) for e in range(first[a], a + 1)
-                for h, c in enumerate(row_cols[order[a]]) if c >= 0
-                for hq, cq in enumerate(row_cols[order[e]]) if cq == c]
-    below = [[e for e in range(a + 1, nc) if first[e] <= a] for a in range(nc)]
-    below_start = np.cumsum([0] + [len(rows) for rows in below]).astype(np.int64)
-    return (order, first, np.array(products, dtype=np.int64).reshape(-1, 6), below_start,
-            np.array([e for rows in below for e in rows], dtype=np.int64))
+    first = (np.argmax(permuted, axis=1) if nc else np.zeros(0)).astype(np.int64)   # (diagonal: coupled)
+    rows = np.arange(nc)
+    envelope = (rows[None, :] >= first[:, None]) & (rows[None, :] <= rows[:, None])   # [a, e]
+    a, e, h, hq = np.nonzero(envelope[:, :, None, None] & shared[np.ix_(order, order)])
+    products = np.column_stack([a, e, order[a], h, order[e], hq]).astype(np.int64).reshape(-1, 6)
+    below_a, below_e = np.nonzero((rows[None, :] > rows[:, None]) & (first[None, :] <= rows[:, None]))
+    below_start = np.concatenate([[0], np.cumsum(np.bincount(below_a, minlength=nc))]).astype(np.int64)
+    return order, first, products, below_start, below_e.astype(np.int64)
 
 
 def reverse_cuthill_mckee(coupled):

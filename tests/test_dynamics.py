@@ -295,6 +295,35 @@ def test_reverse_cuthill_mckee_numbering_is_scipys():
         assert np.array_equal(_reverse_cuthill_mckee(pattern), expected)
 
 
+def test_the_schur_envelope_plan_is_the_one_its_definition_gives():
+    """mbsim.schur.envelope_order (vectorised) against its definition written out row by row, on
+    random constraint rows of one or two bodies (the ground is -1): rows couple when they share
+    a body; in reverse Cuthill–McKee order each row's envelope starts at its first coupled row;
+    one product per shared body of every envelope entry, in row, column, block order; below
+    the diagonal, the rows whose envelope reaches each column, rising."""
+    from mbsim.schur import envelope_order, reverse_cuthill_mckee
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        nc, n = int(rng.integers(1, 40)), int(rng.integers(2, 12))
+        cols = 6 * rng.integers(0, n, size=(nc, 2))
+        cols[rng.random(nc) < 0.3, 0] = -1                             # rows on the ground
+        blocks = [set(int(c) for c in row if c >= 0) for row in cols]
+        coupled = np.array([[bool(blocks[p] & blocks[q]) for q in range(nc)] for p in range(nc)])
+        order = reverse_cuthill_mckee(coupled)
+        permuted = coupled[np.ix_(order, order)]
+        first = [int(np.flatnonzero(permuted[a, :a + 1])[0]) for a in range(nc)]
+        products = [(a, e, order[a], h, order[e], hq) for a in range(nc) for e in range(first[a], a + 1)
+                    for h, c in enumerate(cols[order[a]]) if c >= 0
+                    for hq, cq in enumerate(cols[order[e]]) if cq == c]
+        below = [[e for e in range(a + 1, nc) if first[e] <= a] for a in range(nc)]
+        got = envelope_order(cols)
+        assert np.array_equal(got[0], order) and np.array_equal(got[1], first)
+        assert np.array_equal(got[2], np.array(products, dtype=np.int64).reshape(-1, 6))
+        assert np.array_equal(got[3], np.cumsum([0] + [len(b) for b in below]))
+        assert np.array_equal(got[4], [e for b in below for e in b])
+        assert all(x.dtype == np.int64 for x in got)
+
+
 def test_accelerations_at_one_position_equal_those_of_each_state():
     """Equations.accelerations_at_position (the velocity columns of a difference Jacobian: one
     Schur factorisation for a batch of velocities) gives each state's constrained accelerations,
