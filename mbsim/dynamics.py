@@ -283,8 +283,7 @@ class Equations:
         n, batch = self.n, q.shape[:-2]
         udot, lam, worst, solved = plan.accelerations(
             np.ascontiguousarray(q, dtype=float).reshape(-1, n, 7),
-            np.ascontiguousarray(u, dtype=float).reshape(-1, n, 6),
-            2.0 * self.alpha if stabilize else 0.0, self.beta**2 if stabilize else 0.0, self.nc)
+            np.ascontiguousarray(u, dtype=float).reshape(-1, n, 6), stabilize)
         _require_rank(solved)
         udot = udot.reshape(batch + (n, 6))
         if len(batch) != 1:
@@ -293,16 +292,19 @@ class Equations:
 
     def fused_plan(self):
         """The arrays of these equations as :func:`mbsim.kernels.fused.constrained_accelerations`
-        reads them (a :class:`mbsim.kernels.fused.Plan`, made once per p), or False where an
+        reads them (a :class:`mbsim.kernels.fused.Plan`, made at first use, once per p), or False where an
         element has no fused kernel (:meth:`mbsim.forces.ForceElement.fused_arguments`) or a
         joint is driven (its terms depend on time)."""
+        if self._plan is not None:
+            return self._plan
         from mbsim.kernels import fused
         parts = [e.fused_arguments(args) for e, args in zip(self.elements, self._args)]
         plan = False
         if not self._joints.drivers and all(part is not None for part in parts):
             plan = fused.Plan(parts, (self._inertia, self._inv_mass, self._inv_inertia),
                               self._joints.fused_arguments() if self.nc else None,
-                              (self._row_cols, *self._order) if self.nc else None)
+                              (self._row_cols, *self._order) if self.nc else None, self.nc,
+                              2.0 * self.alpha, self.beta**2)
         object.__setattr__(self, "_plan", plan)
         return plan
 
@@ -590,11 +592,14 @@ def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
                 a0[b, 6 * k + 3 + c] = acc[c]
 
 
+SINGULAR = "constraint Jacobian is rank deficient (a singular configuration of the joints)"
+"""The message of :class:`SingularConstraints` when a Schur-complement kernel found S singular."""
+
+
 def _require_rank(solved: bool) -> None:
     """Raise :class:`SingularConstraints` if a Schur-complement kernel found S singular."""
     if not solved:
-        raise SingularConstraints("constraint Jacobian is rank deficient (a singular "
-                                  "configuration of the joints)")
+        raise SingularConstraints(SINGULAR)
 
 
 def _batched(batch: tuple[int, ...], terms) -> ConstraintTerms:

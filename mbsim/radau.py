@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.dynamics import Equations
-from mbsim.kernels.newton import radau_newton_update
+from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
+from mbsim.kernels.newton import radau_iteration, radau_newton_update
 from mbsim.step_frames import local, polynomial_bodies, stage_bodies, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
@@ -120,7 +120,9 @@ class RadauStepper(LocalStepper):
     def _newton(self, h, scale):
         """Simplified Newton on the transformed stage equations; W (3, n, 12) or None, iterations.
         The model is evaluated at the three stages in one batch; the rest of an iteration is one
-        compiled pass (:func:`mbsim.kernels.newton.radau_newton_update`)."""
+        compiled pass (:func:`mbsim.kernels.newton.radau_newton_update`); for a model evaluated
+        in one call (:meth:`mbsim.dynamics.Equations.fused_plan`) the whole iteration is one
+        (:func:`mbsim.kernels.newton.radau_iteration`), with the same numbers."""
         w = np.ascontiguousarray(self._prediction(h))
         z = _combine(TI, w)
         mu_r, mu_c = GAMMA / h, ALPHA_BETA.conjugate() / h
@@ -129,10 +131,18 @@ class RadauStepper(LocalStepper):
         times = self.t + C * h
         prev = None
         eta = max(self._eta, 1e-3) ** 0.8
+        plan = self.eq.fused_plan()
         for it in range(self.newton_max):
-            acc = self._stage_acc(w, times)
-            norm = radau_newton_update(acc, self.v, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
-                                       piv_c, b_c, kx, T, TI, scale)
+            if plan:
+                self.nfev += 3
+                norm = radau_iteration(*plan.arguments, self.q, self.v, w, z, mu_r, mu_c, lu_r, piv_r,
+                                       b_r, lu_c, piv_c, b_c, kx, T, TI, scale)
+                if norm == -1.0:
+                    raise SingularConstraints(SINGULAR)
+            else:
+                acc = self._stage_acc(w, times)
+                norm = radau_newton_update(acc, self.v, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
+                                           piv_c, b_c, kx, T, TI, scale)
             if not np.isfinite(norm):
                 return None, it
             if prev is not None:

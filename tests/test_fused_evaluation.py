@@ -134,3 +134,18 @@ def test_models_the_call_cannot_take_are_evaluated_kernel_by_kernel(keys):
     q, u = states(eq.model, (2,), seed=3)
     assert np.array_equal(eq.accelerations(q, u, np.array([0.1, 0.2]))[0],
                           eq.accelerations_by_kernels(q, u, np.array([0.1, 0.2]))[0])
+
+
+def test_a_run_iterates_in_one_call_with_the_same_numbers():
+    """radau5's Newton iteration with the model evaluated inside it
+    (mbsim.kernels.newton.radau_iteration) against the same run evaluated kernel by kernel: the
+    same steps, states and results, bit for bit."""
+    from mbsim.integrate import simulate
+    model = mixed_model()
+    fused = equations(model)
+    kernels = equations(model)
+    object.__setattr__(kernels, "_plan", False)                  # as a model the call cannot take
+    runs = [simulate(eq, 0.3, 0.01, rtol=1e-6, atol=1e-8) for eq in (fused, kernels)]
+    assert runs[0].success and runs[0].stats.steps > 20
+    assert np.array_equal(runs[0].step_times, runs[1].step_times)
+    assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].u, runs[1].u)

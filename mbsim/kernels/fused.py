@@ -153,6 +153,13 @@ def constrained_accelerations(table, scalars, elements, system, q, u, two_alpha,
     inertia), of the joints' (:class:`mbsim.joints.types.JointTable`, block columns) and of the
     Schur complement's plan (row columns and :func:`mbsim.schur.envelope_order`), the last two
     ``-1`` without joints."""
+    return evaluate(table, scalars, elements, system, q, u, two_alpha, beta2, udot, lam, worst)
+
+
+@inner
+def evaluate(table, scalars, elements, system, q, u, two_alpha, beta2, udot, lam, worst):
+    """The body of :func:`constrained_accelerations`, for other kernels (the Radau iteration,
+    :func:`mbsim.kernels.newton.radau_iteration`)."""
     nb, n = q.shape[0], q.shape[1]
     r, v, w, wb = (np.empty((nb, n + 1, 3)), np.empty((nb, n + 1, 3)), np.empty((nb, n + 1, 3)),
                    np.empty((nb, n + 1, 3)))
@@ -187,9 +194,11 @@ def constrained_accelerations(table, scalars, elements, system, q, u, two_alpha,
 class Plan:
     """The fixed arrays of one model at one parameter vector, as :func:`constrained_accelerations`
     reads them: built from the elements' :meth:`~mbsim.forces.ForceElement.fused_arguments`, the
-    bodies' mass properties, the joint table and the Schur complement's plan."""
+    bodies' mass properties, the joint table and the Schur complement's plan (None, None
+    without joints), with the number of constraint rows ``nc`` and the Baumgarte terms
+    ``two_alpha`` = 2α and ``beta2`` = β²."""
 
-    def __init__(self, parts, bodies, joints, schur):
+    def __init__(self, parts, bodies, joints, schur, nc, two_alpha, beta2):
         arrays, scalars, elements = [], [], []
         for kernel, element_arrays, element_scalars in parts:
             elements.append((KERNELS[kernel], len(arrays), len(scalars)))
@@ -205,14 +214,25 @@ class Plan:
         self.scalars = np.array(scalars, dtype=float)
         self.elements = np.array(elements, dtype=np.int64).reshape(-1, 3)
         self.system = np.array(system, dtype=np.int64)
+        self.nc = int(nc)
+        self.two_alpha, self.beta2 = float(two_alpha), float(beta2)
 
-    def accelerations(self, q, u, two_alpha, beta2, nc):
+    @property
+    def arguments(self) -> tuple:
+        """What a kernel that evaluates the model with :func:`evaluate` takes first: the table,
+        scalars, elements and system, the Baumgarte terms (``2α``, ``β²``) and the number of
+        constraint rows (e.g. :func:`mbsim.kernels.newton.radau_iteration`)."""
+        return (self.table, self.scalars, self.elements, self.system, self.two_alpha, self.beta2,
+                self.nc)
+
+    def accelerations(self, q, u, stabilize):
         """``(u̇ (B, 6n), λ (B, nc), worst (2,), solved)`` at the flat batch ``q`` (B, n, 7),
-        ``u`` (B, n, 6) (C-contiguous float64)."""
+        ``u`` (B, n, 6) (C-contiguous float64), with the Baumgarte terms if ``stabilize``."""
         nb = q.shape[0]
-        udot, lam, worst = np.empty((nb, 6 * q.shape[1])), np.empty((nb, nc)), np.zeros(2)
+        udot, lam, worst = np.empty((nb, 6 * q.shape[1])), np.empty((nb, self.nc)), np.zeros(2)
         solved = constrained_accelerations(self.table, self.scalars, self.elements, self.system, q, u,
-                                           two_alpha, beta2, udot, lam, worst)
+                                           self.two_alpha if stabilize else 0.0,
+                                           self.beta2 if stabilize else 0.0, udot, lam, worst)
         return udot, lam, worst, solved
 
 

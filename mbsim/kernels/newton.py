@@ -20,7 +20,8 @@ import math
 import numpy as np
 
 from mbsim.kernels.compiled import entry, inner
-from mbsim.step_frames import _rotate, _stage_bodies
+from mbsim.kernels.fused import evaluate
+from mbsim.step_frames import _rotate, _rotate_rows, _stage_bodies
 
 
 @inner
@@ -178,6 +179,33 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
                 w[s, b, k] = t_mat[s, 0] * z[0, b, k] + t_mat[s, 1] * z[1, b, k] + t_mat[s, 2] * z[2, b, k]
                 total += (dw / scale[b, k]) ** 2
     return math.sqrt(total / (36.0 * n))
+
+
+@entry("f8(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
+       "f8[:, :, ::1], f8[:, :, ::1], f8, c16, f8[::1, :], i4[::1], f8[:, :, ::1], c16[::1, :], "
+       "i4[::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])")
+def radau_iteration(table, scalars, elements, system, two_alpha, beta2, nc, q0, v0, w, z, mu_r,
+                    mu_c, lu_r, piv_r, b_r, lu_c, piv_c, b_c, kx, t_mat, ti_mat, scale):
+    """One Radau IIA Newton iteration with the model evaluated in the same call: the stage
+    states ``(q_0, v_0) ⊕ W_i`` (:func:`mbsim.step_frames.stage_bodies`), their constrained
+    accelerations (:func:`mbsim.kernels.fused.constrained_accelerations` of the model's plan
+    ``table, scalars, elements, system`` with Baumgarte terms ``two_alpha``, ``beta2``; ``nc``
+    constraint rows) made global, then :func:`radau_newton_update` (its arguments and its
+    return, the scaled increment norm or NaN); −1 if the Schur complement is singular. The
+    same numbers as those calls one by one."""
+    n = q0.shape[0]
+    q = np.empty((3 * n, 7))
+    u = np.empty((3 * n, 6))
+    _stage_bodies(q0, v0, w.reshape(3 * n, 12), q, u)
+    udot = np.empty((3, 6 * n))
+    worst = np.zeros(2)
+    if not evaluate(table, scalars, elements, system, q.reshape(3, n, 7), u.reshape(3, n, 6),
+                    two_alpha, beta2, udot, np.empty((3, nc)), worst):
+        return -1.0
+    acc = np.empty((3 * n, 6))
+    _rotate_rows(q, udot.reshape(3 * n, 6), acc, False)
+    return radau_newton_update(acc.reshape(3, n, 6), v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c,
+                               piv_c, b_c, kx, t_mat, ti_mat, scale)
 
 
 @entry("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], "
