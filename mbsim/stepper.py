@@ -167,7 +167,7 @@ class LocalStepper:
         kx, ku = self._jac if jac is None else jac
         dtype = np.result_type(mu, float)
         b = np.empty((n, 6, 6), dtype=dtype)
-        matrix = np.empty((6 * n, 6 * n), dtype=dtype)
+        matrix = np.empty((6 * n, 6 * n), dtype=dtype, order="F")    # factored in place
         velocity_matrix(dtype.type(mu), kx, ku, np.ascontiguousarray(spin * self.v[:, 3:]), b, matrix)
         self.nlu += 1
         lu, piv, _ = getrf(matrix)                      # a zero pivot: non-finite Newton updates

@@ -23,7 +23,7 @@ def _system(mu, rng):
     jf = np.block([[d, np.eye(6 * N)], [kx, ku]])
     dtype = np.result_type(mu, float)
     blocks = np.empty((N, 6, 6), dtype=dtype)
-    matrix = np.empty((6 * N, 6 * N), dtype=dtype)
+    matrix = np.empty((6 * N, 6 * N), dtype=dtype, order="F")
     velocity_matrix(dtype.type(mu), kx, ku, omega, blocks, matrix)
     return jf, kx, ku, d, blocks, matrix
 
@@ -73,7 +73,7 @@ def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
 
     def factored(mu):
         dtype = np.result_type(mu, float)
-        blocks, matrix = np.empty((N, 6, 6), dtype=dtype), np.empty((6 * N, 6 * N), dtype=dtype)
+        blocks, matrix = np.empty((N, 6, 6), dtype=dtype), np.empty((6 * N, 6 * N), dtype=dtype, order="F")
         velocity_matrix(dtype.type(mu), kx, ku, 2.0 * omega, blocks, matrix)
         return getrf(matrix)[:2], kx, blocks
 

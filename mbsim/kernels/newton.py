@@ -339,19 +339,20 @@ def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
 
 
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
-    """The reduced iteration matrix ``μ I − K_u − K_x B`` into ``out`` (6n, 6n) and the blocks
+    """The reduced iteration matrix ``μ I − K_u − K_x B`` into ``out`` (6n, 6n, Fortran order:
+    what LAPACK factors in place, :func:`mbsim.lapack.getrf`) and the blocks
     ``B = (μ I − D)⁻¹`` into ``blocks`` (n, 6, 6) (:func:`_velocity_matrix`): real ``mu``,
     ``blocks`` and ``out``, or all three complex (one compiled entry each)."""
     kernel = _complex_velocity_matrix if np.iscomplexobj(out) else _real_velocity_matrix
     kernel(mu, kx, ku, omega, blocks, out)
 
 
-@entry("void(f8, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])")
+@entry("void(f8, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[::1, :])")
 def _real_velocity_matrix(mu, kx, ku, omega, blocks, out):
     _velocity_matrix(mu, kx, ku, omega, blocks, out)
 
 
-@entry("void(c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], c16[:, :, ::1], c16[:, ::1])")
+@entry("void(c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], c16[:, :, ::1], c16[::1, :])")
 def _complex_velocity_matrix(mu, kx, ku, omega, blocks, out):
     _velocity_matrix(mu, kx, ku, omega, blocks, out)
 
