@@ -41,7 +41,8 @@ import numpy as np
 
 from mbsim import rotations
 from mbsim.lapack import getrf
-from mbsim.dynamics import Equations
+from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
+from mbsim.kernels.fused import projected_accelerations
 from mbsim.kernels.newton import reduced_solve, velocity_matrix
 from mbsim.step_frames import compose, displace, local, to_body, to_global
 
@@ -249,11 +250,23 @@ class LocalStepper:
 
     def _accept(self, q1, u1):
         """Move to the step end: positions ``q_1`` (n, 7) and body-frame velocities ``u_1``
-        (n, 6), projected onto the constraints; refresh the accelerations there."""
+        (n, 6), projected onto the constraints; refresh the accelerations there (in one
+        compiled call for a model evaluated in one, :func:`mbsim.kernels.fused.
+        projected_accelerations`: the same numbers)."""
+        self._jac_current = False
+        plan = self.eq.fused_plan()
+        if plan:
+            n = self.n
+            q, v, a0, worst = np.empty((n, 7)), np.empty((n, 6)), np.empty((n, 6)), np.zeros(2)
+            if not projected_accelerations(*plan.arguments, np.ascontiguousarray(q1, dtype=float),
+                                           np.ascontiguousarray(u1, dtype=float), q, v, a0, worst):
+                raise SingularConstraints(SINGULAR)
+            self.nfev += 1
+            self.q, self.v, self.a0, self.violation = q, v, a0, (float(worst[0]), float(worst[1]))
+            return
         q, u = self._project(q1, u1, self.t)
         self.q, self.v = q, to_global(q, u)
         self.a0, self.violation = self._acc_checked()
-        self._jac_current = False
 
     def _project(self, q, u, t):
         """Mass-orthogonal projection onto the constraints: one Newton step on Φ, then the

@@ -136,12 +136,14 @@ def test_models_the_call_cannot_take_are_evaluated_kernel_by_kernel(keys):
                           eq.accelerations_by_kernels(q, u, np.array([0.1, 0.2]))[0])
 
 
-def test_a_run_iterates_in_one_call_with_the_same_numbers():
+@pytest.mark.parametrize("joints", [True, False])
+def test_a_run_iterates_in_one_call_with_the_same_numbers(joints):
     """radau5's Newton iteration with the model evaluated inside it
-    (mbsim.kernels.newton.radau_iteration) against the same run evaluated kernel by kernel: the
-    same steps, states and results, bit for bit."""
+    (mbsim.kernels.newton.radau_iteration), and its step ends projected and evaluated in one
+    call (mbsim.kernels.fused.projected_accelerations), against the same run evaluated kernel by
+    kernel: the same steps, states and results, bit for bit; with and without joints."""
     from mbsim.integrate import simulate
-    model = mixed_model()
+    model = mixed_model(joints=joints)
     fused = equations(model)
     kernels = equations(model)
     object.__setattr__(kernels, "_plan", False)                  # as a model the call cannot take
@@ -149,3 +151,4 @@ def test_a_run_iterates_in_one_call_with_the_same_numbers():
     assert runs[0].success and runs[0].stats.steps > 20
     assert np.array_equal(runs[0].step_times, runs[1].step_times)
     assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].u, runs[1].u)
+    assert runs[0].stats.max_position_violation == runs[1].stats.max_position_violation

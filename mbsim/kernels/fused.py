@@ -44,7 +44,8 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
     from mbsim.rotations import body_kinematics
-    from mbsim.schur import schur_solve
+    from mbsim.schur import schur_project, schur_solve
+    from mbsim.step_frames import _displace, _rotate_rows
     from mbsim.vehicle.elements import _anti_roll_bar, _drive
     from mbsim.vehicle.tire import _tire_loads
 
@@ -189,6 +190,63 @@ def evaluate(table, scalars, elements, system, q, u, two_alpha, beta2, udot, lam
                        _i1(table, plan + 1), _i1(table, plan + 2), _i2(table, plan + 3),
                        _i1(table, plan + 4), _i1(table, plan + 5), inv_mass, inv_inertia, two_alpha,
                        beta2, udot, lam, worst)
+
+
+@entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1])")
+def projected_accelerations(table, scalars, elements, system, two_alpha, beta2, nc, q1, u1, q, v,
+                            acc, worst):
+    """A step end ``(q1, u1)`` (n, 7), (n, 6) (body-frame velocities) projected onto the
+    constraints (:meth:`mbsim.dynamics.Equations.projection`, then
+    :func:`mbsim.step_frames.displace`), its global velocities and, at the projected state, the
+    global constrained accelerations and the constraint violations (of :func:`evaluate` with the
+    model's plan): writes ``q``, ``v``, ``acc`` (n, 6) and ``worst``; False if the Schur
+    complement is singular. What :meth:`mbsim.stepper.LocalStepper._accept` does call by call,
+    with the same numbers."""
+    n = q1.shape[0]
+    m = 6 * n
+    dx = np.zeros((n, 6))
+    u = u1.copy()
+    joints = system[1]
+    if joints >= 0:
+        r, vel, w, wb = (np.empty((1, n + 1, 3)), np.empty((1, n + 1, 3)), np.empty((1, n + 1, 3)),
+                         np.empty((1, n + 1, 3)))
+        a = np.empty((1, n + 1, 3, 3))
+        body_kinematics(q1.reshape(1, n, 7), u1.reshape(1, n, 6), r, a, vel, w, wb)
+        phi, gamma, nu = np.empty((1, nc)), np.empty((1, nc)), np.empty((1, nc))
+        jac = np.zeros((1, nc, 12))
+        joint_terms(r, a, vel, w, _i1(table, joints), _i1(table, joints + 1), _f2(table, joints + 2),
+                    _f2(table, joints + 3), _f3(table, joints + 4), _f3(table, joints + 5),
+                    _i3(table, joints + 6), _f1(table, joints + 7), _f3(table, joints + 8),
+                    _i1(table, joints + 9), _i1(table, joints + 10), _i1(table, joints + 11), phi,
+                    jac, gamma, nu)
+        rhs = np.zeros((1, 2, m))
+        targets = np.empty((1, 2, nc))
+        for k in range(m):
+            rhs[0, 1, k] = u1[k // 6, k % 6]
+        for k in range(nc):
+            targets[0, 0, k] = -phi[0, k]
+            targets[0, 1, k] = nu[0, k]
+        out = np.empty((1, 2, m))
+        bodies, plan = system[0], system[2]
+        if not schur_project(rhs, targets, jac, _i2(table, plan), _i1(table, plan + 1),
+                             _i1(table, plan + 2), _i2(table, plan + 3), _i1(table, plan + 4),
+                             _i1(table, plan + 5), _f1(table, bodies + 1), _f3(table, bodies + 2),
+                             out):
+            return False
+        for k in range(m):
+            dx[k // 6, k % 6] = out[0, 0, k]
+            u[k // 6, k % 6] = out[0, 1, k]
+    _displace(q1, dx, q)
+    _rotate_rows(q, u, v, False)
+    body_u = np.empty((1, n, 6))
+    _rotate_rows(q, v, body_u.reshape(n, 6), True)
+    udot = np.empty((1, m))
+    if not evaluate(table, scalars, elements, system, q.reshape(1, n, 7), body_u, two_alpha, beta2,
+                    udot, np.empty((1, nc)), worst):
+        return False
+    _rotate_rows(q, udot.reshape(n, 6), acc, False)
+    return True
 
 
 class Plan:
