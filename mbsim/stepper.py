@@ -42,7 +42,7 @@ import numpy as np
 from mbsim import rotations
 from mbsim.lapack import getrf
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
-from mbsim.kernels.fused import projected_accelerations
+from mbsim.kernels.fused import difference_jacobian as fused_jacobian, projected_accelerations
 from mbsim.kernels.newton import reduced_solve, velocity_matrix
 from mbsim.step_frames import compose, displace, local, to_body, to_global
 
@@ -99,8 +99,8 @@ def _coloring(colors):
     :attr:`mbsim.dynamics.Equations.colors`: the number of colours; each perturbed body with its
     colour; and each Jacobian block (row body, column body) that a colour fills, with the colour
     of its column body."""
-    member = np.concatenate([m for m, _ in colors])
-    member_color = np.concatenate([np.full(len(m), c) for c, (m, _) in enumerate(colors)])
+    member = np.concatenate([m for m, _ in colors]).astype(np.int64)
+    member_color = np.concatenate([np.full(len(m), c, dtype=np.int64) for c, (m, _) in enumerate(colors)])
     blocks = [(r, b, c) for c, (members, rows) in enumerate(colors) for b in members for r in rows[b]]
     row, col, col_color = (np.array(x, dtype=np.int64) for x in zip(*blocks))
     return len(colors), member, member_color, row, col, col_color
@@ -220,9 +220,20 @@ class LocalStepper:
         dof k together (6 states per colour and half); the position columns go through the model
         as one batch, the velocity columns as another at the step's own positions (their
         constraint Schur complement factored once,
-        :meth:`mbsim.dynamics.Equations.accelerations_at_position`)."""
+        :meth:`mbsim.dynamics.Equations.accelerations_at_position`). In one compiled call for a
+        model evaluated in one (:func:`mbsim.kernels.fused.difference_jacobian`: the same
+        numbers)."""
         n, t = self.n, self.t
         nc, member, member_color, row, col, col_color = self._coloring
+        plan = self.eq.fused_plan()
+        if plan:
+            kx, ku = np.zeros((6 * n, 6 * n)), np.zeros((6 * n, 6 * n))
+            if not fused_jacobian(*plan.arguments, self.q, self.v, self.a0, member, member_color, row,
+                                  col, col_color, nc, kx, ku):
+                raise SingularConstraints(SINGULAR)
+            self.nfev += 12 * nc
+            self.njev += 1
+            return kx, ku
         step_x = 1e-7 * np.concatenate([1.0 + np.abs(self.q[:, :3]), np.ones((n, 3))], axis=1)
         step_v = 1e-7 * (1.0 + np.abs(self.v))
         k = np.arange(6)

@@ -152,3 +152,30 @@ def test_a_run_iterates_in_one_call_with_the_same_numbers(joints):
     assert np.array_equal(runs[0].step_times, runs[1].step_times)
     assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].u, runs[1].u)
     assert runs[0].stats.max_position_violation == runs[1].stats.max_position_violation
+
+
+@pytest.mark.parametrize("joints", [True, False])
+def test_the_difference_jacobian_in_one_call_is_the_kernels_one(joints):
+    """mbsim.kernels.fused.difference_jacobian (position and velocity columns, colouring,
+    scatter) against the integrator's difference Jacobian evaluated kernel by kernel, bit for
+    bit, at a state off the initial one; and it is the accelerations' Jacobian (a central
+    difference of one column agrees to 1e-5 relative)."""
+    from mbsim.radau import RadauStepper
+    model = mixed_model(joints=joints)
+    q, u = states(model, (), seed=4)
+    y = np.concatenate([q.ravel(), u.ravel()])
+    fused, kernels = equations(model), equations(model)
+    object.__setattr__(kernels, "_plan", False)
+    steppers = [RadauStepper(eq, 0.0, y, 1.0) for eq in (fused, kernels)]
+    assert np.array_equal(steppers[0].a0, steppers[1].a0)
+    (kx, ku), (kx_ref, ku_ref) = (s.difference_jacobian() for s in steppers)
+    assert np.array_equal(kx, kx_ref) and np.array_equal(ku, ku_ref)
+    assert np.count_nonzero(kx) > 100 and np.count_nonzero(ku) > 100
+    s = steppers[0]                     # column: velocity dof 2 of body 1, by central differences
+    h = 1e-6
+    col = 6 * 1 + 2
+    moved = [s.v.copy(), s.v.copy()]
+    moved[0][1, 2] += h
+    moved[1][1, 2] -= h
+    acc = [s._acc(s.q, v, 0.0) for v in moved]
+    assert np.allclose(ku[:, col], ((acc[0] - acc[1]) / (2 * h)).ravel(), rtol=1e-5, atol=1e-5 * np.abs(ku).max())

@@ -44,8 +44,8 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
     from mbsim.rotations import body_kinematics
-    from mbsim.schur import schur_project, schur_solve
-    from mbsim.step_frames import _displace, _rotate_rows
+    from mbsim.schur import schur_project, schur_solve, velocity_residuals
+    from mbsim.step_frames import _compose, _displace, _rotate_rows
     from mbsim.vehicle.elements import _anti_roll_bar, _drive
     from mbsim.vehicle.tire import _tire_loads
 
@@ -162,34 +162,68 @@ def evaluate(table, scalars, elements, system, q, u, two_alpha, beta2, udot, lam
     """The body of :func:`constrained_accelerations`, for other kernels (the Radau iteration,
     :func:`mbsim.kernels.newton.radau_iteration`)."""
     nb, n = q.shape[0], q.shape[1]
+    r, a, v, w, wb = _kinematics(q, u)
+    a0 = _free_accelerations(table, scalars, elements, system, r, a, v, w, wb)
+    if system[1] < 0:
+        udot[:, :] = a0
+        return True
+    phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, v, w, lam.shape[1])
+    plan, bodies = system[2], system[0]
+    return schur_solve(a0, jac, phi, gamma, nu, u.reshape((nb, 6 * n)), _i2(table, plan),
+                       _i1(table, plan + 1), _i1(table, plan + 2), _i2(table, plan + 3),
+                       _i1(table, plan + 4), _i1(table, plan + 5), _f1(table, bodies + 1),
+                       _f3(table, bodies + 2), two_alpha, beta2, udot, lam, worst)
+
+
+@inner
+def _kinematics(q, u):
+    """``(r, A, v, ω, ω')`` of the B states ``q`` (B, n, 7), ``u`` (B, n, 6)
+    (:func:`mbsim.state.kinematics`)."""
+    nb, n = q.shape[0], q.shape[1]
     r, v, w, wb = (np.empty((nb, n + 1, 3)), np.empty((nb, n + 1, 3)), np.empty((nb, n + 1, 3)),
                    np.empty((nb, n + 1, 3)))
     a = np.empty((nb, n + 1, 3, 3))
     body_kinematics(q, u, r, a, v, w, wb)
+    return r, a, v, w, wb
+
+
+@inner
+def _free_accelerations(table, scalars, elements, system, r, a, v, w, wb):
+    """``M⁻¹ g`` (B, 6n) from every element's loads at the kinematics (the Python loop of
+    :meth:`mbsim.dynamics.Equations._forces`)."""
+    nb, n = r.shape[0], r.shape[1] - 1
     loads = np.zeros((nb, n + 1, 2, 3))
     for e in range(elements.shape[0]):
         _element_loads(elements[e, 0], table, elements[e, 1], scalars, elements[e, 2], r, a, v, w, loads)
     bodies = system[0]
-    inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
     g, a0 = np.empty((nb, 6 * n)), np.empty((nb, 6 * n))
-    _body_forces(loads, a, wb, _f3(table, bodies), inv_mass, inv_inertia, g, a0)
-    joints = system[1]
-    if joints < 0:
-        udot[:, :] = a0
-        return True
-    rows = lam.shape[1]
-    phi, gamma, nu = np.empty((nb, rows)), np.empty((nb, rows)), np.empty((nb, rows))
-    jac = np.zeros((nb, rows, 12))
+    _body_forces(loads, a, wb, _f3(table, bodies), _f1(table, bodies + 1), _f3(table, bodies + 2),
+                 g, a0)
+    return a0
+
+
+@inner
+def _joint_terms(table, joints, r, a, v, w, nc):
+    """Φ, Φ_q (as blocks), γ, ν (B, nc), (B, nc, 12) of the joint arrays from table row
+    ``joints`` on (:meth:`mbsim.joints.types.JointTable.block_terms`, no drivers)."""
+    nb = r.shape[0]
+    phi, gamma, nu = np.empty((nb, nc)), np.empty((nb, nc)), np.empty((nb, nc))
+    jac = np.zeros((nb, nc, 12))
     joint_terms(r, a, v, w, _i1(table, joints), _i1(table, joints + 1), _f2(table, joints + 2),
                 _f2(table, joints + 3), _f3(table, joints + 4), _f3(table, joints + 5),
                 _i3(table, joints + 6), _f1(table, joints + 7), _f3(table, joints + 8),
                 _i1(table, joints + 9), _i1(table, joints + 10), _i1(table, joints + 11), phi, jac,
                 gamma, nu)
-    plan = system[2]
-    return schur_solve(a0, jac, phi, gamma, nu, u.reshape((nb, 6 * n)), _i2(table, plan),
-                       _i1(table, plan + 1), _i1(table, plan + 2), _i2(table, plan + 3),
-                       _i1(table, plan + 4), _i1(table, plan + 5), inv_mass, inv_inertia, two_alpha,
-                       beta2, udot, lam, worst)
+    return phi, jac, gamma, nu
+
+
+@inner
+def _project(table, system, a0, gamma, jac, out):
+    """:func:`mbsim.schur.schur_project` with the plan's Schur arrays."""
+    plan, bodies = system[2], system[0]
+    return schur_project(a0, gamma, jac, _i2(table, plan), _i1(table, plan + 1), _i1(table, plan + 2),
+                         _i2(table, plan + 3), _i1(table, plan + 4), _i1(table, plan + 5),
+                         _f1(table, bodies + 1), _f3(table, bodies + 2), out)
 
 
 @entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
@@ -207,19 +241,9 @@ def projected_accelerations(table, scalars, elements, system, two_alpha, beta2, 
     m = 6 * n
     dx = np.zeros((n, 6))
     u = u1.copy()
-    joints = system[1]
-    if joints >= 0:
-        r, vel, w, wb = (np.empty((1, n + 1, 3)), np.empty((1, n + 1, 3)), np.empty((1, n + 1, 3)),
-                         np.empty((1, n + 1, 3)))
-        a = np.empty((1, n + 1, 3, 3))
-        body_kinematics(q1.reshape(1, n, 7), u1.reshape(1, n, 6), r, a, vel, w, wb)
-        phi, gamma, nu = np.empty((1, nc)), np.empty((1, nc)), np.empty((1, nc))
-        jac = np.zeros((1, nc, 12))
-        joint_terms(r, a, vel, w, _i1(table, joints), _i1(table, joints + 1), _f2(table, joints + 2),
-                    _f2(table, joints + 3), _f3(table, joints + 4), _f3(table, joints + 5),
-                    _i3(table, joints + 6), _f1(table, joints + 7), _f3(table, joints + 8),
-                    _i1(table, joints + 9), _i1(table, joints + 10), _i1(table, joints + 11), phi,
-                    jac, gamma, nu)
+    if system[1] >= 0:
+        r, a, vel, w, _ = _kinematics(q1.reshape(1, n, 7), u1.reshape(1, n, 6))
+        phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, vel, w, nc)
         rhs = np.zeros((1, 2, m))
         targets = np.empty((1, 2, nc))
         for k in range(m):
@@ -228,11 +252,7 @@ def projected_accelerations(table, scalars, elements, system, two_alpha, beta2, 
             targets[0, 0, k] = -phi[0, k]
             targets[0, 1, k] = nu[0, k]
         out = np.empty((1, 2, m))
-        bodies, plan = system[0], system[2]
-        if not schur_project(rhs, targets, jac, _i2(table, plan), _i1(table, plan + 1),
-                             _i1(table, plan + 2), _i2(table, plan + 3), _i1(table, plan + 4),
-                             _i1(table, plan + 5), _f1(table, bodies + 1), _f3(table, bodies + 2),
-                             out):
+        if not _project(table, system, rhs, targets, jac, out):
             return False
         for k in range(m):
             dx[k // 6, k % 6] = out[0, 0, k]
@@ -246,6 +266,83 @@ def projected_accelerations(table, scalars, elements, system, two_alpha, beta2, 
                     udot, np.empty((1, nc)), worst):
         return False
     _rotate_rows(q, udot.reshape(n, 6), acc, False)
+    return True
+
+
+@entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], i8[::1], i8[::1], i8[::1], i8[::1], i8[::1], i8, f8[:, ::1], f8[:, ::1])")
+def difference_jacobian(table, scalars, elements, system, two_alpha, beta2, nc, q, v, acc0, member,
+                        member_color, row, col, col_color, colors, kx, ku):
+    """:meth:`mbsim.stepper.LocalStepper.difference_jacobian` of a model evaluated by the plan,
+    in one call with the same numbers: forward differences of the global accelerations ``acc0``
+    (n, 6) at positions ``q`` (n, 7), global velocities ``v`` (n, 6), each colour's bodies
+    perturbed together in each of their six position and six velocity coordinates (the
+    colouring ``member``, ``member_color``, ``row``, ``col``, ``col_color`` of ``colors``
+    colours, :func:`mbsim.stepper._coloring`); the velocity columns at the one position with one
+    Schur factorisation (:meth:`mbsim.dynamics.Equations.accelerations_at_position`). Writes
+    ``kx``, ``ku`` (6n, 6n, zero on entry); False if a Schur complement is singular."""
+    n = q.shape[0]
+    m = 6 * n
+    nb = 6 * colors
+    step_x, step_v = np.empty((n, 6)), np.empty((n, 6))
+    for b in range(n):
+        for c in range(6):
+            step_x[b, c] = 1e-7 * (1.0 + abs(q[b, c])) if c < 3 else 1e-7 * 1.0
+            step_v[b, c] = 1e-7 * (1.0 + abs(v[b, c]))
+    dx = np.zeros((nb * n, 6))                  # rows (colour, coordinate, body)
+    dv = np.empty((nb * n, 6))
+    for k in range(nb * n):
+        for c in range(6):
+            dv[k, c] = v[k % n, c]
+    for p in range(member.shape[0]):
+        b, colour = member[p], member_color[p]
+        for c in range(6):
+            dx[(6 * colour + c) * n + b, c] = step_x[b, c]
+            dv[(6 * colour + c) * n + b, c] += step_v[b, c]
+    # position columns: q ⊕ X at the step's velocities
+    qx, ux = np.empty((nb * n, 7)), np.empty((nb * n, 6))
+    _compose(q, dx, qx)
+    vx = np.empty((nb * n, 6))
+    for k in range(nb * n):
+        for c in range(6):
+            vx[k, c] = v[k % n, c]
+    _rotate_rows(qx, vx, ux, True)
+    udot = np.empty((nb, m))
+    if not evaluate(table, scalars, elements, system, qx.reshape(nb, n, 7), ux.reshape(nb, n, 6),
+                    two_alpha, beta2, udot, np.empty((nb, nc)), np.zeros(2)):
+        return False
+    acc_x = np.empty((nb * n, 6))
+    _rotate_rows(qx, udot.reshape(nb * n, 6), acc_x, False)
+    # velocity columns: the step's positions, perturbed velocities
+    uv = np.empty((nb * n, 6))
+    _rotate_rows(q, dv, uv, True)
+    qv = np.empty((nb, n, 7))
+    for k in range(nb):
+        qv[k] = q
+    r, a, vel, w, wb = _kinematics(qv, uv.reshape(nb, n, 6))
+    a0 = _free_accelerations(table, scalars, elements, system, r, a, vel, w, wb)
+    acc_v = np.empty((nb * n, 6))
+    if system[1] < 0:
+        _rotate_rows(q, a0.reshape(nb * n, 6), acc_v, False)
+    else:
+        phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, vel, w, nc)
+        residual = np.empty((nb, nc))
+        velocity_residuals(jac, nu, uv.reshape(nb, m), _i2(table, system[2]), residual)
+        targets = np.empty((1, nb, nc))
+        for k in range(nb):
+            for e in range(nc):
+                targets[0, k, e] = gamma[k, e] - two_alpha * residual[k, e] - beta2 * phi[k, e]
+        out = np.empty((1, nb, m))
+        if not _project(table, system, a0.reshape(1, nb, m), targets, jac[:1].copy(), out):
+            return False
+        _rotate_rows(q, out.reshape(nb * n, 6), acc_v, False)
+    for p in range(row.shape[0]):
+        i_body, j_body, colour = row[p], col[p], col_color[p]
+        for i in range(6):
+            for k in range(6):
+                state = (6 * colour + k) * n + i_body
+                kx[6 * i_body + i, 6 * j_body + k] = (acc_x[state, i] - acc0[i_body, i]) / step_x[j_body, k]
+                ku[6 * i_body + i, 6 * j_body + k] = (acc_v[state, i] - acc0[i_body, i]) / step_v[j_body, k]
     return True
 
 
