@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
-from mbsim.kernels.newton import radau_iteration, radau_newton_update
-from mbsim.step_frames import local, polynomial_bodies, stage_bodies, to_global
+from mbsim.kernels.newton import radau_iteration, radau_newton_update, radau_prediction
+from mbsim.step_frames import polynomial_bodies, stage_bodies, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
 _S6 = np.sqrt(6.0)
@@ -99,11 +99,15 @@ class RadauStepper(LocalStepper):
         return np.concatenate([sx, su], axis=1)
 
     def _prediction(self, h):
-        """Initial stage increments from the previous collocation polynomial (else zero)."""
-        if self._poly is None:
-            return np.zeros((3, self.n, 12))
-        q, u = self._poly_bodies(*self._poly, self.t + C * h)
-        return np.concatenate([local(self.q, q), to_global(q, u) - self.v], axis=-1)
+        """Initial stage increments from the previous collocation polynomial (else zero): the
+        stages' local displacements and global velocity changes on it (compiled,
+        :func:`mbsim.kernels.newton.radau_prediction`)."""
+        w = np.zeros((3, self.n, 12))
+        if self._poly is not None:
+            t0, h0, q0, v0, coeff = self._poly
+            s = (self.t + C * h - t0) / h0
+            radau_prediction(q0, v0, coeff, s, s * s, s**3, self.q, self.v, w.reshape(-1, 12))
+        return w
 
     @staticmethod
     def _poly_bodies(t0, h, q0, v0, coeff, t):

@@ -21,7 +21,7 @@ import numpy as np
 
 from mbsim.kernels.compiled import entry, inner
 from mbsim.kernels.fused import evaluate
-from mbsim.step_frames import _rotate, _rotate_rows, _stage_bodies
+from mbsim.step_frames import _local, _polynomial_bodies, _rotate, _rotate_rows, _stage_bodies
 
 
 @inner
@@ -179,6 +179,27 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
                 w[s, b, k] = t_mat[s, 0] * z[0, b, k] + t_mat[s, 1] * z[1, b, k] + t_mat[s, 2] * z[2, b, k]
                 total += (dw / scale[b, k]) ** 2
     return math.sqrt(total / (36.0 * n))
+
+
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], "
+       "f8[:, ::1], f8[:, ::1])")
+def radau_prediction(q0, v0, coeff, s1, s2, s3, q, v, w):
+    """Stage increments ``w`` (3n, 12) about the step start ``(q, v)`` (n, 7), (n, 6) predicted
+    by the previous step's collocation polynomial (start ``q0``, ``v0``, ``coeff`` (3, n, 12))
+    at the three normalised times ``s1`` (and their squares and cubes): the local displacement
+    and the global velocity change of each stage (:func:`mbsim.step_frames.polynomial_bodies`,
+    :func:`mbsim.step_frames.local` and :func:`mbsim.step_frames.to_global` in one call)."""
+    n = q.shape[0]
+    rows = s1.shape[0] * n
+    qs, us = np.empty((rows, 7)), np.empty((rows, 6))
+    _polynomial_bodies(q0, v0, coeff, s1, s2, s3, qs, us)
+    x, g = np.empty((rows, 6)), np.empty((rows, 6))
+    _local(q, qs, x)
+    _rotate_rows(qs, us, g, False)
+    for k in range(rows):
+        for c in range(6):
+            w[k, c] = x[k, c]
+            w[k, 6 + c] = g[k, c] - v[k % n, c]
 
 
 @entry("f8(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
