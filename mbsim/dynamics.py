@@ -308,6 +308,35 @@ class Equations:
         object.__setattr__(self, "_plan", plan)
         return plan
 
+    def nearby(self, q, u, lam):
+        """For base states ``q`` (S, n, 7), ``u`` (S, n, 6) with their multipliers ``lam``
+        (S, nc) (:meth:`accelerations`, with the Baumgarte terms): a function
+        ``(q', u', base) → u̇'`` (B, n, 6) of B states each close to the base state
+        ``base[b]``, whose multipliers are one correction of the base's instead of a
+        factorisation of their own (:func:`mbsim.kernels.fused.nearby_accelerations`: error
+        second order in the distance, for difference quotients along small steps); None where
+        the model is not evaluated in one call (:meth:`fused_plan`)."""
+        from mbsim.kernels.fused import nearby_accelerations, schur_factors
+        plan = self.fused_plan()
+        if not plan:
+            return None
+        q = np.ascontiguousarray(q, dtype=float)
+        u = np.ascontiguousarray(u, dtype=float)
+        lam = np.ascontiguousarray(lam, dtype=float).reshape(q.shape[0], self.nc)
+        factors = np.zeros((q.shape[0], self.nc, self.nc))
+        if self.nc:
+            _require_rank(schur_factors(plan.table, plan.scalars, plan.elements, plan.system, q, u,
+                                        factors))
+        n = self.n
+
+        def accelerations(moved_q, moved_u, base):
+            nb = moved_q.shape[0]
+            out = np.empty((nb, 6 * n))
+            nearby_accelerations(plan.table, plan.scalars, plan.elements, plan.system, plan.two_alpha,
+                                 plan.beta2, moved_q, moved_u, base, lam, factors, out)
+            return out.reshape(nb, n, 6)
+        return accelerations
+
     def accelerations_by_kernels(self, q, u, t, stabilize: bool = True, violations: bool = False):
         """:meth:`accelerations` kernel by kernel from Python (any model)."""
         kin = kinematics(q, u)

@@ -148,6 +148,7 @@ class SensitiveRadauStepper(RadauStepper):
         self._slow = False
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
         self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
+        self._stage_index = np.tile(np.arange(3, dtype=np.int64), k)
 
     # -- the stage equations -------------------------------------------------------------------
     def _jacobian(self):
@@ -178,27 +179,31 @@ class SensitiveRadauStepper(RadauStepper):
         times = t0 + C * h
         qs, vs = compose(q0, w[..., :6]), v0 + w[..., 6:]
         us = to_body(qs, vs)
-        acc = to_global(qs, self.eq.accelerations(qs, us, times)[0])
+        udot, lam = self.eq.accelerations(qs, us, times)
+        acc = to_global(qs, udot)
+        near = self.eq.nearby(qs, us, lam)
         self.nfev += 3
         fp = to_global(qs[None], self.rates(qs, us, times))                  # (k, 3, n, 6)
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):
             if fresh:                    # no convergence: a Jacobian at this step, once
                 self._slow = True
-            ds = self._iterate(h, qs, vs, acc, fp, s0, times)
+            ds = self._iterate(h, qs, vs, acc, fp, s0, times, near)
             if ds is not None:
                 return ds
         raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
                            f"iterations at t = {t0:.9g} s (step {h:.3g} s), with a fresh Jacobian")
 
-    def _iterate(self, h, qs, vs, acc, fp, s0, times):
+    def _iterate(self, h, qs, vs, acc, fp, s0, times, near):
         """The stage iteration (module docstring) from the predicted sensitivities; the
         converged ``S_i − S_0``, or None when it has not converged in :data:`SOLVE_ITERATIONS`
         or stops contracting above :data:`NOISE_FLOOR`.
 
         An iteration: the stage states moved along the stage sensitivities of every parameter
         still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
-        accelerations (those parameters and the stages in one batch of the model), then
+        accelerations (those parameters and the stages in one batch of the model; where the
+        model is evaluated in one call, with each stage's multipliers corrected instead of its
+        Schur complement factored again, :meth:`mbsim.dynamics.Equations.nearby`), then
         :func:`stage_update`. Each parameter is converged on its own (its error estimate against
         its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is."""
         factors = self._factors(h)
@@ -215,8 +220,11 @@ class SensitiveRadauStepper(RadauStepper):
             sigma = np.empty((k, 3))
             moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
             sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
-            udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
-                                         np.repeat(times[None], k, axis=0).ravel())[0]
+            if near is None:
+                udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
+                                             np.repeat(times[None], k, axis=0).ravel())[0]
+            else:                        # each moved state near its stage (one correction of λ)
+                udot = near(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), self._stage_index[:3 * k])
             self.nfev += 3 * k
             step, size = stage_update(factors, h, udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma,
                                       np.ascontiguousarray(fp[active]), s0_part, part)

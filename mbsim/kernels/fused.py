@@ -44,7 +44,8 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
     from mbsim.rotations import body_kinematics
-    from mbsim.schur import schur_project, schur_solve, velocity_residuals
+    from mbsim.schur import (_constrained, _factor, _row_times, _substitute, _weighted_rows,
+                             schur_project, schur_solve, velocity_residuals)
     from mbsim.step_frames import _compose, _displace, _rotate_rows
     from mbsim.vehicle.elements import _anti_roll_bar, _drive
     from mbsim.vehicle.tire import _tire_loads
@@ -344,6 +345,73 @@ def difference_jacobian(table, scalars, elements, system, two_alpha, beta2, nc, 
                 kx[6 * i_body + i, 6 * j_body + k] = (acc_x[state, i] - acc0[i_body, i]) / step_x[j_body, k]
                 ku[6 * i_body + i, 6 * j_body + k] = (acc_v[state, i] - acc0[i_body, i]) / step_v[j_body, k]
     return True
+
+
+@entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, ::1])")
+def schur_factors(table, scalars, elements, system, q, u, factors):
+    """The envelope Cholesky factors (:func:`mbsim.schur._factor`, reordered rows) of the Schur
+    complements ``Φ_q M⁻¹ Φ_qᵀ`` at the B states ``q``, ``u`` into ``factors`` (B, nc, nc), for
+    :func:`nearby_accelerations`; False if one is singular."""
+    nb, n = q.shape[0], q.shape[1]
+    nc = factors.shape[1]
+    r, a, v, w, _ = _kinematics(q, u)
+    _, jac, _, _ = _joint_terms(table, system[1], r, a, v, w, nc)
+    plan, bodies = system[2], system[0]
+    jm = np.zeros((nc, 2, 6))
+    for b in range(nb):
+        _weighted_rows(jac, b, _i2(table, plan), _f1(table, bodies + 1), _f3(table, bodies + 2), jm)
+        if not _factor(jac, b, jm, _i1(table, plan + 2), _i2(table, plan + 3), _i1(table, plan + 4),
+                       _i1(table, plan + 5), factors[b]):
+            return False
+    return True
+
+
+@entry("void(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, f8[:, :, ::1], f8[:, :, ::1], "
+       "i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])")
+def nearby_accelerations(table, scalars, elements, system, two_alpha, beta2, q, u, base, lam0,
+                         factors, udot):
+    """Constrained accelerations ``udot`` (B, 6n) of B states ``q``, ``u`` each close to one of
+    a few base states, ``base`` (B,) its index, whose multipliers ``lam0`` (S, nc) and Schur
+    factors ``factors`` (S, nc, nc) (:func:`schur_factors`) are known: λ is one correction of
+    the base's, ``λ = λ_0 + S_0⁻¹ (r − S λ_0)`` (``S``, ``r`` the state's own Schur complement
+    and right-hand side, as :func:`mbsim.schur.schur_solve` forms them), instead of a
+    factorisation of ``S``. Its error, ``(I − S_0⁻¹ S)(λ − λ_0)``, is second order in the
+    distance from the base: for the sensitivities' difference quotients (states a relative
+    1e-7 apart) it is of the order of their own truncation error."""
+    nb, n = q.shape[0], q.shape[1]
+    m = 6 * n
+    r, a, v, w, wb = _kinematics(q, u)
+    a0 = _free_accelerations(table, scalars, elements, system, r, a, v, w, wb)
+    if system[1] < 0:
+        udot[:, :] = a0
+        return
+    nc = lam0.shape[1]
+    phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, v, w, nc)
+    plan, bodies = system[2], system[0]
+    row_cols, order, first = _i2(table, plan), _i1(table, plan + 1), _i1(table, plan + 2)
+    inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
+    uf = u.reshape((nb, m))
+    jm = np.zeros((nc, 2, 6))
+    y, residual = np.empty(nc), np.empty(nc)
+    moved = np.empty((nb, m))                 # −M⁻¹ Φ_qᵀ λ_0 of each state
+    zero = np.zeros(m)
+    for b in range(nb):
+        s = base[b]
+        _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
+        for e in range(nc):
+            y[e] = lam0[s, order[e]]
+        _constrained(zero, jm, order, row_cols, y, moved[b])
+        for p in range(nc):
+            vel = _row_times(jac, b, p, row_cols, uf, -nu[b, p])
+            rhs = _row_times(jac, b, p, row_cols, a0, 0.0) - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
+            residual[p] = _row_times(jac, b, p, row_cols, moved, rhs)      # r − S λ_0
+        for e in range(nc):
+            y[e] = residual[order[e]]
+        _substitute(factors[s], first, y)
+        for e in range(nc):
+            y[e] += lam0[s, order[e]]
+        _constrained(a0[b], jm, order, row_cols, y, udot[b])
 
 
 class Plan:
