@@ -179,3 +179,31 @@ def test_the_difference_jacobian_in_one_call_is_the_kernels_one(joints):
     moved[1][1, 2] -= h
     acc = [s._acc(s.q, v, 0.0) for v in moved]
     assert np.allclose(ku[:, col], ((acc[0] - acc[1]) / (2 * h)).ravel(), rtol=1e-5, atol=1e-5 * np.abs(ku).max())
+
+
+def test_states_near_a_base_state_get_its_multipliers_corrected():
+    """Equations.nearby (the sensitivities' moved states): accelerations of states a relative
+    1e-7 from their base state, with the base's multipliers corrected once instead of a new
+    Schur factorisation, give the difference quotient of the exact accelerations to 1e-6; far
+    from the base (1e-2) the second-order error shows; without joints they are the
+    accelerations themselves."""
+    eq = equations(vehicle_model("bushing"))
+    q0, u0 = states(eq.model, (3,), seed=8)
+    udot0, lam0 = eq.accelerations(q0, u0, np.zeros(3))
+    near = eq.nearby(q0, u0, lam0)
+    base = np.array([0, 1, 2, 2, 1, 0], dtype=np.int64)
+    rng = np.random.default_rng(9)
+    dq, du = rng.standard_normal((6, eq.n, 7)), rng.standard_normal((6, eq.n, 6))
+    dq[..., 3:] *= 0.1
+    errors = []
+    for step in (1e-7, 1e-2):
+        q, u = q0[base] + step * dq, u0[base] + step * du
+        exact = eq.accelerations(q, u, np.zeros(6))[0] - udot0[base]
+        approx = near(np.ascontiguousarray(q), np.ascontiguousarray(u), base) - udot0[base]
+        errors.append(np.max(np.abs(approx - exact)) / np.max(np.abs(exact)))
+    assert errors[0] < 1e-6
+    assert errors[1] > 1e3 * errors[0]
+    free = equations(mixed_model(joints=False))                # no multipliers: the same numbers
+    q, u = states(free.model, (2,), seed=10)
+    assert np.array_equal(free.nearby(q, u, np.zeros((2, 0)))(q, u, np.array([0, 1])),
+                          free.accelerations(q, u, np.zeros(2))[0])
