@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
-from mbsim.kernels.newton import radau_iteration, radau_newton_update, radau_prediction
+from mbsim.kernels.newton import (error_scale, radau_error, radau_iteration, radau_newton_update,
+                                  radau_prediction)
 from mbsim.step_frames import polynomial_bodies, stage_bodies, to_global
 from mbsim.stepper import LocalStepper, dexp_inv
 
@@ -95,8 +96,10 @@ class RadauStepper(LocalStepper):
         return float(np.sqrt(np.sum(r * r) / r.size))
 
     def _scale(self):
-        sx, su = self._scales()
-        return np.concatenate([sx, su], axis=1)
+        """The error weights (n, 12) of :meth:`_scales` side by side (compiled)."""
+        out = np.empty((self.n, 12))
+        error_scale(self.q, self.v, self.rtol, self.atol, out)
+        return out
 
     def _prediction(self, h):
         """Initial stage increments from the previous collocation polynomial (else zero): the
@@ -181,14 +184,13 @@ class RadauStepper(LocalStepper):
                 continue
             if self._schedule is not None:
                 return self._advance(h, w, iters)
-            f0 = np.concatenate([self.v, self.a0], axis=1)
             ze = _combine(_E_ROW, w)[0] / h
             mu_r = GAMMA / h
-            rhs = f0 + ze
-            ex, eu = self._reduced_solve(mu_r, self._lu, rhs[:, :6], rhs[:, 6:])
-            err = self._norm(np.concatenate([ex, eu], axis=1), scale)
+            (lu_r, piv_r), kx, b_r = self._lu
+            e = np.empty((self.n, 12))
+            radau_error(self.v, self.a0, ze, lu_r, piv_r, kx, b_r, e)
+            err = self._norm(e, scale)
             if err > 1.0 and (rejected_before or self._poly is None):
-                e = np.concatenate([ex, eu], axis=1)
                 x, v = e[:, :6], self.v + e[:, 6:]
                 fe = np.concatenate([v, self._acc(self._positions(x), v, self.t)], axis=1)
                 fe[:, 3:6] = dexp_inv(x[:, 3:], v[:, 3:])

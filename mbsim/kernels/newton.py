@@ -181,6 +181,39 @@ def radau_newton_update(acc, v0, w, z, mu_r, mu_c, lu_r, piv_r, b_r, lu_c, piv_c
     return math.sqrt(total / (36.0 * n))
 
 
+@entry("void(f8[:, ::1], f8[:, ::1], f8, f8, f8[:, ::1])")
+def error_scale(q, v, rtol, atol, out):
+    """The error weights (n, 12) of a step from ``(q, v)`` (n, 7), (n, 6): ``atol + rtol |r|``
+    for the positions, ``atol + rtol`` for the rotations, ``atol + rtol |v|`` for the
+    velocities (:meth:`mbsim.stepper.LocalStepper._scales`, side by side)."""
+    for b in range(q.shape[0]):
+        for c in range(3):
+            out[b, c] = atol + rtol * abs(q[b, c])
+            out[b, 3 + c] = atol + rtol
+        for c in range(6):
+            out[b, 6 + c] = atol + rtol * abs(v[b, c])
+
+
+@entry("void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1, :], i4[::1], f8[:, ::1], f8[:, :, ::1], "
+       "f8[:, ::1])")
+def radau_error(v, a0, ze, lu, piv, kx, blocks, out):
+    """RADAU5's error estimate ``(γ/h I − J_F)⁻¹ (F(Z_0) + ze)`` (n, 12) into ``out``, with
+    ``F(Z_0) = (v, a0)`` and ``ze = Σ e_i W_i / h`` (n, 12), through the real reduced system
+    (:func:`reduced_solve`)."""
+    n = v.shape[0]
+    rx, ru = np.empty((n, 6)), np.empty((n, 6))
+    for b in range(n):
+        for c in range(6):
+            rx[b, c] = v[b, c] + ze[b, c]
+            ru[b, c] = a0[b, c] + ze[b, 6 + c]
+    dx, du = np.empty((n, 6)), np.empty((n, 6))
+    _reduced_solve(lu, piv, kx, blocks, rx, ru, dx, du)
+    for b in range(n):
+        for c in range(6):
+            out[b, c] = dx[b, c]
+            out[b, 6 + c] = du[b, c]
+
+
 @entry("void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], "
        "f8[:, ::1], f8[:, ::1])")
 def radau_prediction(q0, v0, coeff, s1, s2, s3, q, v, w):
