@@ -303,3 +303,14 @@ def test_a_simulation_reads_p_a_direction_as_its_scale():
     assert all(r.success for r in runs)
     np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-9)
     assert np.max(np.abs(runs[1].q - runs[2].q)) > 1e-6
+
+
+def test_law_directions_reach_the_one_call_evaluation(small):
+    """Equations with law directions and nonzero amplitudes (the FE design parameters' path)
+    evaluated in one compiled call give the kernel-by-kernel accelerations bit for bit."""
+    assert small.fused_plan()
+    q, u = states(small.model, 4, seed=2)
+    t = np.zeros(4)
+    assert np.array_equal(small.accelerations(q, u, t)[0], small.accelerations_by_kernels(q, u, t)[0])
+    plain = small.with_parameters({"br.radial.direction:d7": 0.0, "bg.rz.direction:d7": 0.0})
+    assert not np.array_equal(small.accelerations(q, u, t)[0], plain.accelerations(q, u, t)[0])
