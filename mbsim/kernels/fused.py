@@ -9,7 +9,13 @@ its Python wrapper, together about three quarters of an evaluation of the vehicl
 same kernels run in the same order from one compiled function, :func:`constrained_accelerations`,
 which reaches the model's fixed arrays through a table of their addresses and shapes
 (:class:`Plan`) instead of as arguments: the same operations on the same numbers, so the same
-results bit for bit.
+results bit for bit. The integrator's operations built on an evaluation are one call each
+too: a step end's projection and accelerations (:func:`projected_accelerations`), the
+difference Jacobian (:func:`difference_jacobian`), the Radau iteration
+(:func:`mbsim.kernels.newton.radau_iteration`, through :func:`evaluate`) and, for the
+sensitivities' difference quotients, states close to a base state whose Schur factorisation is
+reused (:func:`schur_factors`, :func:`nearby_accelerations`: the one operation here that is not
+the same numbers, see there).
 
 An element takes part through :meth:`mbsim.forces.ForceElement.fused_arguments`: its kernel's
 name (:data:`KERNELS`), its fixed arrays in the kernel's order and its scalars. A
