@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mbsim import rotations
-from mbsim.dynamics import Equations
+from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
+from mbsim.kernels.fused import projected_sensitivities
 from mbsim.kernels.newton import sensitivity_moves, sensitivity_residuals, sensitivity_update
 from mbsim.lapack import getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
@@ -271,7 +272,18 @@ class SensitiveRadauStepper(RadauStepper):
 
     def _projected(self, q1, v1, xi, eta):
         """Sensitivities at the unprojected step end ``(q1, v1)`` mapped through the derivative
-        of the projection, at the projected end ``(self.q, self.v)``."""
+        of the projection, at the projected end ``(self.q, self.v)`` (in one compiled call for a
+        model evaluated in one, :func:`mbsim.kernels.fused.projected_sensitivities`: the same
+        numbers)."""
+        plan = self.eq.fused_plan()
+        if plan:
+            xi, eta = np.ascontiguousarray(xi, dtype=float), np.ascontiguousarray(eta, dtype=float)
+            xi_out, eta_out = np.empty_like(xi), np.empty_like(eta)
+            if not projected_sensitivities(*plan.arguments, np.ascontiguousarray(q1, dtype=float),
+                                           np.ascontiguousarray(v1, dtype=float), self.q, self.v, xi,
+                                           eta, xi_out, eta_out):
+                raise SingularConstraints(SINGULAR)
+            return xi_out, eta_out
         u1 = to_body(q1, v1)
         xb = to_body(q1[None], xi)
         ub = to_body(q1[None], eta)

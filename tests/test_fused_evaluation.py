@@ -207,3 +207,26 @@ def test_states_near_a_base_state_get_its_multipliers_corrected():
     q, u = states(free.model, (2,), seed=10)
     assert np.array_equal(free.nearby(q, u, np.zeros((2, 0)))(q, u, np.array([0, 1])),
                           free.accelerations(q, u, np.zeros(2))[0])
+
+
+def test_sensitivities_are_projected_in_one_call_with_the_same_numbers():
+    """mbsim.kernels.fused.projected_sensitivities against the sensitivity stepper's projection
+    kernel by kernel (frames, the velocity residuals' quotient, the Schur solve), bit for bit,
+    for random sensitivities at a state off the constraints."""
+    from mbsim.sensitivity import SensitiveRadauStepper, SensitivityParameters
+    model = vehicle_model("bushing")
+    fused, kernels = equations(model), equations(model)
+    object.__setattr__(kernels, "_plan", False)
+    q, u = states(model, (), seed=12)
+    y = np.concatenate([q.ravel(), u.ravel()])
+    rng = np.random.default_rng(13)
+    xi, eta = rng.standard_normal((2, 3, model.n_bodies, 6))
+    q1, v1 = q.copy(), rng.standard_normal((model.n_bodies, 6))
+    q1[:, :3] += 1e-4
+    out = []
+    for eq in (fused, kernels):
+        rates = SensitivityParameters(eq, ("front.radial.scale", "rear.axial.scale", "tire.FL.stiffness"))
+        stepper = SensitiveRadauStepper(eq, 0.0, y, 1.0, rates)
+        out.append(stepper._projected(q1, v1, xi, eta))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    assert not np.allclose(out[0][0], xi)                       # the projection acts

@@ -353,6 +353,82 @@ def difference_jacobian(table, scalars, elements, system, two_alpha, beta2, nc, 
     return True
 
 
+@inner
+def _cross(a, b):
+    """``a × b`` of two 3-vectors as :func:`mbsim.rotations.cross` forms it."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1])")
+def projected_sensitivities(table, scalars, elements, system, two_alpha, beta2, nc, q1, v1, q, v,
+                            xi, eta, xi_out, eta_out):
+    """Sensitivities ``(ξ, η)`` (k, n, 6) (global ``(δr, δφ)`` and ``(δṙ, δω)``) at an
+    unprojected step end ``(q1, v1)`` mapped through the derivative of the projection to the
+    projected end ``(q, v)`` (global velocities), into ``xi_out``, ``eta_out``: what
+    :meth:`mbsim.sensitivity.SensitiveRadauStepper._projected` does with
+    :meth:`mbsim.dynamics.Equations.projection_derivative`, call by call, with the same numbers
+    (body frames, the difference quotient of the velocity residuals along each ``ξ``, one Schur
+    factorisation for the 2k right-hand sides). False if the Schur complement is singular."""
+    k, n = xi.shape[0], q1.shape[0]
+    m = 6 * n
+    u1 = np.empty((n, 6))
+    _rotate_rows(q1, v1, u1, True)
+    xb, ub = np.empty((k, n, 6)), np.empty((k, n, 6))
+    _rotate_rows(q1, xi.reshape(k * n, 6), xb.reshape(k * n, 6), True)
+    _rotate_rows(q1, eta.reshape(k * n, 6), ub.reshape(k * n, 6), True)
+    for p in range(k):
+        for b in range(n):
+            c = _cross(xb[p, b, 3:], u1[b, 3:])
+            for i in range(3):
+                ub[p, b, 3 + i] = ub[p, b, 3 + i] - c[i]
+    if system[1] >= 0 and k > 0:
+        sigma = np.empty(k)
+        states = np.empty((k + 1, n, 7))
+        states[0] = q1
+        step = np.empty((n, 6))
+        for p in range(k):
+            size = 0.0
+            for b in range(n):
+                for c6 in range(6):
+                    size = max(size, abs(xb[p, b, c6]))
+            sigma[p] = 1e-7 / (size if size > 0 else 1.0)
+            for b in range(n):
+                for c6 in range(6):
+                    step[b, c6] = sigma[p] * xb[p, b, c6]
+            _displace(q1, step, states[p + 1])
+        velocities = np.empty((k + 1, n, 6))
+        for s in range(k + 1):
+            velocities[s] = u1
+        r, a, vel, w, _ = _kinematics(states, velocities)
+        phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, vel, w, nc)
+        residual = np.empty((k + 1, nc))
+        velocity_residuals(jac, nu, velocities.reshape(k + 1, m), _i2(table, system[2]), residual)
+        rhs = np.empty((1, 2 * k, m))
+        targets = np.zeros((1, 2 * k, nc))
+        for p in range(k):
+            for e in range(m):
+                rhs[0, p, e] = xb[p, e // 6, e % 6]
+                rhs[0, k + p, e] = ub[p, e // 6, e % 6]
+            for e in range(nc):
+                targets[0, k + p, e] = -((residual[p + 1, e] - residual[0, e]) / sigma[p])
+        out = np.empty((1, 2 * k, m))
+        if not _project(table, system, rhs, targets, jac[:1].copy(), out):
+            return False
+        for p in range(k):
+            for e in range(m):
+                xb[p, e // 6, e % 6] = out[0, p, e]
+                ub[p, e // 6, e % 6] = out[0, k + p, e]
+    _rotate_rows(q, xb.reshape(k * n, 6), xi_out.reshape(k * n, 6), False)
+    _rotate_rows(q, ub.reshape(k * n, 6), eta_out.reshape(k * n, 6), False)
+    for p in range(k):
+        for b in range(n):
+            c = _cross(xi_out[p, b, 3:], v[b, 3:])
+            for i in range(3):
+                eta_out[p, b, 3 + i] = eta_out[p, b, 3 + i] + c[i]
+    return True
+
+
 @entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8[:, :, ::1], f8[:, :, ::1], "
        "f8[:, :, ::1])")
 def schur_factors(table, scalars, elements, system, q, u, factors):
