@@ -277,7 +277,7 @@ class Equations:
         Baumgarte terms if ``stabilize``; with ``violations`` also ``(max|Φ|, max|Φ_q u − ν|)``.
         In one compiled call where the model allows (:meth:`fused_plan`), else kernel by kernel
         (:meth:`accelerations_by_kernels`): the same numbers."""
-        plan = self._plan if self._plan is not None else self.fused_plan()
+        plan = self.fused_plan()
         if not plan:
             return self.accelerations_by_kernels(q, u, t, stabilize, violations)
         n, batch = self.n, q.shape[:-2]
