@@ -126,14 +126,31 @@ def test_the_plan_follows_the_parameters():
     assert not np.allclose(fused, eq.accelerations(q, u, np.zeros(3))[0], rtol=1e-6, atol=0.0)
 
 
-@pytest.mark.parametrize("keys", [{"actuated": True}, {"driven": True}, {"twist": True}],
+@pytest.mark.parametrize("keys", [{"actuated": True, "joints": False}, {"driven": True}, {"twist": True}],
                          ids=["actuated spring", "driven joint", "element without a fused kernel"])
 def test_models_the_call_cannot_take_are_evaluated_kernel_by_kernel(keys):
+    """What keeps a model out of the one-call path still acts: the actuator's force and the
+    driver's motion make the accelerations depend on time, the rotational spring adds its
+    torques (against the same model without it). (The actuated spring acts on a free body: on the
+    hinged one its line passes through the hinge and the reaction takes it all.)"""
     eq = equations(mixed_model(**keys))
     assert eq.fused_plan() is False
     q, u = states(eq.model, (2,), seed=3)
-    assert np.array_equal(eq.accelerations(q, u, np.array([0.1, 0.2]))[0],
-                          eq.accelerations_by_kernels(q, u, np.array([0.1, 0.2]))[0])
+    times = np.array([0.1, 0.2])
+    udot = eq.accelerations(q, u, times)[0]
+    assert np.array_equal(udot, eq.accelerations_by_kernels(q, u, times)[0])
+    change = eq.accelerations(q, u, times + 0.125)[0] - udot
+    if "actuated" in keys:          # 3 N sin(2π t) along the coil on body a (1 kg), nothing else
+        force = 3.0 * (np.sin(2 * np.pi * (times + 0.125)) - np.sin(2 * np.pi * times))
+        assert np.allclose(np.linalg.norm(change[:, 0, :3], axis=1), np.abs(force) / 1.0, rtol=1e-9)
+        assert np.max(np.abs(change[:, 1:, :3])) == 0.0
+    elif "driven" in keys:          # the lift's 0.1 m at 2 Hz: (4π)² 0.1 = 16 m/s² of acceleration
+        assert np.max(np.abs(change)) > 1.0
+    else:
+        assert np.array_equal(change, np.zeros_like(change))
+        without = equations(mixed_model())
+        assert without.fused_plan()
+        assert np.max(np.abs(udot - without.accelerations(q, u, times)[0])) > 1.0
 
 
 @pytest.mark.parametrize("joints", [True, False])
