@@ -308,15 +308,15 @@ class Equations:
         object.__setattr__(self, "_plan", plan)
         return plan
 
-    def nearby(self, q, u, lam):
+    def nearby(self, q, u, lam) -> "NearbyStates | None":
         """For base states ``q`` (S, n, 7), ``u`` (S, n, 6) with their multipliers ``lam``
-        (S, nc) (:meth:`accelerations`, with the Baumgarte terms): a function
-        ``(q', u', base) → u̇'`` (B, n, 6) of B states each close to the base state
-        ``base[b]``, whose multipliers are one correction of the base's instead of a
-        factorisation of their own (:func:`mbsim.kernels.fused.nearby_accelerations`: error
-        second order in the distance, for difference quotients along small steps); None where
-        the model is not evaluated in one call (:meth:`fused_plan`)."""
-        from mbsim.kernels.fused import nearby_accelerations, schur_factors
+        (S, nc) (:meth:`accelerations`, with the Baumgarte terms): the :class:`NearbyStates` of
+        those bases, whose call ``(q', u', base) → u̇'`` (B, n, 6) evaluates B states each close
+        to the base state ``base[b]``, with multipliers that are one correction of the base's
+        instead of a factorisation of their own (:func:`mbsim.kernels.fused.nearby_accelerations`:
+        error second order in the distance, for difference quotients along small steps); None
+        where the model is not evaluated in one call (:meth:`fused_plan`)."""
+        from mbsim.kernels.fused import schur_factors
         plan = self.fused_plan()
         if not plan:
             return None
@@ -327,15 +327,7 @@ class Equations:
         if self.nc:
             _require_rank(schur_factors(plan.table, plan.scalars, plan.elements, plan.system, q, u,
                                         factors))
-        n = self.n
-
-        def accelerations(moved_q, moved_u, base):
-            nb = moved_q.shape[0]
-            out = np.empty((nb, 6 * n))
-            nearby_accelerations(plan.table, plan.scalars, plan.elements, plan.system, plan.two_alpha,
-                                 plan.beta2, moved_q, moved_u, base, lam, factors, out)
-            return out.reshape(nb, n, 6)
-        return accelerations
+        return NearbyStates(plan, lam, factors)
 
     def accelerations_by_kernels(self, q, u, t, stabilize: bool = True, violations: bool = False):
         """:meth:`accelerations` kernel by kernel from Python (any model)."""
@@ -619,6 +611,29 @@ def _body_forces(loads, a, w_body, inertia, inv_mass, inv_inertia, g, a0):
                 g[b, 6 * k + 3 + c] = moment[c]
                 a0[b, 6 * k + c] = inv_mass[k] * loads[b, k, 0, c]
                 a0[b, 6 * k + 3 + c] = acc[c]
+
+
+@dataclass(frozen=True)
+class NearbyStates:
+    """Base states of :meth:`Equations.nearby`: the model's one-call ``plan``
+    (:class:`mbsim.kernels.fused.Plan`), the bases' multipliers ``lam`` (S, nc) and Schur factors
+    ``factors`` (S, nc, nc) (:func:`mbsim.kernels.fused.schur_factors`), as the kernels that
+    evaluate states near them read them (:func:`mbsim.kernels.fused.nearby_accelerations`,
+    :func:`mbsim.kernels.newton.sensitivity_iteration`)."""
+
+    plan: object
+    lam: np.ndarray
+    factors: np.ndarray
+
+    def __call__(self, q, u, base) -> np.ndarray:
+        """Body-frame accelerations u̇ (B, n, 6) of the states ``q`` (B, n, 7), ``u`` (B, n, 6)
+        (C-contiguous) near the bases ``base`` (B,) (int64)."""
+        from mbsim.kernels.fused import nearby_accelerations
+        plan, nb, n = self.plan, q.shape[0], q.shape[1]
+        out = np.empty((nb, 6 * n))
+        nearby_accelerations(plan.table, plan.scalars, plan.elements, plan.system, plan.two_alpha,
+                             plan.beta2, q, u, base, self.lam, self.factors, out)
+        return out.reshape(nb, n, 6)
 
 
 SINGULAR = "constraint Jacobian is rank deficient (a singular configuration of the joints)"

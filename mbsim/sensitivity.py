@@ -39,7 +39,8 @@ import numpy as np
 from mbsim import rotations
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
 from mbsim.kernels.fused import projected_sensitivities
-from mbsim.kernels.newton import sensitivity_moves, sensitivity_residuals, sensitivity_update
+from mbsim.kernels.newton import (sensitivity_iteration, sensitivity_moves, sensitivity_residuals,
+                                  sensitivity_update)
 from mbsim.lapack import getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
@@ -184,7 +185,7 @@ class SensitiveRadauStepper(RadauStepper):
         acc = to_global(qs, udot)
         near = self.eq.nearby(qs, us, lam)
         self.nfev += 3
-        fp = to_global(qs[None], self.rates(qs, us, times))                  # (k, 3, n, 6)
+        fp = np.ascontiguousarray(to_global(qs[None], self.rates(qs, us, times)))  # (k, 3, n, 6)
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):
             if fresh:                    # no convergence: a Jacobian at this step, once
@@ -202,34 +203,46 @@ class SensitiveRadauStepper(RadauStepper):
 
         An iteration: the stage states moved along the stage sensitivities of every parameter
         still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
-        accelerations (those parameters and the stages in one batch of the model; where the
-        model is evaluated in one call, with each stage's multipliers corrected instead of its
-        Schur complement factored again, :meth:`mbsim.dynamics.Equations.nearby`), then
-        :func:`stage_update`. Each parameter is converged on its own (its error estimate against
+        accelerations (those parameters and the stages in one batch of the model), the residuals
+        (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update`; where
+        the model is evaluated in one call, the first three are one compiled call
+        (:func:`mbsim.kernels.newton.sensitivity_iteration`), with each stage's multipliers
+        corrected instead of its Schur complement factored again
+        (:meth:`mbsim.dynamics.Equations.nearby`). Each parameter is converged on its own (its error estimate against
         its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is."""
         factors = self._factors(h)
         ds = np.ascontiguousarray(self._predicted(times))
-        n = self.n
+        n, m = self.n, 6 * self.n
         active = np.arange(ds.shape[0])
         previous = np.full(active.size, np.inf)
         eta = self._eta_sens.copy()
         floor = 0.0
+        fused = near is not None
+        if fused:
+            head = near.plan.arguments + (qs, vs)
+            tail = (near.lam, near.factors, acc)
+            solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
             k = active.size
-            part = np.ascontiguousarray(ds[active])
-            s0_part = np.ascontiguousarray(s0[active])
-            sigma = np.empty((k, 3))
-            moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
-            sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
-            if near is None:
+            whole = k == ds.shape[0]
+            part = ds if whole else ds[active]
+            s0_part, fp_part = (s0, fp) if whole else (s0[active], fp[active])
+            bx, rv = np.empty((3 * k, m)), np.empty((3 * k, m))
+            if fused:                    # each moved state near its stage (one correction of λ)
+                sensitivity_iteration(*head, s0_part, part, JVP_STEP, self._stage_index[:3 * k], *tail,
+                                      fp_part, *solve, bx, rv)
+            else:
+                sigma = np.empty((k, 3))
+                moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+                sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
                 udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
                                              np.repeat(times[None], k, axis=0).ravel())[0]
-            else:                        # each moved state near its stage (one correction of λ)
-                udot = near(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), self._stage_index[:3 * k])
+                sensitivity_residuals(udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
+                                      s0_part, part, *solve, bx, rv)
             self.nfev += 3 * k
-            step, size = stage_update(factors, h, udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma,
-                                      np.ascontiguousarray(fp[active]), s0_part, part)
-            ds[active] = part
+            step, size = solved_update(factors, bx, rv, s0_part, part)
+            if not whole:
+                ds[active] = part
             self.sensitivity_iterations += 1
             if not it:
                 floor = SIZE_FLOOR * float(np.max(size))
@@ -304,26 +317,20 @@ class SensitiveRadauStepper(RadauStepper):
         return sens[..., :6], sens[..., 6:]
 
 
-def stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, ds) -> tuple[np.ndarray, np.ndarray]:
-    """One iteration of the sensitivities' linear stage equations (module docstring), ``ds``
-    (k, 3, n, 12) updated in place; returns ``max|δ_p|`` and ``max|s0_p + ds_p|`` (k,) of each
-    parameter p.
-
-    The stage derivatives ``(η_r, η_ω + ω × ξ_φ, ∂V̇/∂(q, v) · S + ∂V̇/∂ln p)`` (kinematic rows
-    exact, the accelerations' rows difference quotients from ``udot`` (k, 3, n, 6), the
-    body-frame accelerations at the moved states ``q`` (k, 3, n, 7) with steps ``sigma`` (k, 3),
-    against the stage accelerations ``acc`` (3, n, 6); ``fp`` (k, 3, n, 6) the global
-    ``∂V̇/∂ln p``; ``vs`` (3, n, 6) the global stage velocities) and the residuals ``r = ds − h
-    (A ⊗ I) G`` come from one compiled pass (:func:`mbsim.kernels.newton.sensitivity_residuals`);
-    ``(I − h A ⊗ 𝒜_0) δ = −r`` is solved through the real and the complex reduced system of the
-    radau5 Newton (``factors``: both factorised, :meth:`SensitiveRadauStepper._factors`), each
-    as one matrix product and one LAPACK solve for all k parameters; then ``δ = (T ⊗ I) ζ`` and
-    the update (:func:`mbsim.kernels.newton.sensitivity_update`)."""
+def solved_update(factors, bx, rv, s0, ds) -> tuple[np.ndarray, np.ndarray]:
+    """The second half of an iteration of the sensitivities' linear stage equations (module
+    docstring), after the residuals of the k parameters' stage sensitivities ``s0 + ds``
+    (s0 (k, n, 12), ds (k, 3, n, 12)) and their transform into the parts ``B r_X`` (``bx``) and
+    ``r_V`` (``rv``), both (3k, 6n), of the right-hand sides of the real and the complex reduced
+    system of the radau5 Newton (:func:`mbsim.kernels.newton.sensitivity_residuals`): ``(I − h
+    A ⊗ 𝒜_0) δ = −r`` solved through those systems (``factors``: both factorised,
+    :meth:`SensitiveRadauStepper._factors`), each as one matrix product and one LAPACK solve for
+    all k parameters, ``δ = (T ⊗ I) ζ`` and ``ds += δ`` in place
+    (:func:`mbsim.kernels.newton.sensitivity_update`). Returns ``max|δ_p|`` and
+    ``max|s0_p + ds_p|`` (k,) of each parameter p."""
     ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = factors
-    k, m = ds.shape[0], 6 * ds.shape[2]
-    bx, rv, sizes = np.empty((3 * k, m)), np.empty((3 * k, m)), np.empty((2, k))
-    sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, GAMMA / h, ALPHA_BETA.conjugate() / h,
-                          b_r, b_c, A, TI, bx, rv)
+    k = ds.shape[0]
+    sizes = np.empty((2, k))
     rv += bx @ kx.T                                                       # r_V + K_x B r_X
     dv_r = np.ascontiguousarray(getrs(lu_r, piv_r, rv[:k].T).T)
     dv_c = np.ascontiguousarray(getrs(lu_c, piv_c, (rv[k:2 * k] + 1j * rv[2 * k:]).T).T)

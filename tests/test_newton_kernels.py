@@ -58,12 +58,13 @@ def test_radau_transformation_diagonalises_the_inverse_coefficient_matrix():
 
 
 def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
-    """One iteration of the sensitivities' stage equations (mbsim.sensitivity.stage_update) for
-    k parameters at once: the stage derivatives from their NumPy formulas, the residuals
+    """One iteration of the sensitivities' stage equations (mbsim.kernels.newton.
+    sensitivity_residuals, then mbsim.sensitivity.solved_update) for k parameters at once: the stage derivatives from their NumPy formulas, the residuals
     r = ds − h (A ⊗ I) G, and the update δ with (I − h A ⊗ J_F) δ = −r, J_F dense (with the
     rotation block ω̃ of the variational equations)."""
+    from mbsim.kernels.newton import sensitivity_residuals
     from mbsim.lapack import getrf
-    from mbsim.sensitivity import stage_update
+    from mbsim.sensitivity import solved_update
     from mbsim.step_frames import to_global
 
     rng, h, k = np.random.default_rng(5), 2e-3, 4
@@ -102,7 +103,10 @@ def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
         rhs = -r[p].reshape(3, 12 * N)[:, perm].ravel()
         exact[p].reshape(3, 12 * N)[:, perm] = np.linalg.solve(system, rhs).reshape(3, 12 * N)
     updated = ds.copy()
-    step, size = stage_update(factors, h, udot, q, acc, vs, sigma, fp, s0, updated)
+    bx, rv = np.empty((3 * k, 6 * N)), np.empty((3 * k, 6 * N))
+    sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, updated, h, GAMMA / h,
+                          ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI, bx, rv)
+    step, size = solved_update(factors, bx, rv, s0, updated)
     assert np.allclose(updated - ds, exact, rtol=1e-9, atol=1e-12)
     assert step == pytest.approx(np.max(np.abs(exact).reshape(k, -1), axis=1), rel=1e-12)
     assert size == pytest.approx(np.max(np.abs(s0[:, None] + updated).reshape(k, -1), axis=1), rel=1e-12)

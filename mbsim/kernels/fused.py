@@ -461,6 +461,12 @@ def nearby_accelerations(table, scalars, elements, system, two_alpha, beta2, q, 
     factorisation of ``S``. Its error, ``(I − S_0⁻¹ S)(λ − λ_0)``, is second order in the
     distance from the base: for the sensitivities' difference quotients (states a relative
     1e-7 apart) it is of the order of their own truncation error."""
+    _nearby(table, scalars, elements, system, two_alpha, beta2, q, u, base, lam0, factors, udot)
+
+
+@inner
+def _nearby(table, scalars, elements, system, two_alpha, beta2, q, u, base, lam0, factors, udot):
+    """:func:`nearby_accelerations` (its arguments), inside other kernels."""
     nb, n = q.shape[0], q.shape[1]
     m = 6 * n
     r, a, v, w, wb = _kinematics(q, u)

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from mbsim.kernels.compiled import entry, inner
-from mbsim.kernels.fused import evaluate
+from mbsim.kernels.fused import _nearby, evaluate
 from mbsim.step_frames import _local, _polynomial_bodies, _rotate, _rotate_rows, _stage_bodies
 
 
@@ -271,6 +271,12 @@ def sensitivity_moves(qs, vs, s0, ds, step, sigma, q_out, u_out):
     ds (k, 3, n, 12)), with ``σ_pi = step (1 + max|(r_i, v_i)|) / max|S_pi|`` (a state of unit
     size moves by ``step``; ``max|S_pi|`` read as 1 where it is zero). Writes ``sigma`` (k, 3),
     the positions ``q_out`` (k, 3, n, 7) and body-frame velocities ``u_out`` (k, 3, n, 6)."""
+    _sensitivity_moves(qs, vs, s0, ds, step, sigma, q_out, u_out)
+
+
+@inner
+def _sensitivity_moves(qs, vs, s0, ds, step, sigma, q_out, u_out):
+    """:func:`sensitivity_moves` (its arguments), inside other kernels."""
     k, n = ds.shape[0], ds.shape[2]
     w = np.empty((3 * n, 12))
     for i in range(3):
@@ -314,6 +320,14 @@ def sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_
     system (:func:`reduced_solve`, ``μ_r = γ/h``, ``μ_c = (α − iβ)/h``), and of each the parts
     ``B r_X`` into ``bx`` and ``r_V`` into ``rv``, both (3k, 6n): rows ``p`` the real system's,
     ``k + p`` and ``2k + p`` the real and imaginary parts of the complex one's."""
+    _sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_r, b_c, a_mat,
+                           ti_mat, bx, rv)
+
+
+@inner
+def _sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_r, b_c, a_mat,
+                           ti_mat, bx, rv):
+    """:func:`sensitivity_residuals` (its arguments), inside other kernels."""
     k, n = ds.shape[0], ds.shape[2]
     g = np.empty((3, n, 12))
     xr, xc = np.empty((n, 6)), np.empty((n, 6), dtype=np.complex128)
@@ -361,6 +375,33 @@ def sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b_
                 bx[p, 6 * b + i] = sr
                 bx[k + p, 6 * b + i] = sc.real
                 bx[2 * k + p, 6 * b + i] = sc.imag
+
+
+@entry("void(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, ::1], f8[:, :, :, ::1], f8, i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, :, ::1], f8, f8, c16, f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], "
+       "f8[:, ::1], f8[:, ::1])")
+def sensitivity_iteration(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds,
+                          step, base, lam0, factors, acc, fp, h, mu_r, mu_c, b_r, b_c, a_mat, ti_mat,
+                          bx, rv):
+    """The first half of an iteration of the sensitivities' stage equations with the model
+    evaluated in the same call: :func:`sensitivity_moves` of the stage states ``qs`` (3, n, 7),
+    global velocities ``vs`` (3, n, 6) (relative step ``step``), the accelerations of the moved
+    states near their stages (:func:`mbsim.kernels.fused.nearby_accelerations` of the model's plan
+    ``table, scalars, elements, system`` with Baumgarte terms ``two_alpha``, ``beta2``; ``nc``
+    constraint rows; ``base`` (3k,) the stage of each moved state, ``lam0`` (3, nc) and
+    ``factors`` (3, nc, nc) the stages' multipliers and Schur factors), then
+    :func:`sensitivity_residuals` (its other arguments and outputs ``bx``, ``rv``). The same
+    numbers as those three calls one by one."""
+    k, n = ds.shape[0], ds.shape[2]
+    sigma = np.empty((k, 3))
+    moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+    _sensitivity_moves(qs, vs, s0, ds, step, sigma, moved_q, moved_u)
+    udot = np.empty((3 * k, 6 * n))
+    _nearby(table, scalars, elements, system, two_alpha, beta2, moved_q.reshape(3 * k, n, 7),
+            moved_u.reshape(3 * k, n, 6), base, lam0, factors, udot)
+    _sensitivity_residuals(udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp, s0, ds, h, mu_r,
+                           mu_c, b_r, b_c, a_mat, ti_mat, bx, rv)
 
 
 @entry("void(f8[:, ::1], f8[:, ::1], c16[:, ::1], f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], "
