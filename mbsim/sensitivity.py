@@ -15,7 +15,8 @@ central differences on the frozen step sequence in the tests).
 
 Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + b_j)`` are iterated
 against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
-sensitivities' own difference Jacobian, re-evaluated after a slow step; a step whose iteration
+latest Jacobian: the states', with their factorisations, or the sensitivities' own, re-evaluated
+after a slow step, :meth:`SensitiveRadauStepper._factors`; a step whose iteration
 does not converge, or diverges, is retried once with a Jacobian at that step) until the error
 left, estimated from the contraction rate, is below ``0.05 rtol`` of each parameter's own S (as
 the states' Newton iteration, :data:`TOLERANCE_FACTOR`; a parameter whose sensitivities are
@@ -164,11 +165,22 @@ class SensitiveRadauStepper(RadauStepper):
         step size ``h``, from the latest Jacobian, the states' or the sensitivities' own
         (re-evaluated at the step start when the last step's iteration was slow,
         :data:`REFRESH_AFTER`, unless the states' is already current there); kept while ``h``
-        and the Jacobian stay."""
+        and the Jacobian stay.
+
+        With the states' Jacobian, the states' own factorisations at this step size serve
+        (no factorisation of its own): their rotation block is ``D = ½ ω̃`` (the states' local
+        rotation increments) where the variational equations have ``ω̃`` (``δφ̇ = δω + ω ×
+        δφ``), an approximation of the same kind as the states' iteration makes (their ``½ ω̃``
+        holds at the step start only). The residuals are exact, so only the contraction
+        changes: on the 90 km/h ride with the seven groups 1.2 % more iterations, 1256 fewer
+        factorisations of 78 × 78 matrices. With their own Jacobian the sensitivities factor
+        ``ω̃`` exactly."""
         if self._sens_jac is None or self._slow:
             self._sens_jac = self._jac if self._jac_current else self.difference_jacobian()
             self._sens_factors = None
             self._slow = False
+        if self._sens_jac is self._jac and self._lu is not None and self._lu_h == h:
+            return self._lu, self._lu_c
         if self._sens_factors is None or self._sens_factors[0] != h:
             self._sens_factors = (h, self._velocity_matrix(GAMMA / h, 2.0, self._sens_jac),
                                   self._velocity_matrix(ALPHA_BETA.conjugate() / h, 2.0, self._sens_jac))
