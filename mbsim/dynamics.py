@@ -576,6 +576,18 @@ class Equations:
             return float(energy), {k: float(x) for k, x in out.items()}
         return energy, out
 
+    def outputs_of(self, elements, q, u, t) -> dict[str, np.ndarray]:
+        """The outputs of the force elements ``elements`` alone (each one of :attr:`elements` or
+        the model's element it replaced, as :meth:`args_of`), at a batch of states (one leading
+        axis; arrays per state): what :meth:`report` gives for them, without the other
+        elements' reports or any energy."""
+        kin = kinematics(q, u)
+        out: dict = {}
+        for e, own, args in zip(self.elements, self.model.elements, self._args):
+            if any(e is x or own is x for x in elements):
+                out.update(e.report(kin, t, args)[1])
+        return out
+
     def _element_reports(self, kin, u, t, loads=None):
         """Kinetic plus every element's energy, and the elements' outputs, at the states of
         ``kin`` (body-frame velocities ``u``); with ``loads``, the elements also add their loads
@@ -624,6 +636,14 @@ class NearbyStates:
     plan: object
     lam: np.ndarray
     factors: np.ndarray
+
+    def of(self, eq: "Equations") -> "NearbyStates | None":
+        """The same bases for the equations ``eq`` of the same model at other parameters (the
+        Schur complement depends on the positions and the masses only; the multipliers' change
+        with the parameters is corrected like that with the states), or None where ``eq`` is
+        not evaluated in one call."""
+        plan = eq.fused_plan()
+        return NearbyStates(plan, self.lam, self.factors) if plan else None
 
     def __call__(self, q, u, base) -> np.ndarray:
         """Body-frame accelerations u̇ (B, n, 6) of the states ``q`` (B, n, 7), ``u`` (B, n, 6)

@@ -378,37 +378,51 @@ class Sensitivities:
 
 def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi, eta,
                          batch_states: int) -> Sensitivities:
-    """:class:`Sensitivities` of the output columns ``columns(eq, times, q, u) → {name: (m,)}``
-    (a function of the equations and a batch of states; ``time`` is left out) at the output
-    states ``q`` (m, n, 7), ``u`` (m, n, 6) from their ``(ξ, η)`` (k, m, n, 6): per parameter,
-    one difference quotient along its sensitivities jointly with the parameter itself (states
-    and parameter moved by the same step, relative :data:`JVP_STEP`), so that columns that
-    depend on the parameters directly (accelerations, energy, tyre loads) get that part too.
-    For a parameter whose sensitivities are below :data:`JOINT_FLOOR` (all entries), a step
-    small enough for the parameter would move the states by round-off: its quotient along the
-    sensitivities (parameter held, the states' largest move relative :data:`JVP_STEP`) and its
-    quotient in the parameter (states held, :data:`PARAMETER_STEP`) are taken apart. States
-    are evaluated ``batch_states`` at a time."""
+    """:class:`Sensitivities` of the output columns ``columns(eq, times, q, u, udot) → {name:
+    (m,)}`` (a function of the equations, a batch of states and their body-frame accelerations
+    ``udot``; ``time`` is left out) at the output states ``q`` (m, n, 7), ``u`` (m, n, 6) from
+    their ``(ξ, η)`` (k, m, n, 6): per parameter, one difference quotient along its
+    sensitivities jointly with the parameter itself (states and parameter moved by the same
+    step, relative :data:`JVP_STEP` to the largest state and sensitivity of the run), so that
+    columns that depend on the parameters directly (accelerations, energy, tyre loads) get that
+    part too. For a parameter whose sensitivities are below :data:`JOINT_FLOOR` (all entries), a
+    step small enough for the parameter would move the states by round-off: its quotient along
+    the sensitivities (parameter held, the states' largest move relative :data:`JVP_STEP`) and
+    its quotient in the parameter (states held, :data:`PARAMETER_STEP`) are taken apart. States
+    are evaluated ``batch_states`` at a time; where the model is evaluated in one call, the
+    moved states' accelerations are those near their unmoved state
+    (:meth:`mbsim.dynamics.Equations.nearby`: one correction of its multipliers)."""
     k, m = xi.shape[0], q.shape[0]
     v = to_global(q, u)
+    size = np.max(np.abs(np.concatenate([xi, eta], axis=-1)).reshape(k, -1), axis=1, initial=0.0)
+    scale = 1.0 + np.max(np.abs(np.concatenate([q[..., :3], v], axis=-1)), initial=0.0)
+    joint = size >= JOINT_FLOOR
+    sigma = JVP_STEP * scale / np.where(joint, np.maximum(size, 1.0), np.maximum(size, 1e-300))
+    moved = [params.moved(p, sigma[p] if joint[p] else PARAMETER_STEP) for p in range(k)]
     parts, names = [], None
     for lo in range(0, m, max(1, batch_states)):
         sl = slice(lo, lo + batch_states)
         t = np.asarray(times[sl], dtype=float)
-        base = columns(params.eq, t, q[sl], u[sl])
+        qs, us, vs = q[sl], u[sl], v[sl]
+        udot, lam = params.eq.accelerations(qs, us, t)
+        near = params.eq.nearby(qs, us, lam)
+        index = np.arange(qs.shape[0], dtype=np.int64)
+
+        def evaluated(eq, q_at, u_at):
+            near_eq = near.of(eq) if near is not None else None
+            acc = eq.accelerations(q_at, u_at, t)[0] if near_eq is None else near_eq(q_at, u_at, index)
+            return columns(eq, t, q_at, u_at, acc)
+
+        base = columns(params.eq, t, qs, us, udot)
         names = [c for c in base if c != "time"] if names is None else names
-        chunk = np.empty((q[sl].shape[0], len(names), k))
-        size = np.max(np.abs(np.concatenate([xi[:, sl], eta[:, sl]], axis=-1)).reshape(k, -1), axis=1)
-        scale = 1.0 + np.max(np.abs(np.concatenate([q[sl, :, :3], v[sl]], axis=-1)))
+        chunk = np.empty((qs.shape[0], len(names), k))
         for p in range(k):
-            joint = size[p] >= JOINT_FLOOR
-            sigma = JVP_STEP * scale / (max(size[p], 1.0) if joint else max(size[p], 1e-300))
-            qp = compose(q[sl], sigma * xi[p, sl])
-            moved = columns(params.moved(p, sigma) if joint else params.eq, t, qp,
-                            to_body(qp, v[sl] + sigma * eta[p, sl]))
-            chunk[:, :, p] = np.stack([(moved[c] - base[c]) / sigma for c in names], axis=1)
-            if not joint:
-                direct = columns(params.moved(p, PARAMETER_STEP), t, q[sl], u[sl])
+            qp = compose(qs, sigma[p] * xi[p, sl])
+            up = to_body(qp, vs + sigma[p] * eta[p, sl])
+            along = evaluated(moved[p] if joint[p] else params.eq, qp, up)
+            chunk[:, :, p] = np.stack([(along[c] - base[c]) / sigma[p] for c in names], axis=1)
+            if not joint[p]:
+                direct = evaluated(moved[p], qs, us)
                 chunk[:, :, p] += np.stack([(direct[c] - base[c]) / PARAMETER_STEP for c in names], axis=1)
         parts.append(chunk)
     return Sensitivities(params.names, tuple(names), np.concatenate(parts))
@@ -417,8 +431,7 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
 def result_columns(names):
     """The ``columns`` function of :func:`column_sensitivities` for the result columns
     ``names`` (:func:`mbsim.results.result_columns`)."""
-    def columns(eq, times, q, u):
-        udot = eq.accelerations(q, u, times)[0]
+    def columns(eq, times, q, u, udot):
         energy, outputs = eq.report(q, u, times)
         table = column_table(names, times, q, u, udot, energy, outputs)
         return {name: table[:, i] for i, name in enumerate(names)}

@@ -47,6 +47,7 @@ from bushride.schema import InputError
 from mbsim import rotations
 from mbsim.bushings import OUTPUT_NAMES
 from mbsim.dynamics import Equations, SingularConstraints, equations
+from mbsim.forces import BushingForces
 from mbsim.integrate import SimulationResult, Statistics, simulate
 from mbsim.laws import LawDirection
 from mbsim.sensitivity import Sensitivities, SensitivityParameters, equilibrium_sensitivity
@@ -319,7 +320,7 @@ def ride(car: Vehicle, road: Road, speed: float, joints: Joints | str, *, scales
     if sensitivity:
         params, initial = _steady_sensitivity(model, static, sensitivity)
         run.update(sensitivity=params, initial_sensitivity=initial,
-                   sensitivity_columns=lambda eq, t, q, u: _state_columns(model, eq, t, q, u))
+                   sensitivity_columns=lambda eq, t, q, u, udot: _state_columns(model, eq, t, q, u, udot))
     if t_end is not None or road.settling is None or schedule is not None:
         if t_end is not None:
             duration, reason = float(t_end), "t_end"
@@ -419,9 +420,12 @@ def _joined(parts):
     return out
 
 
-def _state_columns(vm: VehicleModel, eq: Equations, times, q, u) -> dict[str, np.ndarray]:
-    """The ride columns (:func:`_columns`) of a batch of states of ``eq``."""
-    udot, _, _, outputs = eq.accelerations_and_report(q, u, times)
+def _state_columns(vm: VehicleModel, eq: Equations, times, q, u, udot) -> dict[str, np.ndarray]:
+    """The ride columns (:func:`_columns`) of a batch of states of ``eq`` with their body-frame
+    accelerations ``udot``: of the elements' outputs, only the tyres' and the bushings' are
+    evaluated (the only ones the columns read)."""
+    elements = tuple(e for e in vm.model.elements if e is vm.tire or isinstance(e, BushingForces))
+    outputs = eq.outputs_of(elements, q, u, times)
     states = SimpleNamespace(times=times, q=q, u=u, udot=udot, outputs=outputs)
     return {k: v for k, v in _columns(vm, states).items() if k != "time"}
 
