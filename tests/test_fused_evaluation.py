@@ -247,3 +247,77 @@ def test_sensitivities_are_projected_in_one_call_with_the_same_numbers():
         out.append(stepper._projected(q1, v1, xi, eta))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
     assert not np.allclose(out[0][0], xi)                       # the projection acts
+
+
+def test_a_sensitivity_iteration_in_one_call_gives_the_three_calls_numbers():
+    """mbsim.kernels.newton.sensitivity_iteration (moved states, their accelerations near the
+    stages, residuals in one call) against sensitivity_moves, NearbyStates and
+    sensitivity_residuals one by one, bit for bit, for random stage sensitivities of the
+    vehicle; the residuals do depend on the sensitivities (a zero ds gives others)."""
+    from mbsim.kernels.newton import sensitivity_iteration, sensitivity_moves, sensitivity_residuals
+    from mbsim.radau import ALPHA_BETA, GAMMA, TI, A
+    from mbsim.step_frames import to_body, to_global
+    eq = equations(vehicle_model("bushing"))
+    n, k, h = eq.n, 4, 2e-3
+    qs, us = states(eq.model, (3,), seed=21)
+    vs = to_global(qs, us)
+    udot, lam = eq.accelerations(qs, us, np.zeros(3))
+    acc = np.ascontiguousarray(to_global(qs, udot))
+    near = eq.nearby(qs, us, lam)
+    rng = np.random.default_rng(22)
+    s0, ds = rng.standard_normal((k, n, 12)), 1e-2 * rng.standard_normal((k, 3, n, 12))
+    fp = rng.standard_normal((k, 3, n, 6))
+    b_r = rng.standard_normal((n, 6, 6))
+    b_c = rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6))
+    solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, b_r, b_c, A, TI)
+    index = np.tile(np.arange(3, dtype=np.int64), k)
+
+    def one_call(ds):
+        bx, rv = np.empty((3 * k, 6 * n)), np.empty((3 * k, 6 * n))
+        sensitivity_iteration(*near.plan.arguments, qs, vs, s0, ds, 1e-7, index, near.lam,
+                              near.factors, acc, fp, *solve, bx, rv)
+        return bx, rv
+
+    sigma, moved_q, moved_u = np.empty((k, 3)), np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+    sensitivity_moves(qs, vs, s0, ds, 1e-7, sigma, moved_q, moved_u)
+    moved_udot = near(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), index)
+    bx, rv = np.empty((3 * k, 6 * n)), np.empty((3 * k, 6 * n))
+    sensitivity_residuals(moved_udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp, s0, ds, *solve,
+                          bx, rv)
+    fused = one_call(ds)
+    assert np.array_equal(fused[0], bx) and np.array_equal(fused[1], rv)
+    assert not np.allclose(one_call(np.zeros_like(ds))[1], rv)
+
+
+def test_nearby_states_serve_the_equations_at_other_parameters():
+    """NearbyStates.of: the bases' multipliers and Schur factors serve the equations at other
+    parameters. The Schur complement depends on the positions and masses only, so at the
+    bases' own positions the one correction of λ is exact whatever the loads: a 30 % change of
+    the front bushings and a doubled tyre rate give the moved equations' own accelerations to
+    round-off. A model not evaluated in one call has no nearby states."""
+    eq = equations(vehicle_model("bushing"))
+    moved = eq.with_parameters({"front.radial.scale": 1.3, "tire.FL.stiffness": 2.0e5})
+    q0, u0 = states(eq.model, (3,), seed=23)
+    udot0, lam0 = eq.accelerations(q0, u0, np.zeros(3))
+    base = np.arange(3, dtype=np.int64)
+    borrowed = eq.nearby(q0, u0, lam0).of(moved)(q0, u0, base)
+    exact = moved.accelerations(q0, u0, np.zeros(3))[0]
+    change = np.max(np.abs(exact - udot0))
+    assert change > 1.0                                          # the parameters act
+    assert np.max(np.abs(borrowed - exact)) < 1e-9 * change
+    driven = equations(mixed_model(driven=True))
+    q, u = states(driven.model, (2,), seed=25)
+    assert driven.nearby(q, u, driven.accelerations(q, u, np.zeros(2))[1]) is None
+
+
+def test_outputs_of_some_elements_are_their_part_of_the_report():
+    """Equations.outputs_of gives exactly the chosen elements' outputs of Equations.report."""
+    from mbsim.forces import BushingForces
+    model = vehicle_model("bushing")
+    eq = equations(model)
+    q, u = states(model, (4,), seed=24)
+    chosen = tuple(e for e in model.elements if isinstance(e, BushingForces))
+    outputs = eq.outputs_of(chosen, q, u, np.zeros(4))
+    report = eq.report(q, u, np.zeros(4))[1]
+    assert outputs and set(outputs) < set(report)
+    assert all(np.array_equal(outputs[key], report[key]) for key in outputs)
