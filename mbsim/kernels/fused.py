@@ -215,12 +215,23 @@ def _joint_terms(table, joints, r, a, v, w, nc):
     ``joints`` on (:meth:`mbsim.joints.types.JointTable.block_terms`, no drivers)."""
     nb = r.shape[0]
     phi, gamma, nu = np.empty((nb, nc)), np.empty((nb, nc)), np.empty((nb, nc))
-    jac = np.zeros((nb, nc, 12))
+    jac = np.empty((nb, nc, 12))
+    program, row0 = _i3(table, joints + 6), _i1(table, joints + 9)
+    col_i, col_j = _i1(table, joints + 10), _i1(table, joints + 11)
     joint_terms(r, a, v, w, _i1(table, joints), _i1(table, joints + 1), _f2(table, joints + 2),
-                _f2(table, joints + 3), _f3(table, joints + 4), _f3(table, joints + 5),
-                _i3(table, joints + 6), _f1(table, joints + 7), _f3(table, joints + 8),
-                _i1(table, joints + 9), _i1(table, joints + 10), _i1(table, joints + 11), phi, jac,
-                gamma, nu)
+                _f2(table, joints + 3), _f3(table, joints + 4), _f3(table, joints + 5), program,
+                _f1(table, joints + 7), _f3(table, joints + 8), row0, col_i, col_j, phi, jac, gamma,
+                nu)
+    for k in range(row0.shape[0]):              # the ground's block of a row is not written
+        if col_i[k] >= 0 and col_j[k] >= 0:
+            continue
+        first = 0 if col_i[k] < 0 else 6
+        for e in range(program.shape[1]):
+            if program[k, e, 0] < 0:
+                break
+            for b in range(nb):
+                for c in range(6):
+                    jac[b, row0[k] + e, first + c] = 0.0
     return phi, jac, gamma, nu
 
 
