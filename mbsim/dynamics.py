@@ -152,6 +152,7 @@ class Equations:
         object.__setattr__(self, "_passes", tuple(
             (e.add_loads, args) for e, args in zip(self.elements, self._args)))
         object.__setattr__(self, "_plan", None)
+        object.__setattr__(self, "_parameter_plans", {})
 
     # -- parameters ------------------------------------------------------------------------------
     def args_of(self, element):
@@ -408,8 +409,32 @@ class Equations:
             plan = self._derivative_plans[names] = (slots, combine, by_element)
         return plan
 
+    def _parameter_plan(self, names: tuple[str, ...]):
+        """The derivative elements of :meth:`parameter_derivatives` of ``names`` in one call
+        (:class:`mbsim.kernels.fused.ParameterPlan`, kept per tuple of names at this p), or False
+        where the model is not evaluated in one call or an element of theirs has no
+        :meth:`~mbsim.forces.ForceElement.fused_parameter_arguments`."""
+        plan = self._parameter_plans.get(names)
+        if plan is None:
+            from mbsim.kernels import fused
+            plan = False
+            if self.fused_plan():
+                parts, variants, columns = [], [], []
+                for k, sel, local in self._derivative_plan(names)[2]:
+                    part = self.elements[k].fused_parameter_arguments(self._args[k], local)
+                    if part is None:
+                        break
+                    parts.append(part)
+                    variants.append(local.size)
+                    columns.append(int(sel[0]))
+                else:
+                    plan = fused.ParameterPlan(parts, variants, columns)
+            self._parameter_plans[names] = plan
+        return plan
+
     def parameter_derivatives(self, q, u, t, names: Sequence[str], relative: bool = False,
-                              weights: np.ndarray | None = None) -> np.ndarray:
+                              weights: np.ndarray | None = None, factors: np.ndarray | None = None
+                              ) -> np.ndarray:
         """``∂u̇/∂p`` (..., J, n, 6) for the J parameters or groups ``names``, at a state or a
         batch of states (leading axes of ``q`` (..., n, 7), ``u`` (..., n, 6); ``t`` scalar or one
         time per state), positions and velocities held; with ``relative`` ``∂u̇/∂ln p`` instead
@@ -428,13 +453,20 @@ class Equations:
         sum of its members'. ``∂q̇/∂p = 0``, so ``∂ẏ/∂p = [0 ; ∂u̇/∂p]``. All of this is linear in
         the loads' derivatives, so the columns are combined (groups, ``relative``, ``weights``)
         right after the elements' ``∂(loads)/∂p``: the mass and constraint steps run once per
-        output column, not per parameter.
+        output column, not per parameter. Where the model is evaluated in one call and every
+        element concerned has its part in it, all of this is one compiled call
+        (:func:`mbsim.kernels.fused.parameter_accelerations`), with the Schur factors
+        ``factors`` (B, nc, nc) of the states when given (:meth:`nearby` has them) — the same
+        derivatives to round-off.
         """
         slots, combine, by_element = self._derivative_plan(tuple(names))
         if relative:
             combine = combine * self.p[slots][None, :]
         if weights is not None:
             combine = np.asarray(weights, dtype=float) @ combine
+        derivative_plan = self._parameter_plan(tuple(names))
+        if derivative_plan:
+            return self._parameter_accelerations(derivative_plan, q, u, combine, factors)
         kin = kinematics(q, u)
         batch = q.shape[:-2]
         nb, n, count = kin.stacked[0].shape[0], self.n, slots.size
@@ -461,6 +493,28 @@ class Equations:
             _require_rank(ok)
             da0 = out
         return da0.reshape(batch + (cols, n, 6))
+
+    def _parameter_accelerations(self, derivative_plan, q, u, combine, factors):
+        """:meth:`parameter_derivatives` in one compiled call (its combined columns
+        ``combine``)."""
+        from mbsim.kernels.fused import parameter_accelerations, schur_factors
+        plan, n = self.fused_plan(), self.n
+        batch = q.shape[:-2]
+        qf = np.ascontiguousarray(np.reshape(q, (-1, n, 7)), dtype=float)
+        uf = np.ascontiguousarray(np.reshape(u, (-1, n, 6)), dtype=float)
+        nb = qf.shape[0]
+        if factors is None:
+            factors = np.zeros((nb, self.nc, self.nc))
+            if self.nc:
+                _require_rank(schur_factors(plan.table, plan.scalars, plan.elements, plan.system, qf,
+                                            uf, factors))
+        out = np.empty((nb, combine.shape[0], 6 * n))
+        if not parameter_accelerations(plan.table, plan.scalars, plan.elements, plan.system,
+                                       derivative_plan.table, derivative_plan.scalars,
+                                       derivative_plan.elements, np.ascontiguousarray(combine, dtype=float),
+                                       qf, uf, np.ascontiguousarray(factors, dtype=float), out):
+            raise ValueError("a derivative element's kernel is not one of the one-call kernels")
+        return out.reshape(batch + (combine.shape[0], n, 6))
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``ẏ`` for ``y = [q.ravel(), u.ravel()]`` (the ODE the integrators solve)."""

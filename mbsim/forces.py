@@ -142,6 +142,15 @@ class ForceElement:
         has them; they must add the same loads."""
         return None
 
+    def fused_parameter_arguments(self, args, which: np.ndarray):
+        """The element's part in the one-call parameter derivatives
+        (:func:`mbsim.kernels.fused.parameter_accelerations`): like :meth:`fused_arguments`,
+        for a run of its kernel in J variants (J = ``which.size``, the local indices of its
+        parameters) whose loads are ``∂(loads)/∂p_w`` — variant v that of ``which[v]``, as
+        :meth:`add_parameter_loads` adds them — or None (default): the derivatives are then
+        taken element by element."""
+        return None
+
     def energy(self, kin: Kinematics, t, args=None) -> float:
         """Potential (elastic or gravitational) energy, J (default 0)."""
         return 0.0
@@ -394,16 +403,25 @@ class SpringDamperSet(ReportingElement):
         return ("springs", (*self._rows, self.sp_i, self.sp_j, self.free_length, *self.spring.packed,
                                 *self.damper.packed, *args, self._no_actuation), ())
 
-    def add_parameter_loads(self, kin, t, args, which, out):
-        """``∂T/∂s_s = F_s`` and ``∂T/∂s_d = F_d`` of the spring or damper alone, as loads."""
+    def _parameter_args(self, which):
+        """Kernel arguments of the J variants ``∂T/∂s_s = F_s`` and ``∂T/∂s_d = F_d`` (the
+        spring or damper alone, no actuator) for the local parameters ``which`` (J,)."""
         n = len(self.names)
         which = np.asarray(which, dtype=np.int64)
         rows = np.arange(which.size)
         spring, damper = np.zeros((which.size, n)), np.zeros((which.size, n))
         spring[rows[which < n], which[which < n]] = 1.0
         damper[rows[which >= n], which[which >= n] - n] = 1.0
-        self._run(kin.stacked[:4], t, (spring, damper, np.zeros(which.size)),
-                  out.reshape((-1,) + out.shape[2:]), self._rows)
+        return spring, damper, np.zeros(which.size)
+
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂T/∂s_s = F_s`` and ``∂T/∂s_d = F_d`` of the spring or damper alone, as loads."""
+        self._run(kin.stacked[:4], t, self._parameter_args(which), out.reshape((-1,) + out.shape[2:]),
+                  self._rows)
+
+    def fused_parameter_arguments(self, args, which):
+        """None with actuators (as :meth:`fused_arguments`)."""
+        return None if self.actuators else self.fused_arguments(self._parameter_args(which))
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
@@ -679,15 +697,23 @@ class BushingForces(ReportingElement):
         """The kernel run with :func:`mbsim.bushings.parameter_factors`: one variant per
         parameter, the loads being linear in each scale, damping factor and amplitude (the
         factors kept for the prepared arguments ``args`` of one p and the same ``which``)."""
+        self._run(kin.stacked[:4], t, self._variant_factors(args, which), out.reshape((-1,) + out.shape[2:]),
+                  self._rows)
+
+    def fused_parameter_arguments(self, args, which):
+        return self.fused_arguments(self._variant_factors(args, which))
+
+    def _variant_factors(self, args, which):
+        """:func:`mbsim.bushings.parameter_factors` of the prepared arguments ``args`` and the
+        local parameters ``which`` (kept a while for the arguments of one p)."""
         key = (id(args), np.asarray(which, dtype=np.int64).tobytes())
         kept = self._parameter_factors.get(key)
-        if kept is None or kept[0] is not args:          # (the arguments of one p: kept a while)
+        if kept is None or kept[0] is not args:
             if len(self._parameter_factors) > 32:
                 self._parameter_factors.clear()
             kept = self._parameter_factors[key] = (args, bushings.parameter_factors(
                 args, which, self._direction_entry, self._direction_law))
-        factors = kept[1]
-        self._run(kin.stacked[:4], t, factors, out.reshape((-1,) + out.shape[2:]), self._rows)
+        return kept[1]
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)

@@ -118,11 +118,11 @@ class SensitivityParameters:
         object.__setattr__(self, "weights", weights)
         object.__setattr__(self, "_slots", used)
 
-    def __call__(self, q, u, t) -> np.ndarray:
+    def __call__(self, q, u, t, factors=None) -> np.ndarray:
         """``∂u̇/∂(parameter)`` (k, ..., n, 6) at a state or a batch of states, positions and
         velocities held (body-frame accelerations, :meth:`mbsim.dynamics.Equations.
-        parameter_derivatives`)."""
-        d = self.eq.parameter_derivatives(q, u, t, self.members, weights=self.weights)
+        parameter_derivatives`; ``factors`` the states' Schur factors where known)."""
+        d = self.eq.parameter_derivatives(q, u, t, self.members, weights=self.weights, factors=factors)
         return np.moveaxis(d, -3, 0)                                         # (k, ..., n, 6)
 
     def moved(self, k: int, step: float) -> Equations:
@@ -197,7 +197,8 @@ class SensitiveRadauStepper(RadauStepper):
         acc = to_global(qs, udot)
         near = self.eq.nearby(qs, us, lam)
         self.nfev += 3
-        fp = np.ascontiguousarray(to_global(qs[None], self.rates(qs, us, times)))  # (k, 3, n, 6)
+        rates = self.rates(qs, us, times, None if near is None else near.factors)
+        fp = np.ascontiguousarray(to_global(qs[None], rates))                    # (k, 3, n, 6)
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):
             if fresh:                    # no convergence: a Jacobian at this step, once

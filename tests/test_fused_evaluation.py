@@ -321,3 +321,27 @@ def test_outputs_of_some_elements_are_their_part_of_the_report():
     report = eq.report(q, u, np.zeros(4))[1]
     assert outputs and set(outputs) < set(report)
     assert all(np.array_equal(outputs[key], report[key]) for key in outputs)
+
+
+@pytest.mark.parametrize("shape", [(), (3,)])
+def test_parameter_derivatives_in_one_call_give_the_element_by_element_numbers(eq, shape):
+    """Equations.parameter_derivatives through mbsim.kernels.fused.parameter_accelerations
+    against the element-by-element path, bit for bit: every parameter of the model, relative
+    and per unit, in weighted combinations, with the states' own Schur factors given; and
+    the derivatives act (a tyre or bushing rate moves the accelerations)."""
+    import copy
+    names = tuple(eq.parameters.names)
+    assert eq._parameter_plan(names)
+    by_elements = copy.copy(eq)
+    object.__setattr__(by_elements, "_parameter_plans", {names: False})
+    q, u = states(eq.model, shape, seed=30 + len(shape))
+    t = np.zeros(shape)
+    weights = np.random.default_rng(31).standard_normal((3, len(names)))
+    for options in ({"relative": True}, {}, {"weights": weights}):
+        fused = eq.parameter_derivatives(q, u, t, names, **options)
+        assert np.array_equal(fused, by_elements.parameter_derivatives(q, u, t, names, **options))
+    assert np.max(np.abs(fused)) > 0.0
+    if eq.nc and shape:
+        factors = eq.nearby(q, u, eq.accelerations(q, u, t)[1]).factors
+        assert np.array_equal(eq.parameter_derivatives(q, u, t, names, relative=True, factors=factors),
+                              by_elements.parameter_derivatives(q, u, t, names, relative=True))

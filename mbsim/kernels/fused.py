@@ -109,8 +109,10 @@ def _curve(table, k):
 @inner
 def _element_loads(code, table, k, scalars, s, r, a, v, w, loads):
     """Add the loads of the element whose arrays start at table row ``k`` and scalars at
-    ``scalars[s]`` (kernel ``code``) at the states of ``r, a, v, w`` to ``loads``."""
-    nb = r.shape[0]
+    ``scalars[s]`` (kernel ``code``) at the states of ``r, a, v, w`` to ``loads``: one row per
+    state, or ``V`` rows per state for an element's kernel in V variants (row ``b V + v``,
+    :meth:`mbsim.forces.ForceElement.fused_parameter_arguments`)."""
+    nb = loads.shape[0]                       # states × variants
     if code == GRAVITY:
         _add_forces(_f2(table, k), loads)
     elif code == SPRINGS:
@@ -124,7 +126,8 @@ def _element_loads(code, table, k, scalars, s, r, a, v, w, loads):
         n = table[k, 1]
         _bump_stop_kernel(_i1(table, k), _i1(table, k + 1), _f2(table, k + 2), _f2(table, k + 3),
                           _f1(table, k + 4), _f1(table, k + 5), _curve(table, k + 6),
-                          _f1(table, k + 11), r, a, v, w, loads, np.empty((nb, n)), np.empty((nb, n)))
+                          _f1(table, k + 11), r, a, v, w, loads, np.empty((r.shape[0], n)),
+                          np.empty((r.shape[0], n)))
     elif code == BUSHINGS:
         n = table[k, 1]
         components = int(scalars[s + 1])
@@ -141,7 +144,8 @@ def _element_loads(code, table, k, scalars, s, r, a, v, w, loads):
         _tire_loads(_i1(table, k), _f2(table, k + 1), _f2(table, k + 2), _f2(table, k + 3),
                     _f2(table, k + 4), _f2(table, k + 5), scalars[s], _f1(table, k + 6),
                     _f2(table, k + 7), _f1(table, k + 8), _f2(table, k + 9), _f2(table, k + 10),
-                    _f2(table, k + 11), np.zeros(1, dtype=np.bool_), r, a, v, w, loads)
+                    _f2(table, k + 11), np.full(nb // r.shape[0], scalars[s + 1] != 0.0), r, a, v, w,
+                    loads)
     elif code == DRIVE:
         _drive(_i1(table, k), _i1(table, k + 1), _f2(table, k + 2), scalars[s], scalars[s + 1],
                _f2(table, k + 3), r, a, v, w, loads, np.empty(nb))
@@ -513,6 +517,85 @@ def _nearby(table, scalars, elements, system, two_alpha, beta2, q, u, base, lam0
         _constrained(a0[b], jm, order, row_cols, y, udot[b])
 
 
+@entry("b1(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], i8[:, ::1], f8[::1], i8[:, ::1], "
+       "f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1])")
+def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, delements, combine,
+                            q, u, factors, out):
+    """``∂u̇/∂θ_k`` (B, K, 6n) of B states ``q``, ``u`` (B, n, 7), (B, n, 6) for K combinations
+    ``θ_k`` of the parameters, positions and velocities held, into ``out``: the derivative
+    elements (``dtable, dscalars, delements``: :class:`ParameterPlan`, each row ``(kernel, table
+    row, scalar offset, variants V, first column)``) add ``∂(loads)/∂p_c`` for their columns c,
+    ``combine`` (K, columns) sums them per θ_k, and with ``∂g/∂θ = [∂f ; Aᵀ ∂n]`` (the gyroscopic
+    term does not depend on the parameters), ``∂a0 = M⁻¹ ∂g/∂θ``,
+
+        ∂u̇/∂θ = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0
+
+    with the states' Schur factors ``factors`` (B, nc, nc) (:func:`schur_factors`; Φ, Φ_q, γ do
+    not depend on the force parameters). The model's plan ``table, scalars, elements, system``
+    gives the bodies' masses and the joints. False if a derivative element is not known."""
+    nb, n = q.shape[0], q.shape[1]
+    m, count, kk = 6 * n, combine.shape[1], combine.shape[0]
+    r, a, v, w, wb = _kinematics(q, u)
+    dloads = np.zeros((nb, count, n + 1, 2, 3))
+    for e in range(delements.shape[0]):
+        code, row, s, variants, column = (delements[e, 0], delements[e, 1], delements[e, 2],
+                                          delements[e, 3], delements[e, 4])
+        if code < 0 or code > DRIVE:
+            return False
+        part = np.zeros((nb * variants, n + 1, 2, 3))
+        _element_loads(code, dtable, row, dscalars, s, r, a, v, w, part)
+        for b in range(nb):
+            for j in range(variants):
+                dloads[b, column + j] = part[b * variants + j]
+    bodies = system[0]
+    inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
+    da0 = np.empty((nb, kk, m))
+    for b in range(nb):
+        for c in range(kk):
+            for i in range(n):
+                f, moment = np.zeros(3), np.zeros(3)
+                for col in range(count):
+                    weight = combine[c, col]
+                    if weight != 0.0:
+                        for x in range(3):
+                            f[x] += weight * dloads[b, col, i, 0, x]
+                            moment[x] += weight * dloads[b, col, i, 1, x]
+                body_moment = np.zeros(3)
+                for x in range(3):
+                    for z in range(3):
+                        body_moment[x] += a[b, i, z, x] * moment[z]
+                for x in range(3):
+                    da0[b, c, 6 * i + x] = inv_mass[i] * f[x]
+                    da0[b, c, 6 * i + 3 + x] = (inv_inertia[i, x, 0] * body_moment[0]
+                                                + inv_inertia[i, x, 1] * body_moment[1]
+                                                + inv_inertia[i, x, 2] * body_moment[2])
+    if system[1] < 0:
+        out[:, :, :] = da0
+        return True
+    nc = factors.shape[1]
+    terms = _joint_terms(table, system[1], r, a, v, w, nc)
+    jac = terms[1]
+    plan = system[2]
+    row_cols, order, first = _i2(table, plan), _i1(table, plan + 1), _i1(table, plan + 2)
+    jm = np.zeros((nc, 2, 6))
+    y = np.empty(nc)
+    for b in range(nb):
+        _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
+        for c in range(kk):
+            for e in range(nc):
+                p = order[e]
+                total = 0.0
+                for h in range(2):
+                    start = row_cols[p, h]
+                    if start >= 0:
+                        for x in range(6):
+                            total += jac[b, p, 6 * h + x] * da0[b, c, start + x]
+                y[e] = total
+            _substitute(factors[b], first, y)
+            _constrained(da0[b, c], jm, order, row_cols, y, out[b, c])
+    return True
+
+
 class Plan:
     """The fixed arrays of one model at one parameter vector, as :func:`constrained_accelerations`
     reads them: built from the elements' :meth:`~mbsim.forces.ForceElement.fused_arguments`, the
@@ -521,18 +604,13 @@ class Plan:
     ``two_alpha`` = 2α and ``beta2`` = β²."""
 
     def __init__(self, parts, bodies, joints, schur, nc, two_alpha, beta2):
-        arrays, scalars, elements = [], [], []
-        for kernel, element_arrays, element_scalars in parts:
-            elements.append((KERNELS[kernel], len(arrays), len(scalars)))
-            arrays += element_arrays
-            scalars += [float(x) for x in element_scalars]
+        arrays, elements, scalars = _packed(parts)
         system = []
         for group in (bodies, joints, schur):
             system.append(len(arrays) if group is not None else -1)
             arrays += list(group or ())
         self._arrays = tuple(_checked(x) for x in arrays)
-        self.table = np.array([(x.ctypes.data,) + x.shape + (0,) * (4 - x.ndim) for x in self._arrays],
-                              dtype=np.int64).reshape(-1, 5)
+        self.table = _table(self._arrays)
         self.scalars = np.array(scalars, dtype=float)
         self.elements = np.array(elements, dtype=np.int64).reshape(-1, 3)
         self.system = np.array(system, dtype=np.int64)
@@ -556,6 +634,38 @@ class Plan:
                                            self.two_alpha if stabilize else 0.0,
                                            self.beta2 if stabilize else 0.0, udot, lam, worst)
         return udot, lam, worst, solved
+
+
+class ParameterPlan:
+    """The derivative elements of :func:`parameter_accelerations` for one model at one parameter
+    vector and one list of parameters: ``parts`` the elements'
+    :meth:`~mbsim.forces.ForceElement.fused_parameter_arguments`, ``variants`` their numbers of
+    variants and ``columns`` the first parameter column of each (their arrays kept alive here)."""
+
+    def __init__(self, parts, variants, columns):
+        arrays, elements, scalars = _packed(parts)
+        self._arrays = tuple(_checked(x) for x in arrays)
+        self.table = _table(self._arrays)
+        self.scalars = np.array(scalars, dtype=float)
+        self.elements = np.array([row + (v, c) for row, v, c in zip(elements, variants, columns)],
+                                 dtype=np.int64).reshape(-1, 5)
+
+
+def _packed(parts):
+    """The arrays, element rows ``(kernel code, first table row, first scalar)`` and scalars of
+    elements' ``(kernel, arrays, scalars)`` parts, in order."""
+    arrays, elements, scalars = [], [], []
+    for kernel, element_arrays, element_scalars in parts:
+        elements.append((KERNELS[kernel], len(arrays), len(scalars)))
+        arrays += element_arrays
+        scalars += [float(x) for x in element_scalars]
+    return arrays, elements, scalars
+
+
+def _table(arrays):
+    """The kernels' table of ``arrays``: per array its address and up to four axis lengths."""
+    return np.array([(x.ctypes.data,) + x.shape + (0,) * (4 - x.ndim) for x in arrays],
+                    dtype=np.int64).reshape(-1, 5)
 
 
 def _checked(x):

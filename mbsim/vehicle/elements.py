@@ -57,23 +57,36 @@ class TireElement(ReportingElement):
         tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, *args, *kin.stacked[:4], loads)
 
     def fused_arguments(self, args):
+        """The tyres' kernel arrays; its scalars the road's lateral ramp and the sensitivity
+        switch (0 here: none of the prepared arguments' variants is a derivative)."""
         stiffness, select, sensitivity = args
         if np.any(sensitivity):
             return None
+        return self._fused(stiffness, select, 0.0)
+
+    def _fused(self, stiffness, select, derivative):
         tires, road = self.tires, self.road
         return ("tires", (self._rows, self._axis_body, tires.params, tires.offsets, tires.weights,
                               road.bump_table, road.profile_grid, road.profile_samples, road.crg_axes,
-                              road.crg_z, stiffness, select), (road.lateral_ramp,))
+                              road.crg_z, stiffness, select), (road.lateral_ramp, derivative))
 
-    def add_parameter_loads(self, kin, t, args, which, out):
-        """``∂(loads)/∂k_m``: tyre m alone with ``∂F_n/∂k`` as its normal force."""
+    def _parameter_args(self, args, which):
+        """Stiffness and normal-force selection (J, n) of the variants ``∂(loads)/∂k_m``: tyre
+        m alone, with ``∂F_n/∂k`` as its normal force."""
         which = np.asarray(which, dtype=np.int64)
         select = np.zeros((which.size, len(self.corners)))
         select[np.arange(which.size), which] = 1.0
-        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body,
-                       np.repeat(args[0], which.size, axis=0), select,
-                       np.ones(which.size, dtype=np.bool_), *kin.stacked[:4],
+        return np.repeat(args[0], which.size, axis=0), select
+
+    def add_parameter_loads(self, kin, t, args, which, out):
+        """``∂(loads)/∂k_m``: tyre m alone with ``∂F_n/∂k`` as its normal force."""
+        stiffness, select = self._parameter_args(args, which)
+        tyre.add_loads(self.tires, self.road, self._rows, self._axis_body, stiffness, select,
+                       np.ones(select.shape[0], dtype=np.bool_), *kin.stacked[:4],
                        out.reshape((-1,) + out.shape[2:]))
+
+    def fused_parameter_arguments(self, args, which):
+        return self._fused(*self._parameter_args(args, which), 1.0)
 
     def contact(self, kin: Kinematics, args=None) -> tyre.TireForces:
         w = self.wheels
@@ -157,6 +170,9 @@ class AntiRollBarElement(ReportingElement):
         """``∂/∂k`` and ``∂/∂c``: the bar with (k, c) = (1, 0) and (0, 1)."""
         unit = np.eye(2)[np.asarray(which, dtype=np.int64)]
         self._run(kin.stacked[:4], t, unit, out.reshape((-1,) + out.shape[2:]), self._rows)
+
+    def fused_parameter_arguments(self, args, which):
+        return self.fused_arguments(np.eye(2)[np.asarray(which, dtype=np.int64)])
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
@@ -278,6 +294,9 @@ class DriveElement(ForceElement):
         """``∂/∂T_ss``: the torque 1 without the controller's term."""
         unit = np.tile([[1.0, 0.0]], (np.size(which), 1))
         self._run(kin.stacked[:4], t, unit, out.reshape((-1,) + out.shape[2:]), self._rows)
+
+    def fused_parameter_arguments(self, args, which):
+        return self.fused_arguments(np.tile([[1.0, 0.0]], (np.size(which), 1)))
 
     def loads(self, kin, t, args=None):
         return slot_loads(self, kin, t, args)
