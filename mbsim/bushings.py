@@ -426,6 +426,15 @@ def _transverse(c, rho, w_rel, d, e1, e2):
     return g, cross(d, g), -c * dot(rate, rate)
 
 
+@inner
+def _silent(scale_, v, m, n, components):
+    """Whether every scale of bushing m (entries ``c n + m``) is zero in variant v."""
+    for c in range(components):
+        if scale_[v, c * n + m] != 0.0:
+            return False
+    return True
+
+
 @inner(inline="always")
 def _law(v, e, x, starts, piece_start, blocks, first_row, scale_, law):
     """``s (F, K, V)`` of entry e in variant v at x: law row ``law[v, e]``, ``s = scale_[v, e]``."""
@@ -446,14 +455,22 @@ def _loads(kind, body_i, body_j, point_i, point_j, frame_i, frame_j, starts, pie
     (:class:`Factors`, entry ``c n + m`` for component c of bushing m). Adds the force ``g`` on i
     and ``−g`` on j and the moments about the CoMs (module docstring) to ``loads[b V + v]``;
     writes, at ``e = (b V + v) n + m``, the deformations and rates per component, the elastic
-    energy and the damping power."""
+    energy and the damping power. Of several variants (derivatives), one in which every scale
+    of bushing m is zero skips it: every term carries its scale, so its loads are zero (its
+    outputs there are written as zero)."""
     zero = (0.0, 0.0, 0.0)
     n = body_i.shape[0]
     n_v = scale_.shape[0]
+    components = scale_.shape[1] // n
     for st in range(pos.shape[0]):
         for vv in range(n_v):
             for m in range(n):
                 e = (st * n_v + vv) * n + m
+                if n_v > 1 and _silent(scale_, vv, m, n, components):
+                    for c in range(q_out.shape[0]):
+                        q_out[c, e], rate_out[c, e] = 0.0, 0.0
+                    energy_out[e], power_out[e] = 0.0, 0.0
+                    continue
                 i, j = body_i[m], body_j[m]
                 a_i, a_j = mat(rot[st], i), mat(rot[st], j)
                 arm_i = matvec(a_i, row(point_i, m))

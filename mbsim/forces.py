@@ -280,11 +280,17 @@ def _spring_damper_kernel(body_i, body_j, point_i, point_j, free_length, spring,
     """Spring–damper–actuators of all states b in V variants: ``T = s_s F_s(L − L0) +
     s_d F_d(L̇) + a F_a`` with ``s_s = spring_scale[v]``, ``s_d = damper_scale[v]`` (V, n),
     ``a = actuated[v]`` and ``F_a = actuation`` (1 or B, n); ``f_i = T u`` at ``P_i``, ``−f_i`` at
-    ``P_j`` added to ``loads[b V + v]``; writes L and T (B·V, n)."""
+    ``P_j`` added to ``loads[b V + v]``; writes L and T (B·V, n). Of several variants
+    (derivatives), one in which element m has no spring, damper or actuator part skips it
+    (zero tension; its length there written as zero)."""
     n_v = spring_scale.shape[0]
     for row_ in range(r.shape[0] * n_v):
         b, vv = row_ // n_v, row_ % n_v
         for m in range(body_i.shape[0]):
+            if (n_v > 1 and spring_scale[vv, m] == 0.0 and damper_scale[vv, m] == 0.0
+                    and actuated[vv] == 0.0):
+                length_out[row_, m], tension_out[row_, m] = 0.0, 0.0
+                continue
             i, j = body_i[m], body_j[m]
             s_i, s_j, length, unit, rate = _line(r, a, v, w, b, i, j, row(point_i, m), row(point_j, m))
             tension = (spring_scale[vv, m] * curve_at(spring, m, length - free_length[m])[0]

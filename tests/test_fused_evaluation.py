@@ -345,3 +345,29 @@ def test_parameter_derivatives_in_one_call_give_the_element_by_element_numbers(e
         factors = eq.nearby(q, u, eq.accelerations(q, u, t)[1]).factors
         assert np.array_equal(eq.parameter_derivatives(q, u, t, names, relative=True, factors=factors),
                               by_elements.parameter_derivatives(q, u, t, names, relative=True))
+
+
+def test_derivative_variants_skip_only_elements_whose_factors_are_all_zero():
+    """Bushings and springs run in several derivative variants skip, in each variant, the
+    elements it does not concern (all their scales zero): the loads equal those of each
+    parameter's variant run alone (one variant: nothing skipped), bit for bit."""
+    from mbsim.forces import BushingForces, SpringDamperSet
+    from mbsim.state import kinematics
+    model = vehicle_model("bushing")
+    eq = equations(model)
+    q, u = states(model, (2,), seed=40)
+    kin = kinematics(q, u)
+    checked = 0
+    for element, args in zip(eq.elements, eq._args):
+        if not isinstance(element, (BushingForces, SpringDamperSet)):
+            continue
+        which = np.arange(len(element.parameters))[::3]
+        together = np.zeros((2, which.size, eq.n + 1, 2, 3))
+        element.add_parameter_loads(kin, 0.0, args, which, together)
+        for v, w in enumerate(which):
+            alone = np.zeros((2, 1, eq.n + 1, 2, 3))
+            element.add_parameter_loads(kin, 0.0, args, np.array([w]), alone)
+            assert np.array_equal(together[:, v], alone[:, 0])
+        assert np.max(np.abs(together)) > 0.0
+        checked += 1
+    assert checked >= 2

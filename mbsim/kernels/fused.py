@@ -49,6 +49,7 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.dynamics import _body_forces
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
+    from mbsim.kernels.vec3 import mat, matvec, matvec_t
     from mbsim.rotations import body_kinematics
     from mbsim.schur import (_constrained, _factor, _row_times, _substitute, _weighted_rows,
                              schur_project, schur_solve, velocity_residuals)
@@ -549,26 +550,24 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
                 dloads[b, column + j] = part[b * variants + j]
     bodies = system[0]
     inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
-    da0 = np.empty((nb, kk, m))
+    da0 = np.zeros((nb, kk, m))
+    sums = np.zeros((n, 2, 3))                # ∂f, ∂n of each body for one combination
     for b in range(nb):
         for c in range(kk):
-            for i in range(n):
-                f, moment = np.zeros(3), np.zeros(3)
-                for col in range(count):
-                    weight = combine[c, col]
-                    if weight != 0.0:
+            sums[:, :, :] = 0.0
+            for col in range(count):
+                weight = combine[c, col]
+                if weight != 0.0:
+                    for i in range(n):
                         for x in range(3):
-                            f[x] += weight * dloads[b, col, i, 0, x]
-                            moment[x] += weight * dloads[b, col, i, 1, x]
-                body_moment = np.zeros(3)
+                            sums[i, 0, x] += weight * dloads[b, col, i, 0, x]
+                            sums[i, 1, x] += weight * dloads[b, col, i, 1, x]
+            for i in range(n):
+                moment = matvec_t(mat(a[b], i), (sums[i, 1, 0], sums[i, 1, 1], sums[i, 1, 2]))
+                acc = matvec(mat(inv_inertia, i), moment)
                 for x in range(3):
-                    for z in range(3):
-                        body_moment[x] += a[b, i, z, x] * moment[z]
-                for x in range(3):
-                    da0[b, c, 6 * i + x] = inv_mass[i] * f[x]
-                    da0[b, c, 6 * i + 3 + x] = (inv_inertia[i, x, 0] * body_moment[0]
-                                                + inv_inertia[i, x, 1] * body_moment[1]
-                                                + inv_inertia[i, x, 2] * body_moment[2])
+                    da0[b, c, 6 * i + x] = inv_mass[i] * sums[i, 0, x]
+                    da0[b, c, 6 * i + 3 + x] = acc[x]
     if system[1] < 0:
         out[:, :, :] = da0
         return True
