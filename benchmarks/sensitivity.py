@@ -2,12 +2,14 @@
 
 The 90 km/h ten-bump bushing ride (``ride()``, the command's own tolerances) alone; with the
 sensitivities to the paper's seven stiffness groups by direct differentiation; with 30
-parameters; and the same seven by central differences of rides replayed on the reference ride's
-step sequence (``schedule``, relative step h). Prints wall times, their ratio to the ride alone,
+parameters (these three timed ``--repeat`` times, interleaved, their medians compared: one timing
+of the reference ride moves the ratios by a quarter on this machine); and the same seven by
+central differences of rides replayed on the reference ride's step sequence (``schedule``,
+relative step h). Prints wall times, their ratio to the ride alone,
 and per group the RMS difference between direct and central sensitivities of chassis z,
 vertical and roll acceleration, relative to the RMS of the central ones.
 
-    .venv/bin/python benchmarks/sensitivity.py [--t-end S] [--h 1e-3] [--skip-30]
+    .venv/bin/python benchmarks/sensitivity.py [--t-end S] [--h 1e-3] [--skip-30] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -57,19 +59,35 @@ def main() -> None:
     ap.add_argument("--h", type=float, default=1e-3, help="relative step of the central differences")
     ap.add_argument("--skip-30", action="store_true", help="do not time the 30-parameter run")
     ap.add_argument("--rtol", type=float, default=None, help="integrator tolerance (default: the ride's)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="time the ride and the direct runs this many times, interleaved (medians)")
     args = ap.parse_args()
     if args.rtol is not None:
         TOLERANCES.update(rtol=args.rtol, atol=args.rtol * 1e-2)
     print(f"load average {os.getloadavg()[0]:.2f}")
-    base, t_base = timed(t_end=args.t_end)
-    print(f"ride alone: {t_base:.2f} s ({base.summary['steps']} steps to t = {base.summary['t_end']:.3f} s)")
-    direct, t_direct = timed(t_end=args.t_end, sensitivity=GROUPS)
-    print(f"ride + 7 sensitivities (direct): {t_direct:.2f} s = {t_direct / t_base:.2f} x the ride "
-          f"(extra {t_direct / t_base - 1:.2f} x)")
+    runs = {"ride": {}, "7": {"sensitivity": GROUPS}}
     if not args.skip_30:
-        names = thirty_parameters()
-        _, t_30 = timed(t_end=args.t_end, sensitivity=names)
-        print(f"ride + {len(names)} sensitivities (direct): {t_30:.2f} s = {t_30 / t_base:.2f} x the ride")
+        runs["30"] = {"sensitivity": thirty_parameters()}
+    times: dict = {key: [] for key in runs}
+    results = {}
+    for _ in range(args.repeat):            # interleaved, so that a slow spell hits all alike
+        for key, options in runs.items():
+            results[key], wall = timed(t_end=args.t_end, **options)
+            times[key].append(wall)
+    t_base = float(np.median(times["ride"]))
+    base, direct = results["ride"], results["7"]
+
+    def spread(key):
+        return f"median of {args.repeat}: " + ", ".join(f"{t:.2f}" for t in times[key]) + " s"
+    print(f"ride alone: {t_base:.2f} s ({base.summary['steps']} steps to t = {base.summary['t_end']:.3f} s; "
+          f"{spread('ride')})")
+    t_direct = float(np.median(times["7"]))
+    print(f"ride + 7 sensitivities (direct): {t_direct:.2f} s = {t_direct / t_base:.2f} x the ride "
+          f"(extra {t_direct / t_base - 1:.2f} x; {spread('7')})")
+    if "30" in runs:
+        t_30 = float(np.median(times["30"]))
+        print(f"ride + 30 sensitivities (direct): {t_30:.2f} s = {t_30 / t_base:.2f} x the ride "
+              f"({spread('30')})")
     start = time.perf_counter()
     central = {}
     schedule = base.step_times
