@@ -221,8 +221,9 @@ class SensitiveRadauStepper(RadauStepper):
         the model is evaluated in one call, the first three are one compiled call
         (:func:`mbsim.kernels.newton.sensitivity_iteration`), with each stage's multipliers
         corrected instead of its Schur complement factored again
-        (:meth:`mbsim.dynamics.Equations.nearby`). Each parameter is converged on its own (its error estimate against
-        its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is."""
+        (:meth:`mbsim.dynamics.Equations.nearby`). Each parameter is converged on its own (its
+        error estimate against its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the
+        batch when it is."""
         factors = self._factors(h)
         ds = np.ascontiguousarray(self._predicted(times))
         n, m = self.n, 6 * self.n
