@@ -195,7 +195,7 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
     integrates their sensitivities by direct differentiation (radau5 only;
     :mod:`mbsim.sensitivity`) from ``initial_sensitivity`` = ``(ξ, η)`` (k, n, 6) each (default
     zero), and the result carries :attr:`SimulationResult.sensitivities` of the result columns,
-    or of ``sensitivity_columns(eq, times, q, u) → {name: (m,)}``
+    or of ``sensitivity_columns(eq, times, q, u, udot) → {name: (m,)}``
     (:func:`mbsim.sensitivity.column_sensitivities`).
     """
     method = Method(method)
