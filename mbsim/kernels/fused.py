@@ -15,12 +15,14 @@ difference Jacobian (:func:`difference_jacobian`), the Radau iteration
 (:func:`mbsim.kernels.newton.radau_iteration`, through :func:`evaluate`) and, for the
 sensitivities' difference quotients, states close to a base state whose Schur factorisation is
 reused (:func:`schur_factors`, :func:`nearby_accelerations`: the one operation here that is not
-the same numbers, see there).
+the same numbers, see there), and the accelerations' parameter derivatives
+(:func:`parameter_accelerations`, the elements' kernels run in derivative variants).
 
 An element takes part through :meth:`mbsim.forces.ForceElement.fused_arguments`: its kernel's
-name (:data:`KERNELS`), its fixed arrays in the kernel's order and its scalars. A
-model with an element that has none (or a driven joint, whose terms depend on time) is
-evaluated the usual way.
+name (:data:`KERNELS`), its fixed arrays in the kernel's order and its scalars (and, for the
+parameter derivatives, :meth:`~mbsim.forces.ForceElement.fused_parameter_arguments`, the same
+for its derivative variants, :class:`ParameterPlan`). A model with an element that has none (or
+a driven joint, whose terms depend on time) is evaluated the usual way.
 
 The arrays behind a plan must stay alive and keep their shapes while it is used: the plan holds
 them (each C-contiguous float64 or int64; the table stores ``ctypes.data``).
