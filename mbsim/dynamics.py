@@ -317,18 +317,24 @@ class Equations:
         instead of a factorisation of their own (:func:`mbsim.kernels.fused.nearby_accelerations`:
         error second order in the distance, for difference quotients along small steps); None
         where the model is not evaluated in one call (:meth:`fused_plan`)."""
-        from mbsim.kernels.fused import schur_factors
         plan = self.fused_plan()
         if not plan:
             return None
         q = np.ascontiguousarray(q, dtype=float)
         u = np.ascontiguousarray(u, dtype=float)
         lam = np.ascontiguousarray(lam, dtype=float).reshape(q.shape[0], self.nc)
+        return NearbyStates(plan, lam, self._schur_factors(plan, q, u))
+
+    def _schur_factors(self, plan, q, u) -> np.ndarray:
+        """The Schur complements' factors (B, nc, nc) at the flat batch ``q``, ``u``
+        (C-contiguous), in one call of the model's ``plan``
+        (:func:`mbsim.kernels.fused.schur_factors`)."""
+        from mbsim.kernels.fused import schur_factors
         factors = np.zeros((q.shape[0], self.nc, self.nc))
         if self.nc:
             _require_rank(schur_factors(plan.table, plan.scalars, plan.elements, plan.system, q, u,
                                         factors))
-        return NearbyStates(plan, lam, factors)
+        return factors
 
     def accelerations_by_kernels(self, q, u, t, stabilize: bool = True, violations: bool = False):
         """:meth:`accelerations` kernel by kernel from Python (any model)."""
@@ -497,18 +503,14 @@ class Equations:
     def _parameter_accelerations(self, derivative_plan, q, u, combine, factors):
         """:meth:`parameter_derivatives` in one compiled call (its combined columns
         ``combine``)."""
-        from mbsim.kernels.fused import parameter_accelerations, schur_factors
+        from mbsim.kernels.fused import parameter_accelerations
         plan, n = self.fused_plan(), self.n
         batch = q.shape[:-2]
         qf = np.ascontiguousarray(np.reshape(q, (-1, n, 7)), dtype=float)
         uf = np.ascontiguousarray(np.reshape(u, (-1, n, 6)), dtype=float)
-        nb = qf.shape[0]
         if factors is None:
-            factors = np.zeros((nb, self.nc, self.nc))
-            if self.nc:
-                _require_rank(schur_factors(plan.table, plan.scalars, plan.elements, plan.system, qf,
-                                            uf, factors))
-        out = np.empty((nb, combine.shape[0], 6 * n))
+            factors = self._schur_factors(plan, qf, uf)
+        out = np.empty((qf.shape[0], combine.shape[0], 6 * n))
         if not parameter_accelerations(plan.table, plan.scalars, plan.elements, plan.system,
                                        derivative_plan.table, derivative_plan.scalars,
                                        derivative_plan.elements, np.ascontiguousarray(combine, dtype=float),

@@ -51,7 +51,6 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.dynamics import _body_forces
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
-    from mbsim.kernels.vec3 import mat, matvec, matvec_t
     from mbsim.rotations import body_kinematics
     from mbsim.schur import (_constrained, _factor, _row_times, _substitute, _weighted_rows,
                              schur_project, schur_solve, velocity_residuals)
@@ -551,25 +550,21 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
             for j in range(variants):
                 dloads[b, column + j] = part[b * variants + j]
     bodies = system[0]
-    inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
-    da0 = np.zeros((nb, kk, m))
-    sums = np.zeros((n, 2, 3))                # ∂f, ∂n of each body for one combination
+    inertia, inv_mass, inv_inertia = _f3(table, bodies), _f1(table, bodies + 1), _f3(table, bodies + 2)
+    da0 = np.empty((nb, kk, m))
+    sums = np.zeros((1, n + 1, 2, 3))         # ∂f, ∂n of each body for one combination
+    still, g = np.zeros((1, n + 1, 3)), np.empty((1, m))     # no gyroscopic term: ω' = 0
     for b in range(nb):
         for c in range(kk):
-            sums[:, :, :] = 0.0
+            sums[:, :, :, :] = 0.0
             for col in range(count):
                 weight = combine[c, col]
                 if weight != 0.0:
                     for i in range(n):
                         for x in range(3):
-                            sums[i, 0, x] += weight * dloads[b, col, i, 0, x]
-                            sums[i, 1, x] += weight * dloads[b, col, i, 1, x]
-            for i in range(n):
-                moment = matvec_t(mat(a[b], i), (sums[i, 1, 0], sums[i, 1, 1], sums[i, 1, 2]))
-                acc = matvec(mat(inv_inertia, i), moment)
-                for x in range(3):
-                    da0[b, c, 6 * i + x] = inv_mass[i] * sums[i, 0, x]
-                    da0[b, c, 6 * i + 3 + x] = acc[x]
+                            sums[0, i, 0, x] += weight * dloads[b, col, i, 0, x]
+                            sums[0, i, 1, x] += weight * dloads[b, col, i, 1, x]
+            _body_forces(sums, a[b:b + 1], still, inertia, inv_mass, inv_inertia, g, da0[b, c:c + 1])
     if system[1] < 0:
         out[:, :, :] = da0
         return True
@@ -582,16 +577,10 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
     y = np.empty(nc)
     for b in range(nb):
         _weighted_rows(jac, b, row_cols, inv_mass, inv_inertia, jm)
+        state_jac = jac[b:b + 1]
         for c in range(kk):
-            for e in range(nc):
-                p = order[e]
-                total = 0.0
-                for h in range(2):
-                    start = row_cols[p, h]
-                    if start >= 0:
-                        for x in range(6):
-                            total += jac[b, p, 6 * h + x] * da0[b, c, start + x]
-                y[e] = total
+            for e in range(nc):                                       # Φ_q ∂a0, reordered
+                y[e] = _row_times(state_jac, 0, order[e], row_cols, da0[b, c:c + 1], 0.0)
             _substitute(factors[b], first, y)
             _constrained(da0[b, c], jm, order, row_cols, y, out[b, c])
     return True
