@@ -226,52 +226,40 @@ class SensitiveRadauStepper(RadauStepper):
         batch when it is."""
         factors = self._factors(h)
         ds = np.ascontiguousarray(self._predicted(times))
-        n, m = self.n, 6 * self.n
-        active = np.arange(ds.shape[0])
-        previous = np.full(active.size, np.inf)
+        n, m, k = self.n, 6 * self.n, ds.shape[0]
+        active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
         eta = self._eta_sens.copy()
-        floor = 0.0
+        left = k
         fused = near is not None
         if fused:
             head = near.plan.arguments + (qs, vs)
             tail = (near.lam, near.factors, acc)
-            solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
+        solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
-            k = active.size
-            whole = k == ds.shape[0]
-            part = ds if whole else ds[active]
-            s0_part, fp_part = (s0, fp) if whole else (s0[active], fp[active])
-            bx, rv = np.empty((3 * k, m)), np.empty((3 * k, m))
+            whole = left == k
+            now = active if whole else active[:left].copy()
+            part, s0_part, fp_part = (ds, s0, fp) if whole else (ds[now], s0[now], fp[now])
+            bx, rv = np.empty((3 * left, m)), np.empty((3 * left, m))
             if fused:                    # each moved state near its stage (one correction of λ)
-                sensitivity_iteration(*head, s0_part, part, JVP_STEP, self._stage_index[:3 * k], *tail,
+                sensitivity_iteration(*head, s0_part, part, JVP_STEP, self._stage_index[:3 * left], *tail,
                                       fp_part, *solve, bx, rv)
             else:
-                sigma = np.empty((k, 3))
-                moved_q, moved_u = np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
+                sigma = np.empty((left, 3))
+                moved_q, moved_u = np.empty((left, 3, n, 7)), np.empty((left, 3, n, 6))
                 sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
                 udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
-                                             np.repeat(times[None], k, axis=0).ravel())[0]
-                sensitivity_residuals(udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
+                                             np.tile(times, left))[0]
+                sensitivity_residuals(udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
                                       s0_part, part, *solve, bx, rv)
-            self.nfev += 3 * k
-            step, size = solved_update(factors, bx, rv, s0_part, part)
+            self.nfev += 3 * left
+            left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
+                                 self._tolerance)
             if not whole:
-                ds[active] = part
+                ds[now] = part
             self.sensitivity_iterations += 1
-            if not it:
-                floor = SIZE_FLOOR * float(np.max(size))
-            change = step / np.maximum(size, max(floor, 1e-300))
-            if not np.all(np.isfinite(change)):
+            if left < 0:
                 return None
-            if it:
-                rate = change / previous
-                eta[active] = np.where(rate < 1.0, rate / np.maximum(1.0 - rate, 1e-300), np.inf)
-            done = ((eta[active] * change <= self._tolerance) | (change <= 1e-3 * self._tolerance)
-                    | ((change <= NOISE_FLOOR) & (change > 0.5 * previous)))
-            if it >= 2 and np.any(~done & (change > NOISE_FLOOR) & (change > previous)):
-                return None              # diverging: the iteration matrix is too far off
-            active, previous = active[~done], change[~done]
-            if not active.size:
+            if not left:
                 self._slow = it + 1 > REFRESH_AFTER
                 self._eta_sens = np.where(np.isfinite(eta), np.maximum(eta, 1e-3), 1.0)
                 return ds
@@ -331,25 +319,26 @@ class SensitiveRadauStepper(RadauStepper):
         return sens[..., :6], sens[..., 6:]
 
 
-def solved_update(factors, bx, rv, s0, ds) -> tuple[np.ndarray, np.ndarray]:
-    """The second half of an iteration of the sensitivities' linear stage equations (module
-    docstring), after the residuals of the k parameters' stage sensitivities ``s0 + ds``
-    (s0 (k, n, 12), ds (k, 3, n, 12)) and their transform into the parts ``B r_X`` (``bx``) and
-    ``r_V`` (``rv``), both (3k, 6n), of the right-hand sides of the real and the complex reduced
-    system of the radau5 Newton (:func:`mbsim.kernels.newton.sensitivity_residuals`): ``(I − h
-    A ⊗ 𝒜_0) δ = −r`` solved through those systems (``factors``: both factorised,
-    :meth:`SensitiveRadauStepper._factors`), each as one matrix product and one LAPACK solve for
-    all k parameters, ``δ = (T ⊗ I) ζ`` and ``ds += δ`` in place
-    (:func:`mbsim.kernels.newton.sensitivity_update`). Returns ``max|δ_p|`` and
-    ``max|s0_p + ds_p|`` (k,) of each parameter p."""
+def solved_update(factors, bx, rv, s0, ds, it, active, previous, eta, floor, tolerance) -> int:
+    """The second half of iteration ``it`` of the sensitivities' linear stage equations (module
+    docstring), after the residuals of the k' parameters ``active[:k']`` still iterating (stage
+    sensitivities ``s0 + ds``, s0 (k', n, 12), ds (k', 3, n, 12)) and their transform into the
+    parts ``B r_X`` (``bx``) and ``r_V`` (``rv``), both (3k', 6n), of the right-hand sides of the
+    real and the complex reduced system of the radau5 Newton
+    (:func:`mbsim.kernels.newton.sensitivity_residuals`): ``(I − h A ⊗ 𝒜_0) δ = −r`` solved
+    through those systems (``factors``: both factorised, :meth:`SensitiveRadauStepper._factors`),
+    each as one matrix product and one LAPACK solve for all k' parameters, then ``δ = (T ⊗ I)
+    ζ``, ``ds += δ`` in place and the convergence test of each parameter against ``tolerance``
+    (:func:`mbsim.kernels.newton.sensitivity_update`, with ``previous``, ``eta`` and ``floor``,
+    :data:`NOISE_FLOOR`, :data:`SIZE_FLOOR`). Returns the number of parameters still iterating
+    (now first in ``active``), or −1 when one is not finite or diverges."""
     ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = factors
     k = ds.shape[0]
-    sizes = np.empty((2, k))
     rv += bx @ kx.T                                                       # r_V + K_x B r_X
     dv_r = np.ascontiguousarray(getrs(lu_r, piv_r, rv[:k].T).T)
     dv_c = np.ascontiguousarray(getrs(lu_c, piv_c, (rv[k:2 * k] + 1j * rv[2 * k:]).T).T)
-    sensitivity_update(bx, dv_r, dv_c, b_r, b_c, T, s0, ds, sizes)
-    return sizes[0], sizes[1]
+    return sensitivity_update(bx, dv_r, dv_c, b_r, b_c, T, s0, ds, it, active, previous, eta, floor,
+                              tolerance, NOISE_FLOOR, SIZE_FLOOR)
 
 
 @dataclass(frozen=True)

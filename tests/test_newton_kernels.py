@@ -106,10 +106,14 @@ def test_stage_update_of_many_sensitivities_equals_the_dense_radau_system():
     bx, rv = np.empty((3 * k, 6 * N)), np.empty((3 * k, 6 * N))
     sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, updated, h, GAMMA / h,
                           ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI, bx, rv)
-    step, size = solved_update(factors, bx, rv, s0, updated)
+    active, previous, eta, floor = np.arange(k), np.full(k, np.inf), np.full(k, 1e300), np.zeros(1)
+    left = solved_update(factors, bx, rv, s0, updated, 0, active, previous, eta, floor, 1.0)
     assert np.allclose(updated - ds, exact, rtol=1e-9, atol=1e-12)
-    assert step == pytest.approx(np.max(np.abs(exact).reshape(k, -1), axis=1), rel=1e-12)
-    assert size == pytest.approx(np.max(np.abs(s0[:, None] + updated).reshape(k, -1), axis=1), rel=1e-12)
+    size = np.max(np.abs(s0[:, None] + updated).reshape(k, -1), axis=1)
+    step = np.max(np.abs(exact).reshape(k, -1), axis=1)
+    assert floor[0] == pytest.approx(1e-6 * np.max(size), rel=1e-12)       # SIZE_FLOOR of the largest
+    assert left == k and list(active) == list(range(k))    # no parameter converges at η = 1e300
+    assert previous == pytest.approx(step / size, rel=1e-12)
 
 
 def test_sensitivity_moves_step_each_stage_state_along_each_sensitivity():

@@ -404,14 +404,26 @@ def sensitivity_iteration(table, scalars, elements, system, two_alpha, beta2, nc
                            mu_c, b_r, b_c, a_mat, ti_mat, bx, rv)
 
 
-@entry("void(f8[:, ::1], f8[:, ::1], c16[:, ::1], f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], "
-       "f8[:, :, ::1], f8[:, :, :, ::1], f8[:, ::1])")
-def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
-    """The second half (after :func:`sensitivity_residuals` and the solves of the velocity
-    systems for ``δV``: ``dv_r`` (k, 6n) real, ``dv_c`` (k, 6n) complex): ``δX = B r_X + B δV``
-    for each system, ``δ = T (δ_real, Re δ_complex, Im δ_complex)`` and ``ds += δ`` in place.
-    Writes, per parameter p, ``out[0, p] = max|δ_p|`` and ``out[1, p] = max|s0_p + ds_p|``."""
+@entry("i8(f8[:, ::1], f8[:, ::1], c16[:, ::1], f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], "
+       "f8[:, :, ::1], f8[:, :, :, ::1], i8, i8[::1], f8[::1], f8[::1], f8[::1], f8, f8, f8)")
+def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, previous, eta, floor,
+                       tolerance, noise_floor, size_floor):
+    """The second half of iteration ``it`` (from 0) of the sensitivities' stage equations, for
+    the k' parameters ``active[:k']`` still iterating (k' = ``ds.shape[0]``), after
+    :func:`sensitivity_residuals` and the solves of the velocity systems for ``δV`` (``dv_r``
+    (k', 6n) real, ``dv_c`` (k', 6n) complex): ``δX = B r_X + B δV`` for each system, ``δ = T
+    (δ_real, Re δ_complex, Im δ_complex)`` and ``ds += δ`` in place; then the convergence test.
+
+    The change of parameter p is ``max|δ_p| / max(max|s0_p + ds_p|, floor)``, ``floor =
+    size_floor ×`` the largest sensitivity of the first iteration (kept in ``floor`` (1,));
+    after the first iteration its contraction estimate ``eta[p]`` (k, by parameter, in and out)
+    becomes ``ρ/(1 − ρ)``, ``ρ`` the ratio to its ``previous`` change (k, by parameter,
+    updated). It has converged when ``η × change ≤ tolerance``, the change is below ``1e-3
+    tolerance``, or it is below ``noise_floor`` and no longer halving; the others stay, in
+    order, at the start of ``active``. Returns their number, or −1 when a change is not finite
+    or (from the third iteration) one grows above ``noise_floor``."""
     k, n = ds.shape[0], ds.shape[2]
+    step, size = np.empty(k), np.empty(k)
     for p in range(k):
         biggest_step, biggest = 0.0, 0.0
         for b in range(n):
@@ -430,7 +442,37 @@ def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, out):
                     ds[p, i, b, c] += d
                     biggest_step = max(biggest_step, abs(d))
                     biggest = max(biggest, abs(s0[p, b, c] + ds[p, i, b, c]))
-        out[0, p], out[1, p] = biggest_step, biggest
+        step[p], size[p] = biggest_step, biggest
+    if it == 0:
+        biggest = 0.0
+        for p in range(k):
+            biggest = max(biggest, size[p])
+        floor[0] = size_floor * biggest
+    change = np.empty(k)
+    for p in range(k):
+        change[p] = step[p] / max(size[p], max(floor[0], 1e-300))
+        if not math.isfinite(change[p]):
+            return -1
+    done = np.empty(k, dtype=np.bool_)
+    for a in range(k):
+        p = active[a]
+        if it:
+            rate = change[a] / previous[p]
+            eta[p] = rate / max(1.0 - rate, 1e-300) if rate < 1.0 else math.inf
+        done[a] = (eta[p] * change[a] <= tolerance or change[a] <= 1e-3 * tolerance
+                   or (change[a] <= noise_floor and change[a] > 0.5 * previous[p]))
+    if it >= 2:
+        for a in range(k):
+            if not done[a] and change[a] > noise_floor and change[a] > previous[active[a]]:
+                return -1                      # diverging: the iteration matrix is too far off
+    left = 0
+    for a in range(k):
+        if not done[a]:
+            p = active[a]
+            previous[p] = change[a]
+            active[left] = p
+            left += 1
+    return left
 
 
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
