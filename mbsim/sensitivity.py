@@ -40,8 +40,8 @@ import numpy as np
 from mbsim import rotations
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
 from mbsim.kernels.fused import projected_sensitivities
-from mbsim.kernels.newton import (sensitivity_iteration, sensitivity_moves, sensitivity_residuals,
-                                  sensitivity_update)
+from mbsim.kernels.newton import (sensitivity_iteration, sensitivity_moves, sensitivity_prediction,
+                                  sensitivity_residuals, sensitivity_update)
 from mbsim.lapack import getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
@@ -269,10 +269,12 @@ class SensitiveRadauStepper(RadauStepper):
         """Initial stage sensitivities: the previous step's polynomial continued to the stage
         times (its local coordinates are the new step's to first order), else zero."""
         k = self.xi.shape[0]
-        if self._sens_poly is None:
-            return np.zeros((k, 3, self.n, 12))
-        xi, eta = self.dense_sensitivity(times)
-        return np.concatenate([xi - self.xi[:, None], eta - self.eta[:, None]], axis=-1)
+        out = np.zeros((k, 3, self.n, 12))
+        if self._sens_poly is not None:
+            t0, h, s0, coeff = self._sens_poly
+            s = (times - t0) / h
+            sensitivity_prediction(s0, coeff, np.stack([s, s * s, s**3]), self.xi, self.eta, out)
+        return out
 
     # -- accepting a step ----------------------------------------------------------------------
     def _advance(self, h, w, iters):
@@ -281,7 +283,7 @@ class SensitiveRadauStepper(RadauStepper):
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
         super()._advance(h, w, iters)
-        self._sens_poly = (t0, h, s0, np.einsum("ij,kjnc->kinc", VANDER_INV, ds))
+        self._sens_poly = (t0, h, s0, np.ascontiguousarray(np.einsum("ij,kjnc->kinc", VANDER_INV, ds)))
         end = s0 + ds[:, 2]
         self.xi, self.eta = self._projected(q1, v1, end[..., :6], end[..., 6:])
 

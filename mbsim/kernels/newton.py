@@ -262,6 +262,25 @@ def radau_iteration(table, scalars, elements, system, two_alpha, beta2, nc, q0, 
                                piv_c, b_c, kx, t_mat, ti_mat, scale)
 
 
+@entry("void(f8[:, :, ::1], f8[:, :, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, :, ::1])")
+def sensitivity_prediction(s0, coeff, powers, xi, eta, out):
+    """The sensitivities' stage prediction (:mod:`mbsim.sensitivity`): the previous step's
+    collocation polynomial ``s0 + Σ_j τ^j c_j`` (s0 (k, n, 12), coeff (k, 3, n, 12); ``powers``
+    (3, m) the powers τ, τ², τ³ of the normalised stage times) at the m stage times, less the
+    current ``(ξ, η)`` (k, n, 6) each, into ``out`` (k, m, n, 12)."""
+    k, n, m = s0.shape[0], s0.shape[1], powers.shape[1]
+    for p in range(k):
+        for i in range(m):
+            for b in range(n):
+                for c in range(12):
+                    acc = 0.0
+                    for j in range(3):
+                        acc += powers[j, i] * coeff[p, j, b, c]
+                    now = xi[p, b, c] if c < 6 else eta[p, b, c - 6]
+                    out[p, i, b, c] = (s0[p, b, c] + acc) - now
+
+
 @entry("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], "
        "f8[:, :, :, ::1], f8[:, :, :, ::1])")
 def sensitivity_moves(qs, vs, s0, ds, step, sigma, q_out, u_out):
