@@ -139,3 +139,21 @@ def test_sensitivity_moves_step_each_stage_state_along_each_sensitivity():
     q_ref, u_ref = stage_bodies(qs, vs, expected[..., None, None] * s)
     assert np.allclose(q, q_ref, rtol=1e-14, atol=1e-15)
     assert np.allclose(u, u_ref, rtol=1e-14, atol=1e-15)
+
+
+def test_sensitivity_prediction_is_the_previous_polynomial_less_the_current_sensitivities():
+    """mbsim.kernels.newton.sensitivity_prediction: s0 + Σ_j τ^j c_j at the new stage times,
+    less the current (ξ, η), bit for bit the NumPy formula it replaces (the previous step's
+    dense sensitivity minus the current ones); a cubic in τ: exact at τ = 0 (s0 − current)."""
+    from mbsim.kernels.newton import sensitivity_prediction
+
+    rng, k = np.random.default_rng(9), 3
+    s0, coeff = rng.standard_normal((k, N, 12)), rng.standard_normal((k, 3, N, 12))
+    xi, eta = rng.standard_normal((2, k, N, 6))
+    tau = np.array([0.0, 1.3, 2.1])
+    out = np.empty((k, 3, N, 12))
+    sensitivity_prediction(s0, coeff, np.stack([tau, tau * tau, tau**3]), xi, eta, out)
+    dense = s0[:, None] + np.einsum("jm,kjnc->kmnc", np.stack([tau, tau * tau, tau**3]), coeff)
+    expected = np.concatenate([dense[..., :6] - xi[:, None], dense[..., 6:] - eta[:, None]], axis=-1)
+    assert np.array_equal(out, expected)
+    assert np.array_equal(out[:, 0], s0 - np.concatenate([xi, eta], axis=-1))
