@@ -465,11 +465,8 @@ class Equations:
         ``factors`` (B, nc, nc) of the states when given (:meth:`nearby` has them) — the same
         derivatives to round-off.
         """
-        slots, combine, by_element = self._derivative_plan(tuple(names))
-        if relative:
-            combine = combine * self.p[slots][None, :]
-        if weights is not None:
-            combine = np.asarray(weights, dtype=float) @ combine
+        slots, _, by_element = self._derivative_plan(tuple(names))
+        combine = self._combination(names, relative, weights)
         derivative_plan = self._parameter_plan(tuple(names))
         if derivative_plan:
             return self._parameter_accelerations(derivative_plan, q, u, combine, factors)
@@ -499,6 +496,47 @@ class Equations:
             _require_rank(ok)
             da0 = out
         return da0.reshape(batch + (cols, n, 6))
+
+    def _combination(self, names, relative=False, weights=None) -> np.ndarray:
+        """The (K, slots) matrix that sums the slots' load derivatives into the columns of
+        :meth:`parameter_derivatives` of ``names`` (its ``relative`` and ``weights``)."""
+        slots, combine, _ = self._derivative_plan(tuple(names))
+        if relative:
+            combine = combine * self.p[slots][None, :]
+        if weights is not None:
+            combine = np.asarray(weights, dtype=float) @ combine
+        return np.ascontiguousarray(combine, dtype=float)
+
+    def stage_terms(self, q, u, t, names: Sequence[str], weights: np.ndarray | None = None):
+        """``(u̇, λ, nearby, ∂u̇/∂θ)`` of a flat batch of states ``q`` (B, n, 7), ``u`` (B, n, 6):
+        :meth:`accelerations` (with the Baumgarte terms), :meth:`nearby` of those states and
+        :meth:`parameter_derivatives` of ``names`` with ``weights`` (B, K, n, 6) at their Schur
+        factors. Where the model and the derivative elements are evaluated in one call, all of
+        it is one compiled call (:func:`mbsim.kernels.fused.stage_terms`: kinematics and joint
+        terms once, each Schur complement factored once; the same numbers as the three)."""
+        plan = self.fused_plan()
+        derivative_plan = self._parameter_plan(tuple(names)) if plan and self.nc else False
+        if not derivative_plan:
+            udot, lam = self.accelerations(q, u, t)
+            near = self.nearby(q, u, lam)
+            d = self.parameter_derivatives(q, u, t, names, weights=weights,
+                                           factors=None if near is None else near.factors)
+            return udot, lam, near, d
+        from mbsim.kernels.fused import stage_terms
+        n, nb = self.n, q.shape[0]
+        qf = np.ascontiguousarray(q, dtype=float)
+        uf = np.ascontiguousarray(u, dtype=float)
+        combine = self._combination(names, weights=weights)
+        udot, lam = np.empty((nb, 6 * n)), np.empty((nb, self.nc))
+        factors, out = np.zeros((nb, self.nc, self.nc)), np.empty((nb, combine.shape[0], 6 * n))
+        status = stage_terms(plan.table, plan.scalars, plan.elements, plan.system,
+                             derivative_plan.table, derivative_plan.scalars, derivative_plan.elements,
+                             combine, qf, uf, plan.two_alpha, plan.beta2, udot, lam, factors, out)
+        if status == 2:
+            raise ValueError("a derivative element's kernel is not one of the one-call kernels")
+        _require_rank(status == 0)
+        return (udot.reshape(nb, n, 6), lam, NearbyStates(plan, lam, factors),
+                out.reshape(nb, combine.shape[0], n, 6))
 
     def _parameter_accelerations(self, derivative_plan, q, u, combine, factors):
         """:meth:`parameter_derivatives` in one compiled call (its combined columns

@@ -134,6 +134,18 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, be
     :data:`PIVOT_TOLERANCE` of its diagonal).
     """
     nc = jac.shape[1]
+    return _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, below_start,
+                        below, inv_mass, inv_inertia, two_alpha, beta2, udot, lam, worst,
+                        np.empty((0, nc, nc)))
+
+
+@inner
+def _schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, below_start, below,
+                 inv_mass, inv_inertia, two_alpha, beta2, udot, lam, worst, factors):
+    """:func:`schur_solve` (its arguments), inside other kernels; also keeps each state's
+    envelope factor in ``factors`` (B, nc, nc; zero outside the envelope), unless it has no
+    rows."""
+    nc = jac.shape[1]
     jm = np.zeros((nc, 2, 6))
     schur = np.zeros((nc, nc))
     rhs = np.empty(nc)
@@ -148,6 +160,8 @@ def schur_solve(a0, jac, phi, gamma, nu, u, row_cols, order, first, products, be
             rhs[p] = proj - (gamma[b, p] - two_alpha * vel - beta2 * phi[b, p])
         if not _factor(jac, b, jm, first, products, below_start, below, schur):
             return False
+        if factors.shape[0]:
+            factors[b, :, :] = schur
         for a in range(nc):
             y[a] = rhs[order[a]]
         _substitute(schur, first, y)

@@ -125,6 +125,15 @@ class SensitivityParameters:
         d = self.eq.parameter_derivatives(q, u, t, self.members, weights=self.weights, factors=factors)
         return np.moveaxis(d, -3, 0)                                         # (k, ..., n, 6)
 
+    def at_stages(self, q, u, t):
+        """``(u̇, λ, nearby, ∂u̇/∂(parameter))`` at a flat batch of states (B, n, 7), (B, n, 6):
+        their accelerations, :class:`mbsim.dynamics.NearbyStates` (None for a model not
+        evaluated in one call) and the parameter derivatives (k, B, n, 6) at their Schur
+        factors, in one compiled call where the model allows
+        (:meth:`mbsim.dynamics.Equations.stage_terms`)."""
+        udot, lam, near, d = self.eq.stage_terms(q, u, t, self.members, weights=self.weights)
+        return udot, lam, near, np.moveaxis(d, -3, 0)
+
     def moved(self, k: int, step: float) -> Equations:
         """The equations with parameter ``k`` moved by ``step`` (in its own measure)."""
         p = self.eq.p.copy()
@@ -193,11 +202,9 @@ class SensitiveRadauStepper(RadauStepper):
         times = t0 + C * h
         qs, vs = compose(q0, w[..., :6]), v0 + w[..., 6:]
         us = to_body(qs, vs)
-        udot, lam = self.eq.accelerations(qs, us, times)
+        udot, lam, near, rates = self.rates.at_stages(qs, us, times)
         acc = to_global(qs, udot)
-        near = self.eq.nearby(qs, us, lam)
         self.nfev += 3
-        rates = self.rates(qs, us, times, None if near is None else near.factors)
         fp = np.ascontiguousarray(to_global(qs[None], rates))                    # (k, 3, n, 6)
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):

@@ -347,6 +347,34 @@ def test_parameter_derivatives_in_one_call_give_the_element_by_element_numbers(e
                               by_elements.parameter_derivatives(q, u, t, names, relative=True))
 
 
+@pytest.mark.parametrize("joints", ["ideal", "bushing"])
+def test_stage_terms_in_one_call_give_the_three_calls_numbers(joints):
+    """Equations.stage_terms (mbsim.kernels.fused.stage_terms: accelerations, multipliers, Schur
+    factors and parameter derivatives of a batch with the kinematics and joint terms once)
+    against accelerations, nearby and parameter_derivatives one by one, bit for bit, for
+    weighted combinations of every parameter of the vehicle; and a model not evaluated in one
+    call gets the three calls' numbers through the same method."""
+    eq = equations(vehicle_model(joints))
+    names = tuple(eq.parameters.names)
+    weights = np.random.default_rng(33).standard_normal((4, len(names)))
+    q, u = states(eq.model, (3,), seed=34)
+    t = np.zeros(3)
+    udot, lam, near, d = eq.stage_terms(q, u, t, names, weights)
+    ref_udot, ref_lam = eq.accelerations(q, u, t)
+    ref_near = eq.nearby(q, u, ref_lam)
+    ref_d = eq.parameter_derivatives(q, u, t, names, weights=weights, factors=ref_near.factors)
+    assert np.array_equal(udot, ref_udot) and np.array_equal(lam, ref_lam)
+    assert np.array_equal(near.factors, ref_near.factors) and np.array_equal(near.lam, ref_near.lam)
+    assert np.array_equal(d, ref_d) and np.max(np.abs(d)) > 0.0
+    by_kernels = equations(mixed_model(driven=True))
+    names = tuple(by_kernels.parameters.names)
+    assert not by_kernels.fused_plan()
+    q, u = states(by_kernels.model, (2,), seed=35)
+    udot, lam, near, d = by_kernels.stage_terms(q, u, np.zeros(2), names)
+    assert near is None and np.array_equal(udot, by_kernels.accelerations(q, u, np.zeros(2))[0])
+    assert np.array_equal(d, by_kernels.parameter_derivatives(q, u, np.zeros(2), names))
+
+
 def test_derivative_variants_skip_only_elements_whose_factors_are_all_zero():
     """Bushings and springs run in several derivative variants skip, in each variant, the
     elements it does not concern (all their scales zero): the loads equal those of each

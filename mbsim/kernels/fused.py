@@ -52,8 +52,8 @@ if EXTENSION is None:     # compiled here (JIT, or the AOT build): the kernels i
     from mbsim.forces import _add_forces, _bump_stop_kernel, _spring_damper_kernel
     from mbsim.joints.primitives import joint_terms
     from mbsim.rotations import body_kinematics
-    from mbsim.schur import (_constrained, _factor, _row_times, _substitute, _weighted_rows,
-                             schur_project, schur_solve, velocity_residuals)
+    from mbsim.schur import (_constrained, _factor, _row_times, _schur_solve, _substitute,
+                             _weighted_rows, schur_project, schur_solve, velocity_residuals)
     from mbsim.step_frames import _compose, _displace, _rotate_rows
     from mbsim.vehicle.elements import _anti_roll_bar, _drive
     from mbsim.vehicle.tire import _tire_loads
@@ -536,8 +536,27 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
     not depend on the force parameters). The model's plan ``table, scalars, elements, system``
     gives the bodies' masses and the joints. False if a derivative element is not known."""
     nb, n = q.shape[0], q.shape[1]
-    m, count, kk = 6 * n, combine.shape[1], combine.shape[0]
-    r, a, v, w, wb = _kinematics(q, u)
+    r, a, v, w, _ = _kinematics(q, u)
+    da0 = np.empty((nb, combine.shape[0], 6 * n))
+    if not _parameter_free_accelerations(table, system, dtable, dscalars, delements, combine, r, a,
+                                         v, w, da0):
+        return False
+    if system[1] < 0:
+        out[:, :, :] = da0
+        return True
+    jac = _joint_terms(table, system[1], r, a, v, w, factors.shape[1])[1]
+    _parameter_projection(table, system, jac, factors, da0, out)
+    return True
+
+
+@inner
+def _parameter_free_accelerations(table, system, dtable, dscalars, delements, combine, r, a, v, w,
+                                  da0):
+    """``∂a0/∂θ_k = M⁻¹ ∂g/∂θ_k`` (B, K, 6n) into ``da0`` at the kinematics (the first half of
+    :func:`parameter_accelerations`, its arguments); False if a derivative element is not
+    known."""
+    nb, n = r.shape[0], r.shape[1] - 1
+    count, kk = combine.shape[1], combine.shape[0]
     dloads = np.zeros((nb, count, n + 1, 2, 3))
     for e in range(delements.shape[0]):
         code, row, s, variants, column = (delements[e, 0], delements[e, 1], delements[e, 2],
@@ -551,9 +570,8 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
                 dloads[b, column + j] = part[b * variants + j]
     bodies = system[0]
     inertia, inv_mass, inv_inertia = _f3(table, bodies), _f1(table, bodies + 1), _f3(table, bodies + 2)
-    da0 = np.empty((nb, kk, m))
     sums = np.zeros((1, n + 1, 2, 3))         # ∂f, ∂n of each body for one combination
-    still, g = np.zeros((1, n + 1, 3)), np.empty((1, m))     # no gyroscopic term: ω' = 0
+    still, g = np.zeros((1, n + 1, 3)), np.empty((1, 6 * n))     # no gyroscopic term: ω' = 0
     for b in range(nb):
         for c in range(kk):
             sums[:, :, :, :] = 0.0
@@ -565,13 +583,17 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
                             sums[0, i, 0, x] += weight * dloads[b, col, i, 0, x]
                             sums[0, i, 1, x] += weight * dloads[b, col, i, 1, x]
             _body_forces(sums, a[b:b + 1], still, inertia, inv_mass, inv_inertia, g, da0[b, c:c + 1])
-    if system[1] < 0:
-        out[:, :, :] = da0
-        return True
-    nc = factors.shape[1]
-    terms = _joint_terms(table, system[1], r, a, v, w, nc)
-    jac = terms[1]
-    plan = system[2]
+    return True
+
+
+@inner
+def _parameter_projection(table, system, jac, factors, da0, out):
+    """``∂u̇/∂θ = ∂a0 − M⁻¹ Φ_qᵀ S⁻¹ Φ_q ∂a0`` (B, K, 6n) into ``out`` with the constraint rows
+    ``jac`` (B, nc, 12) and the Schur factors ``factors`` (B, nc, nc) (the second half of
+    :func:`parameter_accelerations`)."""
+    nb, kk, nc = da0.shape[0], da0.shape[1], factors.shape[1]
+    plan, bodies = system[2], system[0]
+    inv_mass, inv_inertia = _f1(table, bodies + 1), _f3(table, bodies + 2)
     row_cols, order, first = _i2(table, plan), _i1(table, plan + 1), _i1(table, plan + 2)
     jm = np.zeros((nc, 2, 6))
     y = np.empty(nc)
@@ -583,7 +605,41 @@ def parameter_accelerations(table, scalars, elements, system, dtable, dscalars, 
                 y[e] = _row_times(state_jac, 0, order[e], row_cols, da0[b, c:c + 1], 0.0)
             _substitute(factors[b], first, y)
             _constrained(da0[b, c], jm, order, row_cols, y, out[b, c])
-    return True
+
+
+@entry("i8(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], i8[:, ::1], f8[::1], i8[:, ::1], "
+       "f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8, f8, f8[:, ::1], f8[:, ::1], f8[:, :, ::1], "
+       "f8[:, :, ::1])")
+def stage_terms(table, scalars, elements, system, dtable, dscalars, delements, combine, q, u,
+                two_alpha, beta2, udot, lam, factors, out):
+    """What the sensitivities need of their stage states, in one call: the B states' constrained
+    accelerations ``udot`` (B, 6n) and multipliers ``lam`` (B, nc) (:func:`constrained_accelerations`
+    with Baumgarte terms ``two_alpha``, ``beta2``), their Schur factors ``factors`` (B, nc, nc)
+    (:func:`schur_factors`) and the parameter derivatives ``out`` (B, K, 6n) of
+    :func:`parameter_accelerations` (its ``dtable, dscalars, delements, combine``) — the
+    kinematics and the joint terms evaluated once, each state's Schur complement factored once.
+    The same numbers as those three calls. Returns 0, 1 if a Schur complement is singular, 2 if
+    a derivative element is not known."""
+    nb, n = q.shape[0], q.shape[1]
+    r, a, v, w, wb = _kinematics(q, u)
+    a0 = _free_accelerations(table, scalars, elements, system, r, a, v, w, wb)
+    da0 = np.empty((nb, combine.shape[0], 6 * n))
+    if not _parameter_free_accelerations(table, system, dtable, dscalars, delements, combine, r, a,
+                                         v, w, da0):
+        return 2
+    if system[1] < 0:
+        udot[:, :] = a0
+        out[:, :, :] = da0
+        return 0
+    phi, jac, gamma, nu = _joint_terms(table, system[1], r, a, v, w, lam.shape[1])
+    plan, bodies = system[2], system[0]
+    if not _schur_solve(a0, jac, phi, gamma, nu, u.reshape((nb, 6 * n)), _i2(table, plan),
+                        _i1(table, plan + 1), _i1(table, plan + 2), _i2(table, plan + 3),
+                        _i1(table, plan + 4), _i1(table, plan + 5), _f1(table, bodies + 1),
+                        _f3(table, bodies + 2), two_alpha, beta2, udot, lam, np.zeros(2), factors):
+        return 1
+    _parameter_projection(table, system, jac, factors, da0, out)
+    return 0
 
 
 class Plan:
