@@ -77,9 +77,15 @@ and this fraction of the largest entry of all parameters' (one whose sensitiviti
 round-off beside the others', is converged to that precision)."""
 SOLVE_ITERATIONS = 30
 """Most iterations of one attempt at a step's stage sensitivities."""
-REFRESH_AFTER = 5
-"""Iterations of a step's sensitivity solve after which the next step re-evaluates the
-sensitivities' Jacobian."""
+REFRESH_PAYBACK = 7.0
+"""A step whose sensitivity solve takes more than ``2 + round(J / (REFRESH_PAYBACK (k + 1)))``
+iterations (:func:`refresh_after`) makes the next step re-evaluate the sensitivities'
+Jacobian: ``J = 12 × colours`` model evaluations (:meth:`mbsim.stepper.LocalStepper.
+difference_jacobian`) against iterations of about ``3 (k + 1)`` evaluations each for k
+parameters (their moved states, and the solves and calls of the iteration). Fitted on the
+90 km/h ride (13 colours; instructions over t ≤ 1.5 s): 5 iterations for the seven groups (4 / 6 / 8:
++1.4 / +0.5 / +1.7 %), 3 for 30 parameters (2 / 4 / 5: +4.6 / +0.3 / +2.3 %), 13 for one
+(5: +3.0 %; 8 and 15 the same)."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +166,7 @@ class SensitiveRadauStepper(RadauStepper):
         self._slow = False
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
         self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
+        self._refresh_after = refresh_after(12 * self._coloring[0], k)
         self._stage_index = np.tile(np.arange(3, dtype=np.int64), k)
 
     # -- the stage equations -------------------------------------------------------------------
@@ -173,7 +180,7 @@ class SensitiveRadauStepper(RadauStepper):
         """The real and complex iteration matrices ``μ I − 𝒜_0`` of the variational equations at
         step size ``h``, from the latest Jacobian, the states' or the sensitivities' own
         (re-evaluated at the step start when the last step's iteration was slow,
-        :data:`REFRESH_AFTER`, unless the states' is already current there); kept while ``h``
+        :data:`REFRESH_PAYBACK`, unless the states' is already current there); kept while ``h``
         and the Jacobian stay.
 
         With the states' Jacobian, the states' own factorisations at this step size serve
@@ -267,7 +274,7 @@ class SensitiveRadauStepper(RadauStepper):
             if left < 0:
                 return None
             if not left:
-                self._slow = it + 1 > REFRESH_AFTER
+                self._slow = it + 1 > self._refresh_after
                 self._eta_sens = np.where(np.isfinite(eta), np.maximum(eta, 1e-3), 1.0)
                 return ds
         return None
@@ -326,6 +333,13 @@ class SensitiveRadauStepper(RadauStepper):
         powers = np.stack([s, s * s, s**3])                         # (3, m)
         sens = s0[:, None] + np.einsum("jm,kjnc->kmnc", powers, coeff)
         return sens[..., :6], sens[..., 6:]
+
+
+def refresh_after(jacobian_evaluations: int, k: int) -> int:
+    """Iterations of a step's sensitivity solve beyond which the next step re-evaluates the
+    sensitivities' Jacobian, for k parameters and a Jacobian of ``jacobian_evaluations`` model
+    evaluations (:data:`REFRESH_PAYBACK`)."""
+    return 2 + round(jacobian_evaluations / (REFRESH_PAYBACK * (k + 1)))
 
 
 def solved_update(factors, bx, rv, s0, ds, it, active, previous, eta, floor, tolerance) -> int:
