@@ -551,8 +551,8 @@ class Equations:
         out = np.empty((qf.shape[0], combine.shape[0], 6 * n))
         if not parameter_accelerations(plan.table, plan.scalars, plan.elements, plan.system,
                                        derivative_plan.table, derivative_plan.scalars,
-                                       derivative_plan.elements, np.ascontiguousarray(combine, dtype=float),
-                                       qf, uf, np.ascontiguousarray(factors, dtype=float), out):
+                                       derivative_plan.elements, combine, qf, uf,
+                                       np.ascontiguousarray(factors, dtype=float), out):
             raise ValueError("a derivative element's kernel is not one of the one-call kernels")
         return out.reshape(batch + (combine.shape[0], n, 6))
 

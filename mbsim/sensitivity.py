@@ -202,9 +202,9 @@ class SensitiveRadauStepper(RadauStepper):
                                   self._velocity_matrix(ALPHA_BETA.conjugate() / h, 2.0, self._sens_jac))
         return self._sens_factors[1:]
 
-    def _stage_sensitivities(self, h, w):
+    def _stage_sensitivities(self, h, w, s0):
         """Stage sensitivities ``S_i − S_0`` (k, 3, n, 12) of the step of size ``h`` with stage
-        increments ``w`` (module docstring)."""
+        increments ``w`` from ``S_0`` = ``s0`` (k, n, 12) (module docstring)."""
         q0, v0, t0 = self.q, self.v, self.t
         times = t0 + C * h
         qs, vs = compose(q0, w[..., :6]), v0 + w[..., 6:]
@@ -213,7 +213,6 @@ class SensitiveRadauStepper(RadauStepper):
         acc = to_global(qs, udot)
         self.nfev += 3
         fp = np.ascontiguousarray(to_global(qs[None], rates))                    # (k, 3, n, 6)
-        s0 = np.concatenate([self.xi, self.eta], axis=-1)
         for fresh in (False, True):
             if fresh:                    # no convergence: a Jacobian at this step, once
                 self._slow = True
@@ -293,8 +292,8 @@ class SensitiveRadauStepper(RadauStepper):
     # -- accepting a step ----------------------------------------------------------------------
     def _advance(self, h, w, iters):
         t0 = self.t
-        ds = self._stage_sensitivities(h, w)
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
+        ds = self._stage_sensitivities(h, w, s0)
         q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
         super()._advance(h, w, iters)
         self._sens_poly = (t0, h, s0, np.ascontiguousarray(np.einsum("ij,kjnc->kinc", VANDER_INV, ds)))
@@ -418,8 +417,7 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
         sl = slice(lo, lo + batch_states)
         t = np.asarray(times[sl], dtype=float)
         qs, us, vs = q[sl], u[sl], v[sl]
-        udot, lam = params.eq.accelerations(qs, us, t)
-        near = params.eq.nearby(qs, us, lam)
+        udot, _, near, _ = params.eq.stage_terms(qs, us, t, ())        # no parameter derivatives
         index = np.arange(qs.shape[0], dtype=np.int64)
 
         def evaluated(eq, q_at, u_at):

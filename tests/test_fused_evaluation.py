@@ -352,8 +352,8 @@ def test_stage_terms_in_one_call_give_the_three_calls_numbers(joints):
     """Equations.stage_terms (mbsim.kernels.fused.stage_terms: accelerations, multipliers, Schur
     factors and parameter derivatives of a batch with the kinematics and joint terms once)
     against accelerations, nearby and parameter_derivatives one by one, bit for bit, for
-    weighted combinations of every parameter of the vehicle; and a model not evaluated in one
-    call gets the three calls' numbers through the same method."""
+    weighted combinations of every parameter of the vehicle, and for no parameter at all; and a
+    model not evaluated in one call gets the three calls' numbers through the same method."""
     eq = equations(vehicle_model(joints))
     names = tuple(eq.parameters.names)
     weights = np.random.default_rng(33).standard_normal((4, len(names)))
@@ -366,6 +366,9 @@ def test_stage_terms_in_one_call_give_the_three_calls_numbers(joints):
     assert np.array_equal(udot, ref_udot) and np.array_equal(lam, ref_lam)
     assert np.array_equal(near.factors, ref_near.factors) and np.array_equal(near.lam, ref_near.lam)
     assert np.array_equal(d, ref_d) and np.max(np.abs(d)) > 0.0
+    udot, lam, near, d = eq.stage_terms(q, u, t, ())       # no parameters: the output columns' use
+    assert np.array_equal(udot, ref_udot) and np.array_equal(near.factors, ref_near.factors)
+    assert d.shape == (3, 0, eq.n, 6)
     by_kernels = equations(mixed_model(driven=True))
     names = tuple(by_kernels.parameters.names)
     assert not by_kernels.fused_plan()
