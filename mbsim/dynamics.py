@@ -725,7 +725,7 @@ class NearbyStates:
     (:class:`mbsim.kernels.fused.Plan`), the bases' multipliers ``lam`` (S, nc) and Schur factors
     ``factors`` (S, nc, nc) (:func:`mbsim.kernels.fused.schur_factors`), as the kernels that
     evaluate states near them read them (:func:`mbsim.kernels.fused.nearby_accelerations`,
-    :func:`mbsim.kernels.newton.sensitivity_iteration`)."""
+    :func:`mbsim.kernels.newton.sensitivity_solve`)."""
 
     plan: object
     lam: np.ndarray

@@ -40,9 +40,9 @@ import numpy as np
 from mbsim import rotations
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
 from mbsim.kernels.fused import projected_sensitivities
-from mbsim.kernels.newton import (sensitivity_iteration, sensitivity_moves, sensitivity_prediction,
-                                  sensitivity_residuals, sensitivity_update)
-from mbsim.lapack import getrs
+from mbsim.kernels.newton import (sensitivity_moves, sensitivity_prediction, sensitivity_residuals,
+                                  sensitivity_solve, sensitivity_update)
+from mbsim.lapack import addresses, getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
 from mbsim.step_frames import compose, to_body, to_global
@@ -167,7 +167,6 @@ class SensitiveRadauStepper(RadauStepper):
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
         self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
         self._refresh_after = refresh_after(12 * self._coloring[0], k)
-        self._stage_index = np.tile(np.arange(3, dtype=np.int64), k)
 
     # -- the stage equations -------------------------------------------------------------------
     def _jacobian(self):
@@ -230,40 +229,43 @@ class SensitiveRadauStepper(RadauStepper):
         An iteration: the stage states moved along the stage sensitivities of every parameter
         still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
         accelerations (those parameters and the stages in one batch of the model), the residuals
-        (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update`; where
-        the model is evaluated in one call, the first three are one compiled call
-        (:func:`mbsim.kernels.newton.sensitivity_iteration`), with each stage's multipliers
-        corrected instead of its Schur complement factored again
-        (:meth:`mbsim.dynamics.Equations.nearby`). Each parameter is converged on its own (its
-        error estimate against its own largest sensitivity, :data:`SIZE_FLOOR`) and leaves the
-        batch when it is."""
+        (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update`. Each
+        parameter is converged on its own (its error estimate against its own largest
+        sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is. Where the model is
+        evaluated in one call, the whole iteration is one compiled call
+        (:func:`mbsim.kernels.newton.sensitivity_solve`: the same operations, with each stage's
+        multipliers corrected instead of its Schur complement factored again,
+        :meth:`mbsim.dynamics.Equations.nearby`)."""
         factors = self._factors(h)
         ds = np.ascontiguousarray(self._predicted(times))
-        n, m, k = self.n, 6 * self.n, ds.shape[0]
-        active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
+        k = ds.shape[0]
         eta = self._eta_sens.copy()
+        if near is not None:
+            ((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), _, b_c) = factors
+            counts = np.zeros(2, dtype=np.int64)
+            made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, JVP_STEP, near.lam, near.factors,
+                                     acc, fp, h, GAMMA / h, ALPHA_BETA.conjugate() / h, A, TI, T, lu_r,
+                                     piv_r, kx, b_r, lu_c, piv_c, b_c, addresses(), SOLVE_ITERATIONS,
+                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, eta, counts)
+            self.nfev += int(counts[0])
+            self.sensitivity_iterations += int(counts[1])
+            return self._converged(ds, made, eta) if made > 0 else None
+        n, m = self.n, 6 * self.n
+        active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
         left = k
-        fused = near is not None
-        if fused:
-            head = near.plan.arguments + (qs, vs)
-            tail = (near.lam, near.factors, acc)
         solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
             whole = left == k
             now = active if whole else active[:left].copy()
             part, s0_part, fp_part = (ds, s0, fp) if whole else (ds[now], s0[now], fp[now])
             bx, rv = np.empty((3 * left, m)), np.empty((3 * left, m))
-            if fused:                    # each moved state near its stage (one correction of λ)
-                sensitivity_iteration(*head, s0_part, part, JVP_STEP, self._stage_index[:3 * left], *tail,
-                                      fp_part, *solve, bx, rv)
-            else:
-                sigma = np.empty((left, 3))
-                moved_q, moved_u = np.empty((left, 3, n, 7)), np.empty((left, 3, n, 6))
-                sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
-                udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
-                                             np.tile(times, left))[0]
-                sensitivity_residuals(udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
-                                      s0_part, part, *solve, bx, rv)
+            sigma = np.empty((left, 3))
+            moved_q, moved_u = np.empty((left, 3, n, 7)), np.empty((left, 3, n, 6))
+            sensitivity_moves(qs, vs, s0_part, part, JVP_STEP, sigma, moved_q, moved_u)
+            udot = self.eq.accelerations(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
+                                         np.tile(times, left))[0]
+            sensitivity_residuals(udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
+                                  s0_part, part, *solve, bx, rv)
             self.nfev += 3 * left
             left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
                                  self._tolerance)
@@ -273,10 +275,15 @@ class SensitiveRadauStepper(RadauStepper):
             if left < 0:
                 return None
             if not left:
-                self._slow = it + 1 > self._refresh_after
-                self._eta_sens = np.where(np.isfinite(eta), np.maximum(eta, 1e-3), 1.0)
-                return ds
+                return self._converged(ds, it + 1, eta)
         return None
+
+    def _converged(self, ds, iterations, eta):
+        """``ds`` after a solve that converged in ``iterations``: the next step re-evaluates
+        the Jacobian if it was slow, and starts from these contraction estimates ``eta``."""
+        self._slow = iterations > self._refresh_after
+        self._eta_sens = np.where(np.isfinite(eta), np.maximum(eta, 1e-3), 1.0)
+        return ds
 
     def _predicted(self, times):
         """Initial stage sensitivities: the previous step's polynomial continued to the stage

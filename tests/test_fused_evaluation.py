@@ -249,44 +249,72 @@ def test_sensitivities_are_projected_in_one_call_with_the_same_numbers():
     assert not np.allclose(out[0][0], xi)                       # the projection acts
 
 
-def test_a_sensitivity_iteration_in_one_call_gives_the_three_calls_numbers():
-    """mbsim.kernels.newton.sensitivity_iteration (moved states, their accelerations near the
-    stages, residuals in one call) against sensitivity_moves, NearbyStates and
-    sensitivity_residuals one by one, bit for bit, for random stage sensitivities of the
-    vehicle; the residuals do depend on the sensitivities (a zero ds gives others)."""
-    from mbsim.kernels.newton import sensitivity_iteration, sensitivity_moves, sensitivity_residuals
-    from mbsim.radau import ALPHA_BETA, GAMMA, TI, A
-    from mbsim.step_frames import to_body, to_global
+def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_numbers():
+    """mbsim.kernels.newton.sensitivity_solve (a step's whole iteration: moved states, their
+    accelerations near the stages, residuals, the BLAS product and both LAPACK solves, update and
+    convergence test, in one call) against sensitivity_moves, NearbyStates,
+    sensitivity_residuals and mbsim.sensitivity.solved_update one by one, bit for bit, for
+    random stage sensitivities and iteration matrices of the vehicle: the same stage
+    sensitivities, contraction estimates, counts and verdict, with a parameter that leaves the
+    batch after the first iteration (its estimate η = 0) and three that stay."""
+    from mbsim.kernels.newton import sensitivity_moves, sensitivity_residuals, sensitivity_solve
+    from mbsim.lapack import addresses, getrf
+    from mbsim.radau import ALPHA_BETA, GAMMA, TI, A, T
+    from mbsim.sensitivity import NOISE_FLOOR, SIZE_FLOOR, solved_update
+    from mbsim.step_frames import to_global
     eq = equations(vehicle_model("bushing"))
-    n, k, h = eq.n, 4, 2e-3
+    n, k, h, m = eq.n, 4, 2e-3, 6 * eq.n
     qs, us = states(eq.model, (3,), seed=21)
     vs = to_global(qs, us)
     udot, lam = eq.accelerations(qs, us, np.zeros(3))
     acc = np.ascontiguousarray(to_global(qs, udot))
     near = eq.nearby(qs, us, lam)
     rng = np.random.default_rng(22)
-    s0, ds = rng.standard_normal((k, n, 12)), 1e-2 * rng.standard_normal((k, 3, n, 12))
+    s0, predicted = rng.standard_normal((k, n, 12)), 1e-2 * rng.standard_normal((k, 3, n, 12))
     fp = rng.standard_normal((k, 3, n, 6))
     b_r = rng.standard_normal((n, 6, 6))
     b_c = rng.standard_normal((n, 6, 6)) + 1j * rng.standard_normal((n, 6, 6))
+    kx = rng.standard_normal((m, m))
+    lu_r, piv_r, _ = getrf(np.asfortranarray(rng.standard_normal((m, m)) + m * np.eye(m)))
+    lu_c, piv_c, _ = getrf(np.asfortranarray(rng.standard_normal((m, m)) + 1j * rng.standard_normal((m, m))
+                                             + m * np.eye(m)))
+    factors = (((lu_r, piv_r), kx, b_r), ((lu_c, piv_c), None, b_c))
     solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, b_r, b_c, A, TI)
-    index = np.tile(np.arange(3, dtype=np.int64), k)
+    iterations, tolerance = 3, 1e-300
 
-    def one_call(ds):
-        bx, rv = np.empty((3 * k, 6 * n)), np.empty((3 * k, 6 * n))
-        sensitivity_iteration(*near.plan.arguments, qs, vs, s0, ds, 1e-7, index, near.lam,
-                              near.factors, acc, fp, *solve, bx, rv)
-        return bx, rv
+    def one_call(eta0):
+        ds, eta, counts = predicted.copy(), eta0.copy(), np.zeros(2, dtype=np.int64)
+        made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, 1e-7, near.lam, near.factors, acc,
+                                 fp, *solve[:3], A, TI, T, lu_r, piv_r, kx, b_r, lu_c, piv_c, b_c,
+                                 addresses(), iterations, tolerance, NOISE_FLOOR, SIZE_FLOOR, eta, counts)
+        return made, ds, eta, counts.tolist()
 
-    sigma, moved_q, moved_u = np.empty((k, 3)), np.empty((k, 3, n, 7)), np.empty((k, 3, n, 6))
-    sensitivity_moves(qs, vs, s0, ds, 1e-7, sigma, moved_q, moved_u)
-    moved_udot = near(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6), index)
-    bx, rv = np.empty((3 * k, 6 * n)), np.empty((3 * k, 6 * n))
-    sensitivity_residuals(moved_udot.reshape(k, 3, n, 6), moved_q, acc, vs, sigma, fp, s0, ds, *solve,
-                          bx, rv)
-    fused = one_call(ds)
-    assert np.array_equal(fused[0], bx) and np.array_equal(fused[1], rv)
-    assert not np.allclose(one_call(np.zeros_like(ds))[1], rv)
+    def one_by_one(eta0):
+        ds, eta = predicted.copy(), eta0.copy()
+        active, previous, floor, left, evaluated = np.arange(k), np.full(k, np.inf), np.zeros(1), k, 0
+        for it in range(iterations):
+            now = active[:left].copy()
+            part = ds[now]
+            sigma, moved_q, moved_u = np.empty((left, 3)), np.empty((left, 3, n, 7)), np.empty((left, 3, n, 6))
+            sensitivity_moves(qs, vs, s0[now], part, 1e-7, sigma, moved_q, moved_u)
+            moved_udot = near(moved_q.reshape(-1, n, 7), moved_u.reshape(-1, n, 6),
+                              np.tile(np.arange(3, dtype=np.int64), left))
+            bx, rv = np.empty((3 * left, m)), np.empty((3 * left, m))
+            sensitivity_residuals(moved_udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma,
+                                  np.ascontiguousarray(fp[now]), s0[now], part, *solve, bx, rv)
+            evaluated += 3 * left
+            left = solved_update(factors, bx, rv, s0[now], part, it, active, previous, eta, floor, tolerance)
+            ds[now] = part
+            if left <= 0:
+                return (-1 if left < 0 else it + 1), ds, eta, [evaluated, it + 1]
+        return 0, ds, eta, [evaluated, iterations]
+
+    for eta0, verdict, counts in (([0.0, 1.0, 1.0, 1.0], -1, [3 * (4 + 3 + 3), 3]),   # diverges at the third
+                                  ([0.0] * 4, 1, [3 * 4, 1])):                          # all converge at once
+        fused, reference = one_call(np.array(eta0)), one_by_one(np.array(eta0))
+        assert fused[0] == reference[0] == verdict and fused[3] == reference[3] == counts
+        assert np.array_equal(fused[1], reference[1]) and np.array_equal(fused[2], reference[2])
+        assert not np.array_equal(fused[1], predicted)
 
 
 def test_nearby_states_serve_the_equations_at_other_parameters():

@@ -34,9 +34,9 @@ JIT = dict(cache=True, nogil=True)
 """Options of every just-in-time compiled function (no fastmath: results equal to round-off)."""
 
 KERNEL_MODULES = (
-    "mbsim.kernels.vec3", "mbsim.kernels.newton", "mbsim.rotations", "mbsim.step_frames",
-    "mbsim.laws", "mbsim.curves", "mbsim.forces", "mbsim.joints.primitives", "mbsim.dynamics",
-    "mbsim.bushings", "mbsim.schur", "mbsim.vehicle.road", "mbsim.vehicle.crg",
+    "mbsim.kernels.vec3", "mbsim.kernels.foreign", "mbsim.kernels.newton", "mbsim.rotations",
+    "mbsim.step_frames", "mbsim.laws", "mbsim.curves", "mbsim.forces", "mbsim.joints.primitives",
+    "mbsim.dynamics", "mbsim.bushings", "mbsim.schur", "mbsim.vehicle.road", "mbsim.vehicle.crg",
     "mbsim.vehicle.tire", "mbsim.vehicle.elements", "mbsim.kernels.fused",
 )
 """The modules that define kernels: their sources (and this module's) make the digest."""

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from mbsim.kernels.compiled import entry, inner
+from mbsim.kernels.foreign import DGEMM, DGETRS, ZGETRS, add_product_transposed, getrs
 from mbsim.kernels.fused import _nearby, evaluate
 from mbsim.step_frames import _local, _polynomial_bodies, _rotate, _rotate_rows, _stage_bodies
 
@@ -396,13 +397,10 @@ def _sensitivity_residuals(udot, q, acc, vs, sigma, fp, s0, ds, h, mu_r, mu_c, b
                 bx[2 * k + p, 6 * b + i] = sc.imag
 
 
-@entry("void(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, :, ::1], f8[:, :, ::1], "
-       "f8[:, :, ::1], f8[:, :, :, ::1], f8, i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
-       "f8[:, :, :, ::1], f8, f8, c16, f8[:, :, ::1], c16[:, :, ::1], f8[:, ::1], f8[:, ::1], "
-       "f8[:, ::1], f8[:, ::1])")
-def sensitivity_iteration(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds,
-                          step, base, lam0, factors, acc, fp, h, mu_r, mu_c, b_r, b_c, a_mat, ti_mat,
-                          bx, rv):
+@inner
+def _sensitivity_iteration(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds,
+                           step, base, lam0, factors, acc, fp, h, mu_r, mu_c, b_r, b_c, a_mat, ti_mat,
+                           bx, rv):
     """The first half of an iteration of the sensitivities' stage equations with the model
     evaluated in the same call: :func:`sensitivity_moves` of the stage states ``qs`` (3, n, 7),
     global velocities ``vs`` (3, n, 6) (relative step ``step``), the accelerations of the moved
@@ -441,6 +439,14 @@ def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, prev
     tolerance``, or it is below ``noise_floor`` and no longer halving; the others stay, in
     order, at the start of ``active``. Returns their number, or −1 when a change is not finite
     or (from the third iteration) one grows above ``noise_floor``."""
+    return _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, previous, eta,
+                               floor, tolerance, noise_floor, size_floor)
+
+
+@inner
+def _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, previous, eta, floor,
+                        tolerance, noise_floor, size_floor):
+    """:func:`sensitivity_update` (its arguments), inside other kernels."""
     k, n = ds.shape[0], ds.shape[2]
     step, size = np.empty(k), np.empty(k)
     for p in range(k):
@@ -492,6 +498,72 @@ def sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, prev
             active[left] = p
             left += 1
     return left
+
+
+@entry("i8(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
+       "f8[:, :, :, ::1], f8, f8, c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1, :], i4[::1], "
+       "f8[:, ::1], f8[:, :, ::1], c16[::1, :], i4[::1], c16[:, :, ::1], i8[::1], i8, f8, f8, f8, "
+       "f8[::1], i8[::1])")
+def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds, step,
+                      lam0, schur, acc, fp, h, mu_r, mu_c, a_mat, ti_mat, t_mat, lu_r, piv_r, kx, b_r,
+                      lu_c, piv_c, b_c, routines, iterations, tolerance, noise_floor, size_floor, eta,
+                      counts):
+    """A step's whole iteration of the sensitivities' stage equations (:mod:`mbsim.sensitivity`)
+    for a model evaluated in one call, from the predicted ``ds`` (k, 3, n, 12; the converged
+    ``S_i − S_0`` on return): at most ``iterations`` times :func:`_sensitivity_iteration` (the
+    moved stage states of the parameters still iterating, their accelerations near their stages
+    ``lam0`` (3, nc), ``schur`` (3, nc, nc), the residuals), ``r_V + K_x B r_X`` (BLAS),
+    the solves with the real and complex reduced iteration matrices (``lu_r, piv_r``, ``lu_c,
+    piv_c``: :func:`mbsim.lapack.getrf`; LAPACK), and :func:`sensitivity_update`, as
+    :func:`mbsim.sensitivity.solved_update` does them one call each: the same numbers.
+    ``routines``: :func:`mbsim.lapack.addresses`; ``eta`` (k,) the contraction estimates, in
+    and out; ``counts`` (2,) gets the moved states evaluated and the iterations made added.
+    Returns the iterations made when every parameter has converged, 0 when not in
+    ``iterations``, −1 when a change is not finite or one diverges."""
+    k, n = ds.shape[0], ds.shape[2]
+    m = 6 * n
+    active = np.arange(k)
+    previous = np.full(k, np.inf)
+    floor = np.zeros(1)
+    base = np.empty(3 * k, dtype=np.int64)
+    for a in range(3 * k):
+        base[a] = a % 3
+    left = k
+    for it in range(iterations):
+        whole = left == k
+        now = active[:left].copy()
+        if whole:
+            part, s0_part, fp_part = ds, s0, fp
+        else:
+            part, s0_part = np.empty((left, 3, n, 12)), np.empty((left, n, 12))
+            fp_part = np.empty((left, 3, n, 6))
+            for a in range(left):
+                part[a], s0_part[a], fp_part[a] = ds[now[a]], s0[now[a]], fp[now[a]]
+        bx, rv = np.empty((3 * left, m)), np.empty((3 * left, m))
+        _sensitivity_iteration(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0_part,
+                               part, step, base[:3 * left], lam0, schur, acc, fp_part, h, mu_r, mu_c,
+                               b_r, b_c, a_mat, ti_mat, bx, rv)
+        counts[0] += 3 * left
+        add_product_transposed(routines[DGEMM], bx, kx, rv)           # r_V + K_x B r_X
+        dv_r = rv[:left].copy()
+        getrs(routines[DGETRS], lu_r, piv_r, dv_r)
+        dv_c = np.empty((left, m), dtype=np.complex128)
+        for p in range(left):
+            for j in range(m):
+                dv_c[p, j] = complex(rv[left + p, j], rv[2 * left + p, j])
+        getrs(routines[ZGETRS], lu_c, piv_c, dv_c)
+        left = _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0_part, part, it, active, previous,
+                                   eta, floor, tolerance, noise_floor, size_floor)
+        if not whole:
+            for a in range(now.shape[0]):
+                ds[now[a]] = part[a]
+        counts[1] += 1
+        if left < 0:
+            return -1
+        if left == 0:
+            return it + 1
+    return 0
 
 
 def velocity_matrix(mu, kx, ku, omega, blocks, out):
