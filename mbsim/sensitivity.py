@@ -21,7 +21,10 @@ does not converge, or diverges, is retried once with a Jacobian at that step) un
 left, estimated from the contraction rate, is below ``0.05 rtol`` of each parameter's own S (as
 the states' Newton iteration, :data:`TOLERANCE_FACTOR`; a parameter whose sensitivities are
 small beside the others' is converged as closely, relative to its own, and leaves the batch
-when it is), starting from the previous step's polynomial. The kinematic rows are exact;
+when it is), starting from the previous step's polynomial; after each update the parameters
+still iterating are moved to the iterate predicted by the secant pairs of the last iterations of
+all of them (Anderson mixing, :data:`SECANT_PAIRS`: the equations are linear and share one
+iteration operator). The kinematic rows are exact;
 ``∂V̇/∂(q, v) · (ξ, η)`` are
 difference quotients of the compiled model along each sensitivity (relative step 1e-7, all
 parameters and stages in one batch); ``∂V̇/∂ln p`` comes from a :class:`SensitivityParameters`. After
@@ -40,8 +43,8 @@ import numpy as np
 from mbsim import rotations
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
 from mbsim.kernels.fused import projected_sensitivities
-from mbsim.kernels.newton import (sensitivity_moves, sensitivity_prediction, sensitivity_residuals,
-                                  sensitivity_solve, sensitivity_update)
+from mbsim.kernels.newton import (secant_step, sensitivity_moves, sensitivity_prediction,
+                                  sensitivity_residuals, sensitivity_solve, sensitivity_update)
 from mbsim.lapack import addresses, getrs
 from mbsim.radau import A, ALPHA_BETA, C, GAMMA, T, TI, VANDER_INV, RadauStepper
 from mbsim.results import column_table
@@ -77,6 +80,12 @@ and this fraction of the largest entry of all parameters' (one whose sensitiviti
 round-off beside the others', is converged to that precision)."""
 SOLVE_ITERATIONS = 30
 """Most iterations of one attempt at a step's stage sensitivities."""
+SECANT_PAIRS = 7
+"""Secant pairs the stage iteration keeps (:func:`mbsim.kernels.newton.secant_step`; 0: plain
+iteration). On the 90 km/h ride with the seven groups (t ≤ 2 s): 4 / 7 / 10 pairs 50 758 /
+49 474 / 49 117 model evaluations against 55 309 without (most of the saving in Jacobians: 72
+instead of 103, the slow steps that call for them being fewer), the same agreement with central
+differences at rtol 1e-4 and 1e-3 (``benchmarks/sensitivity.py``)."""
 REFRESH_PAYBACK = 7.0
 """A step whose sensitivity solve takes more than ``2 + round(J / (REFRESH_PAYBACK (k + 1)))``
 iterations (:func:`refresh_after`) makes the next step re-evaluate the sensitivities'
@@ -229,7 +238,8 @@ class SensitiveRadauStepper(RadauStepper):
         An iteration: the stage states moved along the stage sensitivities of every parameter
         still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
         accelerations (those parameters and the stages in one batch of the model), the residuals
-        (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update`. Each
+        (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update` and the
+        secant step (:func:`mbsim.kernels.newton.secant_step`, :data:`SECANT_PAIRS`). Each
         parameter is converged on its own (its error estimate against its own largest
         sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is. Where the model is
         evaluated in one call, the whole iteration is one compiled call
@@ -246,17 +256,19 @@ class SensitiveRadauStepper(RadauStepper):
             made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, JVP_STEP, near.lam, near.factors,
                                      acc, fp, h, GAMMA / h, ALPHA_BETA.conjugate() / h, A, TI, T, lu_r,
                                      piv_r, kx, b_r, lu_c, piv_c, b_c, addresses(), SOLVE_ITERATIONS,
-                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, eta, counts)
+                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, SECANT_PAIRS, eta, counts)
             self.nfev += int(counts[0])
             self.sensitivity_iterations += int(counts[1])
             return self._converged(ds, made, eta) if made > 0 else None
         n, m = self.n, 6 * self.n
         active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
+        last, seen = np.empty((k, 2, 36 * n)), np.zeros(k, dtype=np.int64)
+        pool, held = np.empty((max(SECANT_PAIRS, 1), 2, 36 * n)), np.zeros(2, dtype=np.int64)
         left = k
         solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
             whole = left == k
-            now = active if whole else active[:left].copy()
+            now = active[:left].copy()
             part, s0_part, fp_part = (ds, s0, fp) if whole else (ds[now], s0[now], fp[now])
             bx, rv = np.empty((3 * left, m)), np.empty((3 * left, m))
             sigma = np.empty((left, 3))
@@ -267,8 +279,11 @@ class SensitiveRadauStepper(RadauStepper):
             sensitivity_residuals(udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
                                   s0_part, part, *solve, bx, rv)
             self.nfev += 3 * left
+            before = part.copy()
             left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
                                  self._tolerance)
+            if SECANT_PAIRS and left > 0:
+                secant_step(before, part, now, active, left, last, seen, pool, held)
             if not whole:
                 ds[now] = part
             self.sensitivity_iterations += 1

@@ -256,8 +256,9 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
     sensitivity_residuals and mbsim.sensitivity.solved_update one by one, bit for bit, for
     random stage sensitivities and iteration matrices of the vehicle: the same stage
     sensitivities, contraction estimates, counts and verdict, with a parameter that leaves the
-    batch after the first iteration (its estimate η = 0) and three that stay."""
-    from mbsim.kernels.newton import sensitivity_moves, sensitivity_residuals, sensitivity_solve
+    batch after the first iteration (its estimate η = 0) and three that stay, with and without
+    the secant step."""
+    from mbsim.kernels.newton import secant_step, sensitivity_moves, sensitivity_residuals, sensitivity_solve
     from mbsim.lapack import addresses, getrf
     from mbsim.radau import ALPHA_BETA, GAMMA, TI, A, T
     from mbsim.sensitivity import NOISE_FLOOR, SIZE_FLOOR, solved_update
@@ -282,16 +283,19 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
     solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, b_r, b_c, A, TI)
     iterations, tolerance = 3, 1e-300
 
-    def one_call(eta0):
+    def one_call(eta0, pairs):
         ds, eta, counts = predicted.copy(), eta0.copy(), np.zeros(2, dtype=np.int64)
         made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, 1e-7, near.lam, near.factors, acc,
                                  fp, *solve[:3], A, TI, T, lu_r, piv_r, kx, b_r, lu_c, piv_c, b_c,
-                                 addresses(), iterations, tolerance, NOISE_FLOOR, SIZE_FLOOR, eta, counts)
+                                 addresses(), iterations, tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, eta,
+                                 counts)
         return made, ds, eta, counts.tolist()
 
-    def one_by_one(eta0):
+    def one_by_one(eta0, pairs):
         ds, eta = predicted.copy(), eta0.copy()
         active, previous, floor, left, evaluated = np.arange(k), np.full(k, np.inf), np.zeros(1), k, 0
+        last, seen = np.empty((k, 2, 36 * n)), np.zeros(k, dtype=np.int64)
+        pool, held = np.empty((max(pairs, 1), 2, 36 * n)), np.zeros(2, dtype=np.int64)
         for it in range(iterations):
             now = active[:left].copy()
             part = ds[now]
@@ -303,18 +307,26 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
             sensitivity_residuals(moved_udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma,
                                   np.ascontiguousarray(fp[now]), s0[now], part, *solve, bx, rv)
             evaluated += 3 * left
+            before = part.copy()
             left = solved_update(factors, bx, rv, s0[now], part, it, active, previous, eta, floor, tolerance)
+            if pairs and left > 0:
+                secant_step(before, part, now, active, left, last, seen, pool, held)
             ds[now] = part
             if left <= 0:
                 return (-1 if left < 0 else it + 1), ds, eta, [evaluated, it + 1]
         return 0, ds, eta, [evaluated, iterations]
 
-    for eta0, verdict, counts in (([0.0, 1.0, 1.0, 1.0], -1, [3 * (4 + 3 + 3), 3]),   # diverges at the third
-                                  ([0.0] * 4, 1, [3 * 4, 1])):                          # all converge at once
-        fused, reference = one_call(np.array(eta0)), one_by_one(np.array(eta0))
-        assert fused[0] == reference[0] == verdict and fused[3] == reference[3] == counts
+    for eta0, pairs, verdict, counts in (
+            ([0.0, 1.0, 1.0, 1.0], 0, -1, [3 * (4 + 3 + 3), 3]),     # diverges at the third
+            ([0.0, 1.0, 1.0, 1.0], 5, None, [3 * (4 + 3 + 3), 3]),
+            ([0.0] * 4, 5, 1, [3 * 4, 1])):                          # all converge at once
+        fused, reference = one_call(np.array(eta0), pairs), one_by_one(np.array(eta0), pairs)
+        assert fused[0] == reference[0] and fused[3] == reference[3] == counts
+        assert verdict is None or fused[0] == verdict
         assert np.array_equal(fused[1], reference[1]) and np.array_equal(fused[2], reference[2])
         assert not np.array_equal(fused[1], predicted)
+    plain, secant = one_call(np.array([0.0, 1.0, 1.0, 1.0]), 0), one_call(np.array([0.0, 1.0, 1.0, 1.0]), 5)
+    assert np.array_equal(plain[1][0], secant[1][0]) and not np.array_equal(plain[1][1:], secant[1][1:])
 
 
 def test_nearby_states_serve_the_equations_at_other_parameters():

@@ -157,3 +157,37 @@ def test_sensitivity_prediction_is_the_previous_polynomial_less_the_current_sens
     expected = np.concatenate([dense[..., :6] - xi[:, None], dense[..., 6:] - eta[:, None]], axis=-1)
     assert np.array_equal(out, expected)
     assert np.array_equal(out[:, 0], s0 - np.concatenate([xi, eta], axis=-1))
+
+
+def test_the_secant_step_solves_a_shared_low_rank_iteration_in_three_iterations():
+    """mbsim.kernels.newton.secant_step on the fixed-point iteration x ← M x + c_p of four
+    parameters that share one operator M (as the sensitivities' stage equations share theirs),
+    M of rank 3 with eigenvalues 0.9, −0.8, 0.7: the plain iteration still carries 26 % of the
+    solution's size after 12 iterations (0.9¹² ≈ 0.28); with the secant pairs of all four
+    parameters every one is at the exact fixed point (I − M)⁻¹ c_p to round-off from the third
+    iteration, with a pool of 3 pairs as with 7."""
+    from mbsim.kernels.newton import secant_step
+    k, n, length = 4, 1, 36
+    rng = np.random.default_rng(5)
+    basis = np.linalg.qr(rng.standard_normal((length, 3)))[0]
+    operator = basis @ np.diag([0.9, -0.8, 0.7]) @ basis.T
+    c = rng.standard_normal((k, length))
+    exact = np.linalg.solve(np.eye(length) - operator, c.T).T
+
+    def errors(pairs, iterations=12):
+        x, out = np.zeros((k, length)), []
+        last, seen = np.empty((k, 2, length)), np.zeros(k, dtype=np.int64)
+        pool, held = np.empty((max(pairs, 1), 2, length)), np.zeros(2, dtype=np.int64)
+        for _ in range(iterations):
+            before, x = x.copy(), x @ operator.T + c
+            if pairs:
+                secant_step(before.reshape(k, 3, n, 12), x.reshape(k, 3, n, 12), np.arange(k), np.arange(k),
+                            k, last, seen, pool, held)
+            out.append(np.abs(x - exact).max() / np.abs(exact).max())
+        return np.array(out)
+
+    plain = errors(0)
+    assert plain[-1] > 0.2 and np.all(np.diff(plain) < 0)
+    for pairs in (3, 7):
+        accelerated = errors(pairs)
+        assert accelerated[1] > 0.5 and np.all(accelerated[2:] < 1e-13)

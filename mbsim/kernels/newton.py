@@ -500,23 +500,112 @@ def _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, pre
     return left
 
 
+@entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], i8[::1], i8[::1], i8, f8[:, :, ::1], i8[::1], "
+       "f8[:, :, ::1], i8[::1])")
+def secant_step(before, part, now, active, left, last, seen, pool, state):
+    """The secant (Anderson) acceleration of an iteration of the sensitivities' stage equations
+    (:mod:`mbsim.sensitivity`), after its update: ``before`` and ``part`` (r, 3, n, 12) the
+    stage sensitivities of the parameters ``now`` (r,) before and after the update ``f = part
+    − before``, ``active[:left]`` those still iterating.
+
+    The equations are linear with one iteration operator for every parameter, so any
+    parameter's two successive iterates give a secant pair ``(Δx, Δf)`` of it: each update of a
+    parameter seen in the previous iteration adds one to ``pool`` (P, 2, L), L = 3 · n · 12,
+    normalised to ``|Δf| = 1``, the oldest replaced once P are held (``state`` (2,): pairs held,
+    next slot; ``last`` (k, 2, L) and ``seen`` (k,) each parameter's last iterate and update).
+    Each parameter still iterating then moves to ``x + f − (ΔX + ΔF) γ``, ``γ`` the least-squares
+    solution of ``ΔF γ ≈ f`` (modified Gram–Schmidt, nearly dependent pairs left out): for a
+    linear map the iterate that the pairs' span predicts (Anderson mixing, as GMRES)."""
+    _secant_step(before, part, now, active, left, last, seen, pool, state)
+
+
+@inner
+def _secant_step(before, part, now, active, left, last, seen, pool, state):
+    """:func:`secant_step` (its arguments), inside other kernels."""
+    r, length, capacity = now.shape[0], last.shape[2], pool.shape[0]
+    xb, xp = before.reshape((r, length)), part.reshape((r, length))
+    row = np.full(last.shape[0], -1)
+    for a in range(r):
+        p = now[a]
+        row[p] = a
+        if seen[p]:
+            norm = 0.0
+            for j in range(length):
+                d = (xp[a, j] - xb[a, j]) - last[p, 1, j]
+                norm += d * d
+            if norm > 0.0:
+                scale, slot = 1.0 / math.sqrt(norm), state[1]
+                for j in range(length):
+                    pool[slot, 0, j] = (xb[a, j] - last[p, 0, j]) * scale
+                    pool[slot, 1, j] = ((xp[a, j] - xb[a, j]) - last[p, 1, j]) * scale
+                state[1] = (slot + 1) % capacity
+                state[0] = min(state[0] + 1, capacity)
+        for j in range(length):
+            last[p, 0, j] = xb[a, j]
+            last[p, 1, j] = xp[a, j] - xb[a, j]
+        seen[p] = 1
+    held = state[0]
+    if held == 0 or left <= 0:
+        return
+    q, rr, kept = np.empty((held, length)), np.zeros((held, held)), np.zeros(held, dtype=np.bool_)
+    for i in range(held):                      # ΔF = Q R over the pairs kept (each |Δf| = 1)
+        for j in range(length):
+            q[i, j] = pool[i, 1, j]
+        for m in range(i):
+            if kept[m]:
+                dot = 0.0
+                for j in range(length):
+                    dot += q[m, j] * q[i, j]
+                rr[m, i] = dot
+                for j in range(length):
+                    q[i, j] -= dot * q[m, j]
+        norm = 0.0
+        for j in range(length):
+            norm += q[i, j] * q[i, j]
+        norm = math.sqrt(norm)
+        if norm > 1e-8:
+            kept[i], rr[i, i] = True, norm
+            for j in range(length):
+                q[i, j] /= norm
+    f, gamma = np.empty(length), np.zeros(held)
+    for b in range(left):
+        a = row[active[b]]
+        for j in range(length):
+            f[j] = xp[a, j] - xb[a, j]
+        for i in range(held - 1, -1, -1):     # γ = R⁻¹ Qᵀ f
+            gamma[i] = 0.0
+            if kept[i]:
+                dot = 0.0
+                for j in range(length):
+                    dot += q[i, j] * f[j]
+                for m in range(i + 1, held):
+                    dot -= rr[i, m] * gamma[m]
+                gamma[i] = dot / rr[i, i]
+        for i in range(held):
+            if gamma[i] != 0.0:
+                for j in range(length):
+                    xp[a, j] -= gamma[i] * (pool[i, 0, j] + pool[i, 1, j])
+
+
 @entry("i8(i8[:, ::1], f8[::1], i8[:, ::1], i8[::1], f8, f8, i8, f8[:, :, ::1], f8[:, :, ::1], "
        "f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
        "f8[:, :, :, ::1], f8, f8, c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1, :], i4[::1], "
        "f8[:, ::1], f8[:, :, ::1], c16[::1, :], i4[::1], c16[:, :, ::1], i8[::1], i8, f8, f8, f8, "
-       "f8[::1], i8[::1])")
+       "i8, f8[::1], i8[::1])")
 def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds, step,
                       lam0, schur, acc, fp, h, mu_r, mu_c, a_mat, ti_mat, t_mat, lu_r, piv_r, kx, b_r,
-                      lu_c, piv_c, b_c, routines, iterations, tolerance, noise_floor, size_floor, eta,
-                      counts):
+                      lu_c, piv_c, b_c, routines, iterations, tolerance, noise_floor, size_floor, pairs,
+                      eta, counts):
     """A step's whole iteration of the sensitivities' stage equations (:mod:`mbsim.sensitivity`)
     for a model evaluated in one call, from the predicted ``ds`` (k, 3, n, 12; the converged
     ``S_i − S_0`` on return): at most ``iterations`` times :func:`_sensitivity_iteration` (the
     moved stage states of the parameters still iterating, their accelerations near their stages
     ``lam0`` (3, nc), ``schur`` (3, nc, nc), the residuals), ``r_V + K_x B r_X`` (BLAS),
     the solves with the real and complex reduced iteration matrices (``lu_r, piv_r``, ``lu_c,
-    piv_c``: :func:`mbsim.lapack.getrf`; LAPACK), and :func:`sensitivity_update`, as
-    :func:`mbsim.sensitivity.solved_update` does them one call each: the same numbers.
+    piv_c``: :func:`mbsim.lapack.getrf`; LAPACK), :func:`sensitivity_update` and, with
+    ``pairs`` > 0, :func:`secant_step` (a pool of that many pairs), as
+    :meth:`mbsim.sensitivity.SensitiveRadauStepper._iterate` does them one call each: the same
+    numbers.
     ``routines``: :func:`mbsim.lapack.addresses`; ``eta`` (k,) the contraction estimates, in
     and out; ``counts`` (2,) gets the moved states evaluated and the iterations made added.
     Returns the iterations made when every parameter has converged, 0 when not in
@@ -529,6 +618,9 @@ def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs
     base = np.empty(3 * k, dtype=np.int64)
     for a in range(3 * k):
         base[a] = a % 3
+    length = 3 * n * 12
+    last, seen = np.empty((k, 2, length)), np.zeros(k, dtype=np.int64)
+    pool, state = np.empty((max(pairs, 1), 2, length)), np.zeros(2, dtype=np.int64)
     left = k
     for it in range(iterations):
         whole = left == k
@@ -553,8 +645,11 @@ def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs
             for j in range(m):
                 dv_c[p, j] = complex(rv[left + p, j], rv[2 * left + p, j])
         getrs(routines[ZGETRS], lu_c, piv_c, dv_c)
+        before = part.copy()
         left = _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0_part, part, it, active, previous,
                                    eta, floor, tolerance, noise_floor, size_floor)
+        if pairs > 0 and left > 0:
+            _secant_step(before, part, now, active, left, last, seen, pool, state)
         if not whole:
             for a in range(now.shape[0]):
                 ds[now[a]] = part[a]
