@@ -17,7 +17,8 @@ Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + 
 against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
 latest Jacobian: the states', with their factorisations, or the sensitivities' own, re-evaluated
 after a slow step, :meth:`SensitiveRadauStepper._factors`; a step whose iteration
-does not converge, or diverges, is retried once with a Jacobian at that step) until the error
+does not converge, or diverges, is retried without the secant step below, then once with a
+Jacobian at that step) until the error
 left, estimated from the contraction rate, is below ``0.05 rtol`` of each parameter's own S (as
 the states' Newton iteration, :data:`TOLERANCE_FACTOR`; a parameter whose sensitivities are
 small beside the others' is converged as closely, relative to its own, and leaves the batch
@@ -85,7 +86,11 @@ SECANT_PAIRS = 7
 iteration). On the 90 km/h ride with the seven groups (t ≤ 2 s): 4 / 7 / 10 pairs 50 758 /
 49 474 / 49 117 model evaluations against 55 309 without (most of the saving in Jacobians: 72
 instead of 103, the slow steps that call for them being fewer), the same agreement with central
-differences at rtol 1e-4 and 1e-3 (``benchmarks/sensitivity.py``)."""
+differences at rtol 1e-4 and 1e-3 (``benchmarks/sensitivity.py``). A step whose iteration with
+the secant step does not converge is solved again without it (the pipeline's tolerance check:
+the ride with 14 parameters, seven of them law directions, at rtol 1e-4 failed at t = 0.637 s
+with the secant step alone, a fresh Jacobian or not), then, as before, with a Jacobian at that
+step."""
 REFRESH_PAYBACK = 7.0
 """A step whose sensitivity solve takes more than ``2 + round(J / (REFRESH_PAYBACK (k + 1)))``
 iterations (:func:`refresh_after`) makes the next step re-evaluate the sensitivities'
@@ -221,17 +226,21 @@ class SensitiveRadauStepper(RadauStepper):
         acc = to_global(qs, udot)
         self.nfev += 3
         fp = np.ascontiguousarray(to_global(qs[None], rates))                    # (k, 3, n, 6)
-        for fresh in (False, True):
-            if fresh:                    # no convergence: a Jacobian at this step, once
+        attempts = ((False, 0), (True, 0))       # (fresh Jacobian, secant pairs)
+        if SECANT_PAIRS:
+            attempts = ((False, SECANT_PAIRS),) + attempts
+        for fresh, pairs in attempts:    # no convergence: without the secant step, then also with
+            if fresh:                    # a Jacobian at this step, once
                 self._slow = True
-            ds = self._iterate(h, qs, vs, acc, fp, s0, times, near)
+            ds = self._iterate(h, qs, vs, acc, fp, s0, times, near, pairs)
             if ds is not None:
                 return ds
         raise RuntimeError(f"sensitivity stage equations did not converge in {SOLVE_ITERATIONS} "
                            f"iterations at t = {t0:.9g} s (step {h:.3g} s), with a fresh Jacobian")
 
-    def _iterate(self, h, qs, vs, acc, fp, s0, times, near):
-        """The stage iteration (module docstring) from the predicted sensitivities; the
+    def _iterate(self, h, qs, vs, acc, fp, s0, times, near, pairs):
+        """The stage iteration (module docstring) from the predicted sensitivities, with a
+        secant step from a pool of ``pairs`` secant pairs after each update (0: none); the
         converged ``S_i − S_0``, or None when it has not converged in :data:`SOLVE_ITERATIONS`
         or stops contracting above :data:`NOISE_FLOOR`.
 
@@ -239,7 +248,7 @@ class SensitiveRadauStepper(RadauStepper):
         still iterating (compiled, :func:`mbsim.kernels.newton.sensitivity_moves`), their
         accelerations (those parameters and the stages in one batch of the model), the residuals
         (:func:`mbsim.kernels.newton.sensitivity_residuals`), then :func:`solved_update` and the
-        secant step (:func:`mbsim.kernels.newton.secant_step`, :data:`SECANT_PAIRS`). Each
+        secant step (:func:`mbsim.kernels.newton.secant_step`). Each
         parameter is converged on its own (its error estimate against its own largest
         sensitivity, :data:`SIZE_FLOOR`) and leaves the batch when it is. Where the model is
         evaluated in one call, the whole iteration is one compiled call
@@ -256,14 +265,14 @@ class SensitiveRadauStepper(RadauStepper):
             made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, JVP_STEP, near.lam, near.factors,
                                      acc, fp, h, GAMMA / h, ALPHA_BETA.conjugate() / h, A, TI, T, lu_r,
                                      piv_r, kx, b_r, lu_c, piv_c, b_c, addresses(), SOLVE_ITERATIONS,
-                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, SECANT_PAIRS, eta, counts)
+                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, eta, counts)
             self.nfev += int(counts[0])
             self.sensitivity_iterations += int(counts[1])
             return self._converged(ds, made, eta) if made > 0 else None
         n, m = self.n, 6 * self.n
         active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
         last, seen = np.empty((k, 2, 36 * n)), np.zeros(k, dtype=np.int64)
-        pool, held = np.empty((max(SECANT_PAIRS, 1), 2, 36 * n)), np.zeros(2, dtype=np.int64)
+        pool, held = np.empty((max(pairs, 1), 2, 36 * n)), np.zeros(2, dtype=np.int64)
         left = k
         solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
@@ -282,7 +291,7 @@ class SensitiveRadauStepper(RadauStepper):
             before = part.copy()
             left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
                                  self._tolerance)
-            if SECANT_PAIRS and left > 0:
+            if pairs and left > 0:
                 secant_step(before, part, now, active, left, last, seen, pool, held)
             if not whole:
                 ds[now] = part

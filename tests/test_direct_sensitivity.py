@@ -62,6 +62,31 @@ def test_stiffness_sensitivity_of_a_mass_on_a_bushing_is_the_closed_form():
     assert np.all(res.sensitivities["mass.y", "mount.radial.scale"] == 0.0)
 
 
+@pytest.mark.parametrize("failing", [1, 2])
+def test_a_step_whose_iteration_fails_is_solved_without_the_secant_step_then_afresh(monkeypatch, failing):
+    """When a step's stage iteration with the secant step does not converge, the step is
+    solved again without it, then (that failing too) with a Jacobian at the step: with the
+    first one or two attempts of every step made to fail, every step goes through the attempts
+    in that order and the sensitivity is still the closed form to the same precision."""
+    from mbsim import sensitivity
+    calls = []
+    iterate = sensitivity.SensitiveRadauStepper._iterate
+
+    def failing_iterate(self, *args):
+        calls.append((args[-1], self._slow))
+        return None if len(calls) % (failing + 1) else iterate(self, *args)
+    monkeypatch.setattr(sensitivity.SensitiveRadauStepper, "_iterate", failing_iterate)
+    model = _mass()
+    res = simulate(model, 0.5, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
+                   sensitivity=["mount.radial.scale"])
+    assert res.success and calls
+    attempts = [(sensitivity.SECANT_PAIRS, False), (0, False), (0, True)][:failing + 1]
+    assert calls == attempts * (len(calls) // len(attempts)) and len(calls) % len(attempts) == 0
+    exact = _complex_step(lambda lk: _mass_x(res.times, lk), np.log(K))
+    got = res.sensitivities["mass.x", "mount.radial.scale"]
+    assert np.max(np.abs(got - exact)) < 1e-7 * np.max(np.abs(exact))
+
+
 def test_initial_state_sensitivity_adds_to_the_parameter_sensitivity():
     """The sensitivity equations are linear: started from ∂y(0)/∂ln v0 they give
     ∂x/∂ln k + ∂x/∂ln v0 of the closed form."""
