@@ -81,16 +81,20 @@ and this fraction of the largest entry of all parameters' (one whose sensitiviti
 round-off beside the others', is converged to that precision)."""
 SOLVE_ITERATIONS = 30
 """Most iterations of one attempt at a step's stage sensitivities."""
+SECANT_FLOOR = 10 * NOISE_FLOOR
+"""Below this change a parameter neither gives secant pairs nor takes the secant step
+(:func:`mbsim.kernels.newton.secant_step`): its updates are then mostly round-off."""
 SECANT_PAIRS = 7
 """Secant pairs the stage iteration keeps (:func:`mbsim.kernels.newton.secant_step`; 0: plain
 iteration). On the 90 km/h ride with the seven groups (t ≤ 2 s): 4 / 7 / 10 pairs 50 758 /
 49 474 / 49 117 model evaluations against 55 309 without (most of the saving in Jacobians: 72
 instead of 103, the slow steps that call for them being fewer), the same agreement with central
 differences at rtol 1e-4 and 1e-3 (``benchmarks/sensitivity.py``). A step whose iteration with
-the secant step does not converge is solved again without it (the pipeline's tolerance check:
-the ride with 14 parameters, seven of them law directions, at rtol 1e-4 failed at t = 0.637 s
-with the secant step alone, a fresh Jacobian or not), then, as before, with a Jacobian at that
-step."""
+the secant step does not converge is solved again without it, then, as before, with a Jacobian
+at that step. In ``make pipeline``'s rides with 14 parameters (seven of them law directions) at
+rtol 1e-4 and 1e-5, where the iteration tolerance lies below :data:`NOISE_FLOOR`, the secant
+step failed in 77 of 14 338 steps while it took pairs of any size, and in 5 with
+:data:`SECANT_FLOOR` (the 7-group ride: 8.744 against 8.732 G instructions to t = 1.5 s)."""
 REFRESH_PAYBACK = 7.0
 """A step whose sensitivity solve takes more than ``2 + round(J / (REFRESH_PAYBACK (k + 1)))``
 iterations (:func:`refresh_after`) makes the next step re-evaluate the sensitivities'
@@ -265,7 +269,8 @@ class SensitiveRadauStepper(RadauStepper):
             made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, JVP_STEP, near.lam, near.factors,
                                      acc, fp, h, GAMMA / h, ALPHA_BETA.conjugate() / h, A, TI, T, lu_r,
                                      piv_r, kx, b_r, lu_c, piv_c, b_c, addresses(), SOLVE_ITERATIONS,
-                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, eta, counts)
+                                     self._tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, SECANT_FLOOR, eta,
+                                     counts)
             self.nfev += int(counts[0])
             self.sensitivity_iterations += int(counts[1])
             return self._converged(ds, made, eta) if made > 0 else None
@@ -292,7 +297,8 @@ class SensitiveRadauStepper(RadauStepper):
             left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
                                  self._tolerance)
             if pairs and left > 0:
-                secant_step(before, part, now, active, left, last, seen, pool, held)
+                secant_step(before, part, now, active, left, previous, SECANT_FLOOR, last, seen, pool,
+                            held)
             if not whole:
                 ds[now] = part
             self.sensitivity_iterations += 1

@@ -261,7 +261,7 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
     from mbsim.kernels.newton import secant_step, sensitivity_moves, sensitivity_residuals, sensitivity_solve
     from mbsim.lapack import addresses, getrf
     from mbsim.radau import ALPHA_BETA, GAMMA, TI, A, T
-    from mbsim.sensitivity import NOISE_FLOOR, SIZE_FLOOR, solved_update
+    from mbsim.sensitivity import NOISE_FLOOR, SECANT_FLOOR, SIZE_FLOOR, solved_update
     from mbsim.step_frames import to_global
     eq = equations(vehicle_model("bushing"))
     n, k, h, m = eq.n, 4, 2e-3, 6 * eq.n
@@ -287,8 +287,8 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
         ds, eta, counts = predicted.copy(), eta0.copy(), np.zeros(2, dtype=np.int64)
         made = sensitivity_solve(*near.plan.arguments, qs, vs, s0, ds, 1e-7, near.lam, near.factors, acc,
                                  fp, *solve[:3], A, TI, T, lu_r, piv_r, kx, b_r, lu_c, piv_c, b_c,
-                                 addresses(), iterations, tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, eta,
-                                 counts)
+                                 addresses(), iterations, tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs,
+                                 SECANT_FLOOR, eta, counts)
         return made, ds, eta, counts.tolist()
 
     def one_by_one(eta0, pairs):
@@ -310,7 +310,7 @@ def test_a_stage_sensitivity_solve_in_one_call_gives_the_calls_one_by_one_number
             before = part.copy()
             left = solved_update(factors, bx, rv, s0[now], part, it, active, previous, eta, floor, tolerance)
             if pairs and left > 0:
-                secant_step(before, part, now, active, left, last, seen, pool, held)
+                secant_step(before, part, now, active, left, previous, SECANT_FLOOR, last, seen, pool, held)
             ds[now] = part
             if left <= 0:
                 return (-1 if left < 0 else it + 1), ds, eta, [evaluated, it + 1]

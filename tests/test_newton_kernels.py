@@ -165,7 +165,8 @@ def test_the_secant_step_solves_a_shared_low_rank_iteration_in_three_iterations(
     M of rank 3 with eigenvalues 0.9, −0.8, 0.7: the plain iteration still carries 26 % of the
     solution's size after 12 iterations (0.9¹² ≈ 0.28); with the secant pairs of all four
     parameters every one is at the exact fixed point (I − M)⁻¹ c_p to round-off from the third
-    iteration, with a pool of 3 pairs as with 7."""
+    iteration, with a pool of 3 pairs as with 7; with every change below the step's floor, the
+    plain iteration's numbers."""
     from mbsim.kernels.newton import secant_step
     k, n, length = 4, 1, 36
     rng = np.random.default_rng(5)
@@ -174,15 +175,16 @@ def test_the_secant_step_solves_a_shared_low_rank_iteration_in_three_iterations(
     c = rng.standard_normal((k, length))
     exact = np.linalg.solve(np.eye(length) - operator, c.T).T
 
-    def errors(pairs, iterations=12):
+    def errors(pairs, iterations=12, floor=0.0):
         x, out = np.zeros((k, length)), []
         last, seen = np.empty((k, 2, length)), np.zeros(k, dtype=np.int64)
         pool, held = np.empty((max(pairs, 1), 2, length)), np.zeros(2, dtype=np.int64)
         for _ in range(iterations):
             before, x = x.copy(), x @ operator.T + c
             if pairs:
+                change = np.max(np.abs(x - before), axis=1) / np.max(np.abs(x), axis=1)
                 secant_step(before.reshape(k, 3, n, 12), x.reshape(k, 3, n, 12), np.arange(k), np.arange(k),
-                            k, last, seen, pool, held)
+                            k, change, floor, last, seen, pool, held)
             out.append(np.abs(x - exact).max() / np.abs(exact).max())
         return np.array(out)
 
@@ -191,3 +193,4 @@ def test_the_secant_step_solves_a_shared_low_rank_iteration_in_three_iterations(
     for pairs in (3, 7):
         accelerated = errors(pairs)
         assert accelerated[1] > 0.5 and np.all(accelerated[2:] < 1e-13)
+    assert np.array_equal(errors(7, floor=np.inf), plain)        # changes below the floor: plain

@@ -500,13 +500,14 @@ def _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0, ds, it, active, pre
     return left
 
 
-@entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], i8[::1], i8[::1], i8, f8[:, :, ::1], i8[::1], "
-       "f8[:, :, ::1], i8[::1])")
-def secant_step(before, part, now, active, left, last, seen, pool, state):
+@entry("void(f8[:, :, :, ::1], f8[:, :, :, ::1], i8[::1], i8[::1], i8, f8[::1], f8, "
+       "f8[:, :, ::1], i8[::1], f8[:, :, ::1], i8[::1])")
+def secant_step(before, part, now, active, left, change, floor, last, seen, pool, state):
     """The secant (Anderson) acceleration of an iteration of the sensitivities' stage equations
     (:mod:`mbsim.sensitivity`), after its update: ``before`` and ``part`` (r, 3, n, 12) the
     stage sensitivities of the parameters ``now`` (r,) before and after the update ``f = part
-    − before``, ``active[:left]`` those still iterating.
+    − before``, ``active[:left]`` those still iterating, ``change`` (k,) their relative changes
+    (:func:`sensitivity_update`'s ``previous``).
 
     The equations are linear with one iteration operator for every parameter, so any
     parameter's two successive iterates give a secant pair ``(Δx, Δf)`` of it: each update of a
@@ -515,20 +516,27 @@ def secant_step(before, part, now, active, left, last, seen, pool, state):
     next slot; ``last`` (k, 2, L) and ``seen`` (k,) each parameter's last iterate and update).
     Each parameter still iterating then moves to ``x + f − (ΔX + ΔF) γ``, ``γ`` the least-squares
     solution of ``ΔF γ ≈ f`` (modified Gram–Schmidt, nearly dependent pairs left out): for a
-    linear map the iterate that the pairs' span predicts (Anderson mixing, as GMRES)."""
-    _secant_step(before, part, now, active, left, last, seen, pool, state)
+    linear map the iterate that the pairs' span predicts (Anderson mixing, as GMRES). Only
+    parameters still iterating with a change above ``floor`` give pairs and take the step:
+    below it the updates are mostly the difference quotients' round-off, which the pairs
+    would carry into every parameter's step (at tolerances below the noise floor the
+    iteration then grew instead of settling)."""
+    _secant_step(before, part, now, active, left, change, floor, last, seen, pool, state)
 
 
 @inner
-def _secant_step(before, part, now, active, left, last, seen, pool, state):
+def _secant_step(before, part, now, active, left, change, floor, last, seen, pool, state):
     """:func:`secant_step` (its arguments), inside other kernels."""
     r, length, capacity = now.shape[0], last.shape[2], pool.shape[0]
     xb, xp = before.reshape((r, length)), part.reshape((r, length))
     row = np.full(last.shape[0], -1)
+    moving = np.zeros(last.shape[0], dtype=np.bool_)
+    for b in range(left):
+        moving[active[b]] = change[active[b]] > floor
     for a in range(r):
         p = now[a]
         row[p] = a
-        if seen[p]:
+        if seen[p] and moving[p]:
             norm = 0.0
             for j in range(length):
                 d = (xp[a, j] - xb[a, j]) - last[p, 1, j]
@@ -569,6 +577,8 @@ def _secant_step(before, part, now, active, left, last, seen, pool, state):
                 q[i, j] /= norm
     f, gamma = np.empty(length), np.zeros(held)
     for b in range(left):
+        if not moving[active[b]]:
+            continue
         a = row[active[b]]
         for j in range(length):
             f[j] = xp[a, j] - xb[a, j]
@@ -591,11 +601,11 @@ def _secant_step(before, part, now, active, left, last, seen, pool, state):
        "f8[:, :, ::1], f8[:, :, :, ::1], f8, f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], "
        "f8[:, :, :, ::1], f8, f8, c16, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1, :], i4[::1], "
        "f8[:, ::1], f8[:, :, ::1], c16[::1, :], i4[::1], c16[:, :, ::1], i8[::1], i8, f8, f8, f8, "
-       "i8, f8[::1], i8[::1])")
+       "i8, f8, f8[::1], i8[::1])")
 def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs, vs, s0, ds, step,
                       lam0, schur, acc, fp, h, mu_r, mu_c, a_mat, ti_mat, t_mat, lu_r, piv_r, kx, b_r,
                       lu_c, piv_c, b_c, routines, iterations, tolerance, noise_floor, size_floor, pairs,
-                      eta, counts):
+                      secant_floor, eta, counts):
     """A step's whole iteration of the sensitivities' stage equations (:mod:`mbsim.sensitivity`)
     for a model evaluated in one call, from the predicted ``ds`` (k, 3, n, 12; the converged
     ``S_i − S_0`` on return): at most ``iterations`` times :func:`_sensitivity_iteration` (the
@@ -603,7 +613,7 @@ def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs
     ``lam0`` (3, nc), ``schur`` (3, nc, nc), the residuals), ``r_V + K_x B r_X`` (BLAS),
     the solves with the real and complex reduced iteration matrices (``lu_r, piv_r``, ``lu_c,
     piv_c``: :func:`mbsim.lapack.getrf`; LAPACK), :func:`sensitivity_update` and, with
-    ``pairs`` > 0, :func:`secant_step` (a pool of that many pairs), as
+    ``pairs`` > 0, :func:`secant_step` (a pool of that many pairs, above ``secant_floor``), as
     :meth:`mbsim.sensitivity.SensitiveRadauStepper._iterate` does them one call each: the same
     numbers.
     ``routines``: :func:`mbsim.lapack.addresses`; ``eta`` (k,) the contraction estimates, in
@@ -649,7 +659,8 @@ def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs
         left = _sensitivity_update(bx, dv_r, dv_c, b_r, b_c, t_mat, s0_part, part, it, active, previous,
                                    eta, floor, tolerance, noise_floor, size_floor)
         if pairs > 0 and left > 0:
-            _secant_step(before, part, now, active, left, last, seen, pool, state)
+            _secant_step(before, part, now, active, left, previous, secant_floor, last, seen, pool,
+                         state)
         if not whole:
             for a in range(now.shape[0]):
                 ds[now[a]] = part[a]
