@@ -86,9 +86,10 @@ SECANT_FLOOR = 10 * NOISE_FLOOR
 (:func:`mbsim.kernels.newton.secant_step`): its updates are then mostly round-off."""
 SECANT_PAIRS = 7
 """Secant pairs the stage iteration keeps (:func:`mbsim.kernels.newton.secant_step`; 0: plain
-iteration). On the 90 km/h ride with the seven groups (t ≤ 2 s): 4 / 7 / 10 pairs 50 758 /
-49 474 / 49 117 model evaluations against 55 309 without (most of the saving in Jacobians: 72
-instead of 103, the slow steps that call for them being fewer), the same agreement with central
+iteration). On the 90 km/h ride with the seven groups (t ≤ 2 s): 49 819 model evaluations
+against 55 309 without (most of the saving in Jacobians: 73 instead of 103, the slow steps that
+call for them being fewer; before :data:`SECANT_FLOOR`, in a first version outside the compiled
+loop, 4 / 7 / 10 pairs gave 50 758 / 49 474 / 49 117), the same agreement with central
 differences at rtol 1e-4 and 1e-3 (``benchmarks/sensitivity.py``). A step whose iteration with
 the secant step does not converge is solved again without it, then, as before, with a Jacobian
 at that step. In ``make pipeline``'s rides with 14 parameters (seven of them law directions) at
@@ -276,8 +277,9 @@ class SensitiveRadauStepper(RadauStepper):
             return self._converged(ds, made, eta) if made > 0 else None
         n, m = self.n, 6 * self.n
         active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
-        last, seen = np.empty((k, 2, 36 * n)), np.zeros(k, dtype=np.int64)
-        pool, held = np.empty((max(pairs, 1), 2, 36 * n)), np.zeros(2, dtype=np.int64)
+        length = ds[0].size                                 # one parameter's stage sensitivities
+        last, seen = np.empty((k, 2, length)), np.zeros(k, dtype=np.int64)
+        pool, held = np.empty((max(pairs, 1), 2, length)), np.zeros(2, dtype=np.int64)
         left = k
         solve = (h, GAMMA / h, ALPHA_BETA.conjugate() / h, factors[0][2], factors[1][2], A, TI)
         for it in range(SOLVE_ITERATIONS):
@@ -293,7 +295,7 @@ class SensitiveRadauStepper(RadauStepper):
             sensitivity_residuals(udot.reshape(left, 3, n, 6), moved_q, acc, vs, sigma, fp_part,
                                   s0_part, part, *solve, bx, rv)
             self.nfev += 3 * left
-            before = part.copy()
+            before = part.copy() if pairs else part
             left = solved_update(factors, bx, rv, s0_part, part, it, active, previous, eta, floor,
                                  self._tolerance)
             if pairs and left > 0:
