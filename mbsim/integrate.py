@@ -23,7 +23,7 @@ import enum
 import functools
 import time as _time
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
@@ -216,29 +216,35 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
     t_out = t0 + output_step * np.arange(n_out)
     y0 = state.flat()
     max_step = np.inf if max_step is None else max_step
+    run = None                         # the sensitivities' (a helper process may go with it)
     with blas_single_thread():
-        if method in _SCIPY:
-            import scipy.integrate
-            solver = getattr(scipy.integrate, _SCIPY[method])(eq.rhs, t0, y0, t_end, rtol=rtol,
-                                                              atol=atol, max_step=max_step)
-        elif sensitivity is not None:
-            from mbsim.sensitivity import SensitiveRadauStepper, SensitivityParameters
-            if not isinstance(sensitivity, SensitivityParameters):
-                sensitivity = SensitivityParameters(eq, tuple(sensitivity))
-            xi0, eta0 = (None, None) if initial_sensitivity is None else initial_sensitivity
-            solver = SensitiveRadauStepper(eq, t0, y0, t_end, sensitivity, xi0, eta0, rtol=rtol,
-                                           atol=atol, max_step=max_step, schedule=schedule)
-        elif method is Method.RADAU5:
-            solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                                  schedule=schedule)
-        else:
-            solver = ImplicitStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
-                                     scheme=method.value)
-        if sensitivity is not None and sensitivity_columns is None:
-            from mbsim.sensitivity import result_columns
-            sensitivity_columns = result_columns(tuple(results.result_columns(model)))
-        return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress,
-                    (sensitivity, sensitivity_columns) if sensitivity is not None else None)
+        try:
+            if method in _SCIPY:
+                import scipy.integrate
+                solver = getattr(scipy.integrate, _SCIPY[method])(eq.rhs, t0, y0, t_end, rtol=rtol,
+                                                                  atol=atol, max_step=max_step)
+            elif sensitivity is not None:
+                from mbsim.sensitivity import SensitivityParameters, result_columns
+                from mbsim.sensitivity_runs import RecordingRadauStepper, SensitivityRun
+                if not isinstance(sensitivity, SensitivityParameters):
+                    sensitivity = SensitivityParameters(eq, tuple(sensitivity))
+                if sensitivity_columns is None:
+                    sensitivity_columns = result_columns(tuple(results.result_columns(model)))
+                xi0, eta0 = (None, None) if initial_sensitivity is None else initial_sensitivity
+                run = SensitivityRun(eq, sensitivity, t0, y0, xi0, eta0, t_out, rtol, atol,
+                                     sensitivity_columns, _batch_states(eq))
+                solver = RecordingRadauStepper(eq, t0, y0, t_end, run, rtol=rtol, atol=atol,
+                                               max_step=max_step, schedule=schedule)
+            elif method is Method.RADAU5:
+                solver = RadauStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                                      schedule=schedule)
+            else:
+                solver = ImplicitStepper(eq, t0, y0, t_end, rtol=rtol, atol=atol, max_step=max_step,
+                                         scheme=method.value)
+            return _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, run)
+        finally:
+            if run is not None:
+                run.close()
 
 
 def _progress_bar(total: float):
@@ -250,7 +256,8 @@ def _progress_bar(total: float):
 
 
 def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=None):
-    """The integration loop; ``sensitivity`` = (parameters, columns function) or None."""
+    """The integration loop; ``sensitivity``: the run's
+    :class:`mbsim.sensitivity_runs.SensitivityRun` (fed by ``solver``), or None."""
     n, n_out = model.n_bodies, t_out.size
     rows = []
     max_pos = max_vel = 0.0
@@ -260,12 +267,9 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
     bar = _progress_bar(float(t_end - t0)) if progress else None
     last_t, last_y = t0, y0.copy()
     step_times = []
-    last_sens = None
-    sens_rows = []                     # (ξ, η), each (k, n, 6), per output row
+    step_states = []                   # (t, y) after each step, for a failure found later
     try:
         rows.append(y0.copy())
-        if sensitivity is not None:
-            sens_rows.append((solver.xi.copy(), solver.eta.copy()))
         k_next = 1
         while solver.status == "running" and k_next < n_out:
             msg = solver.step()
@@ -287,19 +291,15 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
                 if inner.size:
                     ys = solver.dense_output()(inner)
                     rows.extend(ys.T if method in _SCIPY else ys)
-                    if sensitivity is not None:
-                        xi, eta = solver.dense_sensitivity(inner)
-                        sens_rows.extend(zip(np.moveaxis(xi, 1, 0), np.moveaxis(eta, 1, 0)))
                 rows.extend(y.copy() for _ in range(tk.size - inner.size))
-                if sensitivity is not None:
-                    sens_rows.extend((solver.xi.copy(), solver.eta.copy())
-                                     for _ in range(tk.size - inner.size))
                 k_next = k_end
             if bar is not None:
                 bar.update(solver.t - last_t)
             last_t, last_y = solver.t, y.copy()
             if sensitivity is not None:
-                last_sens = (solver.xi.copy(), solver.eta.copy())
+                step_states.append((last_t, last_y))
+                if sensitivity.failure is not None:
+                    break
     except (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError) as exc:
         success = False
         message = f"integrator failed at t = {last_t:.9g} s: {exc}"
@@ -308,19 +308,25 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
             bar.close()
     times = t_out[: len(rows)]
     q, u, udot, energy, outputs = _outputs(model, eq, times, rows)
+    counts = {"nfev": 0, "njev": 0, "nlu": 0}
     sens = None
     if sensitivity is not None:
-        from mbsim.sensitivity import column_sensitivities
-        params, columns = sensitivity
-        n_rows = len(rows)
-        xi = np.stack([s[0] for s in sens_rows[:n_rows]], axis=1)
-        eta = np.stack([s[1] for s in sens_rows[:n_rows]], axis=1)
-        sens = replace(column_sensitivities(params, columns, times, q, u, xi, eta, _batch_states(eq)),
-                       final=last_sens if last_sens is not None else sens_rows[0])
+        sens, counts, failure = sensitivity.finish(times, q, u, success)
+        m = sens.values.shape[0]                                 # the outputs it reached
+        if failure is not None and failure[0] is None:         # the helper died: the step there
+            failure = (int(np.searchsorted(step_times, times[m - 1] - 1e-12 * max(1.0, abs(times[m - 1]))))
+                       + 1, failure[1])
+        if failure is not None and failure[0] < steps:          # a share failed at an earlier step
+            steps = failure[0]
+            last_t, last_y = step_states[steps - 1] if steps else (t0, y0.copy())
+            step_times = step_times[:steps]
+            times, q, u, udot, energy = times[:m], q[:m], u[:m], udot[:m], energy[:m]
+            outputs = {key: values[:m] for key, values in outputs.items()}
+            success, message = False, f"integrator failed at t = {last_t:.9g} s: {failure[1]}"
     wall = _time.perf_counter() - start
-    stats = Statistics(method.value, steps, getattr(solver, "rejected", None), int(solver.nfev),
-                       int(getattr(solver, "njev", 0)), int(getattr(solver, "nlu", 0)), wall,
-                       max_pos, max_vel)
+    stats = Statistics(method.value, steps, getattr(solver, "rejected", None),
+                       int(solver.nfev) + counts["nfev"], int(getattr(solver, "njev", 0)) + counts["njev"],
+                       int(getattr(solver, "nlu", 0)) + counts["nlu"], wall, max_pos, max_vel)
     final = State.from_flat(last_t, last_y, n)
     final.q[:, 3:] = rotations.normalize(final.q[:, 3:])
     return SimulationResult(times, q, u, udot, energy, outputs, stats, success, message, final,

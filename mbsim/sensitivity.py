@@ -16,7 +16,7 @@ central differences on the frozen step sequence in the tests).
 Per step, the linear stage equations ``S_i = S_0 + h Σ_j a_ij (𝒜(Z_j) S_j + b_j)`` are iterated
 against ``I − h A ⊗ 𝒜_0`` (real and complex factorised systems as in the radau5 Newton, from the
 latest Jacobian: the states', with their factorisations, or the sensitivities' own, re-evaluated
-after a slow step, :meth:`SensitiveRadauStepper._factors`; a step whose iteration
+after a slow step, :meth:`SensitivityReplay._factors`; a step whose iteration
 does not converge, or diverges, is retried without the secant step below, then once with a
 Jacobian at that step) until the error
 left, estimated from the contraction rate, is below ``0.05 rtol`` of each parameter's own S (as
@@ -159,6 +159,11 @@ class SensitivityParameters:
         udot, lam, near, d = self.eq.stage_terms(q, u, t, self.members, weights=self.weights)
         return udot, lam, near, np.moveaxis(d, -3, 0)
 
+    def subset(self, rows: slice) -> "SensitivityParameters":
+        """The sensitivity parameters ``names[rows]`` alone (with their followers' rates)."""
+        followers = tuple((name, tuple(np.asarray(rates, dtype=float)[rows])) for name, rates in self.followers)
+        return SensitivityParameters(self.eq, self.names[rows], followers, self.combined)
+
     def moved(self, k: int, step: float) -> Equations:
         """The equations with parameter ``k`` moved by ``step`` (in its own measure)."""
         p = self.eq.p.copy()
@@ -166,18 +171,27 @@ class SensitivityParameters:
         return self.eq.with_parameters(p)
 
 
-class SensitiveRadauStepper(RadauStepper):
-    """:class:`mbsim.radau.RadauStepper` that also carries ``∂y/∂ln p`` for the parameters of
-    ``rates`` (module docstring). ``xi0``, ``eta0`` (k, n, 6): the initial sensitivities in the
-    module's coordinates (default zero: parameters that do not move the initial state)."""
+class SensitivityReplay(RadauStepper):
+    """``∂y/∂ln p`` for the parameters of ``rates`` along a radau5 run, replayed from its
+    accepted steps (:class:`mbsim.sensitivity_runs.StepRecord`, module docstring), one
+    :meth:`advance` per step.
 
-    def __init__(self, eq: Equations, t0, y0, t_bound, rates: SensitivityParameters, xi0=None, eta0=None,
-                 **options):
-        super().__init__(eq, t0, y0, t_bound, **options)
+    It never steps itself: it holds each recorded step start as its state, for the Jacobian,
+    factorisation and model-evaluation machinery it shares with the states' stepper, and adopts
+    the states' Jacobians and factorisations the records carry. ``xi0``, ``eta0`` (k, n, 6):
+    the sensitivities at ``t0`` (default zero: parameters that do not move the initial state);
+    it keeps those at the output times ``t_out`` (:meth:`output_rows`)."""
+
+    def __init__(self, eq: Equations, t0, y0, rates: SensitivityParameters, xi0=None, eta0=None,
+                 t_out=(), rtol=1e-6, atol=1e-8):
+        t_out = np.asarray(t_out, dtype=float)
+        super().__init__(eq, t0, y0, t_out[-1] if t_out.size else t0 + 1.0, rtol=rtol, atol=atol)
         k, n = len(rates.names), self.n
         self.rates = rates
         self.xi = np.zeros((k, n, 6)) if xi0 is None else np.array(xi0, dtype=float).reshape(k, n, 6)
         self.eta = np.zeros((k, n, 6)) if eta0 is None else np.array(eta0, dtype=float).reshape(k, n, 6)
+        self.nfev = 0                        # the model evaluations of the sensitivities only
+        self.steps = 0
         self.sensitivity_iterations = 0
         self._sens_poly = None
         self._sens_jac = None
@@ -186,14 +200,56 @@ class SensitiveRadauStepper(RadauStepper):
         self._tolerance = max(SOLVE_TOLERANCE, TOLERANCE_FACTOR * self.rtol)
         self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
         self._refresh_after = refresh_after(12 * self._coloring[0], k)
+        self._t_out = t_out
+        self._rows = [(self.xi.copy(), self.eta.copy())] if t_out.size else []
+        self._next_row = 1
+
+    def advance(self, step):
+        """Carry the sensitivities over the accepted ``step``: its stage sensitivities, then
+        the projection's derivative at its end; keeps the output times' within it."""
+        if step.jac is not None:         # the states' fresh Jacobian serves the sensitivities too
+            self._jac = step.jac
+            self._sens_jac, self._sens_factors, self._slow = step.jac, None, False
+        if step.factors is not None:
+            self._lu, self._lu_c, self._lu_h = step.factors
+        self.t, self.q, self.v, self.a0, self._jac_current = step.t0, step.q0, step.v0, step.a0, step.jac_current
+        h, w = step.h, step.w
+        s0 = np.concatenate([self.xi, self.eta], axis=-1)
+        ds = self._stage_sensitivities(h, w, s0)
+        q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
+        self.t, self.q, self.v = step.t1, step.q1, step.v1
+        self._sens_poly = (step.t0, h, s0, np.ascontiguousarray(np.einsum("ij,kjnc->kinc", VANDER_INV, ds)))
+        end = s0 + ds[:, 2]
+        self.xi, self.eta = self._projected(q1, v1, end[..., :6], end[..., 6:])
+        self.steps += 1
+        self._keep_rows()
+
+    def _keep_rows(self):
+        """The sensitivities at the output times up to the step end (the dense output inside
+        the step, the projected end values at it: as the states' output rows)."""
+        t = self.t
+        k_end = int(np.searchsorted(self._t_out, t + 1e-12 * max(1.0, abs(t)), side="right"))
+        if k_end <= self._next_row:
+            return
+        tk = self._t_out[self._next_row:k_end]
+        inner = tk[tk < t]
+        if inner.size:
+            xi, eta = self.dense_sensitivity(inner)
+            self._rows.extend(zip(np.moveaxis(xi, 1, 0), np.moveaxis(eta, 1, 0)))
+        self._rows.extend((self.xi.copy(), self.eta.copy()) for _ in range(tk.size - inner.size))
+        self._next_row = k_end
+
+    @property
+    def rows_kept(self) -> int:
+        """Output times reached so far."""
+        return len(self._rows)
+
+    def output_rows(self, rows: slice):
+        """``(ξ, η)`` (k, m, n, 6) at the output times ``rows``."""
+        kept = self._rows[rows]
+        return np.stack([r[0] for r in kept], axis=1), np.stack([r[1] for r in kept], axis=1)
 
     # -- the stage equations -------------------------------------------------------------------
-    def _jacobian(self):
-        """The states' fresh Jacobian serves the sensitivities too (it is the same ``(K_x, K_u)``
-        at the same step start): adopting it costs nothing and leaves the run unchanged."""
-        super()._jacobian()
-        self._sens_jac, self._sens_factors, self._slow = self._jac, None, False
-
     def _factors(self, h):
         """The real and complex iteration matrices ``μ I − 𝒜_0`` of the variational equations at
         step size ``h``, from the latest Jacobian, the states' or the sensitivities' own
@@ -328,17 +384,6 @@ class SensitiveRadauStepper(RadauStepper):
             sensitivity_prediction(s0, coeff, np.stack([s, s * s, s**3]), self.xi, self.eta, out)
         return out
 
-    # -- accepting a step ----------------------------------------------------------------------
-    def _advance(self, h, w, iters):
-        t0 = self.t
-        s0 = np.concatenate([self.xi, self.eta], axis=-1)
-        ds = self._stage_sensitivities(h, w, s0)
-        q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
-        super()._advance(h, w, iters)
-        self._sens_poly = (t0, h, s0, np.ascontiguousarray(np.einsum("ij,kjnc->kinc", VANDER_INV, ds)))
-        end = s0 + ds[:, 2]
-        self.xi, self.eta = self._projected(q1, v1, end[..., :6], end[..., 6:])
-
     def _projected(self, q1, v1, xi, eta):
         """Sensitivities at the unprojected step end ``(q1, v1)`` mapped through the derivative
         of the projection, at the projected end ``(self.q, self.v)`` (in one compiled call for a
@@ -387,7 +432,7 @@ def solved_update(factors, bx, rv, s0, ds, it, active, previous, eta, floor, tol
     parts ``B r_X`` (``bx``) and ``r_V`` (``rv``), both (3k', 6n), of the right-hand sides of the
     real and the complex reduced system of the radau5 Newton
     (:func:`mbsim.kernels.newton.sensitivity_residuals`): ``(I − h A ⊗ 𝒜_0) δ = −r`` solved
-    through those systems (``factors``: both factorised, :meth:`SensitiveRadauStepper._factors`),
+    through those systems (``factors``: both factorised, :meth:`SensitivityReplay._factors`),
     each as one matrix product and one LAPACK solve for all k' parameters, then ``δ = (T ⊗ I)
     ζ``, ``ds += δ`` in place and the convergence test of each parameter against ``tolerance``
     (:func:`mbsim.kernels.newton.sensitivity_update`, with ``previous``, ``eta`` and ``floor``,
@@ -428,55 +473,50 @@ class Sensitivities:
         return self.values[:, self.columns.index(column), self.names.index(name)]
 
 
-def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi, eta,
-                         batch_states: int) -> Sensitivities:
+def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi, eta) -> Sensitivities:
     """:class:`Sensitivities` of the output columns ``columns(eq, times, q, u, udot) → {name:
     (m,)}`` (a function of the equations, a batch of states and their body-frame accelerations
-    ``udot``; ``time`` is left out) at the output states ``q`` (m, n, 7), ``u`` (m, n, 6) from
-    their ``(ξ, η)`` (k, m, n, 6): per parameter, one difference quotient along its
+    ``udot``; ``time`` is left out) at a batch of output states ``q`` (m, n, 7), ``u`` (m, n, 6)
+    from their ``(ξ, η)`` (k, m, n, 6): per parameter, one difference quotient along its
     sensitivities jointly with the parameter itself (states and parameter moved by the same
-    step, relative :data:`JVP_STEP` to the largest state and sensitivity of the run), so that
+    step, relative :data:`JVP_STEP` to the largest state and sensitivity of the batch), so that
     columns that depend on the parameters directly (accelerations, energy, tyre loads) get that
-    part too. For a parameter whose sensitivities are below :data:`JOINT_FLOOR` (all entries), a
-    step small enough for the parameter would move the states by round-off: its quotient along
-    the sensitivities (parameter held, the states' largest move relative :data:`JVP_STEP`) and
-    its quotient in the parameter (states held, :data:`PARAMETER_STEP`) are taken apart. States
-    are evaluated ``batch_states`` at a time; where the model is evaluated in one call, the
-    moved states' accelerations are those near their unmoved state
-    (:meth:`mbsim.dynamics.Equations.nearby`: one correction of its multipliers)."""
-    k, m = xi.shape[0], q.shape[0]
+    part too. For a parameter whose sensitivities in the batch are below :data:`JOINT_FLOOR`
+    (all entries), a step small enough for the parameter would move the states by round-off:
+    its quotient along the sensitivities (parameter held, the states' largest move relative
+    :data:`JVP_STEP`) and its quotient in the parameter (states held, :data:`PARAMETER_STEP`)
+    are taken apart. Where the model is evaluated in one call, the moved states' accelerations
+    are those near their unmoved state (:meth:`mbsim.dynamics.Equations.nearby`: one correction
+    of its multipliers). A run's output states go through this in batches
+    (:class:`mbsim.sensitivity_runs.SensitivityRun`), each with its own steps."""
+    k = xi.shape[0]
     v = to_global(q, u)
     size = np.max(np.abs(np.concatenate([xi, eta], axis=-1)).reshape(k, -1), axis=1, initial=0.0)
     scale = 1.0 + np.max(np.abs(np.concatenate([q[..., :3], v], axis=-1)), initial=0.0)
     joint = size >= JOINT_FLOOR
     sigma = JVP_STEP * scale / np.where(joint, np.maximum(size, 1.0), np.maximum(size, 1e-300))
     moved = [params.moved(p, sigma[p] if joint[p] else PARAMETER_STEP) for p in range(k)]
-    parts, names = [], None
-    for lo in range(0, m, max(1, batch_states)):
-        sl = slice(lo, lo + batch_states)
-        t = np.asarray(times[sl], dtype=float)
-        qs, us, vs = q[sl], u[sl], v[sl]
-        udot, _, near, _ = params.eq.stage_terms(qs, us, t, ())        # no parameter derivatives
-        index = np.arange(qs.shape[0], dtype=np.int64)
+    t = np.asarray(times, dtype=float)
+    udot, _, near, _ = params.eq.stage_terms(q, u, t, ())               # no parameter derivatives
+    index = np.arange(q.shape[0], dtype=np.int64)
 
-        def evaluated(eq, q_at, u_at):
-            near_eq = near.of(eq) if near is not None else None
-            acc = eq.accelerations(q_at, u_at, t)[0] if near_eq is None else near_eq(q_at, u_at, index)
-            return columns(eq, t, q_at, u_at, acc)
+    def evaluated(eq, q_at, u_at):
+        near_eq = near.of(eq) if near is not None else None
+        acc = eq.accelerations(q_at, u_at, t)[0] if near_eq is None else near_eq(q_at, u_at, index)
+        return columns(eq, t, q_at, u_at, acc)
 
-        base = columns(params.eq, t, qs, us, udot)
-        names = [c for c in base if c != "time"] if names is None else names
-        chunk = np.empty((qs.shape[0], len(names), k))
-        for p in range(k):
-            qp = compose(qs, sigma[p] * xi[p, sl])
-            up = to_body(qp, vs + sigma[p] * eta[p, sl])
-            along = evaluated(moved[p] if joint[p] else params.eq, qp, up)
-            chunk[:, :, p] = np.stack([(along[c] - base[c]) / sigma[p] for c in names], axis=1)
-            if not joint[p]:
-                direct = evaluated(moved[p], qs, us)
-                chunk[:, :, p] += np.stack([(direct[c] - base[c]) / PARAMETER_STEP for c in names], axis=1)
-        parts.append(chunk)
-    return Sensitivities(params.names, tuple(names), np.concatenate(parts))
+    base = columns(params.eq, t, q, u, udot)
+    names = [c for c in base if c != "time"]
+    values = np.empty((q.shape[0], len(names), k))
+    for p in range(k):
+        qp = compose(q, sigma[p] * xi[p])
+        up = to_body(qp, v + sigma[p] * eta[p])
+        along = evaluated(moved[p] if joint[p] else params.eq, qp, up)
+        values[:, :, p] = np.stack([(along[c] - base[c]) / sigma[p] for c in names], axis=1)
+        if not joint[p]:
+            direct = evaluated(moved[p], q, u)
+            values[:, :, p] += np.stack([(direct[c] - base[c]) / PARAMETER_STEP for c in names], axis=1)
+    return Sensitivities(params.names, tuple(names), values)
 
 
 def result_columns(names):

@@ -70,12 +70,12 @@ def test_a_step_whose_iteration_fails_is_solved_without_the_secant_step_then_afr
     in that order and the sensitivity is still the closed form to the same precision."""
     from mbsim import sensitivity
     calls = []
-    iterate = sensitivity.SensitiveRadauStepper._iterate
+    iterate = sensitivity.SensitivityReplay._iterate
 
     def failing_iterate(self, *args):
         calls.append((args[-1], self._slow))
         return None if len(calls) % (failing + 1) else iterate(self, *args)
-    monkeypatch.setattr(sensitivity.SensitiveRadauStepper, "_iterate", failing_iterate)
+    monkeypatch.setattr(sensitivity.SensitivityReplay, "_iterate", failing_iterate)
     model = _mass()
     res = simulate(model, 0.5, 0.005, rtol=1e-8, atol=1e-10, state=_mass_state(model),
                    sensitivity=["mount.radial.scale"])

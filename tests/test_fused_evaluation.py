@@ -230,7 +230,7 @@ def test_sensitivities_are_projected_in_one_call_with_the_same_numbers():
     """mbsim.kernels.fused.projected_sensitivities against the sensitivity stepper's projection
     kernel by kernel (frames, the velocity residuals' quotient, the Schur solve), bit for bit,
     for random sensitivities at a state off the constraints."""
-    from mbsim.sensitivity import SensitiveRadauStepper, SensitivityParameters
+    from mbsim.sensitivity import SensitivityReplay, SensitivityParameters
     model = vehicle_model("bushing")
     fused, kernels = equations(model), equations(model)
     object.__setattr__(kernels, "_plan", False)
@@ -243,7 +243,7 @@ def test_sensitivities_are_projected_in_one_call_with_the_same_numbers():
     out = []
     for eq in (fused, kernels):
         rates = SensitivityParameters(eq, ("front.radial.scale", "rear.axial.scale", "tire.FL.stiffness"))
-        stepper = SensitiveRadauStepper(eq, 0.0, y, 1.0, rates)
+        stepper = SensitivityReplay(eq, 0.0, y, rates)
         out.append(stepper._projected(q1, v1, xi, eta))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
     assert not np.allclose(out[0][0], xi)                       # the projection acts

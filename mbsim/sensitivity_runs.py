@@ -1,0 +1,298 @@
+"""A run's sensitivities beside its states: step records, and where they are replayed.
+
+The states' stepper (:class:`RecordingRadauStepper`) hands each accepted step to the run's
+:class:`SensitivityRun` as a :class:`StepRecord`. The sensitivities only read the records
+(:class:`mbsim.sensitivity.SensitivityReplay`), so they can be carried wherever the records
+reach. The parameters are split into shares (:func:`shares`), each replayed on its own; with a
+second core the first share is replayed by a helper process forked at the run's start
+(:class:`_Helper`), pipelined with the states, and the others in this process after each step.
+The split depends on the number of parameters only, so the numbers are the same with or without
+the helper, on any machine.
+
+The helper is used (:func:`helper_wanted`) when this process may fork (``fork`` start method,
+not itself a ``multiprocessing`` worker, such as a pipeline pool's, no other Python thread
+running) and has two or more CPUs, for models of :data:`HELPER_MIN_BODIES` bodies or more;
+``MBSIM_SENSITIVITY_HELPER=0`` turns it off, ``=1`` on wherever ``fork`` exists. A share that fails
+in the helper fails the run at its last step replayed (``SimulationResult.message``), as a
+failure in this process does.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import signal
+import threading
+import traceback
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+
+from mbsim.dynamics import Equations, SingularConstraints
+from mbsim.radau import RadauStepper
+from mbsim.sensitivity import (Sensitivities, SensitivityParameters, SensitivityReplay,
+                               column_sensitivities)
+
+STATES_WORTH = 8.0
+"""The states' own integration, and :data:`COLUMNS_WORTH` one parameter's output columns, in
+parameters' worth of sensitivity replay, for the split of :func:`shares` (fitted on the 90 km/h
+ride, ``benchmarks/sensitivity.py``: 1.3 s of states, 0.17 s of replay and 0.09 s of columns per
+parameter, 0.65 s of replay per share whatever its size)."""
+COLUMNS_WORTH = 0.5
+HELPER_MIN_BODIES = 5
+"""Smaller models are not worth a process's start (a fork costs some 10 ms)."""
+FAILURES = (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError)
+"""What stops a run (:func:`mbsim.integrate.simulate`) rather than raising out of it."""
+
+
+class StepRecord(NamedTuple):
+    """An accepted radau5 step as the sensitivities need it: its start ``t0`` (s), positions
+    ``q0`` (n, 7), global velocities ``v0`` and accelerations ``a0`` (n, 6); the states'
+    Jacobian ``(K_x, K_u)`` and factorisations ``(real, complex, h)`` where they are new since
+    the last record (else None) and whether that Jacobian is at this step start; the step size
+    ``h`` (s) and stage increments ``w`` (3, n, 12); the projected end ``t1``, ``q1``, ``v1``."""
+
+    t0: float
+    q0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    jac_current: bool
+    jac: tuple | None
+    factors: tuple | None
+    h: float
+    w: np.ndarray
+    t1: float
+    q1: np.ndarray
+    v1: np.ndarray
+
+
+class RecordingRadauStepper(RadauStepper):
+    """:class:`mbsim.radau.RadauStepper` that hands each accepted step to ``sink`` (a callable
+    of a :class:`StepRecord`, called after the step; its failure fails the step)."""
+
+    def __init__(self, eq: Equations, t0, y0, t_bound, sink, **options):
+        super().__init__(eq, t0, y0, t_bound, **options)
+        self._sink = sink
+        self._sent_jac = self._sent_lu = None
+
+    def _advance(self, h, w, iters):
+        jac = None if self._jac is self._sent_jac else self._jac
+        factors = None if self._lu is self._sent_lu else (self._lu, self._lu_c, self._lu_h)
+        self._sent_jac, self._sent_lu = self._jac, self._lu
+        start = (self.t, self.q, self.v, self.a0, self._jac_current, jac, factors, h, w)
+        super()._advance(h, w, iters)
+        self._sink(StepRecord(*start, self.t, self.q, self.v))
+
+
+def shares(k: int) -> list[slice]:
+    """The split of k sensitivity parameters into the first share (the helper's, when there is
+    one) and a second one in this process, of the size that gives both processes the same work
+    when this one also integrates the states and forms every share's output columns
+    (:data:`STATES_WORTH`, :data:`COLUMNS_WORTH`); none for few parameters (seven: none,
+    30: four)."""
+    second = int(np.floor(max(0.0, (1.0 - COLUMNS_WORTH) * k - STATES_WORTH) / 2 + 0.5))
+    return [slice(0, k - second)] + ([slice(k - second, k)] if second else [])
+
+
+def helper_wanted(eq: Equations) -> bool:
+    """Whether a run of ``eq`` replays its first share in a helper process (module docstring)."""
+    setting = os.environ.get("MBSIM_SENSITIVITY_HELPER", "")
+    if setting == "0" or "fork" not in multiprocessing.get_all_start_methods():
+        return False
+    if setting == "1":
+        return True
+    if multiprocessing.parent_process() is not None or threading.active_count() > 1:
+        return False
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return cpus >= 2 and eq.n >= HELPER_MIN_BODIES
+
+
+class SensitivityRun:
+    """The sensitivities of one run (:func:`mbsim.integrate.simulate`) to ``params`` from
+    ``(xi0, eta0)`` (k, n, 6; None: zero) at its start ``(t0, y0)``, at the output times
+    ``t_out``, of the output ``columns`` (:func:`mbsim.sensitivity.column_sensitivities`, in
+    batches of ``batch`` output states). Call it with each :class:`StepRecord`; then
+    :meth:`finish`; :meth:`close` always.
+
+    The output columns of every share are formed in this process, from the helper's
+    sensitivities at the output times, which it sends batch by batch as it goes."""
+
+    def __init__(self, eq: Equations, params: SensitivityParameters, t0, y0, xi0, eta0, t_out,
+                 rtol, atol, columns, batch: int):
+        k, n = len(params.names), eq.n
+        xi0 = np.zeros((k, n, 6)) if xi0 is None else np.asarray(xi0, dtype=float).reshape(k, n, 6)
+        eta0 = np.zeros((k, n, 6)) if eta0 is None else np.asarray(eta0, dtype=float).reshape(k, n, 6)
+        self.names = params.names
+        self._columns, self._batch = columns, batch
+        self._replays = [SensitivityReplay(eq, t0, y0, params.subset(rows), xi0[rows], eta0[rows], t_out,
+                                           rtol=rtol, atol=atol) for rows in shares(k)]
+        self._helper = _Helper(self._replays[0], batch) if helper_wanted(eq) else None
+        self._local = self._replays[1:] if self._helper else self._replays
+
+    def __call__(self, step: StepRecord):
+        if self._helper:
+            self._helper.send(step)
+        for replay in self._local:
+            replay.advance(step)
+
+    @property
+    def failure(self) -> tuple[int | None, str] | None:
+        """``(steps replayed, why)`` once the helper's share has failed (steps None: the helper
+        died, its output times received say how far it came), else None."""
+        return self._helper.failure if self._helper else None
+
+    def finish(self, times, q, u, complete: bool):
+        """The :class:`mbsim.sensitivity.Sensitivities` of the output columns at the run's
+        output states ``q`` (m, n, 7), ``u`` (m, n, 6), or at the first of them the helper's
+        share reached where it failed (its ``final`` only if the run is ``complete`` and
+        nothing failed); the sensitivities' own counts (``nfev``, ``njev``, ``nlu``); and
+        :attr:`failure`. The columns of each batch are formed as the helper's sensitivities
+        come, while it replays the last steps."""
+        m = len(times)
+        if self._helper:
+            self._helper.send(("finish", m))
+        shares = [r.rates for r in self._replays]
+        parts = [[] for _ in shares]
+        lo = 0
+        while lo < m:
+            rows = slice(lo, min(m, lo + self._batch))
+            kept = [r.output_rows(rows) for r in self._local]
+            if self._helper:
+                got = self._helper.rows(lo)          # None: the helper stopped before these
+                if got is None and lo == 0:          # (it died): its start is known here
+                    got = self._replays[0].output_rows(slice(0, 1))
+                elif got is None:
+                    break
+                rows = slice(lo, lo + got[0].shape[1])
+                kept = [got] + [(xi[:, :rows.stop - lo], eta[:, :rows.stop - lo]) for xi, eta in kept]
+            for part, rates, (xi, eta) in zip(parts, shares, kept):
+                part.append(column_sensitivities(rates, self._columns, times[rows], q[rows], u[rows], xi, eta))
+            lo = rows.stop
+        counts = [_counts(r) for r in self._local]
+        finals = [(r.xi, r.eta) for r in self._local]
+        if self._helper:
+            final, helper_counts = self._helper.result()
+            counts.append(helper_counts)
+            finals.insert(0, final)
+        failure = self.failure
+        values = np.concatenate([np.concatenate([b.values for b in part]) for part in parts], axis=2)
+        final = (tuple(np.concatenate([f[i] for f in finals]) for i in range(2))
+                 if complete and failure is None and all(f is not None for f in finals) else None)
+        total = {key: sum(c[key] for c in counts) for key in ("nfev", "njev", "nlu")}
+        return Sensitivities(self.names, parts[0][0].columns, values, final), total, failure
+
+    def close(self):
+        if self._helper:
+            self._helper.close()
+
+
+def _counts(replay: SensitivityReplay) -> dict:
+    return {"nfev": replay.nfev, "njev": replay.njev, "nlu": replay.nlu}
+
+
+class _Helper:
+    """A forked process replaying one share (:class:`mbsim.sensitivity.SensitivityReplay`):
+    records go to it, and its sensitivities at the output times (a batch of ``batch`` at a time)
+    come back, through queues (their feeder threads keep either process from waiting for the
+    other)."""
+
+    def __init__(self, replay: SensitivityReplay, batch: int):
+        context = multiprocessing.get_context("fork")
+        self._messages, self._replies = context.Queue(), context.Queue()
+        self._process = context.Process(target=_serve, args=(replay, self._messages, self._replies, batch),
+                                        daemon=True, name="mbsim-sensitivities")
+        with warnings.catch_warnings():      # Python ≥ 3.12 warns of any fork with threads (BLAS')
+            warnings.simplefilter("ignore", DeprecationWarning)
+            self._process.start()
+        self.failure = None
+        self._rows = {}                      # first output time → (ξ, η) of the batch from it
+        self._final = None
+
+    def send(self, message):
+        self._messages.put(message)
+        while True:
+            try:
+                self._handle(self._replies.get_nowait())
+            except queue.Empty:
+                return
+
+    def _receive(self):
+        while True:
+            try:
+                reply = self._replies.get(timeout=1.0)
+            except queue.Empty:
+                if self._process.is_alive():
+                    continue
+                reply = ("failed", None, "the sensitivities' helper process ended unexpectedly "
+                         f"(exit code {self._process.exitcode})")
+                self._final = (None, {"nfev": 0, "njev": 0, "nlu": 0})
+            self._handle(reply)
+            return reply[0]
+
+    def _handle(self, reply):
+        if reply[0] == "rows":
+            self._rows[reply[1]] = reply[2:]
+        elif reply[0] == "failed":
+            self.failure = self.failure or reply[1:]
+        elif reply[0] == "done":
+            self._final = reply[1:]
+        elif reply[0] == "error":
+            raise RuntimeError(f"the sensitivities' helper process failed:\n{reply[1]}")
+
+    def rows(self, lo: int):
+        """``(ξ, η)`` (k, m, n, 6) of the batch of output times from ``lo`` once it comes, or
+        None if the helper ended without it."""
+        while lo not in self._rows and self._final is None:
+            self._receive()
+        return self._rows.pop(lo, None)
+
+    def result(self):
+        """``(final (ξ, η) or None, counts)`` after ``("finish", m)`` and its rows."""
+        while self._final is None:
+            self._receive()
+        self._process.join()
+        return self._final
+
+    def close(self):
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()
+        for q in (self._messages, self._replies):
+            q.cancel_join_thread()
+            q.close()
+
+
+def _serve(replay: SensitivityReplay, messages, replies, batch):
+    """The helper process: replay each record and send the sensitivities of each full batch
+    of output times; at ``("finish", m)`` those of the rest of the first m, then the end."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)        # the run's process stops it
+    failed = False
+    sent = 0                                            # output times sent
+
+    def send_rows(m, whole):
+        nonlocal sent
+        while sent < m and (whole or sent + batch <= m):
+            rows = slice(sent, min(m, sent + batch))
+            replies.put(("rows", rows.start) + replay.output_rows(rows))
+            sent = rows.stop
+    try:
+        while True:
+            message = messages.get()
+            if isinstance(message, StepRecord):
+                if not failed:
+                    try:
+                        replay.advance(message)
+                    except FAILURES as exc:
+                        failed = True
+                        replies.put(("failed", replay.steps, str(exc) or type(exc).__name__))
+                    send_rows(replay.rows_kept, whole=False)
+            else:
+                send_rows(min(message[1], replay.rows_kept), whole=True)
+                replies.put(("done", None if failed else (replay.xi, replay.eta), _counts(replay)))
+                break
+    except Exception:                                   # noqa: BLE001 - reported to the run
+        replies.put(("error", traceback.format_exc()))
+    replies.close()
+    replies.join_thread()                               # everything written before the exit
