@@ -201,8 +201,11 @@ class SensitivityReplay(RadauStepper):
         self._eta_sens = np.ones(k)          # contraction estimates η = ρ/(1 − ρ), carried over
         self._refresh_after = refresh_after(12 * self._coloring[0], k)
         self._t_out = t_out
-        self._rows = [(self.xi.copy(), self.eta.copy())] if t_out.size else []
-        self._next_row = 1
+        self._row_xi, self._row_eta = np.empty((2, k, t_out.size, n, 6))
+        self._next_row = 0                   # output times reached
+        if t_out.size:
+            self._row_xi[:, 0], self._row_eta[:, 0] = self.xi, self.eta
+            self._next_row = 1
 
     def advance(self, step):
         """Carry the sensitivities over the accepted ``step``: its stage sensitivities, then
@@ -231,23 +234,23 @@ class SensitivityReplay(RadauStepper):
         k_end = int(np.searchsorted(self._t_out, t + 1e-12 * max(1.0, abs(t)), side="right"))
         if k_end <= self._next_row:
             return
-        tk = self._t_out[self._next_row:k_end]
-        inner = tk[tk < t]
-        if inner.size:
-            xi, eta = self.dense_sensitivity(inner)
-            self._rows.extend(zip(np.moveaxis(xi, 1, 0), np.moveaxis(eta, 1, 0)))
-        self._rows.extend((self.xi.copy(), self.eta.copy()) for _ in range(tk.size - inner.size))
+        first = self._next_row
+        inner = first + int(np.count_nonzero(self._t_out[first:k_end] < t))
+        if inner > first:
+            self._row_xi[:, first:inner], self._row_eta[:, first:inner] = \
+                self.dense_sensitivity(self._t_out[first:inner])
+        self._row_xi[:, inner:k_end] = self.xi[:, None]
+        self._row_eta[:, inner:k_end] = self.eta[:, None]
         self._next_row = k_end
 
     @property
     def rows_kept(self) -> int:
         """Output times reached so far."""
-        return len(self._rows)
+        return self._next_row
 
     def output_rows(self, rows: slice):
-        """``(ξ, η)`` (k, m, n, 6) at the output times ``rows``."""
-        kept = self._rows[rows]
-        return np.stack([r[0] for r in kept], axis=1), np.stack([r[1] for r in kept], axis=1)
+        """``(ξ, η)`` (k, m, n, 6) at the output times ``rows`` (views)."""
+        return self._row_xi[:, rows], self._row_eta[:, rows]
 
     # -- the stage equations -------------------------------------------------------------------
     def _factors(self, h):

@@ -35,11 +35,13 @@ from mbsim.radau import RadauStepper
 from mbsim.sensitivity import (Sensitivities, SensitivityParameters, SensitivityReplay,
                                column_sensitivities)
 
-STATES_WORTH = 8.0
+STATES_WORTH = 11.0
 """The states' own integration, and :data:`COLUMNS_WORTH` one parameter's output columns, in
-parameters' worth of sensitivity replay, for the split of :func:`shares` (fitted on the 90 km/h
-ride, ``benchmarks/sensitivity.py``: 1.3 s of states, 0.17 s of replay and 0.09 s of columns per
-parameter, 0.65 s of replay per share whatever its size)."""
+parameters' worth of sensitivity replay, for the split of :func:`shares`: fitted on the 90
+km/h ride (``benchmarks/sensitivity.py``), where a second share costs its replay's fixed part
+(about as much as the states' own integration again) and, with 30 parameters, two in this
+process give both processes about the same CPU time (6.4 and 5.7 s, 5.0 and 4.9 s in two runs;
+none: 6.3 and 7.3 s; four: 7.1 and 6.2 s)."""
 COLUMNS_WORTH = 0.5
 HELPER_MIN_BODIES = 5
 """Smaller models are not worth a process's start (a fork costs some 10 ms)."""
@@ -90,8 +92,8 @@ def shares(k: int) -> list[slice]:
     """The split of k sensitivity parameters into the first share (the helper's, when there is
     one) and a second one in this process, of the size that gives both processes the same work
     when this one also integrates the states and forms every share's output columns
-    (:data:`STATES_WORTH`, :data:`COLUMNS_WORTH`); none for few parameters (seven: none,
-    30: four)."""
+    (:data:`STATES_WORTH`, :data:`COLUMNS_WORTH`); none for few parameters (up to 22: the
+    seven groups replay as one; 30: 28 + 2)."""
     second = int(np.floor(max(0.0, (1.0 - COLUMNS_WORTH) * k - STATES_WORTH) / 2 + 0.5))
     return [slice(0, k - second)] + ([slice(k - second, k)] if second else [])
 
@@ -128,7 +130,7 @@ class SensitivityRun:
         self._columns, self._batch = columns, batch
         self._replays = [SensitivityReplay(eq, t0, y0, params.subset(rows), xi0[rows], eta0[rows], t_out,
                                            rtol=rtol, atol=atol) for rows in shares(k)]
-        self._helper = _Helper(self._replays[0], batch) if helper_wanted(eq) else None
+        self._helper = _Helper(self._replays[0], columns, batch) if helper_wanted(eq) else None
         self._local = self._replays[1:] if self._helper else self._replays
 
     def __call__(self, step: StepRecord):
@@ -148,40 +150,63 @@ class SensitivityRun:
         output states ``q`` (m, n, 7), ``u`` (m, n, 6), or at the first of them the helper's
         share reached where it failed (its ``final`` only if the run is ``complete`` and
         nothing failed); the sensitivities' own counts (``nfev``, ``njev``, ``nlu``); and
-        :attr:`failure`. The columns of each batch are formed as the helper's sensitivities
-        come, while it replays the last steps."""
-        m = len(times)
-        if self._helper:
-            self._helper.send(("finish", m))
+        :attr:`failure`.
+
+        Batch by batch from the first, this process forms the columns of every share as the
+        helper's sensitivities come; the helper, once it has replayed every step, forms its
+        share's from the last batch down until it meets the batches this process has taken."""
+        m, helper = len(times), self._helper
+        if helper:
+            helper.send(("finish", times, q, u))
         shares = [r.rates for r in self._replays]
-        parts = [[] for _ in shares]
+        parts = [{} for _ in shares]                 # per share: first output time → values
+        names = None
+
+        def form(share, rows, xi, eta):
+            nonlocal names
+            sens = column_sensitivities(shares[share], self._columns, times[rows], q[rows], u[rows], xi, eta)
+            parts[share][rows.start] = sens.values
+            names = sens.columns
+        first = 1 if helper else 0                   # the shares this process replayed
         lo = 0
         while lo < m:
             rows = slice(lo, min(m, lo + self._batch))
-            kept = [r.output_rows(rows) for r in self._local]
-            if self._helper:
-                got = self._helper.rows(lo)          # None: the helper stopped before these
+            if helper:
+                if helper.formed(lo):                # the helper has the rest of its share's
+                    break
+                got = helper.rows(lo)                # None: the helper stopped before these
                 if got is None and lo == 0:          # (it died): its start is known here
                     got = self._replays[0].output_rows(slice(0, 1))
                 elif got is None:
                     break
+                helper.send(("taken", lo))
                 rows = slice(lo, lo + got[0].shape[1])
-                kept = [got] + [(xi[:, :rows.stop - lo], eta[:, :rows.stop - lo]) for xi, eta in kept]
-            for part, rates, (xi, eta) in zip(parts, shares, kept):
-                part.append(column_sensitivities(rates, self._columns, times[rows], q[rows], u[rows], xi, eta))
+                form(0, rows, *got)
+            for share in range(first, len(shares)):
+                form(share, rows, *self._replays[share].output_rows(rows))
             lo = rows.stop
         counts = [_counts(r) for r in self._local]
         finals = [(r.xi, r.eta) for r in self._local]
-        if self._helper:
-            final, helper_counts = self._helper.result()
+        if helper:
+            reached, final, helper_counts = helper.result()
+            for start in range(lo, reached, self._batch):        # the batches the helper formed
+                rows = slice(start, min(reached, start + self._batch))
+                for share in range(1, len(shares)):
+                    form(share, rows, *self._replays[share].output_rows(rows))
+                formed = helper.formed(start)
+                if formed is None:                   # the helper ended before it
+                    form(0, rows, *helper.rows(start))
+                else:
+                    parts[0][start], names = formed
             counts.append(helper_counts)
             finals.insert(0, final)
         failure = self.failure
-        values = np.concatenate([np.concatenate([b.values for b in part]) for part in parts], axis=2)
+        values = np.concatenate([np.concatenate([part[start] for start in sorted(part)]) for part in parts],
+                                axis=2)
         final = (tuple(np.concatenate([f[i] for f in finals]) for i in range(2))
                  if complete and failure is None and all(f is not None for f in finals) else None)
         total = {key: sum(c[key] for c in counts) for key in ("nfev", "njev", "nlu")}
-        return Sensitivities(self.names, parts[0][0].columns, values, final), total, failure
+        return Sensitivities(self.names, names, values, final), total, failure
 
     def close(self):
         if self._helper:
@@ -195,23 +220,30 @@ def _counts(replay: SensitivityReplay) -> dict:
 class _Helper:
     """A forked process replaying one share (:class:`mbsim.sensitivity.SensitivityReplay`):
     records go to it, and its sensitivities at the output times (a batch of ``batch`` at a time)
-    come back, through queues (their feeder threads keep either process from waiting for the
-    other)."""
+    come back, then the output columns of the batches it forms at the end
+    (:meth:`SensitivityRun.finish`), through queues (their feeder threads keep either process
+    from waiting for the other)."""
 
-    def __init__(self, replay: SensitivityReplay, batch: int):
+    def __init__(self, replay: SensitivityReplay, columns, batch: int):
         context = multiprocessing.get_context("fork")
         self._messages, self._replies = context.Queue(), context.Queue()
-        self._process = context.Process(target=_serve, args=(replay, self._messages, self._replies, batch),
+        self._process = context.Process(target=_serve,
+                                        args=(replay, self._messages, self._replies, columns, batch),
                                         daemon=True, name="mbsim-sensitivities")
         with warnings.catch_warnings():      # Python ≥ 3.12 warns of any fork with threads (BLAS')
             warnings.simplefilter("ignore", DeprecationWarning)
             self._process.start()
         self.failure = None
         self._rows = {}                      # first output time → (ξ, η) of the batch from it
-        self._final = None
+        self._formed = {}                    # first output time → (columns' values, names)
+        self._replayed = None                # (output times reached, final (ξ, η) or None, counts)
+        self._ended = False
 
     def send(self, message):
         self._messages.put(message)
+        self._drain()
+
+    def _drain(self):
         while True:
             try:
                 self._handle(self._replies.get_nowait())
@@ -225,35 +257,48 @@ class _Helper:
             except queue.Empty:
                 if self._process.is_alive():
                     continue
-                reply = ("failed", None, "the sensitivities' helper process ended unexpectedly "
-                         f"(exit code {self._process.exitcode})")
-                self._final = (None, {"nfev": 0, "njev": 0, "nlu": 0})
+                if self._replayed is None:       # (after it, the columns it formed are extra)
+                    self.failure = self.failure or (None, "the sensitivities' helper process ended "
+                                                    f"unexpectedly (exit code {self._process.exitcode})")
+                    self._replayed = (0, None, {"nfev": 0, "njev": 0, "nlu": 0})
+                self._ended = True
+                return
             self._handle(reply)
-            return reply[0]
+            return
 
     def _handle(self, reply):
         if reply[0] == "rows":
             self._rows[reply[1]] = reply[2:]
+        elif reply[0] == "formed":
+            self._formed[reply[1]] = reply[2:]
         elif reply[0] == "failed":
             self.failure = self.failure or reply[1:]
-        elif reply[0] == "done":
-            self._final = reply[1:]
+        elif reply[0] == "replayed":
+            self._replayed = reply[1:]
+        elif reply[0] == "end":
+            self._ended = True
         elif reply[0] == "error":
             raise RuntimeError(f"the sensitivities' helper process failed:\n{reply[1]}")
 
     def rows(self, lo: int):
         """``(ξ, η)`` (k, m, n, 6) of the batch of output times from ``lo`` once it comes, or
         None if the helper ended without it."""
-        while lo not in self._rows and self._final is None:
+        while lo not in self._rows and self._replayed is None:
             self._receive()
         return self._rows.pop(lo, None)
 
+    def formed(self, lo: int):
+        """The helper's output columns of the batch from ``lo`` (values, names), if they came."""
+        self._drain()
+        return self._formed.get(lo)
+
     def result(self):
-        """``(final (ξ, η) or None, counts)`` after ``("finish", m)`` and its rows."""
-        while self._final is None:
+        """``(output times reached, final (ξ, η) or None, counts)`` once the helper has ended,
+        after ``("finish", …)``; its batches' columns are then :meth:`formed`."""
+        while not self._ended:
             self._receive()
         self._process.join()
-        return self._final
+        return self._replayed
 
     def close(self):
         if self._process.is_alive():
@@ -264,9 +309,11 @@ class _Helper:
             q.close()
 
 
-def _serve(replay: SensitivityReplay, messages, replies, batch):
+def _serve(replay: SensitivityReplay, messages, replies, columns, batch):
     """The helper process: replay each record and send the sensitivities of each full batch
-    of output times; at ``("finish", m)`` those of the rest of the first m, then the end."""
+    of output times; at ``("finish", times, q, u)`` those of the rest of them (as far as it
+    came), then the output columns of its share from the last batch down until it reaches a
+    batch the run's process has ``taken``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)        # the run's process stops it
     failed = False
     sent = 0                                            # output times sent
@@ -288,10 +335,26 @@ def _serve(replay: SensitivityReplay, messages, replies, batch):
                         failed = True
                         replies.put(("failed", replay.steps, str(exc) or type(exc).__name__))
                     send_rows(replay.rows_kept, whole=False)
-            else:
-                send_rows(min(message[1], replay.rows_kept), whole=True)
-                replies.put(("done", None if failed else (replay.xi, replay.eta), _counts(replay)))
-                break
+                continue
+            _, times, q, u = message
+            reached = min(len(times), replay.rows_kept)
+            send_rows(reached, whole=True)
+            replies.put(("replayed", reached, None if failed else (replay.xi, replay.eta), _counts(replay)))
+            taken = -1
+            for lo in reversed(range(0, reached, batch)):
+                while True:
+                    try:
+                        taken = max(taken, messages.get_nowait()[1])
+                    except queue.Empty:
+                        break
+                if lo <= taken:
+                    break
+                rows = slice(lo, min(reached, lo + batch))
+                sens = column_sensitivities(replay.rates, columns, times[rows], q[rows], u[rows],
+                                            *replay.output_rows(rows))
+                replies.put(("formed", lo, sens.values, sens.columns))
+            replies.put(("end",))
+            break
     except Exception:                                   # noqa: BLE001 - reported to the run
         replies.put(("error", traceback.format_exc()))
     replies.close()
