@@ -5,17 +5,20 @@ sensitivities to the paper's seven stiffness groups by direct differentiation; w
 parameters (these three timed ``--repeat`` times, interleaved, their medians compared: one timing
 of the reference ride moves the ratios by a quarter on this machine); and the same seven by
 central differences of rides replayed on the reference ride's step sequence (``schedule``,
-relative step h). Prints wall times, their ratio to the ride alone,
-and per group the RMS difference between direct and central sensitivities of chassis z,
-vertical and roll acceleration, relative to the RMS of the central ones.
+relative step h). Prints wall times, their ratio to the ride alone, the CPU times of this
+process and of the sensitivities' helper process (``mbsim.sensitivity_runs``; two cores), and
+per group the RMS difference between direct and central sensitivities of chassis z, vertical
+and roll acceleration, relative to the RMS of the central ones.
 
     .venv/bin/python benchmarks/sensitivity.py [--t-end S] [--h 1e-3] [--skip-30] [--repeat 3]
+        [--skip-central]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import time
 from pathlib import Path
 
@@ -35,10 +38,22 @@ RESPONSES = ("chassis.z", "chassis.az", "chassis.roll_acc")
 TOLERANCES: dict = {}
 
 
+CPU = {}
+"""Key of the last ``timed`` run → (this process's CPU time, its helper processes') (s)."""
+
+
+def _cpu(who) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
 def timed(**kw):
+    own, helpers = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     res = ride(CAR, ROAD, SPEED, "bushing", **TOLERANCES, **kw)
-    return res, time.perf_counter() - start
+    wall = time.perf_counter() - start
+    CPU["last"] = (_cpu(resource.RUSAGE_SELF) - own, _cpu(resource.RUSAGE_CHILDREN) - helpers)
+    return res, wall
 
 
 def thirty_parameters() -> tuple[str, ...]:
@@ -58,6 +73,7 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=None, help="end the rides here (s)")
     ap.add_argument("--h", type=float, default=1e-3, help="relative step of the central differences")
     ap.add_argument("--skip-30", action="store_true", help="do not time the 30-parameter run")
+    ap.add_argument("--skip-central", action="store_true", help="time the direct runs only")
     ap.add_argument("--rtol", type=float, default=None, help="integrator tolerance (default: the ride's)")
     ap.add_argument("--repeat", type=int, default=3,
                     help="time the ride and the direct runs this many times, interleaved (medians)")
@@ -69,16 +85,21 @@ def main() -> None:
     if not args.skip_30:
         runs["30"] = {"sensitivity": thirty_parameters()}
     times: dict = {key: [] for key in runs}
+    cpu: dict = {key: [] for key in runs}
     results = {}
+    timed(t_end=0.05, sensitivity=GROUPS[:1])            # a process's first run: start-up
     for _ in range(args.repeat):            # interleaved, so that a slow spell hits all alike
         for key, options in runs.items():
             results[key], wall = timed(t_end=args.t_end, **options)
             times[key].append(wall)
+            cpu[key].append(CPU["last"])
     t_base = float(np.median(times["ride"]))
     base, direct = results["ride"], results["7"]
 
     def spread(key):
-        return f"median of {args.repeat}: " + ", ".join(f"{t:.2f}" for t in times[key]) + " s"
+        own, helper = np.median(np.array(cpu[key]), axis=0)
+        return (f"median of {args.repeat}: " + ", ".join(f"{t:.2f}" for t in times[key]) + " s; CPU "
+                f"{own:.2f} s here, {helper:.2f} s in the sensitivities' helper")
     print(f"ride alone: {t_base:.2f} s ({base.summary['steps']} steps to t = {base.summary['t_end']:.3f} s; "
           f"{spread('ride')})")
     t_direct = float(np.median(times["7"]))
@@ -88,6 +109,8 @@ def main() -> None:
         t_30 = float(np.median(times["30"]))
         print(f"ride + 30 sensitivities (direct): {t_30:.2f} s = {t_30 / t_base:.2f} x the ride "
               f"({spread('30')})")
+    if args.skip_central:
+        return
     start = time.perf_counter()
     central = {}
     schedule = base.step_times

@@ -33,6 +33,11 @@ the step the sensitivities are mapped through the derivative of the constraint p
 (:meth:`mbsim.dynamics.Equations.projection_derivative`), so they satisfy the linearised
 position and velocity constraints. Between steps they follow the collocation polynomial (the
 dense output).
+
+The sensitivities read nothing of the run but its accepted steps: a
+:class:`SensitivityReplay` carries them over each step's record
+(:class:`mbsim.sensitivity_runs.StepRecord`), in the run's process or in a helper process
+pipelined with it (:mod:`mbsim.sensitivity_runs`), with the same numbers.
 """
 
 from __future__ import annotations
@@ -214,7 +219,8 @@ class SensitivityReplay(RadauStepper):
             self._jac = step.jac
             self._sens_jac, self._sens_factors, self._slow = step.jac, None, False
         if step.factors is not None:
-            self._lu, self._lu_c, self._lu_h = step.factors
+            lu_r, b_r, lu_c, b_c, self._lu_h = step.factors
+            self._lu, self._lu_c = (lu_r, self._jac[0], b_r), (lu_c, self._jac[0], b_c)
         self.t, self.q, self.v, self.a0, self._jac_current = step.t0, step.q0, step.v0, step.a0, step.jac_current
         h, w = step.h, step.w
         s0 = np.concatenate([self.xi, self.eta], axis=-1)

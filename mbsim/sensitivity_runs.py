@@ -43,6 +43,11 @@ km/h ride (``benchmarks/sensitivity.py``), where a second share costs its replay
 process give both processes about the same CPU time (6.4 and 5.7 s, 5.0 and 4.9 s in two runs;
 none: 6.3 and 7.3 s; four: 7.1 and 6.2 s)."""
 COLUMNS_WORTH = 0.5
+RECORDS_PER_MESSAGE = 8
+"""Records sent to the helper together: a message costs about 0.2 ms of either process's CPU
+time whatever its size (pickling, the queue's thread, the pipe), some 0.4 s on the ride one
+by one (measured: 1200 records of 200 kB, 0.26 s of the sender's and 0.20 s of the receiver's
+time one by one, 0.05 s and 0.03 s eight at a time)."""
 HELPER_MIN_BODIES = 5
 """Smaller models are not worth a process's start (a fork costs some 10 ms)."""
 FAILURES = (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError)
@@ -52,8 +57,9 @@ FAILURES = (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPo
 class StepRecord(NamedTuple):
     """An accepted radau5 step as the sensitivities need it: its start ``t0`` (s), positions
     ``q0`` (n, 7), global velocities ``v0`` and accelerations ``a0`` (n, 6); the states'
-    Jacobian ``(K_x, K_u)`` and factorisations ``(real, complex, h)`` where they are new since
-    the last record (else None) and whether that Jacobian is at this step start; the step size
+    Jacobian ``(K_x, K_u)`` and factorisations ``((LU, pivots), B)`` of the real and the
+    complex system and their ``h``, where they are new since the last record (else None; the
+    factorisations' ``K_x`` is the Jacobian's), and whether that Jacobian is at this step start; the step size
     ``h`` (s) and stage increments ``w`` (3, n, 12); the projected end ``t1``, ``q1``, ``v1``."""
 
     t0: float
@@ -81,7 +87,10 @@ class RecordingRadauStepper(RadauStepper):
 
     def _advance(self, h, w, iters):
         jac = None if self._jac is self._sent_jac else self._jac
-        factors = None if self._lu is self._sent_lu else (self._lu, self._lu_c, self._lu_h)
+        factors = None
+        if self._lu is not self._sent_lu:            # K_x of the factors is the Jacobian's
+            ((lu_r, piv_r), _, b_r), ((lu_c, piv_c), _, b_c) = self._lu, self._lu_c
+            factors = ((lu_r, piv_r), b_r, (lu_c, piv_c), b_c, self._lu_h)
         self._sent_jac, self._sent_lu = self._jac, self._lu
         start = (self.t, self.q, self.v, self.a0, self._jac_current, jac, factors, h, w)
         super()._advance(h, w, iters)
@@ -234,13 +243,25 @@ class _Helper:
             warnings.simplefilter("ignore", DeprecationWarning)
             self._process.start()
         self.failure = None
+        self._held = []                      # records not sent yet
         self._rows = {}                      # first output time → (ξ, η) of the batch from it
         self._formed = {}                    # first output time → (columns' values, names)
         self._replayed = None                # (output times reached, final (ξ, η) or None, counts)
         self._ended = False
 
     def send(self, message):
-        self._messages.put(message)
+        """A :class:`StepRecord` (sent with the next ones, :data:`RECORDS_PER_MESSAGE` at a
+        time), or a control message (sent at once, after the records held)."""
+        if isinstance(message, StepRecord):
+            self._held.append(message)
+            if len(self._held) < RECORDS_PER_MESSAGE:
+                return
+            message = None
+        if self._held:
+            self._messages.put(("steps", self._held))
+            self._held = []
+        if message is not None:
+            self._messages.put(message)
         self._drain()
 
     def _drain(self):
@@ -324,17 +345,27 @@ def _serve(replay: SensitivityReplay, messages, replies, columns, batch):
             rows = slice(sent, min(m, sent + batch))
             replies.put(("rows", rows.start) + replay.output_rows(rows))
             sent = rows.stop
+    parent = os.getppid()
+
+    def received():
+        while True:
+            try:
+                return messages.get(timeout=1.0)
+            except queue.Empty:
+                if os.getppid() != parent:              # the run's process is gone
+                    raise SystemExit(1) from None
     try:
         while True:
-            message = messages.get()
-            if isinstance(message, StepRecord):
-                if not failed:
-                    try:
-                        replay.advance(message)
-                    except FAILURES as exc:
-                        failed = True
-                        replies.put(("failed", replay.steps, str(exc) or type(exc).__name__))
-                    send_rows(replay.rows_kept, whole=False)
+            message = received()
+            if message[0] == "steps":
+                for step in message[1]:
+                    if not failed:
+                        try:
+                            replay.advance(step)
+                        except FAILURES as exc:
+                            failed = True
+                            replies.put(("failed", replay.steps, str(exc) or type(exc).__name__))
+                        send_rows(replay.rows_kept, whole=False)
                 continue
             _, times, q, u = message
             reached = min(len(times), replay.rows_kept)

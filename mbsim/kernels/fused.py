@@ -383,7 +383,7 @@ def projected_sensitivities(table, scalars, elements, system, two_alpha, beta2, 
     """Sensitivities ``(ξ, η)`` (k, n, 6) (global ``(δr, δφ)`` and ``(δṙ, δω)``) at an
     unprojected step end ``(q1, v1)`` mapped through the derivative of the projection to the
     projected end ``(q, v)`` (global velocities), into ``xi_out``, ``eta_out``: what
-    :meth:`mbsim.sensitivity.SensitiveRadauStepper._projected` does with
+    :meth:`mbsim.sensitivity.SensitivityReplay._projected` does with
     :meth:`mbsim.dynamics.Equations.projection_derivative`, call by call, with the same numbers
     (body frames, the difference quotient of the velocity residuals along each ``ξ``, one Schur
     factorisation for the 2k right-hand sides). False if the Schur complement is singular."""

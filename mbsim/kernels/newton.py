@@ -614,7 +614,7 @@ def sensitivity_solve(table, scalars, elements, system, two_alpha, beta2, nc, qs
     the solves with the real and complex reduced iteration matrices (``lu_r, piv_r``, ``lu_c,
     piv_c``: :func:`mbsim.lapack.getrf`; LAPACK), :func:`sensitivity_update` and, with
     ``pairs`` > 0, :func:`secant_step` (a pool of that many pairs, above ``secant_floor``), as
-    :meth:`mbsim.sensitivity.SensitiveRadauStepper._iterate` does them one call each: the same
+    :meth:`mbsim.sensitivity.SensitivityReplay._iterate` does them one call each: the same
     numbers.
     ``routines``: :func:`mbsim.lapack.addresses`; ``eta`` (k,) the contraction estimates, in
     and out; ``counts`` (2,) gets the moved states evaluated and the iterations made added.
