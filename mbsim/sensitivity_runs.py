@@ -19,6 +19,7 @@ failure in this process does.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import queue
@@ -239,9 +240,14 @@ class _Helper:
         self._process = context.Process(target=_serve,
                                         args=(replay, self._messages, self._replies, columns, batch),
                                         daemon=True, name="mbsim-sensitivities")
-        with warnings.catch_warnings():      # Python ≥ 3.12 warns of any fork with threads (BLAS')
-            warnings.simplefilter("ignore", DeprecationWarning)
-            self._process.start()
+        gc.freeze()            # until the helper ends, the collector leaves the shared pages alone
+        try:
+            with warnings.catch_warnings():  # Python ≥ 3.12 warns of any fork with threads (BLAS')
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self._process.start()
+        except BaseException:
+            gc.unfreeze()
+            raise
         self.failure = None
         self._held = []                      # records not sent yet
         self._rows = {}                      # first output time → (ξ, η) of the batch from it
@@ -325,6 +331,7 @@ class _Helper:
         if self._process.is_alive():
             self._process.terminate()
         self._process.join()
+        gc.unfreeze()
         for q in (self._messages, self._replies):
             q.cancel_join_thread()
             q.close()
