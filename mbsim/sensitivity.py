@@ -166,7 +166,8 @@ class SensitivityParameters:
 
     def subset(self, rows: slice) -> "SensitivityParameters":
         """The sensitivity parameters ``names[rows]`` alone (with their followers' rates)."""
-        followers = tuple((name, tuple(np.asarray(rates, dtype=float)[rows])) for name, rates in self.followers)
+        followers = tuple((name, tuple(np.asarray(rates, dtype=float)[rows]))
+                          for name, rates in self.followers)
         return SensitivityParameters(self.eq, self.names[rows], followers, self.combined)
 
     def moved(self, k: int, step: float) -> Equations:
@@ -221,7 +222,8 @@ class SensitivityReplay(RadauStepper):
         if step.factors is not None:
             lu_r, b_r, lu_c, b_c, self._lu_h = step.factors
             self._lu, self._lu_c = (lu_r, self._jac[0], b_r), (lu_c, self._jac[0], b_c)
-        self.t, self.q, self.v, self.a0, self._jac_current = step.t0, step.q0, step.v0, step.a0, step.jac_current
+        self.t, self.q, self.v, self.a0 = step.t0, step.q0, step.v0, step.a0
+        self._jac_current = step.jac_current
         h, w = step.h, step.w
         s0 = np.concatenate([self.xi, self.eta], axis=-1)
         ds = self._stage_sensitivities(h, w, s0)

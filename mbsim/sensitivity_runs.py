@@ -7,7 +7,10 @@ reach. The parameters are split into shares (:func:`shares`), each replayed on i
 second core the first share is replayed by a helper process forked at the run's start
 (:class:`_Helper`), pipelined with the states, and the others in this process after each step.
 The split depends on the number of parameters only, so the numbers are the same with or without
-the helper, on any machine.
+the helper, on any machine. Records go to the helper a few at a time
+(:data:`RECORDS_PER_MESSAGE`), its sensitivities at the output times come back a batch of
+output states at a time, and the output columns are formed in batches by both processes
+(:meth:`SensitivityRun.finish`).
 
 The helper is used (:func:`helper_wanted`) when this process may fork (``fork`` start method,
 not itself a ``multiprocessing`` worker, such as a pipeline pool's, no other Python thread
@@ -40,9 +43,9 @@ STATES_WORTH = 11.0
 """The states' own integration, and :data:`COLUMNS_WORTH` one parameter's output columns, in
 parameters' worth of sensitivity replay, for the split of :func:`shares`: fitted on the 90
 km/h ride (``benchmarks/sensitivity.py``), where a second share costs its replay's fixed part
-(about as much as the states' own integration again) and, with 30 parameters, two in this
-process give both processes about the same CPU time (6.4 and 5.7 s, 5.0 and 4.9 s in two runs;
-none: 6.3 and 7.3 s; four: 7.1 and 6.2 s)."""
+again (about 1 s of CPU for a share of two) and, with 30 parameters, two in this process give
+both processes about the same CPU time (4.8–5.4 s here, 4.5–4.9 s in the helper, wall 5.1–5.5
+s; none: 4.0–4.2 and 5.1–5.2 s, wall 5.6 s, this process waiting for the helper)."""
 COLUMNS_WORTH = 0.5
 RECORDS_PER_MESSAGE = 8
 """Records sent to the helper together: a message costs about 0.2 ms of either process's CPU
@@ -60,8 +63,9 @@ class StepRecord(NamedTuple):
     ``q0`` (n, 7), global velocities ``v0`` and accelerations ``a0`` (n, 6); the states'
     Jacobian ``(K_x, K_u)`` and factorisations ``((LU, pivots), B)`` of the real and the
     complex system and their ``h``, where they are new since the last record (else None; the
-    factorisations' ``K_x`` is the Jacobian's), and whether that Jacobian is at this step start; the step size
-    ``h`` (s) and stage increments ``w`` (3, n, 12); the projected end ``t1``, ``q1``, ``v1``."""
+    factorisations' ``K_x`` is the Jacobian's), and whether that Jacobian is at this step
+    start; the step size ``h`` (s) and stage increments ``w`` (3, n, 12); the projected end
+    ``t1``, ``q1``, ``v1``."""
 
     t0: float
     q0: np.ndarray
@@ -129,7 +133,8 @@ class SensitivityRun:
     :meth:`finish`; :meth:`close` always.
 
     The output columns of every share are formed in this process, from the helper's
-    sensitivities at the output times, which it sends batch by batch as it goes."""
+    sensitivities at the output times, which it sends batch by batch as it goes, and by the
+    helper too once it has replayed every step (:meth:`finish`)."""
 
     def __init__(self, eq: Equations, params: SensitivityParameters, t0, y0, xi0, eta0, t_out,
                  rtol, atol, columns, batch: int):

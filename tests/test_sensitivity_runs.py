@@ -143,8 +143,8 @@ def _forced():
 
 def test_a_share_that_fails_in_the_helper_fails_the_run_as_in_process(monkeypatch, helpers, failing_from):
     """A stage solve failing in every step from t = 0.2 s on: with the helper as without it, the
-    run stops at the end of its last step before, says so, and keeps the states (those of the run without sensitivities)
-    and sensitivities up to there, the same numbers."""
+    run stops at the end of its last step before, says so, and keeps the states (those of the
+    run without sensitivities) and sensitivities up to there, the same numbers."""
     failing_from(_forced)
     model = _mass()
     plain = _mass_run(model)
