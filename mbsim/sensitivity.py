@@ -147,6 +147,7 @@ class SensitivityParameters:
         object.__setattr__(self, "members", tuple(self.eq.parameters.names[i] for i in used))
         object.__setattr__(self, "weights", weights)
         object.__setattr__(self, "_slots", used)
+        object.__setattr__(self, "_moved", {})
 
     def __call__(self, q, u, t, factors=None) -> np.ndarray:
         """``∂u̇/∂(parameter)`` (k, ..., n, 6) at a state or a batch of states, positions and
@@ -171,10 +172,14 @@ class SensitivityParameters:
         return SensitivityParameters(self.eq, self.names[rows], followers, self.combined)
 
     def moved(self, k: int, step: float) -> Equations:
-        """The equations with parameter ``k`` moved by ``step`` (in its own measure)."""
-        p = self.eq.p.copy()
-        p[self._slots] += step * self.weights[k]
-        return self.eq.with_parameters(p)
+        """The equations with parameter ``k`` moved by ``step`` (in its own measure; kept, with
+        their compiled model, for the next batch of output states that moves it as far)."""
+        key = (k, float(step))
+        if key not in self._moved:
+            p = self.eq.p.copy()
+            p[self._slots] += step * self.weights[k]
+            self._moved[key] = self.eq.with_parameters(p)
+        return self._moved[key]
 
 
 class SensitivityReplay(RadauStepper):
@@ -490,7 +495,8 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
     ``udot``; ``time`` is left out) at a batch of output states ``q`` (m, n, 7), ``u`` (m, n, 6)
     from their ``(ξ, η)`` (k, m, n, 6): per parameter, one difference quotient along its
     sensitivities jointly with the parameter itself (states and parameter moved by the same
-    step, relative :data:`JVP_STEP` to the largest state and sensitivity of the batch), so that
+    step, relative :data:`JVP_STEP` to the largest state and sensitivity of the batch, rounded
+    down to a power of two, so that batches share the moved models), so that
     columns that depend on the parameters directly (accelerations, energy, tyre loads) get that
     part too. For a parameter whose sensitivities in the batch are below :data:`JOINT_FLOOR`
     (all entries), a step small enough for the parameter would move the states by round-off:
@@ -506,6 +512,7 @@ def column_sensitivities(params: SensitivityParameters, columns, times, q, u, xi
     scale = 1.0 + np.max(np.abs(np.concatenate([q[..., :3], v], axis=-1)), initial=0.0)
     joint = size >= JOINT_FLOOR
     sigma = JVP_STEP * scale / np.where(joint, np.maximum(size, 1.0), np.maximum(size, 1e-300))
+    sigma = 2.0 ** np.floor(np.log2(sigma))         # a power of two: batches share moved models
     moved = [params.moved(p, sigma[p] if joint[p] else PARAMETER_STEP) for p in range(k)]
     t = np.asarray(times, dtype=float)
     udot, _, near, _ = params.eq.stage_terms(q, u, t, ())               # no parameter derivatives
