@@ -29,6 +29,14 @@ _modules: dict[str, object] = {}
 _addresses = None
 
 
+def load() -> None:
+    """Load SciPy's LAPACK and BLAS extensions now (and with them SciPy's own OpenBLAS, a
+    library apart from NumPy's), so that a thread limit set next covers it too
+    (:func:`mbsim.threads.blas_single_thread`)."""
+    _flapack()
+    _fblas()
+
+
 def _flapack():
     """SciPy's ``_flapack`` extension module, loaded without ``scipy.linalg``'s package import
     (or through it, if the extension cannot be found on its own)."""

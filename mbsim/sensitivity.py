@@ -234,7 +234,8 @@ class SensitivityReplay(RadauStepper):
         ds = self._stage_sensitivities(h, w, s0)
         q1, v1 = compose(self.q, w[2, :, :6]), self.v + w[2, :, 6:]
         self.t, self.q, self.v = step.t1, step.q1, step.v1
-        self._sens_poly = (step.t0, h, s0, np.ascontiguousarray(np.einsum("ij,kjnc->kinc", VANDER_INV, ds)))
+        k = ds.shape[0]
+        self._sens_poly = (step.t0, h, s0, (VANDER_INV @ ds.reshape(k, 3, -1)).reshape(ds.shape))
         end = s0 + ds[:, 2]
         self.xi, self.eta = self._projected(q1, v1, end[..., :6], end[..., 6:])
         self.steps += 1
@@ -430,7 +431,8 @@ class SensitivityReplay(RadauStepper):
         t0, h, s0, coeff = self._sens_poly
         s = (np.asarray(t, dtype=float) - t0) / h
         powers = np.stack([s, s * s, s**3])                         # (3, m)
-        sens = s0[:, None] + np.einsum("jm,kjnc->kmnc", powers, coeff)
+        k, m = coeff.shape[0], powers.shape[1]
+        sens = s0[:, None] + (powers.T @ coeff.reshape(k, 3, -1)).reshape((k, m) + coeff.shape[2:])
         return sens[..., :6], sens[..., 6:]
 
 

@@ -13,7 +13,13 @@ from threadpoolctl import threadpool_limits
 
 
 def blas_single_thread():
-    """Context manager limiting BLAS to one thread."""
+    """Context manager limiting BLAS to one thread: NumPy's OpenBLAS and SciPy's (loaded first,
+    :func:`mbsim.lapack.load`; a library loaded after the limit is set keeps its threads, and
+    the solver's LU factorisations and solves are SciPy's). Without SciPy's limited, its
+    worker threads spun on the other core after every call in the iteration: 25.6 G of the
+    34.6 G instructions of the seven groups' ride to t = 1.5 s under callgrind."""
+    from mbsim.lapack import load
+    load()
     return threadpool_limits(limits=1, user_api="blas")
 
 
