@@ -38,22 +38,18 @@ RESPONSES = ("chassis.z", "chassis.az", "chassis.roll_acc")
 TOLERANCES: dict = {}
 
 
-CPU = {}
-"""Key of the last ``timed`` run → (this process's CPU time, its helper processes') (s)."""
-
-
 def _cpu(who) -> float:
     usage = resource.getrusage(who)
     return usage.ru_utime + usage.ru_stime
 
 
 def timed(**kw):
+    """The ride, its wall time and its CPU times (this process's, its helper processes') (s)."""
     own, helpers = _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     res = ride(CAR, ROAD, SPEED, "bushing", **TOLERANCES, **kw)
     wall = time.perf_counter() - start
-    CPU["last"] = (_cpu(resource.RUSAGE_SELF) - own, _cpu(resource.RUSAGE_CHILDREN) - helpers)
-    return res, wall
+    return res, wall, (_cpu(resource.RUSAGE_SELF) - own, _cpu(resource.RUSAGE_CHILDREN) - helpers)
 
 
 def thirty_parameters() -> tuple[str, ...]:
@@ -90,9 +86,9 @@ def main() -> None:
     timed(t_end=0.05, sensitivity=GROUPS[:1])            # a process's first run: start-up
     for _ in range(args.repeat):            # interleaved, so that a slow spell hits all alike
         for key, options in runs.items():
-            results[key], wall = timed(t_end=args.t_end, **options)
+            results[key], wall, used = timed(t_end=args.t_end, **options)
             times[key].append(wall)
-            cpu[key].append(CPU["last"])
+            cpu[key].append(used)
     t_base = float(np.median(times["ride"]))
     base, direct = results["ride"], results["7"]
 
@@ -115,8 +111,8 @@ def main() -> None:
     central = {}
     schedule = base.step_times
     for g in GROUPS:
-        plus, _ = timed(t_end=args.t_end, parameters={g: 1 + args.h}, schedule=schedule)
-        minus, _ = timed(t_end=args.t_end, parameters={g: 1 - args.h}, schedule=schedule)
+        plus = timed(t_end=args.t_end, parameters={g: 1 + args.h}, schedule=schedule)[0]
+        minus = timed(t_end=args.t_end, parameters={g: 1 - args.h}, schedule=schedule)[0]
         central[g] = {c: (plus.columns[c] - minus.columns[c]) / (np.log1p(args.h) - np.log1p(-args.h))
                       for c in RESPONSES}
     t_central = time.perf_counter() - start

@@ -247,6 +247,15 @@ def simulate(system: Model | Equations, t_end: float, output_step: float, *, rto
                 run.close()
 
 
+def outputs_reached(t_out: np.ndarray, first: int, t: float) -> tuple[int, int]:
+    """Of the output times ``t_out[first:]`` (s, increasing), where those before ``t`` end and
+    where those up to ``t`` (within round-off) end: the outputs a step ending at ``t`` reaches,
+    ``t_out[first:inner]`` on its dense output and ``t_out[inner:end]`` at its end."""
+    end = int(np.searchsorted(t_out, t + 1e-12 * max(1.0, abs(t)), side="right"))
+    inner = first + int(np.count_nonzero(t_out[first:end] < t))
+    return inner, max(end, first)
+
+
 def _progress_bar(total: float):
     """The progress bar of a run of ``total`` simulated seconds (tqdm, imported only for a run
     that shows one: 35 ms of a quiet command's start-up)."""
@@ -284,14 +293,12 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
             if violation is None:
                 violation = eq.violations(y[: 7 * n].reshape(n, 7), y[7 * n:].reshape(n, 6), solver.t)
             max_pos, max_vel = max(max_pos, violation[0]), max(max_vel, violation[1])
-            k_end = int(np.searchsorted(t_out, solver.t + 1e-12 * max(1.0, abs(solver.t)), side="right"))
+            inner, k_end = outputs_reached(t_out, k_next, solver.t)
             if k_end > k_next:
-                tk = t_out[k_next:k_end]
-                inner = tk[tk < solver.t]                    # the others are the step's end
-                if inner.size:
-                    ys = solver.dense_output()(inner)
+                if inner > k_next:
+                    ys = solver.dense_output()(t_out[k_next:inner])
                     rows.extend(ys.T if method in _SCIPY else ys)
-                rows.extend(y.copy() for _ in range(tk.size - inner.size))
+                rows.extend(y.copy() for _ in range(k_end - inner))
                 k_next = k_end
             if bar is not None:
                 bar.update(solver.t - last_t)
@@ -315,7 +322,7 @@ def _run(model, eq, solver, method, t0, t_end, t_out, y0, progress, sensitivity=
         m = sens.values.shape[0]                                 # the outputs it reached
         if failure is not None and failure[0] is None:         # the helper died: the step there
             failure = (int(np.searchsorted(step_times, times[m - 1] - 1e-12 * max(1.0, abs(times[m - 1]))))
-                       + 1, failure[1])
+                       + 1, failure[1])                       # the first step to reach it
         if failure is not None and failure[0] < steps:          # a share failed at an earlier step
             steps = failure[0]
             last_t, last_y = step_states[steps - 1] if steps else (t0, y0.copy())

@@ -48,6 +48,7 @@ import numpy as np
 
 from mbsim import rotations
 from mbsim.dynamics import SINGULAR, Equations, SingularConstraints
+from mbsim.integrate import outputs_reached
 from mbsim.kernels.fused import projected_sensitivities
 from mbsim.kernels.newton import (secant_step, sensitivity_moves, sensitivity_prediction,
                                   sensitivity_residuals, sensitivity_solve, sensitivity_update)
@@ -203,7 +204,6 @@ class SensitivityReplay(RadauStepper):
         self.eta = np.zeros((k, n, 6)) if eta0 is None else np.array(eta0, dtype=float).reshape(k, n, 6)
         self.nfev = 0                        # the model evaluations of the sensitivities only
         self.steps = 0
-        self.sensitivity_iterations = 0
         self._sens_poly = None
         self._sens_jac = None
         self._sens_factors = None
@@ -244,12 +244,8 @@ class SensitivityReplay(RadauStepper):
     def _keep_rows(self):
         """The sensitivities at the output times up to the step end (the dense output inside
         the step, the projected end values at it: as the states' output rows)."""
-        t = self.t
-        k_end = int(np.searchsorted(self._t_out, t + 1e-12 * max(1.0, abs(t)), side="right"))
-        if k_end <= self._next_row:
-            return
         first = self._next_row
-        inner = first + int(np.count_nonzero(self._t_out[first:k_end] < t))
+        inner, k_end = outputs_reached(self._t_out, first, self.t)
         if inner > first:
             self._row_xi[:, first:inner], self._row_eta[:, first:inner] = \
                 self.dense_sensitivity(self._t_out[first:inner])
@@ -346,7 +342,6 @@ class SensitivityReplay(RadauStepper):
                                      self._tolerance, NOISE_FLOOR, SIZE_FLOOR, pairs, SECANT_FLOOR, eta,
                                      counts)
             self.nfev += int(counts[0])
-            self.sensitivity_iterations += int(counts[1])
             return self._converged(ds, made, eta) if made > 0 else None
         n, m = self.n, 6 * self.n
         active, previous, floor = np.arange(k), np.full(k, np.inf), np.zeros(1)
@@ -376,7 +371,6 @@ class SensitivityReplay(RadauStepper):
                             held)
             if not whole:
                 ds[now] = part
-            self.sensitivity_iterations += 1
             if left < 0:
                 return None
             if not left:
