@@ -39,14 +39,18 @@ from mbsim.radau import RadauStepper
 from mbsim.sensitivity import (Sensitivities, SensitivityParameters, SensitivityReplay,
                                column_sensitivities)
 
-STATES_WORTH = 11.0
+STATES_WORTH = 5.0
 """The states' own integration, and :data:`COLUMNS_WORTH` one parameter's output columns, in
-parameters' worth of sensitivity replay, for the split of :func:`shares`: fitted on the 90
-km/h ride (``benchmarks/sensitivity.py``), where a second share costs its replay's fixed part
-again (about 1 s of CPU for a share of two) and, with 30 parameters, two in this process give
-both processes about the same CPU time (4.8–5.4 s here, 4.5–4.9 s in the helper, wall 5.1–5.5
-s; none: 4.0–4.2 and 5.1–5.2 s, wall 5.6 s, this process waiting for the helper)."""
+parameters' worth of sensitivity replay, for the split of :func:`shares`. Fitted on the 90
+km/h ride (``benchmarks/sensitivity.py``) on a 2-core AMD EPYC (AVX-512) where the ride takes
+0.8-0.9 s: with 30 parameters a second share of 2 / 4 / 6 / 8 gave 5.01 / 4.62 / 4.60 / 4.70
+times the ride (medians of five, interleaved); this gives 5. (On an earlier machine, where the
+ride took 1.1-1.3 s, 2 was the best: the states there were worth 11 parameters.)"""
 COLUMNS_WORTH = 0.5
+SECOND_SHARE_MIN = 3
+"""A second share smaller than this stays in the first: a share costs its replay's fixed part
+(the stage states' terms, the projection, the per-step calls) again: the seven groups as
+7 + 0 / 6 + 1 / 5 + 2 took 1.92 / 2.43 / 3.13 times the ride."""
 RECORDS_PER_MESSAGE = 8
 """Records sent to the helper together: a message costs about 0.2 ms of either process's CPU
 time whatever its size (pickling, the queue's thread, the pipe), some 0.4 s on the ride one
@@ -106,9 +110,11 @@ def shares(k: int) -> list[slice]:
     """The split of k sensitivity parameters into the first share (the helper's, when there is
     one) and a second one in this process, of the size that gives both processes the same work
     when this one also integrates the states and forms every share's output columns
-    (:data:`STATES_WORTH`, :data:`COLUMNS_WORTH`); none for few parameters (up to 22: the
-    seven groups replay as one; 30: 28 + 2)."""
+    (:data:`STATES_WORTH`, :data:`COLUMNS_WORTH`), or none where that share would be smaller
+    than :data:`SECOND_SHARE_MIN` (up to 19 parameters: the seven groups replay as one; 30:
+    25 + 5)."""
     second = int(np.floor(max(0.0, (1.0 - COLUMNS_WORTH) * k - STATES_WORTH) / 2 + 0.5))
+    second = second if second >= SECOND_SHARE_MIN else 0
     return [slice(0, k - second)] + ([slice(k - second, k)] if second else [])
 
 

@@ -71,7 +71,7 @@ def _ride(names, helper: str, monkeypatch, t_end=0.3, **options):
 def test_a_helper_process_gives_the_in_process_numbers(monkeypatch, helpers, count):
     """The 90 km/h ride's sensitivities with the first share replayed in a forked helper and
     with every share replayed in this process: bit for bit the same (seven groups: one share;
-    30 parameters: two), the same run, and the helper's evaluations counted with the run's."""
+    30 parameters: two, 25 + 5), the same run, and the helper's evaluations counted with the run's."""
     car, road = _vehicle()
     names = GROUPS if count == 7 else _thirty(car, road)
     assert len(sensitivity_runs.shares(len(names))) == (1 if count == 7 else 2)
