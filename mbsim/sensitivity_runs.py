@@ -8,7 +8,7 @@ second core the first share is replayed by a helper process forked at the run's 
 (:class:`_Helper`), pipelined with the states, and the others in this process after each step.
 The split depends on the number of parameters only, so the numbers are the same with or without
 the helper, on any machine. Records go to the helper a few at a time
-(:data:`RECORDS_PER_MESSAGE`), its sensitivities at the output times come back a batch of
+(:data:`RECORDS_PER_MESSAGE`, through :mod:`mbsim.channel`), its sensitivities at the output times come back a batch of
 output states at a time, and the output columns are formed in batches by both processes
 (:meth:`SensitivityRun.finish`).
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
-import queue
 import signal
 import threading
 import traceback
@@ -34,6 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mbsim import channel
 from mbsim.dynamics import Equations, SingularConstraints
 from mbsim.radau import RadauStepper
 from mbsim.sensitivity import (Sensitivities, SensitivityParameters, SensitivityReplay,
@@ -52,10 +52,12 @@ SECOND_SHARE_MIN = 3
 (the stage states' terms, the projection, the per-step calls) again: the seven groups as
 7 + 0 / 6 + 1 / 5 + 2 took 1.92 / 2.43 / 3.13 times the ride."""
 RECORDS_PER_MESSAGE = 8
-"""Records sent to the helper together: a message costs about 0.2 ms of either process's CPU
-time whatever its size (pickling, the queue's thread, the pipe), some 0.4 s on the ride one
-by one (measured: 1200 records of 200 kB, 0.26 s of the sender's and 0.20 s of the receiver's
-time one by one, 0.05 s and 0.03 s eight at a time)."""
+"""Records sent to the helper together. Through ``multiprocessing.Queue`` (before
+:mod:`mbsim.channel`) a message cost about 0.2 ms of either process's CPU whatever its size
+(1200 records of 200 kB: 0.26 s of the sender's and 0.20 s of the receiver's time one by one,
+0.05 s and 0.03 s eight at a time). Through the channel, 1 / 4 / 8 / 16 records a message gave
+1.91 / 2.13 / 2.15 / 2.60 times the ride for the seven groups and 5.63 / 5.19 / 5.02 / 5.58 for
+30 parameters (medians of four in a noisy spell, 2026-12-25): eight kept."""
 HELPER_MIN_BODIES = 5
 """Smaller models are not worth a process's start (a fork costs some 10 ms)."""
 FAILURES = (RuntimeError, SingularConstraints, np.linalg.LinAlgError, FloatingPointError)
@@ -242,14 +244,13 @@ class _Helper:
     """A forked process replaying one share (:class:`mbsim.sensitivity.SensitivityReplay`):
     records go to it, and its sensitivities at the output times (a batch of ``batch`` at a time)
     come back, then the output columns of the batches it forms at the end
-    (:meth:`SensitivityRun.finish`), through queues (their feeder threads keep either process
-    from waiting for the other)."""
+    (:meth:`SensitivityRun.finish`), through a pair of pipes (:mod:`mbsim.channel`: neither
+    process waits for the other to send)."""
 
     def __init__(self, replay: SensitivityReplay, columns, batch: int):
         context = multiprocessing.get_context("fork")
-        self._messages, self._replies = context.Queue(), context.Queue()
-        self._process = context.Process(target=_serve,
-                                        args=(replay, self._messages, self._replies, columns, batch),
+        self._link, child = channel.pair()
+        self._process = context.Process(target=_serve, args=(replay, child, columns, batch),
                                         daemon=True, name="mbsim-sensitivities")
         gc.freeze()            # until the helper ends, the collector leaves the shared pages alone
         try:
@@ -258,7 +259,10 @@ class _Helper:
                 self._process.start()
         except BaseException:
             gc.unfreeze()
+            self._link.close()
+            child.close()
             raise
+        self._link.keep()
         self.failure = None
         self._held = []                      # records not sent yet
         self._rows = {}                      # first output time → (ξ, η) of the batch from it
@@ -275,24 +279,30 @@ class _Helper:
                 return
             message = None
         if self._held:
-            self._messages.put(("steps", self._held))
+            self._link.put(("steps", self._held))
             self._held = []
         if message is not None:
-            self._messages.put(message)
+            self._link.put(message)
         self._drain()
 
     def _drain(self):
-        while True:
-            try:
-                self._handle(self._replies.get_nowait())
-            except queue.Empty:
-                return
+        """Take the replies that have come, without waiting."""
+        try:
+            replies = self._link.poll()
+        except channel.Closed:
+            replies = []
+        for reply in replies:
+            self._handle(reply)
 
     def _receive(self):
+        """Wait for the next reply and take it; if the helper has ended, note how."""
         while True:
             try:
-                reply = self._replies.get(timeout=1.0)
-            except queue.Empty:
+                reply = self._link.get(timeout=1.0)
+            except channel.Closed:
+                self._process.join(timeout=5.0)
+                reply = None
+            if reply is None:
                 if self._process.is_alive():
                     continue
                 if self._replayed is None:       # (after it, the columns it formed are extra)
@@ -343,17 +353,16 @@ class _Helper:
             self._process.terminate()
         self._process.join()
         gc.unfreeze()
-        for q in (self._messages, self._replies):
-            q.cancel_join_thread()
-            q.close()
+        self._link.close()
 
 
-def _serve(replay: SensitivityReplay, messages, replies, columns, batch):
+def _serve(replay: SensitivityReplay, link: channel.Link, columns, batch):
     """The helper process: replay each record and send the sensitivities of each full batch
     of output times; at ``("finish", times, q, u)`` those of the rest of them (as far as it
     came), then the output columns of its share from the last batch down until it reaches a
     batch the run's process has ``taken``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)        # the run's process stops it
+    link.keep()
     failed = False
     sent = 0                                            # output times sent
 
@@ -361,17 +370,20 @@ def _serve(replay: SensitivityReplay, messages, replies, columns, batch):
         nonlocal sent
         while sent < m and (whole or sent + batch <= m):
             rows = slice(sent, min(m, sent + batch))
-            replies.put(("rows", rows.start) + replay.output_rows(rows))
+            link.put(("rows", rows.start) + replay.output_rows(rows))
             sent = rows.stop
     parent = os.getppid()
 
     def received():
         while True:
             try:
-                return messages.get(timeout=1.0)
-            except queue.Empty:
-                if os.getppid() != parent:              # the run's process is gone
-                    raise SystemExit(1) from None
+                message = link.get(timeout=1.0)
+            except channel.Closed:                      # the run's process is gone
+                raise SystemExit(1) from None
+            if message is not None:
+                return message
+            if os.getppid() != parent:
+                raise SystemExit(1)
     try:
         while True:
             message = received()
@@ -382,29 +394,24 @@ def _serve(replay: SensitivityReplay, messages, replies, columns, batch):
                             replay.advance(step)
                         except FAILURES as exc:
                             failed = True
-                            replies.put(("failed", replay.steps, str(exc) or type(exc).__name__))
+                            link.put(("failed", replay.steps, str(exc) or type(exc).__name__))
                         send_rows(replay.rows_kept, whole=False)
                 continue
             _, times, q, u = message
             reached = min(len(times), replay.rows_kept)
             send_rows(reached, whole=True)
-            replies.put(("replayed", reached, None if failed else (replay.xi, replay.eta), _counts(replay)))
+            link.put(("replayed", reached, None if failed else (replay.xi, replay.eta), _counts(replay)))
             taken = -1
             for lo in reversed(range(0, reached, batch)):
-                while True:
-                    try:
-                        taken = max(taken, messages.get_nowait()[1])
-                    except queue.Empty:
-                        break
+                taken = max([taken] + [m[1] for m in link.poll()])
                 if lo <= taken:
                     break
                 rows = slice(lo, min(reached, lo + batch))
                 sens = column_sensitivities(replay.rates, columns, times[rows], q[rows], u[rows],
                                             *replay.output_rows(rows))
-                replies.put(("formed", lo, sens.values, sens.columns))
-            replies.put(("end",))
+                link.put(("formed", lo, sens.values, sens.columns))
+            link.put(("end",))
             break
     except Exception:                                   # noqa: BLE001 - reported to the run
-        replies.put(("error", traceback.format_exc()))
-    replies.close()
-    replies.join_thread()                               # everything written before the exit
+        link.put(("error", traceback.format_exc()))
+    link.finish_sending()                               # everything written before the exit
