@@ -3,7 +3,9 @@
 The 90 km/h ten-bump bushing ride (``ride()``, the command's own tolerances) alone; with the
 sensitivities to the paper's seven stiffness groups by direct differentiation; with 30
 parameters (these three timed ``--repeat`` times, interleaved, their medians compared: one timing
-of the reference ride moves the ratios by a quarter on this machine); and the same seven by
+of the reference ride moves the ratios by a quarter on this machine; also the median of each
+round's own ratios, a round's runs following each other within seconds, which a slow spell
+that lasts a round moves less); and the same seven by
 central differences of rides replayed on the reference ride's step sequence (``schedule``,
 relative step h). Prints wall times, their ratio to the ride alone, the CPU times of this
 process and of the sensitivities' helper process (``mbsim.sensitivity_runs``; two cores), and
@@ -105,6 +107,9 @@ def main() -> None:
         t_30 = float(np.median(times["30"]))
         print(f"ride + 30 sensitivities (direct): {t_30:.2f} s = {t_30 / t_base:.2f} x the ride "
               f"({spread('30')})")
+    rounds = {key: np.array(times[key]) / np.array(times["ride"]) for key in runs if key != "ride"}
+    print("median of each round's ratios: " + ", ".join(
+        f"{key} sensitivities {np.median(r):.2f} x ({', '.join(f'{x:.2f}' for x in r)})" for key, r in rounds.items()))
     if args.skip_central:
         return
     start = time.perf_counter()
