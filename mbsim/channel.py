@@ -16,13 +16,17 @@ reading the pipe itself takes 0.4 ms (2.7 GB/s here).
 
 from __future__ import annotations
 
-import queue
-import threading
-import fcntl
 import os
 import pickle
+import queue
 import select
 import struct
+import threading
+
+try:
+    import fcntl
+except ImportError:                     # no fcntl (nor fork, :func:`mbsim.sensitivity_runs.helper_wanted`)
+    fcntl = None
 
 HEADER = struct.Struct("<QQ")
 """A message's pickle length in bytes and its number of out-of-band buffers (each buffer's
@@ -31,7 +35,6 @@ LENGTH = struct.Struct("<Q")
 PIPE_CAPACITY = 1 << 20
 """Bytes a pipe holds (Linux's default limit for raising it, ``/proc/sys/fs/pipe-max-size``;
 where it cannot be raised the pipe keeps its own, 64 kB)."""
-F_SETPIPE_SZ = 1031                     # Linux's fcntl command (fcntl.F_SETPIPE_SZ from Python 3.10)
 
 
 class Closed(Exception):
@@ -174,8 +177,8 @@ def pair() -> tuple[Link, Link]:
     up_read, up_write = os.pipe()           # child → parent
     for fd in (down_write, up_write):
         try:
-            fcntl.fcntl(fd, F_SETPIPE_SZ, PIPE_CAPACITY)
-        except OSError:
+            fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_CAPACITY)
+        except (AttributeError, OSError):   # not Linux, or not allowed: the pipe keeps its size
             pass
     parent = Link(up_read, down_write, unused=(down_read, up_write))
     child = Link(down_read, up_write, unused=(up_read, down_write))
