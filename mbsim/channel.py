@@ -64,10 +64,7 @@ class Link:
     def close(self):
         """Stop the writer and close the descriptors, once the other end is gone (a write it
         has not taken would otherwise keep the writer waiting)."""
-        if self._writer is not None:
-            self._outgoing.put(None)
-            self._writer.join()
-            self._writer = None
+        self.finish_sending()
         for fd in (self._read_fd, self._write_fd) + tuple(self._unused):
             try:
                 os.close(fd)

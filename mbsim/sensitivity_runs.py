@@ -191,6 +191,10 @@ class SensitivityRun:
             parts[share][rows.start] = sens.values
             names = sens.columns
         first = 1 if helper else 0                   # the shares this process replayed
+
+        def form_local(rows):
+            for share in range(first, len(shares)):
+                form(share, rows, *self._replays[share].output_rows(rows))
         lo = 0
         while lo < m:
             rows = slice(lo, min(m, lo + self._batch))
@@ -205,8 +209,7 @@ class SensitivityRun:
                 helper.send(("taken", lo))
                 rows = slice(lo, lo + got[0].shape[1])
                 form(0, rows, *got)
-            for share in range(first, len(shares)):
-                form(share, rows, *self._replays[share].output_rows(rows))
+            form_local(rows)
             lo = rows.stop
         counts = [_counts(r) for r in self._local]
         finals = [(r.xi, r.eta) for r in self._local]
@@ -214,8 +217,7 @@ class SensitivityRun:
             reached, final, helper_counts = helper.result()
             for start in range(lo, reached, self._batch):        # the batches the helper formed
                 rows = slice(start, min(reached, start + self._batch))
-                for share in range(1, len(shares)):
-                    form(share, rows, *self._replays[share].output_rows(rows))
+                form_local(rows)
                 formed = helper.formed(start)
                 if formed is None:                   # the helper ended before it
                     form(0, rows, *helper.rows(start))
